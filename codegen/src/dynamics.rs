@@ -1,0 +1,244 @@
+//! M, V, G, F, τ and forward dynamics over the free coordinates, written once
+//! over [`Scalar`]: the interpreted model runs it on `f64`, the generator on
+//! [`crate::Expr`]. M, V and G come from the one Newton–Euler recursion by
+//! zeroing inputs (SymPyBotics style): M column j = τ(q, 0, e_j, g = 0),
+//! V = τ(q, q̇, 0, g = 0), G = τ(q, 0, 0, g).
+
+use crate::machine::{Machine, Role};
+use crate::rnea::rnea;
+use crate::scalar::Scalar;
+
+/// A machine prepared for evaluating its equations of motion
+/// M(q) q̈ + V(q, q̇) + G(q) + F(q, q̇) = τ over its free coordinates.
+#[derive(Clone, Debug)]
+pub struct Dynamics {
+    machine: Machine,
+    free: Vec<usize>,
+    /// Constant generalized force per free coordinate that makes the home
+    /// pose (q = 0, locked coordinates at their lock values) an equilibrium
+    /// of every spring–damper coordinate that asks for it.
+    preload: Vec<f64>,
+}
+
+impl Dynamics {
+    /// Prepares a machine (with its locks already applied).
+    pub fn new(machine: Machine) -> Self {
+        let free = machine.free();
+        let mut d = Dynamics { preload: vec![0.0; free.len()], free, machine };
+        let zeros = vec![0.0; d.free.len()];
+        let g_home = d.gravity(&zeros);
+        for (k, &i) in d.free.iter().enumerate() {
+            if let Role::SpringDamper { stiffness, rest, preload_equilibrium: true, .. } =
+                d.machine.joints[i].role
+            {
+                // G + k (0 − rest) + p = 0 at home
+                d.preload[k] = -g_home[k] + stiffness * rest;
+            }
+        }
+        d
+    }
+
+    /// The machine.
+    pub fn machine(&self) -> &Machine {
+        &self.machine
+    }
+
+    /// Joint indices of the free coordinates.
+    pub fn free(&self) -> &[usize] {
+        &self.free
+    }
+
+    /// Number of free coordinates.
+    pub fn dof(&self) -> usize {
+        self.free.len()
+    }
+
+    /// Preload per free coordinate (see [`Dynamics::new`]).
+    pub fn preload(&self) -> &[f64] {
+        &self.preload
+    }
+
+    fn gravity_vec<S: Scalar>(&self) -> [S; 3] {
+        let g = self.machine.gravity;
+        [S::from_f64(g[0]), S::from_f64(g[1]), S::from_f64(g[2])]
+    }
+
+    /// Expands free-coordinate values to all joints; locked joints get
+    /// `locked(value)` (their lock value for positions, 0 for rates).
+    fn expand<S: Scalar>(&self, x: &[S], positions: bool) -> Vec<S> {
+        let mut k = 0;
+        self.machine
+            .joints
+            .iter()
+            .map(|j| match j.locked {
+                Some(v) => S::from_f64(if positions { v } else { 0.0 }),
+                None => {
+                    let v = x[k];
+                    k += 1;
+                    v
+                }
+            })
+            .collect()
+    }
+
+    fn restrict<S: Scalar>(&self, tau: Vec<S>) -> Vec<S> {
+        self.free.iter().map(|&i| tau[i]).collect()
+    }
+
+    fn rnea_free<S: Scalar>(&self, q: &[S], qd: &[S], qdd: &[S], gravity: bool) -> Vec<S> {
+        let z = [S::zero(); 3];
+        let g = if gravity { self.gravity_vec() } else { z };
+        let tau = rnea(
+            &self.machine,
+            &self.expand(q, true),
+            &self.expand(qd, false),
+            &self.expand(qdd, false),
+            g,
+        );
+        self.restrict(tau)
+    }
+
+    fn zeros<S: Scalar>(&self) -> Vec<S> {
+        vec![S::zero(); self.dof()]
+    }
+
+    /// Mass matrix including armature, row-major `n × n`, symmetric.
+    pub fn mass_matrix<S: Scalar>(&self, q: &[S]) -> Vec<Vec<S>> {
+        let n = self.dof();
+        let z = self.zeros::<S>();
+        let mut m = vec![vec![S::zero(); n]; n];
+        for j in 0..n {
+            S::section(&format!("column {}", self.machine.joints[self.free[j]].name));
+            let mut e = z.clone();
+            e[j] = S::one();
+            let col = self.rnea_free(q, &z, &e, false);
+            // lower triangle from the recursion; mirror for symmetry
+            for i in j..n {
+                m[i][j] = col[i];
+                m[j][i] = col[i];
+            }
+        }
+        for (k, &i) in self.free.iter().enumerate() {
+            let a = self.machine.joints[i].effects.armature;
+            if a != 0.0 {
+                m[k][k] = m[k][k] + S::from_f64(a);
+            }
+        }
+        m
+    }
+
+    /// Coriolis and centrifugal terms V(q, q̇).
+    pub fn coriolis<S: Scalar>(&self, q: &[S], qd: &[S]) -> Vec<S> {
+        let z = self.zeros::<S>();
+        self.rnea_free(q, qd, &z, false)
+    }
+
+    /// Gravity terms G(q).
+    pub fn gravity<S: Scalar>(&self, q: &[S]) -> Vec<S> {
+        let z = self.zeros::<S>();
+        self.rnea_free(q, &z, &z, true)
+    }
+
+    /// Joint forces F(q, q̇): springs, dampers (with preload), friction, offsets.
+    pub fn joint_forces<S: Scalar>(&self, q: &[S], qd: &[S]) -> Vec<S> {
+        self.free
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| {
+                let j = &self.machine.joints[i];
+                S::section(&format!("joint {}", j.name));
+                let c = S::from_f64;
+                let mut f = S::zero();
+                if let Role::SpringDamper { stiffness, damping, rest, .. } = j.role {
+                    f = f + c(stiffness) * (q[k] - c(rest)) + c(damping) * qd[k];
+                }
+                let fx = &j.effects;
+                f = f + c(fx.viscous) * qd[k];
+                if fx.coulomb != 0.0 || fx.stribeck.is_some() {
+                    let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();
+                    let mut level = c(fx.coulomb);
+                    if let Some(st) = fx.stribeck {
+                        let r = qd[k] * c(1.0 / st.velocity);
+                        level = level + c(st.static_friction - fx.coulomb) * (-(r * r)).exp();
+                    }
+                    f = f + level * sign;
+                }
+                f + c(fx.offset + self.preload[k])
+            })
+            .collect()
+    }
+
+    /// Everything but inertia: V + G + F = τ(q, q̇, q̈ = 0).
+    pub fn bias<S: Scalar>(&self, q: &[S], qd: &[S]) -> Vec<S> {
+        let z = self.zeros::<S>();
+        let rigid = self.rnea_free(q, qd, &z, true);
+        let f = self.joint_forces(q, qd);
+        rigid.into_iter().zip(f).map(|(a, b)| a + b).collect()
+    }
+
+    /// Inverse dynamics τ = M q̈ + V + G + F in one recursion.
+    pub fn inverse_dynamics<S: Scalar>(&self, q: &[S], qd: &[S], qdd: &[S]) -> Vec<S> {
+        let rigid = self.rnea_free(q, qd, qdd, true);
+        let f = self.joint_forces(q, qd);
+        S::section("armature");
+        rigid
+            .into_iter()
+            .zip(f)
+            .enumerate()
+            .map(|(k, (a, b))| {
+                let arm = self.machine.joints[self.free[k]].effects.armature;
+                a + b + S::from_f64(arm) * qdd[k]
+            })
+            .collect()
+    }
+
+    /// Forward dynamics q̈ = M⁻¹ (τ − V − G − F) by an LDLᵀ factorisation
+    /// of M (exact zeros of M fold away in generated code).
+    pub fn forward_dynamics<S: Scalar>(&self, q: &[S], qd: &[S], tau: &[S]) -> Vec<S> {
+        let m = self.mass_matrix(q);
+        let b = self.bias(q, qd);
+        S::section("LDLt solve");
+        let rhs: Vec<S> = tau.iter().zip(b).map(|(&t, b)| t - b).collect();
+        ldlt_solve(m, rhs)
+    }
+}
+
+/// Solves M x = b for symmetric positive definite M by LDLᵀ, over any scalar.
+pub fn ldlt_solve<S: Scalar>(m: Vec<Vec<S>>, b: Vec<S>) -> Vec<S> {
+    let n = b.len();
+    let mut l = vec![vec![S::zero(); n]; n];
+    let mut d = vec![S::zero(); n];
+    let mut dinv = vec![S::zero(); n];
+    for j in 0..n {
+        let mut dj = m[j][j];
+        for k in 0..j {
+            dj = dj - l[j][k] * l[j][k] * d[k];
+        }
+        d[j] = dj;
+        dinv[j] = S::one() / dj;
+        for i in (j + 1)..n {
+            let mut s = m[i][j];
+            for k in 0..j {
+                s = s - l[i][k] * l[j][k] * d[k];
+            }
+            l[i][j] = s * dinv[j];
+        }
+    }
+    // L y = b
+    let mut y = b;
+    for i in 0..n {
+        for k in 0..i {
+            y[i] = y[i] - l[i][k] * y[k];
+        }
+    }
+    // D z = y, Lᵀ x = z
+    for i in 0..n {
+        y[i] = y[i] * dinv[i];
+    }
+    for i in (0..n).rev() {
+        for k in (i + 1)..n {
+            y[i] = y[i] - l[k][i] * y[k];
+        }
+    }
+    y
+}

@@ -1,0 +1,183 @@
+//! The resolved, immutable machine: every quantity in SI, every frame explicit.
+//!
+//! A [`Machine`] is what the TOML parser produces and what the Newton–Euler
+//! recursion, the generator and the interpreted model consume. It is a tree of
+//! joints (a chain in the common case); joint `i` moves body `i` relative to
+//! body `parent[i]` (or the world when `parent` is `None`).
+
+/// A 3×3 matrix, row-major.
+pub type Mat3 = [[f64; 3]; 3];
+/// A 3-vector.
+pub type Vec3 = [f64; 3];
+
+/// Identity rotation.
+pub const IDENTITY: Mat3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// Kind of joint motion along/about the joint axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis (rad).
+    Revolute,
+    /// Translation along the axis (m).
+    Prismatic,
+}
+
+/// What drives a coordinate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Role {
+    /// Driven by an actuator: τ is an input.
+    Actuated,
+    /// Free: moves only under its own joint forces (friction, etc.).
+    Passive,
+    /// Held by a spring–damper: F = k (q − rest) + b q̇ (+ preload).
+    SpringDamper {
+        /// Stiffness, N/m or N·m/rad.
+        stiffness: f64,
+        /// Damping, N·s/m or N·m·s/rad.
+        damping: f64,
+        /// Position at which the spring is relaxed, before preload.
+        rest: f64,
+        /// When true, a constant preload makes the home pose an equilibrium.
+        preload_equilibrium: bool,
+    },
+}
+
+/// Stribeck extension of Coulomb friction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stribeck {
+    /// Break-away (static) friction level, N or N·m (≥ Coulomb level).
+    pub static_friction: f64,
+    /// Stribeck velocity, m/s or rad/s (> 0).
+    pub velocity: f64,
+}
+
+/// Joint effects generated into the joint-force term F(q, q̇) and into M.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct JointEffects {
+    /// Viscous friction coefficient b: F += b q̇.
+    pub viscous: f64,
+    /// Coulomb friction level Fc: F += Fc tanh(q̇ / ε) (smooth).
+    pub coulomb: f64,
+    /// Regularisation velocity ε of the smooth sign, m/s or rad/s.
+    pub coulomb_smoothing: f64,
+    /// Optional Stribeck term: F += (Fs − Fc) exp(−(q̇/vs)²) tanh(q̇/ε).
+    pub stribeck: Option<Stribeck>,
+    /// Reflected rotor inertia added to M_ii, kg·m² or kg.
+    pub armature: f64,
+    /// Constant generalized force offset: F += offset.
+    pub offset: f64,
+}
+
+/// A rigid transform: a point p in the child frame maps to `rotation * p + translation`
+/// in the parent frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    /// Rotation parent ← child.
+    pub rotation: Mat3,
+    /// Origin of the child expressed in the parent.
+    pub translation: Vec3,
+}
+
+impl Transform {
+    /// The identity transform.
+    pub const IDENTITY: Transform = Transform { rotation: IDENTITY, translation: [0.0; 3] };
+}
+
+/// Mass properties of one body.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// Mass, kg (≥ 0; 0 for virtual bodies of base coordinates).
+    pub mass: f64,
+    /// Centre of mass in the body frame, m.
+    pub com: Vec3,
+    /// Inertia tensor about the COM in body axes, kg·m² (symmetric; off-diagonals
+    /// are the tensor entries, i.e. −∫xy dm).
+    pub inertia: Mat3,
+}
+
+impl Body {
+    /// A massless body.
+    pub const MASSLESS: Body = Body { mass: 0.0, com: [0.0; 3], inertia: [[0.0; 3]; 3] };
+}
+
+/// One joint (= one generalized coordinate) and the body it carries.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Coordinate name (unique, a Rust identifier), e.g. `boom`, `bounce`.
+    pub name: String,
+    /// Index of the parent joint's body, `None` for the world.
+    pub parent: Option<usize>,
+    /// Fixed transform parent body frame ← joint frame at q = 0.
+    pub origin: Transform,
+    /// Unit axis of motion in the joint frame.
+    pub axis: Vec3,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
+    /// Actuated, passive or spring–damper.
+    pub role: Role,
+    /// Friction, armature, offset.
+    pub effects: JointEffects,
+    /// Optional position limits (lo, hi).
+    pub limits: Option<(f64, f64)>,
+    /// The body moved by this joint; its frame is the joint frame after motion.
+    pub body: Body,
+    /// Locked value when this coordinate is removed in a variant.
+    pub locked: Option<f64>,
+}
+
+/// A named reduced model: the same machine with some coordinates locked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    /// Variant name, e.g. `feric5`.
+    pub name: String,
+    /// Short description.
+    pub description: String,
+    /// (joint index, locked value).
+    pub locks: Vec<(usize, f64)>,
+}
+
+/// The whole machine.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Machine {
+    /// Model name (a Rust identifier), e.g. `feric8`.
+    pub name: String,
+    /// Human description.
+    pub description: String,
+    /// Gravity vector in the world frame, m/s² (includes terrain slope).
+    pub gravity: Vec3,
+    /// Joints in topological order (parents before children).
+    pub joints: Vec<Joint>,
+    /// Named variants defined in the file.
+    pub variants: Vec<Variant>,
+}
+
+impl Machine {
+    /// Indices of the free (unlocked) coordinates, in order.
+    pub fn free(&self) -> Vec<usize> {
+        (0..self.joints.len()).filter(|&i| self.joints[i].locked.is_none()).collect()
+    }
+
+    /// Number of free coordinates.
+    pub fn dof(&self) -> usize {
+        self.joints.iter().filter(|j| j.locked.is_none()).count()
+    }
+
+    /// The machine with a variant's locks applied, renamed to the variant.
+    pub fn variant(&self, name: &str) -> Option<Machine> {
+        let v = self.variants.iter().find(|v| v.name == name)?;
+        let mut m = self.clone();
+        m.name = v.name.clone();
+        if !v.description.is_empty() {
+            m.description = v.description.clone();
+        }
+        for &(i, val) in &v.locks {
+            m.joints[i].locked = Some(val);
+        }
+        Some(m)
+    }
+
+    /// Total mass of all bodies, kg.
+    pub fn total_mass(&self) -> f64 {
+        self.joints.iter().map(|j| j.body.mass).sum()
+    }
+}

@@ -1,0 +1,1 @@
+fn main() { println!("sylva CLI: under construction"); }

@@ -1,0 +1,167 @@
+//! The runtime view of a model: coordinates, roles and the dynamics functions.
+
+use core::fmt;
+
+/// Kind of motion of a coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointType {
+    /// Rotation, rad.
+    Revolute,
+    /// Translation, m.
+    Prismatic,
+}
+
+/// What drives a coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// τ is an input (an actuator drives it).
+    Actuated,
+    /// Moves only under its own joint forces (friction).
+    Passive,
+    /// Held by a spring–damper (tyres, compliant mounts).
+    SpringDamper,
+}
+
+impl Role {
+    /// Lower-case name as used in TOML and JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Actuated => "actuated",
+            Role::Passive => "passive",
+            Role::SpringDamper => "spring-damper",
+        }
+    }
+}
+
+impl JointType {
+    /// Lower-case name as used in TOML and JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointType::Revolute => "revolute",
+            JointType::Prismatic => "prismatic",
+        }
+    }
+}
+
+/// One generalized coordinate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Coordinate<'a> {
+    /// Name from the TOML (`boom`, `bounce`).
+    pub name: &'a str,
+    /// Revolute or prismatic.
+    pub joint: JointType,
+    /// Actuated, passive or spring–damper.
+    pub role: Role,
+}
+
+/// Operation counts of one generated function, taken from the expression DAG.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FunctionOps {
+    /// Function name (`mass_matrix`, `inverse_dynamics`, …).
+    pub function: &'static str,
+    /// Multiplications.
+    pub mul: u32,
+    /// Additions and subtractions.
+    pub add: u32,
+    /// Divisions.
+    pub div: u32,
+    /// sin/cos pairs.
+    pub trig: u32,
+    /// exp/tanh calls.
+    pub transcendental: u32,
+}
+
+/// A slice of the wrong length was passed to a [`Model`] method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DimensionError {
+    /// Argument name.
+    pub argument: &'static str,
+    /// Length expected (the model's DOF count, or its square).
+    pub expected: usize,
+    /// Length received.
+    pub got: usize,
+}
+
+impl fmt::Display for DimensionError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "argument `{}` has length {}, the model needs {}",
+            self.argument, self.got, self.expected
+        )
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for DimensionError {}
+
+/// Checks a slice length.
+#[inline]
+pub fn check_len(argument: &'static str, got: usize, expected: usize) -> Result<(), DimensionError> {
+    if got == expected { Ok(()) } else { Err(DimensionError { argument, expected, got }) }
+}
+
+/// Equations of motion M(q) q̈ + V(q, q̇) + G(q) + F(q, q̇) = τ of a model whose
+/// size is known at run time (generated or interpreted). Matrices are
+/// row-major `dof × dof` slices. Generated models implement it by calling
+/// their fixed-size functions, see [`FixedModel`].
+pub trait Model {
+    /// Model name (`feric8`).
+    fn name(&self) -> &str;
+    /// Number of free coordinates.
+    fn dof(&self) -> usize;
+    /// Coordinate `i`, in the order of every vector.
+    fn coordinate(&self, i: usize) -> Option<Coordinate<'_>>;
+    /// Operation counts per function (empty for interpreted models).
+    fn op_counts(&self) -> &[FunctionOps];
+    /// Mass matrix M(q) (armature included), row-major.
+    fn mass_matrix(&self, q: &[f64], m: &mut [f64]) -> Result<(), DimensionError>;
+    /// Coriolis and centrifugal terms V(q, q̇).
+    fn coriolis(&self, q: &[f64], qd: &[f64], v: &mut [f64]) -> Result<(), DimensionError>;
+    /// Gravity terms G(q).
+    fn gravity(&self, q: &[f64], g: &mut [f64]) -> Result<(), DimensionError>;
+    /// Joint forces F(q, q̇): springs, dampers, friction, offsets.
+    fn joint_forces(&self, q: &[f64], qd: &[f64], f: &mut [f64]) -> Result<(), DimensionError>;
+    /// Inverse dynamics τ = M q̈ + V + G + F.
+    fn inverse_dynamics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        tau: &mut [f64],
+    ) -> Result<(), DimensionError>;
+    /// Forward dynamics q̈ = M⁻¹ (τ − V − G − F). `tau` holds a generalized
+    /// force for every coordinate: actuator inputs on actuated coordinates,
+    /// and normally 0 (an external force, if any) on passive and
+    /// spring–damper ones, which move under F.
+    fn forward_dynamics(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        tau: &[f64],
+        qdd: &mut [f64],
+    ) -> Result<(), DimensionError>;
+}
+
+/// A generated model with its size known at compile time: every function
+/// takes and returns stack arrays, allocates nothing and cannot panic.
+pub trait FixedModel<const N: usize> {
+    /// Model name.
+    const NAME: &'static str;
+    /// Coordinates in vector order.
+    const COORDINATES: [Coordinate<'static>; N];
+    /// Mass matrix M(q) (armature included).
+    fn mass_matrix(&self, q: &[f64; N]) -> [[f64; N]; N];
+    /// Coriolis and centrifugal terms V(q, q̇).
+    fn coriolis(&self, q: &[f64; N], qd: &[f64; N]) -> [f64; N];
+    /// Gravity terms G(q).
+    fn gravity(&self, q: &[f64; N]) -> [f64; N];
+    /// Joint forces F(q, q̇).
+    fn joint_forces(&self, q: &[f64; N], qd: &[f64; N]) -> [f64; N];
+    /// V + G + F, i.e. τ at q̈ = 0.
+    fn bias(&self, q: &[f64; N], qd: &[f64; N]) -> [f64; N];
+    /// Inverse dynamics τ = M q̈ + V + G + F.
+    fn inverse_dynamics(&self, q: &[f64; N], qd: &[f64; N], qdd: &[f64; N]) -> [f64; N];
+    /// Forward dynamics q̈ = M⁻¹ (τ − V − G − F).
+    fn forward_dynamics(&self, q: &[f64; N], qd: &[f64; N], tau: &[f64; N]) -> [f64; N];
+}
