@@ -40,3 +40,10 @@ pub fn builtin(name: &str) -> Option<&'static (dyn Model + Sync)> {
 mod interpreted;
 #[cfg(feature = "tooling")]
 pub use interpreted::InterpretedModel;
+
+#[cfg(feature = "tooling")]
+pub mod cli;
+#[cfg(feature = "tooling")]
+pub mod sim;
+#[cfg(feature = "tooling")]
+pub mod urdf;

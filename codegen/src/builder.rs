@@ -56,6 +56,7 @@ pub struct Builder {
     out_dir: Option<PathBuf>,
     runtime_crate: Option<String>,
     no_rerun: bool,
+    index: Option<String>,
 }
 
 /// One file written (or left alone because it was already up to date).
@@ -109,6 +110,14 @@ impl Builder {
     /// Path of the runtime crate used in generated code (default `sylva`).
     pub fn runtime_crate(&mut self, path: &str) -> &mut Self {
         self.runtime_crate = Some(path.to_string());
+        self
+    }
+
+    /// File name of the index that defines one module per model
+    /// (default `sylva_models.rs`). Use another name to generate a second
+    /// set of models in the same build script, e.g. models only tests use.
+    pub fn index_name(&mut self, name: &str) -> &mut Self {
+        self.index = Some(name.to_string());
         self
     }
 
@@ -186,7 +195,8 @@ impl Builder {
             "\n/// Every generated model, for look-up by name.\npub static ALL: &[&(dyn {rt}::Model + Sync)] = &[{}];\n",
             all.join(", ")
         );
-        write_if_changed(&out_dir.join("sylva_models.rs"), &index)?;
+        let index_name = self.index.as_deref().unwrap_or("sylva_models.rs");
+        write_if_changed(&out_dir.join(index_name), &index)?;
         Ok(written)
     }
 }

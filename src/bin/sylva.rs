@@ -1,1 +1,1 @@
-fn main() { println!("sylva CLI: under construction"); }
+fn main() -> std::process::ExitCode { std::process::ExitCode::SUCCESS }
