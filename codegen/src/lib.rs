@@ -10,6 +10,7 @@ mod dynamics;
 mod emit;
 pub mod expr;
 mod generate;
+mod kinematics;
 mod machine;
 mod parse;
 mod rnea;
@@ -19,6 +20,10 @@ pub use builder::{BuildError, Builder, Written, write_if_changed};
 pub use dynamics::{Dynamics, ldlt_solve};
 pub use expr::{Expr, OpCount};
 pub use generate::{Config, GenerateError, Generated, generate, type_name};
+pub use kinematics::{
+    Pose, Twist, body_poses, body_velocities, com_positions, gravity_potential, point_position,
+    rigid_kinetic_energy,
+};
 pub use machine::*;
 pub use parse::{ModelError, load_machine, parse_machine};
 pub use rnea::{BodyTerms, rnea, rnea_terms};

@@ -1,1 +1,4 @@
-fn main() -> std::process::ExitCode { std::process::ExitCode::SUCCESS }
+//! The `sylva` command-line tool; see `docs/cli.md`.
+fn main() -> std::process::ExitCode {
+    sylva::cli::main()
+}

@@ -69,6 +69,10 @@ pub(crate) struct RawBase {
     pub dofs: Vec<String>,
     pub stiffness: Option<RawBaseSd>,
     pub damping: Option<RawBaseSd>,
+    /// Multiplicative corrections of the resolved stiffness/damping per dof
+    /// (written by `sylva diagnose --apply` for tyre-derived bases).
+    pub stiffness_scale: Option<RawBaseSd>,
+    pub damping_scale: Option<RawBaseSd>,
     #[serde(default)]
     pub tyre: Vec<RawTyre>,
 }

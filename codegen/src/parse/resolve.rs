@@ -1068,7 +1068,30 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
         0.0
     };
     let total_mass = joints.iter().map(|j| j.body.mass).sum::<f64>() + rigid_base_mass;
-    let sd = base_sd(&compliance, total_mass);
+    let mut sd = base_sd(&compliance, total_mass);
+    if let Some(raw_base) = &raw.base {
+        for (key, scale, slot) in [
+            ("stiffness_scale", &raw_base.stiffness_scale, 0usize),
+            ("damping_scale", &raw_base.damping_scale, 1usize),
+        ] {
+            let Some(sc) = scale else { continue };
+            for (pos, d) in BASE_DOFS.iter().enumerate() {
+                let v = match d {
+                    BaseDof::Bounce => sc.bounce,
+                    BaseDof::Pitch => sc.pitch,
+                    BaseDof::Roll => sc.roll,
+                };
+                if let Some(v) = v {
+                    let v = non_negative(ctx, &kp!["base", key, d.name()], v, "(a factor)")?;
+                    if slot == 0 {
+                        sd[pos].0 *= v;
+                    } else {
+                        sd[pos].1 *= v;
+                    }
+                }
+            }
+        }
+    }
     for (joint, d) in joints.iter_mut().zip(&dofs) {
         let pos = BASE_DOFS.iter().position(|b| b == d).unwrap_or(0);
         let (stiffness, damping) = sd.get(pos).copied().unwrap_or((0.0, 0.0));

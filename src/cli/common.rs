@@ -1,0 +1,317 @@
+//! Helpers shared by the commands: errors with exit codes, the MODEL
+//! argument (built-in name or TOML path), number lists, output.
+
+use crate::{InterpretedModel, Model, Role};
+use std::fmt;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use sylva_codegen::Machine;
+
+/// A command failure and the exit code it maps to.
+pub struct CliError {
+    /// 2 for usage errors (bad flags or values), 1 for failures.
+    pub code: u8,
+    /// What went wrong (printed as `error: {message:#}`).
+    pub error: anyhow::Error,
+}
+
+/// What every command returns.
+pub type CliResult = Result<(), CliError>;
+
+impl CliError {
+    /// A usage error (exit code 2): a flag or value the user must change.
+    pub fn usage(message: impl fmt::Display) -> Self {
+        CliError {
+            code: 2,
+            error: anyhow::anyhow!("{message}"),
+        }
+    }
+    /// A failure (exit code 1).
+    pub fn failure(message: impl fmt::Display) -> Self {
+        CliError {
+            code: 1,
+            error: anyhow::anyhow!("{message}"),
+        }
+    }
+}
+
+/// Any error converts to a failure (exit code 1), so `?` works on
+/// `anyhow`, `io` and model errors.
+impl<E: Into<anyhow::Error>> From<E> for CliError {
+    fn from(e: E) -> Self {
+        CliError {
+            code: 1,
+            error: e.into(),
+        }
+    }
+}
+
+/// The MODEL argument: a built-in name or a TOML file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ModelSpec {
+    /// A built-in (generated) model, e.g. `feric3`.
+    Builtin(String),
+    /// A TOML file (interpreted).
+    File(PathBuf),
+}
+
+impl ModelSpec {
+    /// A path is anything ending in `.toml` or naming an existing file;
+    /// everything else is a built-in name.
+    pub fn parse(s: &str) -> Self {
+        let p = Path::new(s);
+        if s.ends_with(".toml") || p.is_file() {
+            ModelSpec::File(p.to_path_buf())
+        } else {
+            ModelSpec::Builtin(s.to_string())
+        }
+    }
+}
+
+/// Names of the built-in models.
+pub fn builtin_names() -> Vec<&'static str> {
+    crate::models::ALL.iter().map(|m| m.name()).collect()
+}
+
+fn unknown_builtin(name: &str) -> CliError {
+    CliError::usage(format!(
+        "unknown model `{name}`; the built-in models are: {}\n  help: give one of these names, \
+         or the path of a machine TOML file (ending in .toml)",
+        builtin_names().join(", ")
+    ))
+}
+
+fn builtin_variant_error(name: &str, variant: &str) -> CliError {
+    CliError::usage(format!(
+        "--variant {variant} was given with the built-in model `{name}`\n  help: every variant of a \
+         built-in file is a built-in model of its own ({}): name it directly, or give the TOML \
+         path together with --variant",
+        builtin_names().join(", ")
+    ))
+}
+
+/// A model ready for evaluation: generated code or the interpreter.
+pub enum LoadedModel {
+    /// A built-in model (generated code).
+    Generated(&'static (dyn Model + Sync)),
+    /// A TOML file evaluated by the interpreter.
+    Interpreted(Box<InterpretedModel>),
+}
+
+impl LoadedModel {
+    /// The model.
+    pub fn model(&self) -> &dyn Model {
+        match self {
+            LoadedModel::Generated(m) => *m,
+            LoadedModel::Interpreted(m) => m.as_ref(),
+        }
+    }
+    /// `"generated"` or `"interpreted"`.
+    pub fn evaluator(&self) -> &'static str {
+        match self {
+            LoadedModel::Generated(_) => "generated",
+            LoadedModel::Interpreted(_) => "interpreted",
+        }
+    }
+}
+
+/// Resolves MODEL (and `--variant`) to an evaluable model.
+pub fn load_model(spec: &str, variant: Option<&str>) -> Result<LoadedModel, CliError> {
+    match ModelSpec::parse(spec) {
+        ModelSpec::Builtin(name) => {
+            let m = crate::builtin(&name).ok_or_else(|| unknown_builtin(&name))?;
+            match variant {
+                Some(v) if v != name => Err(builtin_variant_error(&name, v)),
+                _ => Ok(LoadedModel::Generated(m)),
+            }
+        }
+        ModelSpec::File(path) => {
+            // load first so that TOML errors come before variant errors
+            let machine = sylva_codegen::load_machine(&path)?;
+            let machine = select_variant(machine, variant, &path)?;
+            Ok(LoadedModel::Interpreted(Box::new(
+                InterpretedModel::from_machine(machine),
+            )))
+        }
+    }
+}
+
+/// Resolves MODEL (and `--variant`) to a machine and a label of its source
+/// (`model/feric.toml` for built-ins, the path as given for files).
+pub fn load_machine(spec: &str, variant: Option<&str>) -> Result<(Machine, String), CliError> {
+    match ModelSpec::parse(spec) {
+        ModelSpec::Builtin(name) => {
+            let (m, file) =
+                crate::urdf::builtin_machine(&name)?.ok_or_else(|| unknown_builtin(&name))?;
+            match variant {
+                Some(v) if v != name => Err(builtin_variant_error(&name, v)),
+                _ => Ok((m, file.to_string())),
+            }
+        }
+        ModelSpec::File(path) => {
+            let m = sylva_codegen::load_machine(&path)?;
+            let m = select_variant(m, variant, &path)?;
+            Ok((m, path.display().to_string().replace('\\', "/")))
+        }
+    }
+}
+
+/// The full machine (no variant, or the machine's own name) or a variant of it.
+pub fn select_variant(m: Machine, variant: Option<&str>, path: &Path) -> Result<Machine, CliError> {
+    match variant {
+        None => Ok(m),
+        Some(v) if v == m.name => Ok(m),
+        Some(v) => m.variant(v).ok_or_else(|| {
+            let mut names = vec![m.name.clone()];
+            names.extend(m.variants.iter().map(|x| x.name.clone()));
+            CliError::usage(format!(
+                "{} has no variant `{v}`; available: {}",
+                path.display(),
+                names.join(", ")
+            ))
+        }),
+    }
+}
+
+/// Name, revolute?, role of every coordinate of a model.
+pub fn coordinates(m: &dyn Model) -> Vec<crate::Coordinate<'_>> {
+    (0..m.dof()).filter_map(|i| m.coordinate(i)).collect()
+}
+
+/// One-letter role code used in tables: a, p, s.
+pub fn role_letter(r: Role) -> char {
+    match r {
+        Role::Actuated => 'a',
+        Role::Passive => 'p',
+        Role::SpringDamper => 's',
+    }
+}
+
+/// Parses a per-coordinate value list given to `flag` (e.g. `--q`):
+/// either `n` comma-separated numbers, or `name=value` pairs (unnamed
+/// coordinates are 0). With `deg`, values of revolute coordinates are taken
+/// in degrees (deg, deg/s, deg/s²) and converted to radians.
+pub fn parse_values(
+    flag: &str,
+    text: &str,
+    coords: &[crate::Coordinate<'_>],
+    deg: bool,
+) -> Result<Vec<f64>, CliError> {
+    let n = coords.len();
+    let names = || coords.iter().map(|c| c.name).collect::<Vec<_>>().join(", ");
+    let number = |tok: &str, what: &str| -> Result<f64, CliError> {
+        let t = tok.trim();
+        let v: f64 = t.parse().map_err(|_| {
+            CliError::usage(format!(
+                "{flag}: `{t}` ({what}) is not a number\n  help: write plain decimal numbers such \
+                 as 0.25, -1e-3"
+            ))
+        })?;
+        if !v.is_finite() {
+            return Err(CliError::usage(format!(
+                "{flag}: `{t}` ({what}) is not a finite number"
+            )));
+        }
+        Ok(v)
+    };
+    let tokens: Vec<&str> = text.split(',').map(str::trim).collect();
+    let named = tokens.iter().filter(|t| t.contains('=')).count();
+    let mut out = vec![0.0; n];
+    if named == 0 {
+        if tokens.len() != n {
+            return Err(CliError::usage(format!(
+                "{flag} has {} value{}, the model has {n} coordinates ({})\n  help: give {n} \
+                 comma-separated values in this order, or name=value pairs",
+                tokens.len(),
+                if tokens.len() == 1 { "" } else { "s" },
+                names()
+            )));
+        }
+        for (i, t) in tokens.iter().enumerate() {
+            out[i] = number(t, &format!("value {} for `{}`", i + 1, coords[i].name))?;
+        }
+    } else if named == tokens.len() {
+        let mut seen = vec![false; n];
+        for t in &tokens {
+            let (name, value) = t.split_once('=').unwrap_or((t, ""));
+            let name = name.trim();
+            let i = coords.iter().position(|c| c.name == name).ok_or_else(|| {
+                CliError::usage(format!(
+                    "{flag}: unknown coordinate `{name}`; the coordinates are: {}",
+                    names()
+                ))
+            })?;
+            if seen[i] {
+                return Err(CliError::usage(format!(
+                    "{flag}: coordinate `{name}` is given twice"
+                )));
+            }
+            seen[i] = true;
+            out[i] = number(value, &format!("value for `{name}`"))?;
+        }
+    } else {
+        return Err(CliError::usage(format!(
+            "{flag} mixes plain values and name=value pairs in `{text}`\n  help: use one form, \
+             e.g. `{flag} 0.1,0,0` or `{flag} {}=0.1`",
+            coords.first().map_or("name", |c| c.name)
+        )));
+    }
+    if deg {
+        for (v, c) in out.iter_mut().zip(coords) {
+            if c.joint == crate::JointType::Revolute {
+                *v = v.to_radians();
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Prints to stdout. A closed pipe (`sylva models | head`) ends the output
+/// quietly; other write errors are failures.
+pub fn print(text: &str) -> CliResult {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(CliError::failure(format!(
+            "cannot write to standard output: {e}"
+        ))),
+    }
+}
+
+/// Writes `content` to `path` atomically (temp file in the same folder +
+/// rename), or to stdout when `path` is `-`.
+pub fn write_output(path: &Path, content: &str) -> CliResult {
+    if path.as_os_str() == "-" {
+        return print(content);
+    }
+    write_atomic(path, content)
+        .map_err(|e| CliError::failure(format!("cannot write {}: {e}", path.display())))
+}
+
+/// Writes a file atomically: a reader sees the old or the new content, never
+/// a partial file.
+pub fn write_atomic(path: &Path, content: &str) -> std::io::Result<()> {
+    let name = path.file_name().ok_or_else(|| {
+        std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path names no file")
+    })?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(content.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
