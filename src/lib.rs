@@ -8,12 +8,23 @@
 //!
 //! ```
 //! use sylva::FixedModel;
-//! use sylva::models::feric8::Feric8;
-//! let q = [0.0; 8];
-//! let tau = Feric8.inverse_dynamics(&q, &[0.0; 8], &[0.0; 8]);
-//! // at the home pose gravity is balanced by the tyre preload and the
-//! // actuators alone hold the arm
-//! assert!(tau[0].abs() < 1e-6);
+//! use sylva::models::feric8::{self, Feric8};
+//!
+//! // FERIC at its home pose q = 0, at rest.
+//! let (q, qd) = ([0.0; 8], [0.0; 8]);
+//! // Inverse dynamics: the generalized forces that hold the pose.
+//! let tau = Feric8.inverse_dynamics(&q, &qd, &[0.0; 8]);
+//! // The tyre preload balances the base, the swing axis is vertical and the
+//! // head hangs straight down: only the boom and stick carry the arm.
+//! for (i, c) in feric8::COORDINATES.iter().enumerate() {
+//!     match c.name {
+//!         "boom" | "stick" => assert!(tau[i] > 1e4, "{}: {}", c.name, tau[i]),
+//!         _ => assert!(tau[i].abs() < 1e-6, "{}: {}", c.name, tau[i]),
+//!     }
+//! }
+//! // Forward dynamics with those forces: the machine stays at rest.
+//! let qdd = Feric8.forward_dynamics(&q, &qd, &tau);
+//! assert!(qdd.iter().all(|a| a.abs() < 1e-9));
 //! ```
 #![warn(missing_docs)]
 
@@ -44,6 +55,16 @@ pub use interpreted::InterpretedModel;
 #[cfg(feature = "tooling")]
 pub mod cli;
 #[cfg(feature = "tooling")]
+pub mod estimate;
+#[cfg(feature = "tooling")]
 pub mod sim;
 #[cfg(feature = "tooling")]
 pub mod urdf;
+#[cfg(feature = "tooling")]
+pub mod plot;
+#[cfg(feature = "tooling")]
+pub mod data;
+#[cfg(feature = "tooling")]
+pub mod validate;
+#[cfg(feature = "tooling")]
+pub mod diagnose;

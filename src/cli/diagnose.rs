@@ -1,0 +1,158 @@
+//! `sylva diagnose MODEL DATA.csv`: where the model fails, which catalog
+//! effect is missing, the TOML to add; `--apply` writes it.
+
+use super::common::{CliError, CliResult, ModelSpec, load_machine, write_atomic};
+use crate::diagnose::{DiagnoseOptions, Report, diagnose, noise_floor, print_table, write_html};
+use crate::plot::{Chart, Series, render};
+use std::path::{Path, PathBuf};
+use sylva_codegen::{Dynamics, Machine};
+
+/// Find the missing physical effect behind a model–data mismatch.
+///
+/// Forms the inverse-dynamics residual on every coordinate with a known
+/// generalized force, tries every catalog effect (friction, armature,
+/// offsets, payloads and mass errors, terrain slope, base stiffness and
+/// damping, passive-joint damping, sensor offsets), keeps what survives
+/// blocked cross-validation and a Newey–West significance test, and reports
+/// the rest as unexplained.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Built-in model name or machine TOML path.
+    pub model: String,
+    /// Recorded data (CSV, see docs/data-format.md).
+    pub data: PathBuf,
+    /// Variant of the TOML to use.
+    #[arg(long)]
+    pub variant: Option<String>,
+    /// Output folder for report.json, report.html and plots.
+    #[arg(long, short, default_value = "out/diagnose")]
+    pub out: PathBuf,
+    /// Write the accepted effects into the model TOML (a backup is kept).
+    #[arg(long)]
+    pub apply: bool,
+    /// Print report.json to stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs the diagnosis end to end; returns the report and the nominal machine.
+pub fn run_diagnosis(machine: &Machine, data_path: &Path) -> Result<Report, CliError> {
+    let model = crate::InterpretedModel::from_machine(machine.clone());
+    let data = crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
+    let d = Dynamics::new(machine.clone());
+    let noise = noise_floor(&d, &data);
+    Ok(diagnose(machine, &data, &noise, &DiagnoseOptions::default()))
+}
+
+/// `sylva diagnose`.
+pub fn run(a: Args) -> CliResult {
+    let (machine, source) = load_machine(&a.model, a.variant.as_deref())?;
+    let toml_path = match ModelSpec::parse(&a.model) {
+        ModelSpec::File(p) => Some(p),
+        ModelSpec::Builtin(_) => None,
+    };
+    if a.apply && toml_path.is_none() {
+        return Err(CliError::usage(format!(
+            "--apply needs the model as a TOML path, not the built-in name `{}`\n  help: copy {source} \
+             and pass its path (with --variant if needed)",
+            a.model
+        )));
+    }
+    let report = run_diagnosis(&machine, &a.data)?;
+    let json = serde_json::to_string_pretty(&report).map_err(CliError::failure)?;
+    std::fs::create_dir_all(&a.out).map_err(|e| CliError::failure(format!("cannot create {}: {e}", a.out.display())))?;
+    write_atomic(&a.out.join("report.json"), &json)
+        .map_err(|e| CliError::failure(format!("cannot write report.json: {e}")))?;
+    let plots = residual_plots(&machine, &a.data, &report)?;
+    write_atomic(&a.out.join("report.html"), &write_html(&report, &plots))
+        .map_err(|e| CliError::failure(format!("cannot write report.html: {e}")))?;
+    if a.json {
+        println!("{json}");
+    } else {
+        print_table(&report);
+        println!("\nwrote {}/report.json and report.html", a.out.display());
+    }
+    if a.apply {
+        if let Some(path) = toml_path {
+            apply_report(&path, &machine, &report)?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes the report's effects into the TOML at `path`: backup first, the
+/// new text checked to parse, then an atomic replace.
+pub fn apply_report(path: &Path, machine: &Machine, report: &Report) -> CliResult {
+    if report.effects.is_empty() {
+        println!("nothing to apply: no effect was accepted");
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::failure(format!("cannot read {}: {e}", path.display())))?;
+    let estimates: Vec<_> = report.effects.iter().map(|e| e.estimate().clone()).collect();
+    let new = crate::diagnose::apply_to_toml(&text, machine, &estimates).map_err(CliError::failure)?;
+    // the edited file must still be a valid model before anything is replaced
+    sylva_codegen::parse_machine(&new, &path.display().to_string()).map_err(|e| {
+        CliError::failure(format!("the edited model would not parse, nothing written:\n{e}"))
+    })?;
+    let backup = backup_path(path);
+    std::fs::copy(path, &backup).map_err(|e| CliError::failure(format!("cannot back up {}: {e}", path.display())))?;
+    write_atomic(path, &new).map_err(|e| CliError::failure(format!("cannot write {}: {e}", path.display())))?;
+    println!(
+        "applied {} effect(s) to {} (backup: {}); run `cargo build` to regenerate, then `sylva validate`",
+        report.effects.len(),
+        path.display(),
+        backup.display()
+    );
+    Ok(())
+}
+
+/// `FILE.bak`, or `FILE.bak.N` when earlier backups exist.
+pub fn backup_path(path: &Path) -> PathBuf {
+    let mut p = path.as_os_str().to_owned();
+    p.push(".bak");
+    let first = PathBuf::from(&p);
+    if !first.exists() {
+        return first;
+    }
+    (1..)
+        .map(|n| {
+            let mut q = p.clone();
+            q.push(format!(".{n}"));
+            PathBuf::from(q)
+        })
+        .find(|q| !q.exists())
+        .unwrap_or(first)
+}
+
+fn residual_plots(machine: &Machine, data_path: &Path, report: &Report) -> Result<Vec<(String, String)>, CliError> {
+    let model = crate::InterpretedModel::from_machine(machine.clone());
+    let data = crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
+    let before = crate::diagnose::residuals(&Dynamics::new(machine.clone()), &data);
+    let mut fitted = machine.clone();
+    for e in &report.effects {
+        crate::diagnose::apply_to_machine(&mut fitted, e.estimate());
+    }
+    let after = crate::diagnose::residuals(&Dynamics::new(fitted), &data);
+    let mut plots = Vec::new();
+    for (c, s) in report.coordinates.iter().enumerate() {
+        if !s.used {
+            continue;
+        }
+        let b: Vec<f64> = before.iter().map(|v| v[c]).collect();
+        let a: Vec<f64> = after.iter().map(|v| v[c]).collect();
+        let title = format!("residual on {}", s.name);
+        let chart = Chart {
+            title: &title,
+            x_label: "time (s)",
+            y_label: "τ measured − τ model (N·m or N)",
+            series: vec![
+                Series { label: "nominal model", x: &data.t, y: &b },
+                Series { label: "with accepted effects", x: &data.t, y: &a },
+            ],
+            band: Some(2.0 * s.noise_floor),
+            size: (900, 300),
+        };
+        plots.push((title.clone(), render(&chart).map_err(CliError::failure)?));
+    }
+    Ok(plots)
+}

@@ -1,0 +1,764 @@
+//! CSV loading and cleaning (format: `docs/data-format.md`).
+
+use super::noise::difference_noise;
+use super::sg::{choose_window, kernel_error, sg_filter};
+use super::{AngleUnits, Channel, DataError, Dataset, DerivativeSource, LoadOptions};
+use crate::model::{JointType, Model};
+use std::io::Read;
+use std::path::Path;
+
+/// Fewest samples accepted after cleaning.
+const MIN_SAMPLES: usize = 20;
+/// Largest |q| of a radian column that is not suspected to be degrees.
+const DEGREE_THRESHOLD: f64 = 6.5;
+/// Largest |q| of a column that is accepted as degrees (1.5 turns).
+const DEGREE_MAX: f64 = 540.0;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Q,
+    Qd,
+    Qdd,
+    Tau,
+}
+
+/// One used column of the file.
+struct Column {
+    index: usize,
+    header: String,
+    kind: Kind,
+    coord: usize,
+    values: Vec<f64>,
+}
+
+/// Loads a recording from a CSV file, aligned with `model`'s coordinates.
+pub fn load_csv(path: &Path, model: &dyn Model, opts: &LoadOptions) -> Result<Dataset, DataError> {
+    let source = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|e| DataError {
+        file: source.clone(),
+        line: None,
+        column: None,
+        message: format!("cannot open the data file: {e}"),
+    })?;
+    load_csv_reader(std::io::BufReader::new(file), &source, model, opts)
+}
+
+/// As [`load_csv`], from any reader; `source` names it in errors and notes.
+pub fn load_csv_reader<R: Read>(
+    reader: R,
+    source: &str,
+    model: &dyn Model,
+    opts: &LoadOptions,
+) -> Result<Dataset, DataError> {
+    let err = |line: Option<usize>, column: Option<&str>, message: String| DataError {
+        file: source.to_string(),
+        line,
+        column: column.map(str::to_string),
+        message,
+    };
+    let mut notes = Vec::new();
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(reader);
+    let headers = rdr
+        .headers()
+        .map_err(|e| err(Some(1), None, format!("cannot read the header line: {e}")))?
+        .clone();
+    if headers.is_empty() || (headers.len() == 1 && headers[0].is_empty()) {
+        return Err(err(
+            None,
+            None,
+            "the file is empty; expected a header line such as `t,q.boom,tau.boom` and one row per sample"
+                .into(),
+        ));
+    }
+    let header_line = headers.position().map_or(1, |p| p.line() as usize);
+
+    // Map the header onto the model.
+    let dof = model.dof();
+    let names: Vec<String> = (0..dof)
+        .map(|i| {
+            model
+                .coordinate(i)
+                .map_or(String::new(), |c| c.name.to_string())
+        })
+        .collect();
+    let mut t_col = None;
+    let mut cols: Vec<Column> = Vec::new();
+    let mut unknown = Vec::new();
+    for (i, h) in headers.iter().enumerate() {
+        if h == "t" {
+            if t_col.is_some() {
+                return Err(err(
+                    Some(header_line),
+                    Some(h),
+                    "the time column appears twice".into(),
+                ));
+            }
+            t_col = Some(i);
+            continue;
+        }
+        let parsed = h.split_once('.').and_then(|(pre, name)| {
+            let kind = match pre {
+                "q" => Kind::Q,
+                "qd" => Kind::Qd,
+                "qdd" => Kind::Qdd,
+                "tau" => Kind::Tau,
+                _ => return None,
+            };
+            names.iter().position(|n| n == name).map(|c| (kind, c))
+        });
+        match parsed {
+            Some((kind, coord)) => {
+                if cols.iter().any(|c| c.kind == kind && c.coord == coord) {
+                    return Err(err(
+                        Some(header_line),
+                        Some(h),
+                        "this column appears twice; remove one".into(),
+                    ));
+                }
+                cols.push(Column {
+                    index: i,
+                    header: h.to_string(),
+                    kind,
+                    coord,
+                    values: Vec::new(),
+                });
+            }
+            None => unknown.push((i, h.to_string())),
+        }
+    }
+    let Some(t_col) = t_col else {
+        return Err(err(
+            Some(header_line),
+            None,
+            format!(
+                "no time column `t` (seconds) in the header `{}`; name the time column `t`",
+                headers.iter().collect::<Vec<_>>().join(",")
+            ),
+        ));
+    };
+    if !unknown.is_empty() {
+        notes.push(format!(
+            "ignored {} column(s) the model `{}` does not have: {} (known: t and q./qd./qdd./tau. + {})",
+            unknown.len(),
+            model.name(),
+            unknown.iter().map(|(_, h)| format!("`{h}`")).collect::<Vec<_>>().join(", "),
+            names.join(", ")
+        ));
+    }
+    if !cols.iter().any(|c| c.kind == Kind::Q) {
+        return Err(err(
+            Some(header_line),
+            None,
+            format!(
+                "no position column of the model `{}`; expected q.<name> with names {}",
+                model.name(),
+                names.join(", ")
+            ),
+        ));
+    }
+
+    // Read the rows.
+    let mut t = Vec::new();
+    let mut lines = Vec::new();
+    let mut no_time = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map(|p| p.line() as usize);
+            err(line, None, format!("cannot read this row: {e}"))
+        })?;
+        let line = rec.position().map_or(0, |p| p.line() as usize);
+        if rec.len() == 1 && rec[0].is_empty() {
+            continue;
+        }
+        if rec.len() != headers.len() {
+            return Err(err(
+                Some(line),
+                None,
+                format!(
+                    "the row has {} fields but the header has {}",
+                    rec.len(),
+                    headers.len()
+                ),
+            ));
+        }
+        let tv = parse_cell(&rec[t_col])
+            .ok_or_else(|| err(Some(line), Some("t"), not_a_number(&rec[t_col])))?;
+        if tv.is_nan() {
+            no_time.push(line);
+            continue;
+        }
+        for c in cols.iter_mut() {
+            let i = c.index;
+            let v = parse_cell(&rec[i])
+                .ok_or_else(|| err(Some(line), Some(&c.header), not_a_number(&rec[i])))?;
+            c.values.push(v);
+        }
+        t.push(tv);
+        lines.push(line);
+    }
+    if !no_time.is_empty() {
+        notes.push(format!(
+            "dropped {} row(s) without a time stamp ({})",
+            no_time.len(),
+            list_lines(&no_time)
+        ));
+    }
+    if t.is_empty() {
+        return Err(err(
+            None,
+            None,
+            "the file has a header but no data rows".into(),
+        ));
+    }
+
+    // Time stamps: order, duplicates.
+    for k in 1..t.len() {
+        if t[k] < t[k - 1] {
+            return Err(err(
+                Some(lines[k]),
+                Some("t"),
+                format!(
+                    "time goes backwards (t = {} after t = {} on line {}); sort the rows by t",
+                    t[k],
+                    t[k - 1],
+                    lines[k - 1]
+                ),
+            ));
+        }
+    }
+    let diffs: Vec<f64> = t
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .collect();
+    if diffs.is_empty() {
+        return Err(err(None, Some("t"), "all time stamps are equal".into()));
+    }
+    let dt_med = super::noise::median(&diffs);
+    let mut keep = vec![true; t.len()];
+    let mut dups = Vec::new();
+    let mut last = t[0];
+    for k in 1..t.len() {
+        if t[k] - last <= 1e-6 * dt_med {
+            keep[k] = false;
+            dups.push(lines[k]);
+        } else {
+            last = t[k];
+        }
+    }
+    if !dups.is_empty() {
+        notes.push(format!(
+            "dropped {} row(s) with a repeated time stamp, keeping the first ({})",
+            dups.len(),
+            list_lines(&dups)
+        ));
+        let filt = |v: &Vec<f64>| {
+            v.iter()
+                .zip(&keep)
+                .filter(|(_, k)| **k)
+                .map(|(x, _)| *x)
+                .collect::<Vec<_>>()
+        };
+        t = filt(&t);
+        for c in cols.iter_mut() {
+            c.values = filt(&c.values);
+        }
+        lines = lines
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| *x)
+            .collect();
+    }
+
+    // Columns with no values at all are treated as absent.
+    cols.retain(|c| {
+        let empty = c.values.iter().all(|v| v.is_nan());
+        if empty {
+            notes.push(format!(
+                "column `{}` has no values; treated as absent",
+                c.header
+            ));
+        }
+        !empty
+    });
+
+    // NaN gaps: trim short runs at the ends, fill short interior runs.
+    let n0 = t.len();
+    let (mut lead, mut trail) = (0usize, 0usize);
+    for c in &cols {
+        let l = c.values.iter().take_while(|v| v.is_nan()).count();
+        let r = c.values.iter().rev().take_while(|v| v.is_nan()).count();
+        for (run, first, last) in [
+            (l, 0, l.saturating_sub(1)),
+            (r, n0 - r, n0.saturating_sub(1)),
+        ] {
+            if run > opts.max_gap {
+                return Err(gap_error(
+                    source,
+                    &c.header,
+                    &lines,
+                    first,
+                    last,
+                    opts.max_gap,
+                ));
+            }
+        }
+        lead = lead.max(l);
+        trail = trail.max(r);
+    }
+    if lead + trail > 0 {
+        if lead + trail >= n0 {
+            return Err(err(None, None, "no row has all columns filled".into()));
+        }
+        notes.push(format!(
+            "trimmed {lead} row(s) at the start and {trail} at the end where some columns were empty"
+        ));
+        let range = lead..n0 - trail;
+        t = t[range.clone()].to_vec();
+        lines = lines[range.clone()].to_vec();
+        for c in cols.iter_mut() {
+            c.values = c.values[range.clone()].to_vec();
+        }
+    }
+    for c in cols.iter_mut() {
+        let mut k = 0;
+        let mut filled = Vec::new();
+        while k < c.values.len() {
+            if !c.values[k].is_nan() {
+                k += 1;
+                continue;
+            }
+            let a = k;
+            while k < c.values.len() && c.values[k].is_nan() {
+                k += 1;
+            }
+            let b = k - 1;
+            if b - a + 1 > opts.max_gap {
+                return Err(gap_error(source, &c.header, &lines, a, b, opts.max_gap));
+            }
+            fill_gap(&t, &mut c.values, a, b);
+            filled.push((lines[a], lines[b]));
+        }
+        if !filled.is_empty() {
+            let list: Vec<String> = filled
+                .iter()
+                .take(5)
+                .map(|(a, b)| {
+                    if a == b {
+                        format!("line {a}")
+                    } else {
+                        format!("lines {a}–{b}")
+                    }
+                })
+                .collect();
+            notes.push(format!(
+                "`{}`: filled {} gap(s) of missing values by interpolation ({}{})",
+                c.header,
+                filled.len(),
+                list.join(", "),
+                if filled.len() > 5 { ", …" } else { "" }
+            ));
+        }
+    }
+
+    // Uniform time grid.
+    let n1 = t.len();
+    if n1 < 2 {
+        return Err(err(
+            None,
+            None,
+            format!("only {n1} usable sample(s); at least {MIN_SAMPLES} are needed"),
+        ));
+    }
+    let diffs: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let dt_med = super::noise::median(&diffs);
+    for (k, d) in diffs.iter().enumerate() {
+        if *d > (opts.max_gap as f64 + 1.5) * dt_med {
+            return Err(err(
+                Some(lines[k + 1]),
+                Some("t"),
+                format!(
+                    "time jumps by {:.6} s (about {:.0} samples of {:.6} s) after line {}; longer than the \
+                     {}-sample gaps that are filled: split the file at the gap",
+                    d,
+                    d / dt_med - 1.0,
+                    dt_med,
+                    lines[k],
+                    opts.max_gap
+                ),
+            ));
+        }
+    }
+    let dt_mean = (t[n1 - 1] - t[0]) / (n1 - 1) as f64;
+    let missing = diffs.iter().filter(|d| **d > 1.5 * dt_med).count();
+    let dev = t
+        .iter()
+        .enumerate()
+        .map(|(k, tk)| (tk - (t[0] + k as f64 * dt_mean)).abs())
+        .fold(0.0, f64::max);
+    let jitter = diffs.iter().map(|d| (d - dt_med).abs()).fold(0.0, f64::max);
+    let (t_uniform, dt) = if missing == 0 && dev <= 0.02 * dt_mean {
+        if dev > 1e-6 * dt_mean {
+            notes.push(format!(
+                "time stamps regular within rounding (largest deviation {:.3} % of dt); used the regular grid dt = {}",
+                100.0 * dev / dt_mean,
+                fmt_dt(dt_mean)
+            ));
+        }
+        (
+            (0..n1)
+                .map(|k| t[0] + k as f64 * dt_mean)
+                .collect::<Vec<_>>(),
+            dt_mean,
+        )
+    } else {
+        let dt = dt_med;
+        let steps = ((t[n1 - 1] - t[0]) / dt + 1e-9).floor() as usize;
+        let grid: Vec<f64> = (0..=steps).map(|k| t[0] + k as f64 * dt).collect();
+        for c in cols.iter_mut() {
+            c.values = resample(&t, &c.values, &grid);
+        }
+        notes.push(format!(
+            "time stamps uneven (largest jitter {:.3} ms = {:.0} % of dt, {} missing sample(s)): \
+             resampled {} rows to {} samples on a uniform grid dt = {} by cubic interpolation",
+            jitter * 1e3,
+            100.0 * jitter / dt,
+            missing,
+            n1,
+            grid.len(),
+            fmt_dt(dt)
+        ));
+        (grid, dt)
+    };
+    let n = t_uniform.len();
+    notes.insert(
+        0,
+        format!(
+            "{n} samples at {:.1} Hz (dt = {:.6} s), {:.3} s",
+            1.0 / dt,
+            dt,
+            dt * (n.max(1) - 1) as f64
+        ),
+    );
+    if n < MIN_SAMPLES {
+        return Err(err(
+            None,
+            None,
+            format!("only {n} usable samples; at least {MIN_SAMPLES} are needed"),
+        ));
+    }
+
+    // Degree columns.
+    for c in 0..dof {
+        let Some(coord) = model.coordinate(c) else {
+            continue;
+        };
+        if coord.joint != JointType::Revolute {
+            continue;
+        }
+        let Some(qi) = cols.iter().position(|x| x.coord == c && x.kind == Kind::Q) else {
+            continue;
+        };
+        let max_abs = cols[qi].values.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let convert = match opts.angle_units {
+            AngleUnits::Radians => false,
+            AngleUnits::Degrees => true,
+            AngleUnits::Auto => {
+                if max_abs > DEGREE_THRESHOLD && max_abs <= DEGREE_MAX {
+                    notes.push(format!(
+                        "`q.{}` looks like degrees (|q| reaches {:.1}, more than {} rad for a revolute joint): \
+                         converted to radians; force the units with --angles rad|deg if this is wrong",
+                        coord.name, max_abs, DEGREE_THRESHOLD
+                    ));
+                    true
+                } else {
+                    if max_abs > DEGREE_MAX {
+                        notes.push(format!(
+                            "`q.{}` reaches {:.1} rad (several turns); kept as radians",
+                            coord.name, max_abs
+                        ));
+                    }
+                    false
+                }
+            }
+        };
+        if convert {
+            for x in cols.iter_mut().filter(|x| x.coord == c) {
+                let by_option = opts.angle_units == AngleUnits::Degrees;
+                if x.kind == Kind::Q || (by_option && x.kind != Kind::Tau) {
+                    x.values.iter_mut().for_each(|v| *v = v.to_radians());
+                }
+            }
+        }
+    }
+
+    // Channels: noise, derivatives.
+    let mut channels = Vec::with_capacity(dof);
+    let mut edge = 0usize;
+    let mut missing_coords = Vec::new();
+    for (c, name) in names.iter().enumerate() {
+        let take = |cols: &mut Vec<Column>, kind: Kind| -> Option<Vec<f64>> {
+            cols.iter()
+                .position(|x| x.coord == c && x.kind == kind)
+                .map(|i| cols.swap_remove(i).values)
+        };
+        let q = take(&mut cols, Kind::Q);
+        let qd = take(&mut cols, Kind::Qd);
+        let qdd = take(&mut cols, Kind::Qdd);
+        let tau = take(&mut cols, Kind::Tau);
+        let role = model.coordinate(c).map(|x| x.role);
+        let tau_noise = tau.as_deref().map_or(0.0, difference_noise);
+        if tau.is_some() && role != Some(crate::model::Role::Actuated) {
+            notes.push(format!(
+                "`tau.{name}`: a measured force on a {} coordinate is used as an external force",
+                role.map_or("", |r| r.as_str())
+            ));
+        }
+        let Some(q) = q else {
+            missing_coords.push(name.clone());
+            channels.push(Channel {
+                name: name.clone(),
+                measured: false,
+                q: vec![0.0; n],
+                qd: vec![0.0; n],
+                qdd: vec![0.0; n],
+                tau,
+                qd_source: DerivativeSource::Measured,
+                qdd_source: DerivativeSource::Measured,
+                q_noise: 0.0,
+                tau_noise,
+                qd_noise: 0.0,
+                qdd_noise: 0.0,
+                qd_bias: 0.0,
+                qdd_bias: 0.0,
+            });
+            continue;
+        };
+        let sigma = difference_noise(&q);
+        let unit = match model.coordinate(c).map(|x| x.joint) {
+            Some(JointType::Prismatic) => "m",
+            _ => "rad",
+        };
+        let mut choice = choose_window(&q, dt, sigma, 2, opts.sg_order, opts.max_window);
+        if let Some(w) = opts.sg_window {
+            let w = (w | 1).min(if n % 2 == 1 { n } else { n - 1 });
+            let order = opts
+                .sg_order
+                .unwrap_or(choice.order)
+                .min(w.saturating_sub(1));
+            choice.window = w;
+            choice.order = order;
+        }
+        let (window, order) = (choice.window, choice.order);
+        let mut pilot = |k: usize| super::sg::derivative_rms(&q, dt, sigma, k);
+        let (n1s, b1) = kernel_error(window, order, 1, dt, sigma, &mut pilot);
+        let (n2s, b2) = kernel_error(window, order, 2, dt, sigma, &mut pilot);
+        let sg_qd = sg_filter(&q, dt, window, order, 1);
+        let sg_qdd = sg_filter(&q, dt, window, order, 2);
+        let src = DerivativeSource::SavitzkyGolay { window, order };
+        let mut check = |col: Vec<f64>, reference: &[f64], what: &str| -> Vec<f64> {
+            match consistency(&col, reference) {
+                Some(s) if (s.to_radians() - 1.0).abs() < 0.15 => {
+                    notes.push(format!(
+                        "`{what}.{name}` is {s:.1} times the derivative of `q.{name}`: read as degrees and converted"
+                    ));
+                    col.iter().map(|v| v.to_radians()).collect()
+                }
+                Some(s) if (s - 1.0).abs() > 0.25 => {
+                    notes.push(format!(
+                        "`{what}.{name}` is {s:.3} times the derivative of `q.{name}`; check its units and sign (kept as is)"
+                    ));
+                    col
+                }
+                _ => col,
+            }
+        };
+        let (qd, qd_source, qd_noise, qd_bias) = match qd {
+            Some(v) => {
+                let v = check(v, &sg_qd, "qd");
+                let s = difference_noise(&v);
+                (v, DerivativeSource::Measured, s, 0.0)
+            }
+            None => (sg_qd, src.clone(), n1s, b1),
+        };
+        let (qdd, qdd_source, qdd_noise, qdd_bias) = match qdd {
+            Some(v) => {
+                let v = check(v, &sg_qdd, "qdd");
+                let s = difference_noise(&v);
+                (v, DerivativeSource::Measured, s, 0.0)
+            }
+            None => (sg_qdd, src.clone(), n2s, b2),
+        };
+        let uses_sg =
+            qd_source != DerivativeSource::Measured || qdd_source != DerivativeSource::Measured;
+        if uses_sg {
+            edge = edge.max(window / 2);
+            let what = match (&qd_source, &qdd_source) {
+                (DerivativeSource::Measured, _) => "q̈",
+                (_, DerivativeSource::Measured) => "q̇",
+                _ => "q̇, q̈",
+            };
+            notes.push(format!(
+                "`q.{name}`: noise σ ≈ {sigma:.3e} {unit}; {what} by Savitzky–Golay order {order}, window {window} \
+                 ({:.0} ms), chosen for the least estimated q̈ error (noise {n2s:.3e}, bias {b2:.3e} {unit}/s²)",
+                window as f64 * dt * 1e3
+            ));
+        }
+        channels.push(Channel {
+            name: name.clone(),
+            measured: true,
+            q,
+            qd,
+            qdd,
+            tau,
+            qd_source,
+            qdd_source,
+            q_noise: sigma,
+            tau_noise,
+            qd_noise,
+            qdd_noise,
+            qd_bias,
+            qdd_bias,
+        });
+    }
+    if !missing_coords.is_empty() {
+        notes.push(format!(
+            "no position column for {}: not measured (zero-filled); inverse dynamics cannot use them, \
+             validation simulates them instead",
+            missing_coords.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ")
+        ));
+    }
+    Ok(Dataset {
+        source: source.to_string(),
+        t: t_uniform,
+        dt,
+        channels,
+        notes,
+        edge,
+    })
+}
+
+/// Parses a cell: empty, `nan`, `na`, `null` are missing (NaN); `None` when
+/// not a finite number.
+fn parse_cell(s: &str) -> Option<f64> {
+    if s.is_empty()
+        || ["nan", "na", "null", "-nan"]
+            .iter()
+            .any(|m| s.eq_ignore_ascii_case(m))
+    {
+        return Some(f64::NAN);
+    }
+    s.parse::<f64>().ok().filter(|v| v.is_finite())
+}
+
+fn not_a_number(s: &str) -> String {
+    format!(
+        "`{s}` is not a finite number; write a decimal number, or leave the cell empty for a missing value"
+    )
+}
+
+fn gap_error(
+    source: &str,
+    column: &str,
+    lines: &[usize],
+    a: usize,
+    b: usize,
+    max: usize,
+) -> DataError {
+    DataError {
+        file: source.to_string(),
+        line: Some(lines[a]),
+        column: Some(column.to_string()),
+        message: format!(
+            "{} missing values in a row (lines {}–{}); at most {max} are filled by interpolation: \
+             fill or remove the gap, or split the file there",
+            b - a + 1,
+            lines[a],
+            lines[b]
+        ),
+    }
+}
+
+fn list_lines(lines: &[usize]) -> String {
+    let mut s: Vec<String> = lines.iter().take(8).map(|l| l.to_string()).collect();
+    if lines.len() > 8 {
+        s.push("…".into());
+    }
+    format!(
+        "line{} {}",
+        if lines.len() == 1 { "" } else { "s" },
+        s.join(", ")
+    )
+}
+
+fn fmt_dt(dt: f64) -> String {
+    format!("{:.6} s ({:.1} Hz)", dt, 1.0 / dt)
+}
+
+/// Fills `v[a..=b]` (all NaN) by Lagrange interpolation in `t` through up to
+/// two valid samples on each side.
+fn fill_gap(t: &[f64], v: &mut [f64], a: usize, b: usize) {
+    let mut idx = Vec::new();
+    for k in (a.saturating_sub(2)..a).rev().take(2) {
+        if v[k].is_finite() {
+            idx.push(k);
+        }
+    }
+    for k in b + 1..(b + 3).min(v.len()) {
+        if v[k].is_finite() {
+            idx.push(k);
+        }
+    }
+    for k in a..=b {
+        v[k] = lagrange(t, v, &idx, t[k]);
+    }
+}
+
+fn lagrange(t: &[f64], v: &[f64], idx: &[usize], x: f64) -> f64 {
+    let mut s = 0.0;
+    for &i in idx {
+        let mut l = 1.0;
+        for &j in idx {
+            if i != j {
+                l *= (x - t[j]) / (t[i] - t[j]);
+            }
+        }
+        s += l * v[i];
+    }
+    s
+}
+
+/// Cubic (4-point Lagrange) interpolation of `(t, v)` onto `grid`.
+fn resample(t: &[f64], v: &[f64], grid: &[f64]) -> Vec<f64> {
+    let n = t.len();
+    let mut i = 0usize;
+    grid.iter()
+        .map(|&x| {
+            while i + 2 < n && t[i + 1] <= x {
+                i += 1;
+            }
+            let lo = i.saturating_sub(1).min(n.saturating_sub(4));
+            let idx: Vec<usize> = (lo..(lo + 4).min(n)).collect();
+            lagrange(t, v, &idx, x)
+        })
+        .collect()
+}
+
+/// Ratio of a derivative column to a reference derivative (least squares
+/// slope), when the two are clearly correlated.
+fn consistency(col: &[f64], reference: &[f64]) -> Option<f64> {
+    let sxy: f64 = col.iter().zip(reference).map(|(a, b)| a * b).sum();
+    let sxx: f64 = reference.iter().map(|b| b * b).sum();
+    let syy: f64 = col.iter().map(|a| a * a).sum();
+    if sxx <= 0.0 || syy <= 0.0 {
+        return None;
+    }
+    let corr = sxy / (sxx * syy).sqrt();
+    (corr > 0.8).then_some(sxy / sxx)
+}

@@ -1,0 +1,184 @@
+//! Measured data: loading, cleaning and differentiating recorded trajectories.
+//!
+//! A [`Dataset`] holds, per model coordinate, positions, velocities,
+//! accelerations and (for actuated coordinates, when measured) generalized
+//! forces on one uniform, strictly increasing time grid. Storage is
+//! column-major: `q[c][k]` is coordinate `c` at sample `k`.
+//!
+//! [`load_csv`] reads the CSV format of `docs/data-format.md`, repairs what can
+//! be repaired (uneven or repeated time stamps, short NaN gaps, degree
+//! columns), estimates the noise of every column from the data itself and
+//! differentiates positions with Savitzky–Golay filters ([`sg`]) whose window
+//! minimises the estimated acceleration error. Everything it did is listed in
+//! [`Dataset::notes`].
+
+mod load;
+pub mod noise;
+pub mod sg;
+
+pub use load::{load_csv, load_csv_reader};
+
+/// How a derivative column was obtained.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub enum DerivativeSource {
+    /// Read from the CSV.
+    Measured,
+    /// Savitzky–Golay differentiation of the column below it.
+    SavitzkyGolay {
+        /// Window length in samples (odd).
+        window: usize,
+        /// Polynomial order.
+        order: usize,
+    },
+}
+
+/// One coordinate's columns.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Channel {
+    /// Coordinate name (the model's).
+    pub name: String,
+    /// Whether the CSV had a position column for it. When false, `q` is
+    /// zero-filled and the coordinate cannot be used for inverse dynamics.
+    pub measured: bool,
+    /// Positions (rad or m).
+    pub q: Vec<f64>,
+    /// Velocities.
+    pub qd: Vec<f64>,
+    /// Accelerations.
+    pub qdd: Vec<f64>,
+    /// Measured generalized force (N·m or N), `None` when not in the file.
+    pub tau: Option<Vec<f64>>,
+    /// Where `qd` came from.
+    pub qd_source: DerivativeSource,
+    /// Where `qdd` came from.
+    pub qdd_source: DerivativeSource,
+    /// Estimated standard deviation of the position noise.
+    pub q_noise: f64,
+    /// Estimated standard deviation of the torque noise (0 if no torque).
+    pub tau_noise: f64,
+    /// Standard deviation of the velocity error due to noise: from the
+    /// column itself when measured, else σ_q times the SG noise gain.
+    pub qd_noise: f64,
+    /// Standard deviation of the acceleration error due to noise (as `qd_noise`).
+    pub qdd_noise: f64,
+    /// Estimated RMS smoothing bias of `qd` (0 when measured).
+    pub qd_bias: f64,
+    /// Estimated RMS smoothing bias of `qdd` (0 when measured).
+    pub qdd_bias: f64,
+}
+
+/// A loaded and cleaned recording, aligned with a model's coordinates.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Dataset {
+    /// File it came from.
+    pub source: String,
+    /// Time stamps, s (uniform after cleaning).
+    pub t: Vec<f64>,
+    /// Sample period, s.
+    pub dt: f64,
+    /// One channel per model coordinate, in model order.
+    pub channels: Vec<Channel>,
+    /// What was found and repaired (resampling, NaN gaps, degree columns, unknown columns …).
+    pub notes: Vec<String>,
+    /// Samples at each end whose SG derivatives come from off-centre fits
+    /// (the largest half-window used); statistics should use [`Dataset::interior`].
+    pub edge: usize,
+}
+
+impl Dataset {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// True when there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Sample range whose derivatives come from centred fits.
+    pub fn interior(&self) -> std::ops::Range<usize> {
+        let n = self.t.len();
+        if n > 2 * self.edge {
+            self.edge..n - self.edge
+        } else {
+            0..n
+        }
+    }
+
+    /// The channel of a coordinate, by name.
+    pub fn channel(&self, name: &str) -> Option<&Channel> {
+        self.channels.iter().find(|c| c.name == name)
+    }
+}
+
+/// Units of revolute position columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum AngleUnits {
+    /// Radians, except columns that are obviously degrees: a revolute column
+    /// with |q| > 6.5 somewhere but never above 540 (1.5 turns in degrees).
+    #[default]
+    Auto,
+    /// Always radians: never convert.
+    Radians,
+    /// Every revolute column (q, qd, qdd) is in degrees.
+    Degrees,
+}
+
+/// Options of [`load_csv`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadOptions {
+    /// Longest run of missing (NaN or empty) samples in a column that is
+    /// filled by interpolation; longer gaps are an error.
+    pub max_gap: usize,
+    /// Units of revolute position columns.
+    pub angle_units: AngleUnits,
+    /// Force the SG polynomial order (default: 2 or 4, whichever has the
+    /// smaller estimated error).
+    pub sg_order: Option<usize>,
+    /// Force the SG window (odd, in samples).
+    pub sg_window: Option<usize>,
+    /// Largest SG window considered, samples.
+    pub max_window: usize,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            max_gap: 10,
+            angle_units: AngleUnits::Auto,
+            sg_order: None,
+            sg_window: None,
+            max_window: 401,
+        }
+    }
+}
+
+/// Why a CSV could not be loaded. `line` is the 1-based line in the file
+/// (the header is line 1), `column` the header name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DataError {
+    /// File (or source name).
+    pub file: String,
+    /// Line in the file, when the problem is on one.
+    pub line: Option<usize>,
+    /// Column, when the problem is in one.
+    pub column: Option<String>,
+    /// What is wrong and how to fix it.
+    pub message: String,
+}
+
+impl std::fmt::Display for DataError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        if let Some(c) = &self.column {
+            write!(f, ": column `{c}`")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for DataError {}

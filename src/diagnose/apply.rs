@@ -1,0 +1,394 @@
+//! Turning an estimated effect into model changes: in memory (to recompute
+//! residuals) and in the TOML (toml_edit, comments and layout kept).
+
+use super::Estimated;
+use super::regressors::{EffectKind, tilted};
+use sylva_codegen::{Body, JointKind, Machine, Mat3, Role, Stribeck};
+use toml_edit::{DocumentMut, Item, Table, value};
+
+/// How a payload estimate is written: a rigid body added to the link
+/// (positive mass), or a correction of the link's own mass and COM.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MassChange {
+    /// Add `[[payload]]` with this body (link frame).
+    Payload(Body),
+    /// Replace the link's mass and COM.
+    Link {
+        /// New mass.
+        mass: f64,
+        /// New COM.
+        com: [f64; 3],
+    },
+}
+
+fn point_inertia(m: f64, r: [f64; 3]) -> Mat3 {
+    let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    let mut out = [[0.0; 3]; 3];
+    for (a, row) in out.iter_mut().enumerate() {
+        for (b, x) in row.iter_mut().enumerate() {
+            *x = m * (if a == b { r2 } else { 0.0 } - r[a] * r[b]);
+        }
+    }
+    out
+}
+
+/// Inertia tensor is physically consistent (PSD with the triangle inequality).
+fn consistent(i: &Mat3) -> bool {
+    let tr = i[0][0] + i[1][1] + i[2][2];
+    let s: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| if a == b { tr / 2.0 } else { 0.0 } - i[a][b]));
+    let tol = 1e-9 * tr.abs().max(1e-12);
+    let m1 = s[0][0];
+    let m2 = s[0][0] * s[1][1] - s[0][1] * s[1][0];
+    let det = s[0][0] * (s[1][1] * s[2][2] - s[1][2] * s[2][1]) - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0])
+        + s[0][2] * (s[1][0] * s[2][1] - s[1][1] * s[2][0]);
+    m1 >= -tol && m2 >= -tol * tr && det >= -tol * tr * tr && s[1][1] >= -tol && s[2][2] >= -tol
+}
+
+/// The mass change a ten-parameter payload estimate stands for.
+pub fn mass_change(machine: &Machine, e: &Estimated) -> Option<MassChange> {
+    let j = machine.joints.iter().find(|j| j.name == e.target)?;
+    let v = &e.values;
+    let dm = v[0];
+    if dm > 0.0 {
+        let com = [v[1] / dm, v[2] / dm, v[3] / dm];
+        // inertia change about the link origin → about the payload's own COM
+        let io: Mat3 = [[v[4], v[7], v[9]], [v[7], v[5], v[8]], [v[9], v[8], v[6]]];
+        let p = point_inertia(dm, com);
+        let ic: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| io[a][b] - p[a][b]));
+        let inertia = if consistent(&ic) { ic } else { [[0.0; 3]; 3] };
+        Some(MassChange::Payload(Body { mass: dm, com, inertia }))
+    } else {
+        let m0 = j.body.mass;
+        let mass = m0 + dm;
+        if mass <= 0.0 {
+            return None;
+        }
+        let c0 = j.body.com;
+        let com = [(m0 * c0[0] + v[1]) / mass, (m0 * c0[1] + v[2]) / mass, (m0 * c0[2] + v[3]) / mass];
+        Some(MassChange::Link { mass, com })
+    }
+}
+
+fn merge(a: &Body, b: &Body) -> Body {
+    let mass = a.mass + b.mass;
+    let com: [f64; 3] = std::array::from_fn(|k| (a.mass * a.com[k] + b.mass * b.com[k]) / mass);
+    let ra: [f64; 3] = std::array::from_fn(|k| a.com[k] - com[k]);
+    let rb: [f64; 3] = std::array::from_fn(|k| b.com[k] - com[k]);
+    let (pa, pb) = (point_inertia(a.mass, ra), point_inertia(b.mass, rb));
+    let inertia = std::array::from_fn(|r| std::array::from_fn(|c| a.inertia[r][c] + pa[r][c] + b.inertia[r][c] + pb[r][c]));
+    Body { mass, com, inertia }
+}
+
+fn rot_axis(axis: [f64; 3], angle: f64) -> Mat3 {
+    let (s, c) = angle.sin_cos();
+    let [x, y, z] = axis;
+    let t = 1.0 - c;
+    [
+        [c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+        [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+        [z * x * t - y * s, z * y * t + x * s, c + z * z * t],
+    ]
+}
+
+fn matmul(a: &Mat3, b: &Mat3) -> Mat3 {
+    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
+}
+
+/// Applies an estimated effect to a machine in memory, exactly as the TOML
+/// written by [`apply_to_toml`] will resolve.
+pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
+    let Some(kind) = e.kind else { return };
+    let v = &e.values;
+    if kind == EffectKind::TerrainSlope {
+        let g = tilted(&tilted(m, 0, v[0]), 1, v[1]).gravity;
+        m.gravity = g;
+        return;
+    }
+    if kind == EffectKind::Payload {
+        let change = mass_change(m, e);
+        if let Some(j) = m.joints.iter_mut().find(|j| j.name == e.target) {
+            match change {
+                Some(MassChange::Payload(b)) => j.body = merge(&j.body, &b),
+                Some(MassChange::Link { mass, com }) => {
+                    j.body.mass = mass;
+                    j.body.com = com;
+                }
+                None => {}
+            }
+        }
+        return;
+    }
+    if kind == EffectKind::BaseStiffness || kind == EffectKind::BaseDamping {
+        for (name, dv) in e.names.iter().zip(v) {
+            let coord = name.split_once('_').map_or("", |x| x.1);
+            if let Some(j) = m.joints.iter_mut().find(|j| j.name == coord)
+                && let Role::SpringDamper { stiffness, damping, .. } = &mut j.role
+            {
+                if kind == EffectKind::BaseStiffness {
+                    *stiffness += dv;
+                } else {
+                    *damping += dv;
+                }
+            }
+        }
+        return;
+    }
+    let Some(j) = m.joints.iter_mut().find(|j| j.name == e.target) else { return };
+    let fx = &mut j.effects;
+    match kind {
+        EffectKind::Viscous | EffectKind::PassiveDamping => fx.viscous += v[0],
+        EffectKind::Coulomb => {
+            if fx.coulomb_smoothing <= 0.0 {
+                fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
+            }
+            fx.coulomb += v[0];
+        }
+        EffectKind::Stribeck => {
+            let vs = e.setting.as_ref().map_or(0.05, |s| s.1);
+            let base = fx.stribeck.map_or(fx.coulomb, |s| s.static_friction);
+            fx.stribeck = Some(Stribeck { static_friction: base + v[0], velocity: vs });
+        }
+        EffectKind::Armature => fx.armature += v[0],
+        EffectKind::Offset => fx.offset += v[0],
+        EffectKind::SensorOffset => {
+            // q_measured = q_true + δ: the joint frame turns back by δ
+            if j.kind == JointKind::Revolute {
+                j.origin.rotation = matmul(&j.origin.rotation, &rot_axis(j.axis, -v[0]));
+            }
+        }
+        _ => {}
+    }
+}
+
+fn fmt(x: f64) -> f64 {
+    // 6 significant digits: enough for the intervals, readable in TOML
+    if x == 0.0 || !x.is_finite() {
+        return 0.0;
+    }
+    let d = 6 - x.abs().log10().ceil() as i32;
+    let p = 10f64.powi(d.clamp(-10, 15));
+    (x * p).round() / p
+}
+
+/// Why a TOML could not be edited.
+#[derive(Debug)]
+pub struct ApplyError(pub String);
+
+impl std::fmt::Display for ApplyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for ApplyError {}
+
+fn link_table<'a>(doc: &'a mut DocumentMut, name: &str) -> Result<&'a mut Table, ApplyError> {
+    let arr = doc
+        .get_mut("link")
+        .and_then(|i| i.as_array_of_tables_mut())
+        .ok_or_else(|| ApplyError("the model has no [[link]] tables".into()))?;
+    arr.iter_mut()
+        .find(|t| t.get("name").and_then(|n| n.as_str()) == Some(name))
+        .ok_or_else(|| ApplyError(format!("no [[link]] named `{name}` in the model")))
+}
+
+fn add_to(t: &mut Table, key: &str, delta: f64) {
+    let old = t.get(key).and_then(|i| i.as_float().or_else(|| i.as_integer().map(|x| x as f64))).unwrap_or(0.0);
+    t[key] = value(fmt(old + delta));
+}
+
+fn set_vec(t: &mut Table, key: &str, v: [f64; 3]) {
+    let mut a = toml_edit::Array::new();
+    for x in v {
+        a.push(fmt(x));
+    }
+    t[key] = value(a);
+}
+
+/// Writes the effects into a model TOML text; returns the new text.
+/// Every effect becomes keys the parser understands (see docs/model-format.md).
+pub fn apply_to_toml(text: &str, machine: &Machine, effects: &[Estimated]) -> Result<String, ApplyError> {
+    let mut doc: DocumentMut = text.parse().map_err(|e| ApplyError(format!("the model TOML does not parse: {e}")))?;
+    for e in effects {
+        let Some(kind) = e.kind else { continue };
+        let v = &e.values;
+        match kind {
+            EffectKind::Viscous | EffectKind::PassiveDamping => add_to(link_table(&mut doc, &e.target)?, "viscous", v[0]),
+            EffectKind::Coulomb => {
+                let t = link_table(&mut doc, &e.target)?;
+                add_to(t, "coulomb", v[0]);
+                if t.get("coulomb_smoothing").is_none()
+                    && let Some((_, eps)) = &e.setting
+                {
+                    t["coulomb_smoothing"] = value(fmt(*eps));
+                }
+            }
+            EffectKind::Stribeck => {
+                let t = link_table(&mut doc, &e.target)?;
+                let coulomb = t.get("coulomb").and_then(|i| i.as_float()).unwrap_or(0.0);
+                let old = t.get("stribeck_static").and_then(|i| i.as_float()).unwrap_or(coulomb);
+                t["stribeck_static"] = value(fmt(old + v[0]));
+                t["stribeck_velocity"] = value(fmt(e.setting.as_ref().map_or(0.05, |s| s.1)));
+            }
+            EffectKind::Armature => add_to(link_table(&mut doc, &e.target)?, "armature", v[0]),
+            EffectKind::Offset => add_to(link_table(&mut doc, &e.target)?, "offset", v[0]),
+            EffectKind::SensorOffset => {
+                let t = link_table(&mut doc, &e.target)?;
+                if t.contains_key("theta") {
+                    add_to(t, "theta", -v[0]);
+                } else if t.contains_key("origin_rpy") || t.contains_key("origin_rpy_deg") {
+                    return Err(ApplyError(format!(
+                        "link `{}` is not in Denavit–Hartenberg form; correct its sensor offset of {:.6} rad by hand",
+                        e.target, v[0]
+                    )));
+                } else {
+                    add_to(t, "theta_deg", -v[0].to_degrees());
+                }
+            }
+            EffectKind::Payload => match mass_change(machine, e) {
+                Some(MassChange::Payload(b)) => {
+                    let mut t = Table::new();
+                    t["link"] = value(e.target.as_str());
+                    t["mass"] = value(fmt(b.mass));
+                    set_vec(&mut t, "com", b.com);
+                    if b.inertia.iter().flatten().any(|x| *x != 0.0) {
+                        let i = &b.inertia;
+                        let mut it = toml_edit::InlineTable::new();
+                        for (k, x) in [
+                            ("ixx", i[0][0]),
+                            ("iyy", i[1][1]),
+                            ("izz", i[2][2]),
+                            ("ixy", -i[0][1]),
+                            ("iyz", -i[1][2]),
+                            ("izx", -i[0][2]),
+                        ] {
+                            it.insert(k, fmt(x).into());
+                        }
+                        t["inertia"] = value(it);
+                    }
+                    t.decor_mut().set_prefix("\n# added by `sylva diagnose --apply`\n");
+                    match doc.get_mut("payload").and_then(|i| i.as_array_of_tables_mut()) {
+                        Some(arr) => arr.push(t),
+                        None => {
+                            let mut arr = toml_edit::ArrayOfTables::new();
+                            arr.push(t);
+                            doc["payload"] = Item::ArrayOfTables(arr);
+                        }
+                    }
+                }
+                Some(MassChange::Link { mass, com }) => {
+                    let t = link_table(&mut doc, &e.target)?;
+                    t["mass"] = value(fmt(mass));
+                    set_vec(t, "com", com);
+                }
+                None => {}
+            },
+            EffectKind::TerrainSlope => {
+                let g = doc.entry("gravity").or_insert(Item::Table(Table::new()));
+                let t = g.as_table_mut().ok_or_else(|| ApplyError("`gravity` is not a table".into()))?;
+                for (k, dv) in [("slope_roll", v[0]), ("slope_pitch", v[1])] {
+                    if t.contains_key(k) {
+                        add_to(t, k, dv);
+                    } else {
+                        add_to(t, &format!("{k}_deg"), dv.to_degrees());
+                    }
+                }
+            }
+            EffectKind::BaseStiffness | EffectKind::BaseDamping => {
+                let (key, scale_key) = if kind == EffectKind::BaseStiffness {
+                    ("stiffness", "stiffness_scale")
+                } else {
+                    ("damping", "damping_scale")
+                };
+                let base = doc
+                    .get_mut("base")
+                    .and_then(|i| i.as_table_mut())
+                    .ok_or_else(|| ApplyError("the model has no [base] table".into()))?;
+                let totals = base.get(key).is_some_and(|i| i.is_inline_table() || i.is_table());
+                for (name, dv) in e.names.iter().zip(v) {
+                    let coord = name.split_once('_').map_or("", |x| x.1).to_string();
+                    let current = machine
+                        .joints
+                        .iter()
+                        .find(|j| j.name == coord)
+                        .and_then(|j| match j.role {
+                            Role::SpringDamper { stiffness, damping, .. } => {
+                                Some(if kind == EffectKind::BaseStiffness { stiffness } else { damping })
+                            }
+                            _ => None,
+                        })
+                        .unwrap_or(0.0);
+                    if totals {
+                        let tbl = base.get_mut(key).and_then(|i| i.as_table_like_mut());
+                        if let Some(tbl) = tbl {
+                            let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(current);
+                            tbl.insert(&coord, value(fmt(old + dv)));
+                        }
+                    } else {
+                        // tyre-derived: a multiplicative correction per coordinate
+                        let entry = base.entry(scale_key).or_insert(value(toml_edit::InlineTable::new()));
+                        if let Some(tbl) = entry.as_table_like_mut() {
+                            let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(1.0);
+                            let nominal = if old != 0.0 { current / old } else { current };
+                            let new = if nominal != 0.0 { (current + dv) / nominal } else { old };
+                            tbl.insert(&coord, value(fmt(new)));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(doc.to_string())
+}
+
+/// The TOML lines an effect adds (for the report and the terminal).
+pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
+    let Some(kind) = e.kind else { return String::new() };
+    let v = &e.values;
+    let link = |body: &str| format!("[[link]]  # name = \"{}\"\n{body}", e.target);
+    match kind {
+        EffectKind::Viscous | EffectKind::PassiveDamping => link(&format!("viscous = {}  # added", fmt(v[0]))),
+        EffectKind::Coulomb => link(&format!(
+            "coulomb = {}  # added\ncoulomb_smoothing = {}",
+            fmt(v[0]),
+            fmt(e.setting.as_ref().map_or(0.01, |s| s.1))
+        )),
+        EffectKind::Stribeck => link(&format!(
+            "stribeck_static = <coulomb> + {}\nstribeck_velocity = {}",
+            fmt(v[0]),
+            fmt(e.setting.as_ref().map_or(0.05, |s| s.1))
+        )),
+        EffectKind::Armature => link(&format!("armature = {}  # added", fmt(v[0]))),
+        EffectKind::Offset => link(&format!("offset = {}  # added", fmt(v[0]))),
+        EffectKind::SensorOffset => link(&format!("theta_deg = <theta_deg> - {}  # sensor reads high by this much", fmt(v[0].to_degrees()))),
+        EffectKind::TerrainSlope => format!(
+            "[gravity]\nslope_roll_deg = {}\nslope_pitch_deg = {}",
+            fmt(v[0].to_degrees()),
+            fmt(v[1].to_degrees())
+        ),
+        EffectKind::Payload => match mass_change(machine, e) {
+            Some(MassChange::Payload(b)) => format!(
+                "[[payload]]\nlink = \"{}\"\nmass = {}\ncom = [{}, {}, {}]",
+                e.target,
+                fmt(b.mass),
+                fmt(b.com[0]),
+                fmt(b.com[1]),
+                fmt(b.com[2])
+            ),
+            Some(MassChange::Link { mass, com }) => {
+                link(&format!("mass = {}\ncom = [{}, {}, {}]", fmt(mass), fmt(com[0]), fmt(com[1]), fmt(com[2])))
+            }
+            None => String::new(),
+        },
+        EffectKind::BaseStiffness | EffectKind::BaseDamping => {
+            let what = if kind == EffectKind::BaseStiffness { "stiffness" } else { "damping" };
+            let parts: Vec<String> = e
+                .names
+                .iter()
+                .zip(v)
+                .map(|(n, d)| format!("{} {:+}", n.split_once('_').map_or("", |x| x.1), fmt(*d)))
+                .collect();
+            format!("[base]  # {what} change per coordinate: {}", parts.join(", "))
+        }
+    }
+}

@@ -1,0 +1,543 @@
+//! See where the model fails and find the missing physical effect.
+//!
+//! 1. The inverse-dynamics residual r = τ_measured − τ_model(q, q̇, q̈) is
+//!    formed on every coordinate whose generalized force is known: actuated
+//!    ones with a torque column, and passive and spring–damper ones, whose
+//!    generalized force is known to be zero.
+//! 2. Each catalog effect ([`regressors`]) predicts Δτ = X θ; columns are
+//!    weighted by the coordinate's noise floor so all coordinates share one
+//!    least-squares problem with unit noise.
+//! 3. Forward stepwise selection over effect groups, scored by blocked
+//!    cross-validation (contiguous time blocks, so correlated residuals do
+//!    not fake predictive power), keeps an effect only if it improves the
+//!    held-out error, is significant under a Newey–West covariance and is
+//!    physically plausible. Nonlinear effects (terrain slope, sensor offset)
+//!    are refined by re-linearising around the updated model.
+//! 4. What remains above the noise band is reported as unexplained, with
+//!    where and when it lives.
+
+pub mod regressors;
+pub mod select;
+
+mod apply;
+mod report;
+
+pub use apply::{apply_to_machine, apply_to_toml, toml_snippet};
+pub use regressors::{Candidate, EffectKind};
+pub use report::{print_table, write_html};
+
+use crate::data::Dataset;
+use nalgebra::DMatrix;
+use regressors::{CatalogOptions, Layout, Trajectory, catalog};
+use select::{grams, hac_covariance};
+use sylva_codegen::{Dynamics, Machine, Role};
+
+/// Knobs of the selection (defaults are what the tests and docs use).
+#[derive(Clone, Debug)]
+pub struct DiagnoseOptions {
+    /// Contiguous time blocks for cross-validation.
+    pub folds: usize,
+    /// Minimum relative drop of the cross-validated error to accept an effect.
+    pub min_gain: f64,
+    /// Minimum |estimate| / standard error (Newey–West) of the largest parameter.
+    pub min_z: f64,
+    /// Most effects accepted.
+    pub max_effects: usize,
+    /// Re-linearisation passes for nonlinear effects.
+    pub refine_passes: usize,
+    /// A coordinate whose residual RMS stays above this multiple of its
+    /// noise floor after the fit is reported as unexplained.
+    pub unexplained_ratio: f64,
+}
+
+impl Default for DiagnoseOptions {
+    fn default() -> Self {
+        DiagnoseOptions {
+            folds: 5,
+            min_gain: 0.003,
+            min_z: 5.0,
+            max_effects: 6,
+            refine_passes: 2,
+            unexplained_ratio: 1.5,
+        }
+    }
+}
+
+/// One estimated parameter.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Param {
+    /// Estimate (SI).
+    pub value: f64,
+    /// 95 % interval.
+    pub ci95: [f64; 2],
+}
+
+/// An accepted effect.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Effect {
+    /// Kind (`coulomb`, `payload`, …).
+    pub kind: String,
+    /// Coordinate the effect acts at, if it is joint-local.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coordinate: Option<String>,
+    /// Link, for payloads and mass errors.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<String>,
+    /// Parameters by name.
+    pub parameters: std::collections::BTreeMap<String, Param>,
+    /// Share of the nominal residual energy (weighted) this effect explains.
+    pub explained_fraction: f64,
+    /// TOML to add to the model.
+    pub toml: String,
+    /// Fixed settings used (Stribeck velocity, Coulomb smoothing …).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub settings: std::collections::BTreeMap<String, f64>,
+    /// The change to the nominal model in model units (what `--apply` and
+    /// `sylva apply` write).
+    #[serde(rename = "model_delta")]
+    pub(crate) raw: Estimated,
+}
+
+impl Effect {
+    /// The estimate behind this effect (deltas to the nominal model).
+    pub fn estimate(&self) -> &Estimated {
+        &self.raw
+    }
+}
+
+/// The raw estimate of one effect in model units (deltas to the nominal model).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct Estimated {
+    /// Kind.
+    pub kind: Option<EffectKind>,
+    /// Coordinate or link name.
+    pub target: String,
+    /// Parameter names.
+    pub names: Vec<String>,
+    /// Deltas.
+    pub values: Vec<f64>,
+    /// Covariance of the deltas.
+    pub cov: Vec<Vec<f64>>,
+    /// Setting (Stribeck velocity …).
+    pub setting: Option<(String, f64)>,
+}
+
+/// Per-coordinate residual summary.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct CoordinateSummary {
+    /// Coordinate name.
+    pub name: String,
+    /// RMS residual with the nominal model (N·m or N).
+    pub rms_before: f64,
+    /// RMS residual with the accepted effects.
+    pub rms_after: f64,
+    /// Noise floor (RMS) estimated from the data.
+    pub noise_floor: f64,
+    /// Whether this coordinate gave rows (known generalized force).
+    pub used: bool,
+}
+
+/// A residual nothing in the catalog explains.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Unexplained {
+    /// Coordinate.
+    pub coordinate: String,
+    /// Time window [start, end] s where it is largest.
+    pub window: [f64; 2],
+    /// RMS of the remaining residual in that window.
+    pub rms: f64,
+    /// RMS over the whole record, and its ratio to the noise floor.
+    pub ratio_to_noise: f64,
+    /// Where it correlates: velocity sign, |q̇|, q̈, configuration.
+    pub hints: Vec<String>,
+}
+
+/// A candidate considered and not accepted.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Rejected {
+    /// Kind.
+    pub kind: String,
+    /// Coordinate or link.
+    pub coordinate: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// The whole diagnosis.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Report {
+    /// Model name.
+    pub model: String,
+    /// Data file.
+    pub data: String,
+    /// Per coordinate.
+    pub coordinates: Vec<CoordinateSummary>,
+    /// Accepted effects, ranked (first = largest improvement).
+    pub effects: Vec<Effect>,
+    /// Residuals left unexplained.
+    pub unexplained: Vec<Unexplained>,
+    /// Candidates not accepted (the strongest few, with reasons).
+    pub rejected: Vec<Rejected>,
+    /// One-line verdict.
+    pub verdict: String,
+    /// Notes (data repairs, coordinates without rows …).
+    pub notes: Vec<String>,
+}
+
+struct Problem {
+    layout: Layout,
+    y: Vec<f64>,
+    cands: Vec<Candidate>,
+    resid_raw: Vec<Vec<f64>>,
+}
+
+fn trajectory(data: &Dataset) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let n = data.t.len();
+    let col = |f: &dyn Fn(&crate::data::Channel) -> &Vec<f64>| -> Vec<Vec<f64>> {
+        (0..n).map(|k| data.channels.iter().map(|c| f(c)[k]).collect()).collect()
+    };
+    (col(&|c| &c.q), col(&|c| &c.qd), col(&|c| &c.qdd))
+}
+
+/// Inverse-dynamics residual per sample, full coordinate vectors.
+pub fn residuals(dynamics: &Dynamics, data: &Dataset) -> Vec<Vec<f64>> {
+    use rayon::prelude::*;
+    let (q, qd, qdd) = trajectory(data);
+    (0..data.t.len())
+        .into_par_iter()
+        .map(|k| {
+            let tau = dynamics.inverse_dynamics(&q[k], &qd[k], &qdd[k]);
+            data.channels
+                .iter()
+                .zip(tau)
+                .map(|(c, t)| c.tau.as_ref().map_or(0.0, |m| m[k]) - t)
+                .collect()
+        })
+        .collect()
+}
+
+/// Coordinates whose generalized force is known (model order).
+pub fn usable_rows(dynamics: &Dynamics, data: &Dataset) -> Vec<usize> {
+    let m = dynamics.machine();
+    dynamics
+        .free()
+        .iter()
+        .enumerate()
+        .filter(|&(c, &i)| {
+            let ch = &data.channels[c];
+            ch.measured && (ch.tau.is_some() || !matches!(m.joints[i].role, Role::Actuated))
+        })
+        .map(|(c, _)| c)
+        .collect()
+}
+
+fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptions) -> Problem {
+    let rows = usable_rows(dynamics, data);
+    let weight: Vec<f64> = rows.iter().map(|&c| 1.0 / noise[c].max(1e-12)).collect();
+    let layout = Layout { rows, weight, samples: data.t.len() };
+    let resid_raw = residuals(dynamics, data);
+    let y = layout.stack(&resid_raw);
+    let (q, qd, qdd) = trajectory(data);
+    let traj = Trajectory { q: &q, qd: &qd, qdd: &qdd };
+    let cands = catalog(dynamics, &traj, &layout, &y, opts);
+    Problem { layout, y, cands, resid_raw }
+}
+
+fn flat_cols(cands: &[Candidate]) -> (Vec<&[f64]>, Vec<Vec<usize>>) {
+    let mut cols = Vec::new();
+    let mut groups = Vec::new();
+    for c in cands {
+        let mut g = Vec::new();
+        for col in &c.cols {
+            g.push(cols.len());
+            cols.push(col.as_slice());
+        }
+        groups.push(g);
+    }
+    (cols, groups)
+}
+
+fn plausible(kind: EffectKind, values: &[f64], machine: &Machine, target: &str) -> Result<(), String> {
+    let neg = |what: &str| Err(format!("estimated {what} is negative, which is not physical"));
+    match kind {
+        EffectKind::Viscous | EffectKind::PassiveDamping if values[0] < 0.0 => neg("viscous friction"),
+        EffectKind::Coulomb if values[0] < 0.0 => neg("Coulomb friction"),
+        EffectKind::Armature if values[0] < 0.0 => neg("armature"),
+        EffectKind::Payload => {
+            let j = machine.joints.iter().find(|j| j.name == target);
+            let m0 = j.map_or(0.0, |j| j.body.mass);
+            if m0 + values[0] <= 0.0 {
+                Err("the link would have no mass left".into())
+            } else {
+                Ok(())
+            }
+        }
+        EffectKind::Stribeck if values[0] < 0.0 => {
+            Err("the break-away level would be below the Coulomb level".into())
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Runs the diagnosis. `machine` is the nominal model (variant applied);
+/// `noise` is the noise floor (RMS) per coordinate.
+pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &DiagnoseOptions) -> Report {
+    let copts = CatalogOptions::default();
+    let nominal = Dynamics::new(machine.clone());
+    let n = nominal.dof();
+    let mut notes = data.notes.clone();
+    let prob = build(&nominal, data, noise, &copts);
+    if prob.layout.rows.len() < n {
+        let missing: Vec<String> = (0..n)
+            .filter(|c| !prob.layout.rows.contains(c))
+            .map(|c| data.channels[c].name.clone())
+            .collect();
+        notes.push(format!(
+            "no inverse-dynamics residual for {} (no torque column or position not measured)",
+            missing.join(", ")
+        ));
+    }
+    let rows = prob.layout.rows.len();
+    let (cols, groups) = flat_cols(&prob.cands);
+    let g = grams(&cols, &prob.y, rows, opts.folds);
+    let total0 = g.total();
+    let mut selected: Vec<usize> = Vec::new();
+    let mut banned: Vec<bool> = vec![false; prob.cands.len()];
+    let mut rejected: Vec<Rejected> = Vec::new();
+    let mut cv_cur = g.cv(&[]);
+    let mut gains: Vec<f64> = Vec::new();
+    let bandwidth = bandwidth(data);
+    while selected.len() < opts.max_effects {
+        let mut best: Option<(usize, f64)> = None;
+        for (ci, grp) in groups.iter().enumerate() {
+            if banned[ci] || selected.contains(&ci) {
+                continue;
+            }
+            let idx: Vec<usize> = selected.iter().flat_map(|&s| groups[s].clone()).chain(grp.clone()).collect();
+            let cv = g.cv(&idx);
+            if best.is_none_or(|b| cv < b.1) {
+                best = Some((ci, cv));
+            }
+        }
+        let Some((ci, cv)) = best else { break };
+        let gain = (cv_cur - cv) / cv_cur.max(1e-300);
+        let cand = &prob.cands[ci];
+        if gain < opts.min_gain {
+            if gain > 0.0 {
+                rejected.push(Rejected {
+                    kind: cand.kind.as_str().into(),
+                    coordinate: cand.target.clone(),
+                    reason: format!(
+                        "best remaining candidate improves the cross-validated error by only {:.2} % (needs {:.2} %)",
+                        100.0 * gain,
+                        100.0 * opts.min_gain
+                    ),
+                });
+            }
+            break;
+        }
+        // significance and plausibility of the candidate within the current set
+        let idx: Vec<usize> = selected.iter().flat_map(|&s| groups[s].clone()).chain(groups[ci].clone()).collect();
+        let (theta, _) = g.fit(&idx);
+        let off = idx.len() - groups[ci].len();
+        let vals: Vec<f64> = (off..idx.len()).map(|i| theta[i]).collect();
+        let sel_cols: Vec<&[f64]> = idx.iter().map(|&i| cols[i]).collect();
+        let resid = residual_after(&prob.y, &sel_cols, theta.as_slice());
+        let cov = hac_covariance(&sel_cols, &resid, rows, bandwidth);
+        let z = (off..idx.len())
+            .map(|i| theta[i].abs() / cov[(i, i)].max(1e-300).sqrt())
+            .fold(0.0f64, f64::max);
+        let verdict = if z < opts.min_z {
+            Err(format!("not significant (|estimate|/s.e. = {z:.1} < {})", opts.min_z))
+        } else {
+            plausible(cand.kind, &vals, machine, &cand.target)
+        };
+        match verdict {
+            Ok(()) => {
+                selected.push(ci);
+                gains.push((cv_cur - cv) / total0.max(1e-300));
+                cv_cur = cv;
+            }
+            Err(reason) => {
+                banned[ci] = true;
+                rejected.push(Rejected {
+                    kind: cand.kind.as_str().into(),
+                    coordinate: cand.target.clone(),
+                    reason,
+                });
+            }
+        }
+    }
+    // final estimates, refined for nonlinear effects by re-linearising
+    let mut estimates = estimate(&prob, &groups, &selected, &cols, rows, bandwidth);
+    let nonlinear = selected
+        .iter()
+        .any(|&s| matches!(prob.cands[s].kind, EffectKind::TerrainSlope | EffectKind::SensorOffset));
+    if nonlinear {
+        for _ in 0..opts.refine_passes {
+            let mut m2 = machine.clone();
+            for e in &estimates {
+                apply_to_machine(&mut m2, e);
+            }
+            let d2 = Dynamics::new(m2);
+            let p2 = build(&d2, data, noise, &copts);
+            let (c2, g2) = flat_cols(&p2.cands);
+            // the same effects, matched by kind and target
+            let sel2: Vec<usize> = selected
+                .iter()
+                .filter_map(|&s| {
+                    let c = &prob.cands[s];
+                    p2.cands.iter().position(|x| x.kind == c.kind && x.target == c.target)
+                })
+                .collect();
+            let delta = estimate(&p2, &g2, &sel2, &c2, rows, bandwidth);
+            for (e, d) in estimates.iter_mut().zip(delta) {
+                for (v, dv) in e.values.iter_mut().zip(&d.values) {
+                    *v += dv;
+                }
+                e.cov = d.cov;
+            }
+        }
+    }
+    // residual after all effects, recomputed on the updated model
+    let mut fitted = machine.clone();
+    for e in &estimates {
+        apply_to_machine(&mut fitted, e);
+    }
+    let after = residuals(&Dynamics::new(fitted), data);
+    let rms = |r: &[Vec<f64>], c: usize| (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt();
+    let coordinates: Vec<CoordinateSummary> = (0..n)
+        .map(|c| CoordinateSummary {
+            name: data.channels[c].name.clone(),
+            rms_before: rms(&prob.resid_raw, c),
+            rms_after: rms(&after, c),
+            noise_floor: noise[c],
+            used: prob.layout.rows.contains(&c),
+        })
+        .collect();
+    let effects: Vec<Effect> = estimates
+        .iter()
+        .zip(&gains)
+        .map(|(e, &gain)| report::effect(machine, e, gain))
+        .collect();
+    let unexplained = report::unexplained(data, &after, &coordinates, opts.unexplained_ratio);
+    // the best few candidates never tried to the end are listed for context
+    let verdict = match (effects.is_empty(), unexplained.is_empty()) {
+        (true, true) => "no missing effect found: the model explains the data to its noise floor".to_string(),
+        (true, false) => format!(
+            "no catalog effect explains the residual; unexplained on {}",
+            unexplained.iter().map(|u| u.coordinate.as_str()).collect::<Vec<_>>().join(", ")
+        ),
+        (false, true) => format!("{} effect(s) found; the residual falls to the noise floor", effects.len()),
+        (false, false) => format!(
+            "{} effect(s) found; still unexplained on {}",
+            effects.len(),
+            unexplained.iter().map(|u| u.coordinate.as_str()).collect::<Vec<_>>().join(", ")
+        ),
+    };
+    Report {
+        model: machine.name.clone(),
+        data: data.source.clone(),
+        coordinates,
+        effects,
+        unexplained,
+        rejected,
+        verdict,
+        notes,
+    }
+}
+
+/// Bandwidth of the Newey–West kernel, in samples: long enough to cover the
+/// smoothing window of the derivatives and slow model errors.
+fn bandwidth(data: &Dataset) -> usize {
+    let sg = data
+        .channels
+        .iter()
+        .filter_map(|c| match c.qdd_source {
+            crate::data::DerivativeSource::SavitzkyGolay { window, .. } => Some(window),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(1);
+    let n = data.t.len() as f64;
+    (2 * sg).max(n.powf(1.0 / 3.0).ceil() as usize * 4)
+}
+
+fn residual_after(y: &[f64], cols: &[&[f64]], theta: &[f64]) -> Vec<f64> {
+    let mut r = y.to_vec();
+    for (c, &t) in cols.iter().zip(theta) {
+        for (ri, x) in r.iter_mut().zip(c.iter()) {
+            *ri -= x * t;
+        }
+    }
+    r
+}
+
+fn estimate(
+    prob: &Problem,
+    groups: &[Vec<usize>],
+    selected: &[usize],
+    cols: &[&[f64]],
+    rows: usize,
+    bandwidth: usize,
+) -> Vec<Estimated> {
+    let idx: Vec<usize> = selected.iter().flat_map(|&s| groups[s].clone()).collect();
+    if idx.is_empty() {
+        return Vec::new();
+    }
+    let g = grams(&idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(), &prob.y, rows, 1);
+    let all: Vec<usize> = (0..idx.len()).collect();
+    let (theta, _) = g.fit(&all);
+    let sel_cols: Vec<&[f64]> = idx.iter().map(|&i| cols[i]).collect();
+    let resid = residual_after(&prob.y, &sel_cols, theta.as_slice());
+    let cov: DMatrix<f64> = hac_covariance(&sel_cols, &resid, rows, bandwidth);
+    let mut out = Vec::new();
+    let mut off = 0;
+    for &s in selected {
+        let c = &prob.cands[s];
+        let k = groups[s].len();
+        out.push(Estimated {
+            kind: Some(c.kind),
+            target: c.target.clone(),
+            names: c.params.clone(),
+            values: (off..off + k).map(|i| theta[i]).collect(),
+            cov: (off..off + k).map(|i| (off..off + k).map(|j| cov[(i, j)]).collect()).collect(),
+            setting: c.setting.clone(),
+        });
+        off += k;
+    }
+    out
+}
+
+/// Noise floor (RMS) of the inverse-dynamics residual per coordinate,
+/// estimated from the data: the torque noise plus the angle noise
+/// propagated through the differentiation (M σ_q̈, spring stiffness σ_q and
+/// damping σ_q̇), averaged over the record.
+pub fn noise_floor(dynamics: &Dynamics, data: &Dataset) -> Vec<f64> {
+    let n = dynamics.dof();
+    let m = dynamics.machine();
+    let (q, _, _) = trajectory(data);
+    let picks: Vec<usize> = if q.is_empty() { vec![] } else { (0..20).map(|i| i * (q.len() - 1) / 19).collect() };
+    let mut m2 = vec![vec![0.0; n]; n];
+    for &k in &picks {
+        let mm = dynamics.mass_matrix(&q[k]);
+        for i in 0..n {
+            for j in 0..n {
+                m2[i][j] += mm[i][j] * mm[i][j] / picks.len() as f64;
+            }
+        }
+    }
+    (0..n)
+        .map(|c| {
+            let ch = &data.channels[c];
+            let mut v = ch.tau_noise * ch.tau_noise;
+            for (j, cj) in data.channels.iter().enumerate() {
+                v += m2[c][j] * cj.qdd_noise * cj.qdd_noise;
+            }
+            if let Role::SpringDamper { stiffness, damping, .. } = m.joints[dynamics.free()[c]].role {
+                v += (stiffness * ch.q_noise).powi(2) + (damping * ch.qd_noise).powi(2);
+            }
+            v.sqrt()
+        })
+        .collect()
+}

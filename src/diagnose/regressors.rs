@@ -1,0 +1,521 @@
+//! Regressor columns of the effect catalog.
+//!
+//! Every catalog effect changes the modelled generalized forces by
+//! `Δτ = X(q, q̇, q̈) θ` — exactly for the effects the dynamics is linear in
+//! (friction, armature, offsets, inertial parameters, base stiffness and
+//! damping), to first order for the rest (terrain slope, sensor offsets),
+//! which are refined afterwards. Columns are stacked sample-major over the
+//! coordinates that carry a known generalized force and scaled by each
+//! coordinate's weight, so one least-squares problem covers them all.
+
+use rayon::prelude::*;
+use sylva_codegen::{Dynamics, JointKind, Machine, Role, rnea_terms};
+
+/// What a catalog effect is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EffectKind {
+    /// Viscous friction b·q̇ on an actuated joint.
+    Viscous,
+    /// Smooth Coulomb friction Fc·tanh(q̇/ε).
+    Coulomb,
+    /// Stribeck bump (Fs − Fc)·exp(−(q̇/vs)²)·tanh(q̇/ε).
+    Stribeck,
+    /// Reflected rotor inertia on the diagonal of M.
+    Armature,
+    /// Constant generalized-force offset.
+    Offset,
+    /// Extra rigid mass fixed to a link (payload, or the link's own mass/COM error).
+    Payload,
+    /// Gravity direction: ground roll and pitch.
+    TerrainSlope,
+    /// Base stiffness error on the spring–damper coordinates.
+    BaseStiffness,
+    /// Base damping error on the spring–damper coordinates.
+    BaseDamping,
+    /// Viscous damping of a passive joint.
+    PassiveDamping,
+    /// Angle/position sensor offset: q_measured = q_true + δ.
+    SensorOffset,
+}
+
+impl EffectKind {
+    /// Name used in reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EffectKind::Viscous => "viscous",
+            EffectKind::Coulomb => "coulomb",
+            EffectKind::Stribeck => "stribeck",
+            EffectKind::Armature => "armature",
+            EffectKind::Offset => "offset",
+            EffectKind::Payload => "payload",
+            EffectKind::TerrainSlope => "terrain_slope",
+            EffectKind::BaseStiffness => "base_stiffness",
+            EffectKind::BaseDamping => "base_damping",
+            EffectKind::PassiveDamping => "passive_damping",
+            EffectKind::SensorOffset => "sensor_offset",
+        }
+    }
+}
+
+/// One catalog candidate: an effect at one place, with its regressor columns.
+#[derive(Clone, Debug)]
+pub struct Candidate {
+    /// Effect kind.
+    pub kind: EffectKind,
+    /// Coordinate or link it acts at (`"world"` for the terrain).
+    pub target: String,
+    /// Parameter names (SI units implied by the kind).
+    pub params: Vec<String>,
+    /// Columns (stacked, weighted), one per parameter.
+    pub cols: Vec<Vec<f64>>,
+    /// Fixed setting used to build the columns (Stribeck velocity, ε …), for the report.
+    pub setting: Option<(String, f64)>,
+    /// Coordinates (model order) the effect acts on directly.
+    pub coords: Vec<usize>,
+}
+
+/// Stacked layout of the least-squares problem.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    /// Model coordinates that give rows (known generalized force).
+    pub rows: Vec<usize>,
+    /// Weight (1/σ) per row coordinate.
+    pub weight: Vec<f64>,
+    /// Number of samples.
+    pub samples: usize,
+}
+
+impl Layout {
+    /// Stacked length.
+    pub fn len(&self) -> usize {
+        self.samples * self.rows.len()
+    }
+    /// True when there is nothing to fit.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Position of model coordinate `c` among the rows.
+    pub fn row_of(&self, c: usize) -> Option<usize> {
+        self.rows.iter().position(|&r| r == c)
+    }
+    /// Stacks a per-coordinate, per-sample function (full model coordinate
+    /// vectors) into a weighted column.
+    pub fn stack(&self, per_sample: &[Vec<f64>]) -> Vec<f64> {
+        let nr = self.rows.len();
+        let mut out = vec![0.0; self.len()];
+        for (k, v) in per_sample.iter().enumerate() {
+            for (ri, &c) in self.rows.iter().enumerate() {
+                out[k * nr + ri] = v[c] * self.weight[ri];
+            }
+        }
+        out
+    }
+    /// A column non-zero only on coordinate `c`: `f(k)` at sample k.
+    pub fn single(&self, c: usize, f: impl Fn(usize) -> f64) -> Option<Vec<f64>> {
+        let ri = self.row_of(c)?;
+        let nr = self.rows.len();
+        let mut out = vec![0.0; self.len()];
+        for k in 0..self.samples {
+            out[k * nr + ri] = f(k) * self.weight[ri];
+        }
+        Some(out)
+    }
+}
+
+/// Trajectory in model (free) coordinates, sample-major.
+pub struct Trajectory<'a> {
+    /// Positions per sample.
+    pub q: &'a [Vec<f64>],
+    /// Velocities per sample.
+    pub qd: &'a [Vec<f64>],
+    /// Accelerations per sample.
+    pub qdd: &'a [Vec<f64>],
+}
+
+fn expand(m: &Machine, x: &[f64], positions: bool) -> Vec<f64> {
+    let mut k = 0;
+    m.joints
+        .iter()
+        .map(|j| match j.locked {
+            Some(v) => {
+                if positions {
+                    v
+                } else {
+                    0.0
+                }
+            }
+            None => {
+                let v = x[k];
+                k += 1;
+                v
+            }
+        })
+        .collect()
+}
+
+/// Generalized-force regressor of one body's ten inertial parameters
+/// (m, m·c, inertia about the body origin: xx, yy, zz, xy, yz, xz as tensor
+/// entries), for every free coordinate, at one state. Linear and exact.
+fn body_regressors(
+    m: &Machine,
+    free: &[usize],
+    bodies: &[usize],
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Vec<[Vec<f64>; 10]> {
+    let qa = expand(m, q, true);
+    let qda = expand(m, qd, false);
+    let qdda = expand(m, qdd, false);
+    let (_, terms) = rnea_terms(m, &qa, &qda, &qdda, m.gravity);
+    bodies.iter().map(|&b| body_regressor(m, free, &terms, b)).collect()
+}
+
+fn body_regressor(
+    m: &Machine,
+    free: &[usize],
+    terms: &[sylva_codegen::BodyTerms<f64>],
+    body: usize,
+) -> [Vec<f64>; 10] {
+    let t = &terms[body];
+    let (w, wd, vd) = (t.w, t.wd, t.vd);
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    };
+    // wrench (f, n about origin) per unit parameter, body frame
+    let mut wrenches = [([0.0; 3], [0.0; 3]); 10];
+    wrenches[0] = (vd, [0.0; 3]);
+    for a in 0..3 {
+        let mut h = [0.0; 3];
+        h[a] = 1.0;
+        let f = {
+            let x = cross(wd, h);
+            let y = cross(w, cross(w, h));
+            [x[0] + y[0], x[1] + y[1], x[2] + y[2]]
+        };
+        wrenches[1 + a] = (f, cross(h, vd));
+    }
+    let pairs = [(0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2)];
+    for (p, &(a, b)) in pairs.iter().enumerate() {
+        let mut inertia = [[0.0; 3]; 3];
+        inertia[a][b] = 1.0;
+        inertia[b][a] = 1.0;
+        let mv = |v: [f64; 3]| {
+            [
+                inertia[0][0] * v[0] + inertia[0][1] * v[1] + inertia[0][2] * v[2],
+                inertia[1][0] * v[0] + inertia[1][1] * v[1] + inertia[1][2] * v[2],
+                inertia[2][0] * v[0] + inertia[2][1] * v[1] + inertia[2][2] * v[2],
+            ]
+        };
+        let iw = mv(w);
+        let a1 = mv(wd);
+        let a2 = cross(w, iw);
+        wrenches[4 + p] = ([0.0; 3], [a1[0] + a2[0], a1[1] + a2[1], a1[2] + a2[2]]);
+    }
+    let nj = m.joints.len();
+    let mut out: [Vec<f64>; 10] = Default::default();
+    for (p, &(f0, n0)) in wrenches.iter().enumerate() {
+        let mut tau_all = vec![0.0; nj];
+        let (mut f, mut n) = (f0, n0);
+        let mut k = body;
+        loop {
+            let j = &m.joints[k];
+            let e = j.axis;
+            let dot = |a: [f64; 3]| a[0] * e[0] + a[1] * e[1] + a[2] * e[2];
+            tau_all[k] = match j.kind {
+                JointKind::Revolute => dot(n),
+                JointKind::Prismatic => dot(f),
+            };
+            let Some(parent) = j.parent else { break };
+            let r = terms[k].rot;
+            let rot = |v: [f64; 3]| {
+                [
+                    r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
+                    r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
+                    r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
+                ]
+            };
+            let rf = rot(f);
+            let rn = rot(n);
+            let pc = cross(terms[k].pos, rf);
+            f = rf;
+            n = [rn[0] + pc[0], rn[1] + pc[1], rn[2] + pc[2]];
+            k = parent;
+        }
+        out[p] = free.iter().map(|&i| tau_all[i]).collect();
+    }
+    out
+}
+
+/// Parameters of a payload candidate: mass, first moments m·c and the
+/// inertia change about the link origin (tensor entries).
+pub const PAYLOAD_PARAMS: [&str; 10] =
+    ["mass", "mx", "my", "mz", "ixx", "iyy", "izz", "ixy", "iyz", "ixz"];
+
+/// Parameters of the candidate catalog.
+#[derive(Clone, Debug)]
+pub struct CatalogOptions {
+    /// Stribeck velocities tried (the best-correlated one is kept).
+    pub stribeck_velocities: Vec<f64>,
+}
+
+impl Default for CatalogOptions {
+    fn default() -> Self {
+        CatalogOptions { stribeck_velocities: vec![0.02, 0.05, 0.1, 0.2] }
+    }
+}
+
+/// Builds every catalog candidate for a machine along a trajectory.
+/// `nominal_tau` is the nominal model's τ per sample (for finite differences).
+pub fn catalog(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    residual: &[f64],
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let m = dynamics.machine();
+    let free = dynamics.free().to_vec();
+    let n = free.len();
+    let mut out = Vec::new();
+    let joint = |c: usize| &m.joints[free[c]];
+    // joint-local effects
+    for c in 0..n {
+        let j = joint(c);
+        if layout.row_of(c).is_none() {
+            continue;
+        }
+        let name = j.name.clone();
+        let qd = |k: usize| traj.qd[k][c];
+        match j.role {
+            Role::Actuated | Role::Passive => {
+                let passive = matches!(j.role, Role::Passive);
+                if let Some(col) = layout.single(c, qd) {
+                    out.push(Candidate {
+                        kind: if passive { EffectKind::PassiveDamping } else { EffectKind::Viscous },
+                        target: name.clone(),
+                        params: vec!["viscous".into()],
+                        cols: vec![col],
+                        setting: None,
+                        coords: vec![c],
+                    });
+                }
+                let eps = if j.effects.coulomb_smoothing > 0.0 {
+                    j.effects.coulomb_smoothing
+                } else {
+                    0.01
+                };
+                if let Some(col) = layout.single(c, |k| (qd(k) / eps).tanh()) {
+                    out.push(Candidate {
+                        kind: EffectKind::Coulomb,
+                        target: name.clone(),
+                        params: vec!["coulomb".into()],
+                        cols: vec![col],
+                        setting: Some(("coulomb_smoothing".into(), eps)),
+                        coords: vec![c],
+                    });
+                }
+                // Stribeck: keep the velocity whose column best matches the residual
+                let mut best: Option<(f64, f64, Vec<f64>)> = None;
+                for &vs in &opts.stribeck_velocities {
+                    let Some(col) = layout.single(c, |k| {
+                        let r = qd(k) / vs;
+                        (-(r * r)).exp() * (qd(k) / eps).tanh()
+                    }) else {
+                        continue;
+                    };
+                    let (dot, nn) = col
+                        .iter()
+                        .zip(residual)
+                        .fold((0.0, 0.0), |(d, s), (x, y)| (d + x * y, s + x * x));
+                    let score = if nn > 0.0 { dot * dot / nn } else { 0.0 };
+                    if best.as_ref().is_none_or(|b| score > b.0) {
+                        best = Some((score, vs, col));
+                    }
+                }
+                if let Some((_, vs, col)) = best {
+                    out.push(Candidate {
+                        kind: EffectKind::Stribeck,
+                        target: name.clone(),
+                        params: vec!["stribeck_excess".into()],
+                        cols: vec![col],
+                        setting: Some(("stribeck_velocity".into(), vs)),
+                        coords: vec![c],
+                    });
+                }
+                if !passive {
+                    if let Some(col) = layout.single(c, |k| traj.qdd[k][c]) {
+                        out.push(Candidate {
+                            kind: EffectKind::Armature,
+                            target: name.clone(),
+                            params: vec!["armature".into()],
+                            cols: vec![col],
+                            setting: None,
+                            coords: vec![c],
+                        });
+                    }
+                    if let Some(col) = layout.single(c, |_| 1.0) {
+                        out.push(Candidate {
+                            kind: EffectKind::Offset,
+                            target: name.clone(),
+                            params: vec!["offset".into()],
+                            cols: vec![col],
+                            setting: None,
+                            coords: vec![c],
+                        });
+                    }
+                }
+            }
+            Role::SpringDamper { .. } => {}
+        }
+    }
+    // base stiffness and damping: one group over all spring–damper coordinates
+    let springs: Vec<usize> = (0..n)
+        .filter(|&c| matches!(joint(c).role, Role::SpringDamper { .. }) && layout.row_of(c).is_some())
+        .collect();
+    if !springs.is_empty() {
+        let mut kc = Vec::new();
+        let mut bc = Vec::new();
+        for &c in &springs {
+            let rest = match joint(c).role {
+                Role::SpringDamper { rest, .. } => rest,
+                _ => 0.0,
+            };
+            kc.extend(layout.single(c, |k| traj.q[k][c] - rest));
+            bc.extend(layout.single(c, |k| traj.qd[k][c]));
+        }
+        let names = |p: &str| springs.iter().map(|&c| format!("{p}_{}", joint(c).name)).collect();
+        out.push(Candidate {
+            kind: EffectKind::BaseStiffness,
+            target: "base".into(),
+            params: names("stiffness"),
+            cols: kc,
+            setting: None,
+            coords: springs.clone(),
+        });
+        out.push(Candidate {
+            kind: EffectKind::BaseDamping,
+            target: "base".into(),
+            params: names("damping"),
+            cols: bc,
+            setting: None,
+            coords: springs.clone(),
+        });
+    }
+    // payload (ten inertial parameters) on every body with mass
+    let zeros = vec![0.0; n];
+    let preload_rows: Vec<usize> = (0..n)
+        .filter(|&c| matches!(joint(c).role, Role::SpringDamper { preload_equilibrium: true, .. }))
+        .collect();
+    // bodies with mass that some free coordinate moves (the base body is left
+    // to the base stiffness effects: its mass error is confounded with preload)
+    let bodies: Vec<usize> = (0..m.joints.len())
+        .filter(|&b| {
+            let j = &m.joints[b];
+            j.body.mass > 0.0 && !matches!(j.role, Role::SpringDamper { .. })
+        })
+        .collect();
+    let home = body_regressors(m, &free, &bodies, &zeros, &zeros, &zeros);
+    let per: Vec<Vec<[Vec<f64>; 10]>> = (0..layout.samples)
+        .into_par_iter()
+        .map(|k| body_regressors(m, &free, &bodies, &traj.q[k], &traj.qd[k], &traj.qdd[k]))
+        .collect();
+    for (bi, &b) in bodies.iter().enumerate() {
+        let mut cols = Vec::with_capacity(10);
+        for p in 0..10 {
+            let per_sample: Vec<Vec<f64>> = per
+                .iter()
+                .map(|r| {
+                    let mut v = r[bi][p].clone();
+                    // the preload follows the mass: home stays an equilibrium
+                    for &c in &preload_rows {
+                        v[c] -= home[bi][p][c];
+                    }
+                    v
+                })
+                .collect();
+            cols.push(layout.stack(&per_sample));
+        }
+        if cols.iter().all(|c| c.iter().all(|x| x.abs() < 1e-300)) {
+            continue;
+        }
+        out.push(Candidate {
+            kind: EffectKind::Payload,
+            target: m.joints[b].name.clone(),
+            params: PAYLOAD_PARAMS.iter().map(|s| s.to_string()).collect(),
+            cols,
+            setting: None,
+            coords: Vec::new(),
+        });
+    }
+    // terrain slope: finite differences of the whole model in the gravity direction
+    let slope_cols: Vec<Vec<f64>> = [0usize, 1]
+        .iter()
+        .map(|&axis| {
+            let h = 1e-4;
+            let dp = Dynamics::new(tilted(m, axis, h));
+            let dm = Dynamics::new(tilted(m, axis, -h));
+            let per: Vec<Vec<f64>> = (0..layout.samples)
+                .into_par_iter()
+                .map(|k| {
+                    let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                    let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                    a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+                })
+                .collect();
+            layout.stack(&per)
+        })
+        .collect();
+    out.push(Candidate {
+        kind: EffectKind::TerrainSlope,
+        target: "world".into(),
+        params: vec!["slope_roll".into(), "slope_pitch".into()],
+        cols: slope_cols,
+        setting: None,
+        coords: Vec::new(),
+    });
+    // sensor offsets of revolute link coordinates: Δτ = −∂τ/∂q_c · δ
+    for c in 0..n {
+        let j = joint(c);
+        if matches!(j.role, Role::SpringDamper { .. }) || j.kind != JointKind::Revolute {
+            continue;
+        }
+        let h = 1e-6;
+        let per: Vec<Vec<f64>> = (0..layout.samples)
+            .into_par_iter()
+            .map(|k| {
+                let mut qp = traj.q[k].clone();
+                let mut qm = traj.q[k].clone();
+                qp[c] += h;
+                qm[c] -= h;
+                let a = dynamics.inverse_dynamics(&qp, &traj.qd[k], &traj.qdd[k]);
+                let b = dynamics.inverse_dynamics(&qm, &traj.qd[k], &traj.qdd[k]);
+                a.iter().zip(&b).map(|(x, y)| -(x - y) / (2.0 * h)).collect()
+            })
+            .collect();
+        out.push(Candidate {
+            kind: EffectKind::SensorOffset,
+            target: j.name.clone(),
+            params: vec!["sensor_offset".into()],
+            cols: vec![layout.stack(&per)],
+            setting: None,
+            coords: vec![c],
+        });
+    }
+    out
+}
+
+/// The machine with gravity rotated by `angle` about world x (axis 0, a
+/// terrain roll) or y (axis 1, a terrain pitch), composed with any slope it
+/// already has: g' = R(angle)ᵀ g.
+pub fn tilted(m: &Machine, axis: usize, angle: f64) -> Machine {
+    let mut t = m.clone();
+    let (s, c) = angle.sin_cos();
+    let g = m.gravity;
+    t.gravity = match axis {
+        0 => [g[0], c * g[1] + s * g[2], -s * g[1] + c * g[2]],
+        _ => [c * g[0] - s * g[2], g[1], s * g[0] + c * g[2]],
+    };
+    t
+}

@@ -1,0 +1,383 @@
+//! Report building: parameters with intervals, unexplained residuals with
+//! where they live, the terminal table and the self-contained HTML page.
+
+use super::apply::{MassChange, mass_change, toml_snippet};
+use super::regressors::EffectKind;
+use super::{CoordinateSummary, Effect, Estimated, Param, Report, Unexplained};
+use crate::data::Dataset;
+use std::collections::BTreeMap;
+use sylva_codegen::{Machine, Role};
+
+const Z95: f64 = 1.959964;
+
+/// Formats with a number of significant digits (the formatter's precision).
+pub(crate) struct G(pub f64);
+
+impl std::fmt::Display for G {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let d = f.precision().unwrap_or(4).max(1);
+        let x = self.0;
+        let s = if x == 0.0 || !x.is_finite() {
+            format!("{x}")
+        } else {
+            let e = x.abs().log10().floor() as i32;
+            if !(-3..6).contains(&e) {
+                format!("{:.*e}", d - 1, x)
+            } else {
+                format!("{:.*}", (d as i32 - 1 - e).max(0) as usize, x)
+            }
+        };
+        match f.width() {
+            Some(w) if s.chars().count() < w => {
+                let fill = " ".repeat(w - s.chars().count());
+                if matches!(f.align(), Some(std::fmt::Alignment::Left)) {
+                    write!(f, "{s}{fill}")
+                } else {
+                    write!(f, "{fill}{s}")
+                }
+            }
+            _ => f.write_str(&s),
+        }
+    }
+}
+
+fn param(value: f64, var: f64) -> Param {
+    let h = Z95 * var.max(0.0).sqrt();
+    Param { value, ci95: [value - h, value + h] }
+}
+
+/// Builds the reported effect from an estimate.
+pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect {
+    let kind = e.kind.unwrap_or(EffectKind::Offset);
+    let v = &e.values;
+    let var = |i: usize| e.cov.get(i).and_then(|r| r.get(i)).copied().unwrap_or(0.0);
+    let mut parameters = BTreeMap::new();
+    let mut settings = BTreeMap::new();
+    if let Some((k, s)) = &e.setting {
+        settings.insert(k.clone(), *s);
+    }
+    let (mut coordinate, mut link) = (None, None);
+    let mut kind_name = kind.as_str().to_string();
+    match kind {
+        EffectKind::Payload => {
+            link = Some(e.target.clone());
+            let m = v[0];
+            // delta method for c = h / m
+            let cov = |a: usize, b: usize| e.cov.get(a).and_then(|r| r.get(b)).copied().unwrap_or(0.0);
+            match mass_change(machine, e) {
+                Some(MassChange::Payload(b)) => {
+                    parameters.insert("mass".into(), param(m, var(0)));
+                    for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+                        let h = v[1 + a];
+                        let g = [-h / (m * m), 1.0 / m];
+                        let s = g[0] * g[0] * cov(0, 0) + 2.0 * g[0] * g[1] * cov(0, 1 + a) + g[1] * g[1] * cov(1 + a, 1 + a);
+                        parameters.insert(format!("com_{axis}"), param(b.com[a], s));
+                    }
+                }
+                Some(MassChange::Link { mass, com }) => {
+                    kind_name = "link_mass".into();
+                    let j = machine.joints.iter().find(|j| j.name == e.target);
+                    let (m0, c0) = j.map_or((0.0, [0.0; 3]), |j| (j.body.mass, j.body.com));
+                    parameters.insert("mass".into(), param(mass, var(0)));
+                    for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+                        let h = m0 * c0[a] + v[1 + a];
+                        let g = [-h / (mass * mass), 1.0 / mass];
+                        let s = g[0] * g[0] * cov(0, 0) + 2.0 * g[0] * g[1] * cov(0, 1 + a) + g[1] * g[1] * cov(1 + a, 1 + a);
+                        parameters.insert(format!("com_{axis}"), param(com[a], s));
+                    }
+                }
+                None => {
+                    parameters.insert("mass".into(), param(m, var(0)));
+                }
+            }
+        }
+        EffectKind::TerrainSlope => {
+            link = Some("world".into());
+            for (i, n) in ["slope_roll", "slope_pitch"].iter().enumerate() {
+                parameters.insert(n.to_string(), param(v[i], var(i)));
+                let d = param(v[i].to_degrees(), var(i) * (180.0 / std::f64::consts::PI).powi(2));
+                parameters.insert(format!("{n}_deg"), d);
+            }
+        }
+        EffectKind::BaseStiffness | EffectKind::BaseDamping => {
+            link = Some("base".into());
+            let stiff = kind == EffectKind::BaseStiffness;
+            for (i, n) in e.names.iter().enumerate() {
+                let coord = n.split_once('_').map_or("", |x| x.1);
+                let nominal = machine
+                    .joints
+                    .iter()
+                    .find(|j| j.name == coord)
+                    .and_then(|j| match j.role {
+                        Role::SpringDamper { stiffness, damping, .. } => Some(if stiff { stiffness } else { damping }),
+                        _ => None,
+                    })
+                    .unwrap_or(0.0);
+                parameters.insert(n.clone(), param(nominal + v[i], var(i)));
+                if nominal != 0.0 {
+                    parameters.insert(
+                        format!("scale_{coord}"),
+                        param((nominal + v[i]) / nominal, var(i) / (nominal * nominal)),
+                    );
+                }
+            }
+        }
+        EffectKind::SensorOffset => {
+            coordinate = Some(e.target.clone());
+            parameters.insert("sensor_offset".into(), param(v[0], var(0)));
+            parameters.insert(
+                "sensor_offset_deg".into(),
+                param(v[0].to_degrees(), var(0) * (180.0 / std::f64::consts::PI).powi(2)),
+            );
+        }
+        _ => {
+            coordinate = Some(e.target.clone());
+            for (i, n) in e.names.iter().enumerate() {
+                parameters.insert(n.clone(), param(v[i], var(i)));
+            }
+        }
+    }
+    Effect {
+        kind: kind_name,
+        coordinate,
+        link,
+        parameters,
+        explained_fraction: explained,
+        toml: toml_snippet(machine, e),
+        settings,
+        raw: e.clone(),
+    }
+}
+
+fn corr(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len()) as f64;
+    if n < 3.0 {
+        return 0.0;
+    }
+    let ma = a.iter().sum::<f64>() / n;
+    let mb = b.iter().sum::<f64>() / n;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma) * (x - ma);
+        sbb += (y - mb) * (y - mb);
+    }
+    if saa <= 0.0 || sbb <= 0.0 { 0.0 } else { sab / (saa * sbb).sqrt() }
+}
+
+/// Coordinates whose residual stays above the noise band after the fit.
+pub(super) fn unexplained(
+    data: &Dataset,
+    after: &[Vec<f64>],
+    coords: &[CoordinateSummary],
+    ratio: f64,
+) -> Vec<Unexplained> {
+    let n = data.t.len();
+    let mut out = Vec::new();
+    for (c, s) in coords.iter().enumerate() {
+        if !s.used || s.noise_floor <= 0.0 || s.rms_after <= ratio * s.noise_floor {
+            continue;
+        }
+        let r: Vec<f64> = after.iter().map(|v| v[c]).collect();
+        // window of largest RMS: 5 % of the record, at least 0.5 s
+        let w = ((0.5 / data.dt.max(1e-12)).ceil() as usize).max(n / 20).clamp(1, n.max(1));
+        let mut acc: f64 = r[..w.min(n)].iter().map(|x| x * x).sum();
+        let mut best = (acc, 0usize);
+        for k in w..n {
+            acc += r[k] * r[k] - r[k - w] * r[k - w];
+            if acc > best.0 {
+                best = (acc, k + 1 - w);
+            }
+        }
+        let k0 = best.1;
+        let k1 = (k0 + w).min(n) - 1;
+        let mut hints = Vec::new();
+        let ch = &data.channels;
+        for (j, other) in ch.iter().enumerate() {
+            if !other.measured {
+                continue;
+            }
+            let sign: Vec<f64> = other.qd.iter().map(|v| v.signum()).collect();
+            let absv: Vec<f64> = other.qd.iter().map(|v| v.abs()).collect();
+            for (what, x) in [
+                (format!("sign of q̇ {}", other.name), &sign),
+                (format!("|q̇| of {}", other.name), &absv),
+                (format!("q̈ of {}", other.name), &other.qdd),
+                (format!("q of {}", other.name), &other.q),
+            ] {
+                let rho = corr(&r, x);
+                if rho.abs() >= 0.3 {
+                    hints.push(format!("correlates with {what} (ρ = {rho:+.2})"));
+                }
+            }
+            if j == c {
+                // concentrated at velocity reversals? (backlash, stick-slip)
+                let vmax = other.qd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let (mut near, mut nn, mut far, mut nf) = (0.0, 0usize, 0.0, 0usize);
+                for (x, v) in r.iter().zip(&other.qd) {
+                    if v.abs() < 0.1 * vmax {
+                        near += x * x;
+                        nn += 1;
+                    } else {
+                        far += x * x;
+                        nf += 1;
+                    }
+                }
+                if nn > 10 && nf > 10 {
+                    let (rn, rf) = ((near / nn as f64).sqrt(), (far / nf as f64).sqrt());
+                    if rn > 2.0 * rf {
+                        hints.push(format!(
+                            "concentrated near velocity reversals of {} (RMS {:.3} vs {:.3} elsewhere): backlash or stick-slip?",
+                            other.name,
+                            G(rn),
+                            G(rf)
+                        ));
+                    }
+                }
+            }
+        }
+        hints.truncate(6);
+        let rms_w = (r[k0..=k1].iter().map(|x| x * x).sum::<f64>() / (k1 + 1 - k0) as f64).sqrt();
+        out.push(Unexplained {
+            coordinate: s.name.clone(),
+            window: [data.t[k0], data.t[k1]],
+            rms: rms_w,
+            ratio_to_noise: s.rms_after / s.noise_floor,
+            hints,
+        });
+    }
+    out
+}
+
+/// Prints the ranked table to the terminal.
+pub fn print_table(r: &Report) {
+    println!("diagnosis of {} against {}", r.model, r.data);
+    println!("{}", r.verdict);
+    if !r.effects.is_empty() {
+        println!("\n rank  effect            where        parameters (95 % interval)                          explained");
+        for (i, e) in r.effects.iter().enumerate() {
+            let place = e.coordinate.as_deref().or(e.link.as_deref()).unwrap_or("-");
+            let ps: Vec<String> = e
+                .parameters
+                .iter()
+                .filter(|(k, _)| !k.ends_with("_deg") || e.kind == "terrain_slope")
+                .filter(|(k, _)| e.kind != "terrain_slope" || k.ends_with("_deg"))
+                .map(|(k, p)| format!("{k} = {:.4} [{:.4}, {:.4}]", G(p.value), G(p.ci95[0]), G(p.ci95[1])))
+                .collect();
+            println!(
+                " {:>4}  {:<16}  {:<11}  {:<52}  {:>6.1} %",
+                i + 1,
+                e.kind,
+                place,
+                ps.join("; "),
+                100.0 * e.explained_fraction
+            );
+        }
+    }
+    println!("\n coordinate   RMS before     RMS after   noise floor   after/noise");
+    for c in &r.coordinates {
+        if !c.used {
+            println!(" {:<10}   (no known generalized force: not used)", c.name);
+            continue;
+        }
+        println!(
+            " {:<10} {:>12.4}  {:>12.4}  {:>12.4}  {:>10.2}",
+            c.name,
+            G(c.rms_before),
+            G(c.rms_after),
+            G(c.noise_floor),
+            c.rms_after / c.noise_floor.max(1e-300)
+        );
+    }
+    for u in &r.unexplained {
+        println!(
+            "\n unexplained on {}: {:.2}× the noise floor, largest in t = {:.2}–{:.2} s (RMS {:.4})",
+            u.coordinate, u.ratio_to_noise, u.window[0], u.window[1], G(u.rms)
+        );
+        for h in &u.hints {
+            println!("   - {h}");
+        }
+    }
+    if !r.effects.is_empty() {
+        println!("\nTOML to add (or run with --apply):");
+        for e in &r.effects {
+            println!("{}\n", e.toml);
+        }
+    }
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// Writes a self-contained HTML report with inline SVG plots.
+pub fn write_html(r: &Report, plots: &[(String, String)]) -> String {
+    let mut h = String::from(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>sylva diagnosis</title>\
+         <style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse}\
+         td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}th{background:#eee}\
+         td.l{text-align:left}pre{background:#f6f6f6;padding:8px}</style></head><body>",
+    );
+    h += &format!("<h1>Diagnosis of {}</h1><p>data: {}</p><p><b>{}</b></p>", esc(&r.model), esc(&r.data), esc(&r.verdict));
+    h += "<h2>Effects (ranked)</h2><table><tr><th>#</th><th>effect</th><th>where</th><th>parameters (95 % interval)</th><th>explained</th></tr>";
+    for (i, e) in r.effects.iter().enumerate() {
+        let ps: Vec<String> = e
+            .parameters
+            .iter()
+            .map(|(k, p)| format!("{k} = {:.5} [{:.5}, {:.5}]", G(p.value), G(p.ci95[0]), G(p.ci95[1])))
+            .collect();
+        h += &format!(
+            "<tr><td>{}</td><td class=l>{}</td><td class=l>{}</td><td class=l>{}</td><td>{:.1} %</td></tr>",
+            i + 1,
+            esc(&e.kind),
+            esc(e.coordinate.as_deref().or(e.link.as_deref()).unwrap_or("-")),
+            esc(&ps.join("<br>")).replace("&lt;br&gt;", "<br>"),
+            100.0 * e.explained_fraction
+        );
+    }
+    h += "</table><h2>Residual per coordinate</h2><table><tr><th>coordinate</th><th>RMS before</th><th>RMS after</th><th>noise floor</th><th>after / noise</th></tr>";
+    for c in &r.coordinates {
+        h += &format!(
+            "<tr><td class=l>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.4}</td><td>{:.2}</td></tr>",
+            esc(&c.name),
+            G(c.rms_before),
+            G(c.rms_after),
+            G(c.noise_floor),
+            c.rms_after / c.noise_floor.max(1e-300)
+        );
+    }
+    h += "</table>";
+    if !r.unexplained.is_empty() {
+        h += "<h2>Unexplained</h2><ul>";
+        for u in &r.unexplained {
+            h += &format!(
+                "<li>{}: {:.2}× noise floor, largest in t = {:.2}–{:.2} s<ul>{}</ul></li>",
+                esc(&u.coordinate),
+                u.ratio_to_noise,
+                u.window[0],
+                u.window[1],
+                u.hints.iter().map(|x| format!("<li>{}</li>", esc(x))).collect::<String>()
+            );
+        }
+        h += "</ul>";
+    }
+    if !r.rejected.is_empty() {
+        h += "<h2>Considered and rejected</h2><ul>";
+        for x in &r.rejected {
+            h += &format!("<li>{} at {}: {}</li>", esc(&x.kind), esc(&x.coordinate), esc(&x.reason));
+        }
+        h += "</ul>";
+    }
+    if !r.effects.is_empty() {
+        h += "<h2>TOML to add</h2>";
+        for e in &r.effects {
+            h += &format!("<pre>{}</pre>", esc(&e.toml));
+        }
+    }
+    h += "<h2>Plots</h2>";
+    for (title, svg) in plots {
+        h += &format!("<h3>{}</h3>{}", esc(title), svg);
+    }
+    h += "</body></html>";
+    h
+}

@@ -1,0 +1,525 @@
+//! Measured-data loading: Savitzky–Golay derivatives against analytic ones,
+//! noise estimates against the noise that was added, and every data problem
+//! of docs/data-format.md handled or reported.
+
+use sylva::InterpretedModel;
+use sylva::data::noise::difference_noise;
+use sylva::data::sg::{sg_filter, sg_weights};
+use sylva::data::{AngleUnits, Dataset, DerivativeSource, LoadOptions, load_csv, load_csv_reader};
+
+/// splitmix64 + Box–Muller: a seeded Gaussian source for test noise.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self) -> f64 {
+        ((self.next() >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn gauss(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos()
+    }
+}
+
+fn planar2() -> InterpretedModel {
+    InterpretedModel::from_file(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/models/planar2.toml"),
+        None,
+    )
+    .unwrap()
+}
+
+/// Smooth analytic trajectory of both planar2 joints: (q, q̇, q̈).
+fn traj(t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+    let w = |f: f64| 2.0 * std::f64::consts::PI * f;
+    let terms = [
+        [(0.6, w(0.4), 0.0), (0.3, w(0.9), 0.5)],
+        [(0.8, w(0.5), 1.0), (0.2, w(1.3), 0.0)],
+    ];
+    let mut q = [0.0; 2];
+    let mut qd = [0.0; 2];
+    let mut qdd = [0.0; 2];
+    for j in 0..2 {
+        for &(a, om, ph) in &terms[j] {
+            q[j] += a * (om * t + ph).sin();
+            qd[j] += a * om * (om * t + ph).cos();
+            qdd[j] -= a * om * om * (om * t + ph).sin();
+        }
+    }
+    (q, qd, qdd)
+}
+
+/// Rows of `t, q.shoulder, q.elbow, tau.shoulder, tau.elbow` as strings.
+fn rows(n: usize, dt: f64, sigma_q: f64, seed: u64) -> Vec<Vec<String>> {
+    let mut rng = Rng(seed);
+    (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            let (q, qd, qdd) = traj(t);
+            let tau = sylva_tau(&q, &qd, &qdd);
+            vec![
+                format!("{t:.6}"),
+                format!("{:.9}", q[0] + sigma_q * rng.gauss()),
+                format!("{:.9}", q[1] + sigma_q * rng.gauss()),
+                format!("{:.9}", tau[0]),
+                format!("{:.9}", tau[1]),
+            ]
+        })
+        .collect()
+}
+
+fn sylva_tau(q: &[f64; 2], qd: &[f64; 2], qdd: &[f64; 2]) -> [f64; 2] {
+    use sylva::Model;
+    let mut tau = [0.0; 2];
+    planar2().inverse_dynamics(q, qd, qdd, &mut tau).unwrap();
+    tau
+}
+
+const HEADER: &str = "t,q.shoulder,q.elbow,tau.shoulder,tau.elbow";
+
+fn to_csv(header: &str, rows: &[Vec<String>]) -> String {
+    let mut s = String::from(header);
+    s.push('\n');
+    for r in rows {
+        s.push_str(&r.join(","));
+        s.push('\n');
+    }
+    s
+}
+
+fn load(text: &str) -> Result<Dataset, sylva::data::DataError> {
+    load_csv_reader(
+        text.as_bytes(),
+        "test.csv",
+        &planar2(),
+        &LoadOptions::default(),
+    )
+}
+
+fn notes(d: &Dataset) -> String {
+    d.notes.join("\n")
+}
+
+// --- Savitzky–Golay --------------------------------------------------------
+
+#[test]
+fn quadratic_second_derivative_weights_match_the_closed_form() {
+    // For a quadratic (or cubic) fit the centred second-derivative weights are
+    // c_j = K (3 j² − m(m+1)), K fixed by Σ c_j j² = 2 (exact for q = t²).
+    for m in 2..=25usize {
+        let w = sg_weights(2 * m + 1, 2, 2, m);
+        let raw: Vec<f64> = (-(m as i64)..=m as i64)
+            .map(|j| (3 * j * j) as f64 - (m * (m + 1)) as f64)
+            .collect();
+        let s: f64 = raw
+            .iter()
+            .enumerate()
+            .map(|(i, r)| r * ((i as f64) - m as f64).powi(2))
+            .sum();
+        let k = 2.0 / s;
+        for (a, r) in w.iter().zip(&raw) {
+            assert!(
+                (a - k * r).abs() < 1e-12 * (k * r).abs().max(1e-6),
+                "m = {m}: {a} vs {}",
+                k * r
+            );
+        }
+    }
+}
+
+#[test]
+fn sg_reproduces_a_cubic_exactly_including_the_ends() {
+    let h = 0.01;
+    let p = |t: f64| 0.3 - 1.2 * t + 0.7 * t * t - 2.1 * t * t * t;
+    let d1 = |t: f64| -1.2 + 1.4 * t - 6.3 * t * t;
+    let d2 = |t: f64| 1.4 - 12.6 * t;
+    let y: Vec<f64> = (0..200).map(|k| p(k as f64 * h)).collect();
+    for order in [3, 4] {
+        let v = sg_filter(&y, h, 15, order, 1);
+        let a = sg_filter(&y, h, 15, order, 2);
+        for k in 0..200 {
+            let t = k as f64 * h;
+            assert!(
+                (v[k] - d1(t)).abs() < 1e-7,
+                "order {order} k {k}: {} vs {}",
+                v[k],
+                d1(t)
+            );
+            assert!(
+                (a[k] - d2(t)).abs() < 1e-5,
+                "order {order} k {k}: {} vs {}",
+                a[k],
+                d2(t)
+            );
+        }
+    }
+}
+
+#[test]
+fn sg_derivatives_of_a_sine_are_accurate() {
+    let h = 0.005;
+    let om = 2.0 * std::f64::consts::PI * 0.8;
+    let y: Vec<f64> = (0..1000).map(|k| (om * k as f64 * h).sin()).collect();
+    let a = sg_filter(&y, h, 31, 4, 2);
+    let v = sg_filter(&y, h, 31, 4, 1);
+    // Interior: leading bias of an order-4 fit is O((m h ω)⁴) ≈ 1e-4 relative here.
+    for k in 15..985 {
+        let t = k as f64 * h;
+        assert!(
+            (a[k] + om * om * (om * t).sin()).abs() < 1e-3 * om * om,
+            "k {k}"
+        );
+        assert!((v[k] - om * (om * t).cos()).abs() < 1e-4 * om, "k {k}");
+    }
+    // Ends (off-centre fits) are less accurate but still close, not padded.
+    for k in (0..15).chain(985..1000) {
+        let t = k as f64 * h;
+        assert!(
+            (a[k] + om * om * (om * t).sin()).abs() < 2e-2 * om * om,
+            "edge k {k}: {}",
+            a[k]
+        );
+    }
+}
+
+#[test]
+fn noise_estimate_recovers_the_added_noise() {
+    let mut rng = Rng(7);
+    for sigma in [1e-5, 1e-4, 1e-3] {
+        let y: Vec<f64> = (0..4000)
+            .map(|k| {
+                let t = k as f64 * 0.002;
+                0.5 * (2.0 * t).sin() + 0.2 * (5.0 * t).cos() + sigma * rng.gauss()
+            })
+            .collect();
+        let est = difference_noise(&y);
+        assert!(
+            (est / sigma - 1.0).abs() < 0.1,
+            "σ {sigma}: estimated {est}"
+        );
+    }
+}
+
+#[test]
+fn loaded_derivatives_match_the_analytic_ones_within_the_reported_error() {
+    let dt = 0.005;
+    let n = 2000;
+    let sigma = 2e-4;
+    let d = load(&to_csv(HEADER, &rows(n, dt, sigma, 11))).unwrap();
+    assert!((d.dt - dt).abs() < 1e-12);
+    for (j, ch) in d.channels.iter().enumerate() {
+        assert!(ch.measured);
+        assert!(
+            (ch.q_noise / sigma - 1.0).abs() < 0.15,
+            "{}: σ_q {}",
+            ch.name,
+            ch.q_noise
+        );
+        let DerivativeSource::SavitzkyGolay { window, order } = ch.qdd_source else {
+            panic!()
+        };
+        assert!(window % 2 == 1 && (2..=4).contains(&order));
+        let (mut e1, mut e2, mut cnt) = (0.0, 0.0, 0);
+        for k in d.interior() {
+            let (_, qd, qdd) = traj(d.t[k]);
+            e1 += (ch.qd[k] - qd[j]).powi(2);
+            e2 += (ch.qdd[k] - qdd[j]).powi(2);
+            cnt += 1;
+        }
+        let rms1 = (e1 / cnt as f64).sqrt();
+        let rms2 = (e2 / cnt as f64).sqrt();
+        let reported2 = (ch.qdd_noise.powi(2) + ch.qdd_bias.powi(2)).sqrt();
+        let reported1 = (ch.qd_noise.powi(2) + ch.qd_bias.powi(2)).sqrt();
+        assert!(
+            rms2 / reported2 > 0.6 && rms2 / reported2 < 1.6,
+            "{}: q̈ error {rms2} vs reported {reported2} (noise {}, bias {})",
+            ch.name,
+            ch.qdd_noise,
+            ch.qdd_bias
+        );
+        assert!(
+            rms1 / reported1 > 0.5 && rms1 / reported1 < 2.0,
+            "{}: q̇ error {rms1} vs {reported1}",
+            ch.name
+        );
+        // The accelerations are usable: error well below the signal (~1–10 rad/s²).
+        assert!(rms2 < 0.1, "{}: {rms2}", ch.name);
+    }
+    assert!(notes(&d).contains("Savitzky–Golay"), "{}", notes(&d));
+}
+
+#[test]
+fn chosen_window_grows_with_noise() {
+    let mut last = 0;
+    let mut windows = Vec::new();
+    for (i, sigma) in [1e-6, 1e-5, 1e-4, 1e-3].into_iter().enumerate() {
+        let d = load(&to_csv(HEADER, &rows(1500, 0.005, sigma, 20 + i as u64))).unwrap();
+        let DerivativeSource::SavitzkyGolay { window, .. } = d.channels[1].qdd_source else {
+            panic!()
+        };
+        windows.push(window);
+        assert!(window >= last, "windows {windows:?}");
+        last = window;
+    }
+    assert!(windows[3] > 2 * windows[0], "windows {windows:?}");
+}
+
+// --- data problems ------------------------------------------------------------
+
+fn base_rows() -> Vec<Vec<String>> {
+    rows(400, 0.01, 1e-5, 3)
+}
+
+#[test]
+fn uneven_time_stamps_are_resampled_and_reported() {
+    let mut rng = Rng(5);
+    let dt = 0.01;
+    let mut r = Vec::new();
+    for k in 0..400 {
+        let t = k as f64 * dt
+            + if k > 0 && k < 399 {
+                0.3 * dt * (rng.uniform() - 0.5)
+            } else {
+                0.0
+            };
+        let (q, _, _) = traj(t);
+        r.push(vec![
+            format!("{t:.6}"),
+            format!("{:.9}", q[0]),
+            format!("{:.9}", q[1]),
+            "0".into(),
+            "0".into(),
+        ]);
+    }
+    let d = load(&to_csv(HEADER, &r)).unwrap();
+    assert!(notes(&d).contains("uneven"), "{}", notes(&d));
+    assert!((d.dt - dt).abs() < 0.05 * dt);
+    for k in 1..d.len() {
+        assert!(((d.t[k] - d.t[k - 1]) - d.dt).abs() < 1e-12);
+    }
+    // Interpolated positions agree with the trajectory at the new stamps.
+    for k in 0..d.len() {
+        let (q, _, _) = traj(d.t[k]);
+        assert!((d.channels[0].q[k] - q[0]).abs() < 1e-4, "k {k}");
+    }
+}
+
+#[test]
+fn repeated_time_stamps_are_dropped_and_reported() {
+    let mut r = base_rows();
+    let dup = r[50].clone();
+    r.insert(51, dup);
+    let d = load(&to_csv(HEADER, &r)).unwrap();
+    assert_eq!(d.len(), 400);
+    // Row 52 of the file (the header is line 1) is the repeated one.
+    assert!(
+        notes(&d).contains("repeated time stamp") && notes(&d).contains("line 53"),
+        "{}",
+        notes(&d)
+    );
+}
+
+#[test]
+fn time_going_backwards_is_an_error_naming_the_line() {
+    let mut r = base_rows();
+    r.swap(100, 101);
+    let e = load(&to_csv(HEADER, &r)).unwrap_err();
+    // After the swap, 0-based row 101 is the first whose t is smaller than
+    // the previous one: line 103 (the header is line 1).
+    assert_eq!(e.line, Some(103), "{e}");
+    assert_eq!(e.column.as_deref(), Some("t"));
+    assert!(e.to_string().contains("sort"), "{e}");
+}
+
+#[test]
+fn short_nan_gaps_are_filled_and_long_ones_are_errors() {
+    let mut r = base_rows();
+    for row in r.iter_mut().skip(200).take(3) {
+        row[2] = String::new();
+    }
+    r[300][2] = "NaN".into();
+    let d = load(&to_csv(HEADER, &r)).unwrap();
+    assert!(
+        notes(&d).contains("`q.elbow`: filled 2 gap(s)"),
+        "{}",
+        notes(&d)
+    );
+    assert!(notes(&d).contains("lines 202–204"), "{}", notes(&d));
+    for k in [200, 201, 202, 300] {
+        let (q, _, _) = traj(d.t[k]);
+        assert!(
+            (d.channels[1].q[k] - q[1]).abs() < 1e-4,
+            "k {k}: {} vs {}",
+            d.channels[1].q[k],
+            q[1]
+        );
+    }
+    let mut r = base_rows();
+    for row in r.iter_mut().skip(200).take(15) {
+        row[2] = String::new();
+    }
+    let e = load(&to_csv(HEADER, &r)).unwrap_err();
+    assert_eq!(e.column.as_deref(), Some("q.elbow"));
+    assert_eq!(e.line, Some(202));
+    assert!(
+        e.message.contains("15 missing values") && e.message.contains("202–216"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_degree_column_is_converted_and_reported() {
+    let mut r = base_rows();
+    for row in r.iter_mut() {
+        let v: f64 = row[2].parse().unwrap();
+        row[2] = format!("{:.9}", v.to_degrees());
+    }
+    let d = load(&to_csv(HEADER, &r)).unwrap();
+    assert!(
+        notes(&d).contains("`q.elbow` looks like degrees"),
+        "{}",
+        notes(&d)
+    );
+    for k in 0..d.len() {
+        let (q, _, _) = traj(d.t[k]);
+        assert!((d.channels[1].q[k] - q[1]).abs() < 1e-4);
+    }
+    // The shoulder stayed in radians.
+    assert!(!notes(&d).contains("`q.shoulder` looks like degrees"));
+    // Forcing radians keeps the values.
+    let opts = LoadOptions {
+        angle_units: AngleUnits::Radians,
+        ..Default::default()
+    };
+    let d = load_csv_reader(to_csv(HEADER, &r).as_bytes(), "x.csv", &planar2(), &opts).unwrap();
+    assert!(d.channels[1].q.iter().any(|v| v.abs() > 20.0));
+}
+
+#[test]
+fn a_velocity_column_in_degrees_is_caught_by_consistency() {
+    let dt = 0.01;
+    let mut text = String::from("t,q.shoulder,q.elbow,qd.elbow\n");
+    for k in 0..400 {
+        let t = k as f64 * dt;
+        let (q, qd, _) = traj(t);
+        text.push_str(&format!(
+            "{t:.6},{:.9},{:.9},{:.9}\n",
+            q[0],
+            q[1],
+            qd[1].to_degrees()
+        ));
+    }
+    let d = load(&text).unwrap();
+    assert!(
+        notes(&d).contains("`qd.elbow` is 57.") && notes(&d).contains("converted"),
+        "{}",
+        notes(&d)
+    );
+    assert_eq!(d.channels[1].qd_source, DerivativeSource::Measured);
+    let (_, qd, _) = traj(d.t[100]);
+    assert!((d.channels[1].qd[100] - qd[1]).abs() < 1e-6);
+}
+
+#[test]
+fn unknown_columns_are_ignored_and_named() {
+    let r = base_rows();
+    let mut text =
+        String::from("t,q.shoulder,q.elbow,tau.shoulder,tau.elbow,q.wrist,temperature\n");
+    for row in &r {
+        text.push_str(&format!("{},0.1,21.5\n", row.join(",")));
+    }
+    let d = load(&text).unwrap();
+    let n = notes(&d);
+    assert!(
+        n.contains("`q.wrist`") && n.contains("`temperature`"),
+        "{n}"
+    );
+    assert!(d.channels.iter().all(|c| c.measured));
+}
+
+#[test]
+fn a_missing_coordinate_is_marked_unmeasured() {
+    let r: Vec<Vec<String>> = base_rows()
+        .into_iter()
+        .map(|mut row| {
+            row.remove(2);
+            row
+        })
+        .collect();
+    let d = load(&to_csv("t,q.shoulder,tau.shoulder,tau.elbow", &r)).unwrap();
+    assert!(d.channels[0].measured);
+    assert!(!d.channels[1].measured);
+    assert!(d.channels[1].tau.is_some());
+    assert!(
+        notes(&d).contains("no position column for `elbow`"),
+        "{}",
+        notes(&d)
+    );
+}
+
+#[test]
+fn a_non_numeric_cell_is_an_error_naming_line_and_column() {
+    let mut r = base_rows();
+    r[9][1] = "abc".into();
+    let e = load(&to_csv(HEADER, &r)).unwrap_err();
+    // Data row 10 (1-based) is line 11: the header is line 1.
+    assert_eq!(e.line, Some(11), "{e}");
+    assert_eq!(e.column.as_deref(), Some("q.shoulder"));
+    assert!(
+        e.to_string()
+            .contains("test.csv:11: column `q.shoulder`: `abc` is not a finite number"),
+        "{e}"
+    );
+}
+
+#[test]
+fn empty_file_header_only_and_missing_time_are_errors() {
+    let e = load("").unwrap_err();
+    assert!(e.message.contains("empty"), "{e}");
+    let e = load(&format!("{HEADER}\n")).unwrap_err();
+    assert!(e.message.contains("no data rows"), "{e}");
+    let r: Vec<Vec<String>> = base_rows()
+        .into_iter()
+        .map(|mut row| {
+            row.remove(0);
+            row
+        })
+        .collect();
+    let e = load(&to_csv("q.shoulder,q.elbow,tau.shoulder,tau.elbow", &r)).unwrap_err();
+    assert_eq!(e.line, Some(1));
+    assert!(e.message.contains("no time column `t`"), "{e}");
+}
+
+#[test]
+fn ragged_rows_and_unreadable_files_are_errors() {
+    let mut r = base_rows();
+    r[4].pop();
+    let e = load(&to_csv(HEADER, &r)).unwrap_err();
+    assert_eq!(e.line, Some(6));
+    assert!(e.message.contains("4 fields but the header has 5"), "{e}");
+    let e = load_csv(
+        std::path::Path::new("/nonexistent/x.csv"),
+        &planar2(),
+        &LoadOptions::default(),
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().starts_with("/nonexistent/x.csv: cannot open"),
+        "{e}"
+    );
+}
+
+#[test]
+fn load_csv_reads_a_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("d.csv");
+    std::fs::write(&p, to_csv(HEADER, &base_rows())).unwrap();
+    let d = load_csv(&p, &planar2(), &LoadOptions::default()).unwrap();
+    assert_eq!(d.len(), 400);
+    assert_eq!(d.source, p.display().to_string());
+}
