@@ -27,9 +27,11 @@
 //! assert!(qdd.iter().all(|a| a.abs() < 1e-9));
 //! ```
 #![warn(missing_docs)]
+#![cfg_attr(not(feature = "std"), no_std)]
 
 extern crate self as sylva;
 
+pub mod math;
 mod model;
 mod slices;
 
@@ -68,3 +70,7 @@ pub mod data;
 pub mod validate;
 #[cfg(feature = "tooling")]
 pub mod diagnose;
+#[cfg(feature = "tooling")]
+pub mod valve;
+#[cfg(feature = "tooling")]
+pub mod workspace;

@@ -15,10 +15,14 @@ const SECTION_MARK: &str = "__sylva_section";
 
 /// Shape of a generated function's result.
 pub enum Output {
-    /// `[f64; N]`.
+    /// `[f64; len]`.
     Vector(Vec<Expr>),
-    /// `[[f64; N]; N]`.
+    /// `[[f64; cols]; rows]` (rows of equal length).
     Matrix(Vec<Vec<Expr>>),
+    /// A tuple of results.
+    Tuple(Vec<Output>),
+    /// `[T; len]` of results of one shape.
+    Array(Vec<Output>),
 }
 
 impl Output {
@@ -26,6 +30,37 @@ impl Output {
         match self {
             Output::Vector(v) => v.clone(),
             Output::Matrix(m) => m.iter().flatten().copied().collect(),
+            Output::Tuple(t) | Output::Array(t) => t.iter().flat_map(Output::exprs).collect(),
+        }
+    }
+
+    /// Return type and value.
+    fn tokens(&self, operand: &dyn Fn(Expr) -> TokenStream) -> (TokenStream, TokenStream) {
+        match self {
+            Output::Vector(v) => {
+                let n = Literal::usize_unsuffixed(v.len());
+                let items = v.iter().map(|&e| operand(e));
+                (quote!([f64; #n]), quote!([#(#items),*]))
+            }
+            Output::Matrix(m) => {
+                let r = Literal::usize_unsuffixed(m.len());
+                let c = Literal::usize_unsuffixed(m.first().map_or(0, Vec::len));
+                let rows = m.iter().map(|row| {
+                    let items = row.iter().map(|&e| operand(e));
+                    quote!([#(#items),*])
+                });
+                (quote!([[f64; #c]; #r]), quote!([#(#rows),*]))
+            }
+            Output::Tuple(t) => {
+                let (tys, vals): (Vec<_>, Vec<_>) = t.iter().map(|o| o.tokens(operand)).unzip();
+                (quote!((#(#tys),*)), quote!((#(#vals),*)))
+            }
+            Output::Array(t) => {
+                let n = Literal::usize_unsuffixed(t.len());
+                let (tys, vals): (Vec<_>, Vec<_>) = t.iter().map(|o| o.tokens(operand)).unzip();
+                let ty = tys.into_iter().next().unwrap_or_else(|| quote!(f64));
+                (quote!([#ty; #n]), quote!([#(#vals),*]))
+            }
         }
     }
 }
@@ -78,12 +113,45 @@ fn sanitize(label: &str) -> String {
     if s.chars().next().is_some_and(|c| c.is_ascii_digit()) { format!("v_{s}") } else { s }
 }
 
+/// Section name of the batched trigonometry at the top of a function.
+const TRIG_SECTION: &str = "sin and cos of the joint angles";
+
 /// Emits one function body and returns it with its operation counts.
-pub fn emit_fn(spec: &FnSpec<'_>, n: usize) -> (TokenStream, OpCount) {
+///
+/// Besides one `let` per node: the sines and cosines of input variables
+/// are computed together by one `sin_cos_n` call at the top, and a product
+/// used only by one sum is fused with it into `math::mul_add` (one FMA
+/// instruction on targets with FMA, `a * b + c` otherwise).
+pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpCount) {
     let outs = spec.output.exprs();
     let nodes = expr::reachable(&outs);
     let ops = expr::count_ops(&outs);
     let reach: HashSet<Expr> = nodes.iter().copied().collect();
+    // uses of each node inside this function (outputs count as uses)
+    let mut uses: HashMap<Expr, usize> = HashMap::new();
+    for e in outs.iter().copied().chain(nodes.iter().flat_map(|&e| operands(e))) {
+        *uses.entry(e).or_default() += 1;
+    }
+    let is_mul = |e: Expr| matches!(expr::node(e), Node::Mul(..));
+    let single_mul = |e: Expr| is_mul(e) && uses.get(&e) == Some(&1) && !outs.contains(&e);
+    // products fused into the sum that uses them: sum -> (product, product is left operand)
+    let mut fused: HashMap<Expr, (Expr, bool)> = HashMap::new();
+    let mut inlined: HashSet<Expr> = HashSet::new();
+    for &e in &nodes {
+        if let Node::Add(a, b) | Node::Sub(a, b) = expr::node(e) {
+            let pick = if single_mul(a) && !inlined.contains(&a) {
+                Some((a, true))
+            } else if single_mul(b) && !inlined.contains(&b) {
+                Some((b, false))
+            } else {
+                None
+            };
+            if let Some((m, left)) = pick {
+                fused.insert(e, (m, left));
+                inlined.insert(m);
+            }
+        }
+    }
     // name of each emitted node
     let mut names: HashMap<Expr, TokenStream> = HashMap::new();
     let mut used: HashSet<String> = HashSet::new();
@@ -109,9 +177,6 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize) -> (TokenStream, OpCount) {
             }
         }
     };
-    let mut stmts: Vec<TokenStream> = Vec::new();
-    let mut last_section = String::new();
-    let mut done_cos: HashSet<Expr> = HashSet::new();
     let operand = |e: Expr, names: &HashMap<Expr, TokenStream>| -> TokenStream {
         match expr::node(e) {
             Node::Const(b) => lit(f64::from_bits(b)),
@@ -119,6 +184,52 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize) -> (TokenStream, OpCount) {
             _ => names.get(&e).cloned().unwrap_or_else(|| quote!(f64::NAN)),
         }
     };
+    let mut stmts: Vec<TokenStream> = Vec::new();
+    let mark = format_ident!("{}", SECTION_MARK);
+    // sin and cos of input variables, all in one call
+    let mut trig_args: Vec<Expr> = Vec::new();
+    let mut trig_of: HashMap<Expr, (Option<Expr>, Option<Expr>)> = HashMap::new();
+    for &e in &nodes {
+        let (a, is_sin) = match expr::node(e) {
+            Node::Sin(a) => (a, true),
+            Node::Cos(a) => (a, false),
+            _ => continue,
+        };
+        if !matches!(expr::node(a), Node::Var(_)) {
+            continue;
+        }
+        let slot = trig_of.entry(a).or_insert_with(|| {
+            trig_args.push(a);
+            (None, None)
+        });
+        if is_sin {
+            slot.0 = Some(e);
+        } else {
+            slot.1 = Some(e);
+        }
+    }
+    if !trig_args.is_empty() {
+        let mut sins = Vec::new();
+        let mut coss = Vec::new();
+        for a in &trig_args {
+            let (s, c) = trig_of[a];
+            for (node, list) in [(s, &mut sins), (c, &mut coss)] {
+                list.push(match node {
+                    Some(x) => {
+                        let id = format_ident!("{}", fresh(expr::label_of(x), &mut used));
+                        names.insert(x, quote!(#id));
+                        quote!(#id)
+                    }
+                    None => quote!(_),
+                });
+            }
+        }
+        let args = trig_args.iter().map(|&a| operand(a, &names));
+        stmts.push(quote!(#mark!(#TRIG_SECTION);));
+        stmts.push(quote!(let ([#(#sins),*], [#(#coss),*]) = #rt::math::sin_cos_n([#(#args),*]);));
+    }
+    let mut last_section = String::new();
+    let mut done_cos: HashSet<Expr> = HashSet::new();
     // cos node of each trig argument, for sin_cos pairing
     let mut cos_of: HashMap<Expr, Expr> = HashMap::new();
     for &e in &nodes {
@@ -128,18 +239,20 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize) -> (TokenStream, OpCount) {
     }
     for &e in &nodes {
         let nd = expr::node(e);
-        if matches!(nd, Node::Const(_) | Node::Var(_)) || done_cos.contains(&e) {
+        if matches!(nd, Node::Const(_) | Node::Var(_))
+            || done_cos.contains(&e)
+            || inlined.contains(&e)
+            || names.contains_key(&e)
+        {
             continue;
         }
         let section = expr::section_of(e);
         if section != last_section && !section.is_empty() {
-            let mark = format_ident!("{}", SECTION_MARK);
             stmts.push(quote!(#mark!(#section);));
             last_section = section;
         }
         let name = fresh(expr::label_of(e), &mut used);
         let id = format_ident!("{}", name);
-        names.insert(e, quote!(#id));
         let o = |x: Expr| operand(x, &names);
         let pair_cos = match nd {
             Node::Sin(a) => cos_of.get(&a).copied().filter(|c| reach.contains(c)),
@@ -149,50 +262,69 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize) -> (TokenStream, OpCount) {
             let arg = o(a);
             let cname = fresh(expr::label_of(c), &mut used);
             let cid = format_ident!("{}", cname);
+            names.insert(e, quote!(#id));
             names.insert(c, quote!(#cid));
             done_cos.insert(c);
-            stmts.push(quote!(let (#id, #cid) = f64::sin_cos(#arg);));
+            stmts.push(quote!(let (#id, #cid) = #rt::math::sin_cos(#arg);));
             continue;
         }
-        let rhs = match nd {
-            Node::Add(a, b) => {
-                let (a, b) = (o(a), o(b));
-                quote!(#a + #b)
+        let rhs = if let Some(&(m, left)) = fused.get(&e) {
+            let Node::Mul(x, y) = expr::node(m) else { unreachable!("fused node is a product") };
+            let (x, y) = (o(x), o(y));
+            let other = match nd {
+                Node::Add(a, b) | Node::Sub(a, b) => o(if left { b } else { a }),
+                _ => unreachable!("fused into a sum"),
+            };
+            match (nd, left) {
+                // x y + c, c + x y
+                (Node::Add(..), _) => quote!(#rt::math::mul_add(#x, #y, #other)),
+                // x y − c
+                (Node::Sub(..), true) => quote!(#rt::math::mul_add(#x, #y, -#other)),
+                // c − x y
+                _ => quote!(#rt::math::mul_add(-#x, #y, #other)),
             }
-            Node::Sub(a, b) => {
-                let (a, b) = (o(a), o(b));
-                quote!(#a - #b)
+        } else {
+            match nd {
+                Node::Add(a, b) => {
+                    let (a, b) = (o(a), o(b));
+                    quote!(#a + #b)
+                }
+                Node::Sub(a, b) => {
+                    let (a, b) = (o(a), o(b));
+                    quote!(#a - #b)
+                }
+                Node::Mul(a, b) => {
+                    let (a, b) = (o(a), o(b));
+                    quote!(#a * #b)
+                }
+                Node::Div(a, b) => {
+                    let (a, b) = (o(a), o(b));
+                    quote!(#a / #b)
+                }
+                Node::Neg(a) => {
+                    let a = o(a);
+                    quote!(-#a)
+                }
+                Node::Sin(a) => {
+                    let a = o(a);
+                    quote!(#rt::math::sin(#a))
+                }
+                Node::Cos(a) => {
+                    let a = o(a);
+                    quote!(#rt::math::cos(#a))
+                }
+                Node::Exp(a) => {
+                    let a = o(a);
+                    quote!(#rt::math::exp(#a))
+                }
+                Node::Tanh(a) => {
+                    let a = o(a);
+                    quote!(#rt::math::tanh(#a))
+                }
+                Node::Const(_) | Node::Var(_) => continue,
             }
-            Node::Mul(a, b) => {
-                let (a, b) = (o(a), o(b));
-                quote!(#a * #b)
-            }
-            Node::Div(a, b) => {
-                let (a, b) = (o(a), o(b));
-                quote!(#a / #b)
-            }
-            Node::Neg(a) => {
-                let a = o(a);
-                quote!(-#a)
-            }
-            Node::Sin(a) => {
-                let a = o(a);
-                quote!(f64::sin(#a))
-            }
-            Node::Cos(a) => {
-                let a = o(a);
-                quote!(f64::cos(#a))
-            }
-            Node::Exp(a) => {
-                let a = o(a);
-                quote!(f64::exp(#a))
-            }
-            Node::Tanh(a) => {
-                let a = o(a);
-                quote!(f64::tanh(#a))
-            }
-            Node::Const(_) | Node::Var(_) => continue,
         };
+        names.insert(e, quote!(#id));
         stmts.push(quote!(let #id = #rhs;));
     }
     let nlit = Literal::usize_unsuffixed(n);
@@ -206,32 +338,26 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize) -> (TokenStream, OpCount) {
             quote!(#id: &[f64; #nlit])
         })
         .collect();
-    let (ret_ty, ret) = match &spec.output {
-        Output::Vector(v) => {
-            let items: Vec<TokenStream> = v.iter().map(|&e| operand(e, &names)).collect();
-            (quote!([f64; #nlit]), quote!([#(#items),*]))
-        }
-        Output::Matrix(m) => {
-            let rows: Vec<TokenStream> = m
-                .iter()
-                .map(|row| {
-                    let items: Vec<TokenStream> = row.iter().map(|&e| operand(e, &names)).collect();
-                    quote!([#(#items),*])
-                })
-                .collect();
-            (quote!([[f64; #nlit]; #nlit]), quote!([#(#rows),*]))
-        }
-    };
+    let (ret_ty, ret) = spec.output.tokens(&|e| operand(e, &names));
     let body = quote! {
         #[doc = #doc]
         #[inline]
-        #[allow(unused_variables, clippy::all, clippy::pedantic)]
+        #[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic)]
         pub fn #fname(#(#args),*) -> #ret_ty {
             #(#stmts)*
             #ret
         }
     };
     (body, ops)
+}
+
+/// Operands of a node.
+fn operands(e: Expr) -> Vec<Expr> {
+    match expr::node(e) {
+        Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => vec![a, b],
+        Node::Neg(a) | Node::Sin(a) | Node::Cos(a) | Node::Exp(a) | Node::Tanh(a) => vec![a],
+        Node::Const(_) | Node::Var(_) => Vec::new(),
+    }
 }
 
 /// Pretty-prints a token stream and turns section markers into comments.

@@ -381,6 +381,52 @@ pub fn eval(outputs: &[Expr], vars: &[f64]) -> Vec<f64> {
     outputs.iter().map(|e| val[e.0 as usize]).collect()
 }
 
+/// Partial derivatives ∂outputs[i]/∂wrt[j] (rows: outputs, columns: `wrt`,
+/// which must be variables), by forward-mode differentiation of the DAG:
+/// one pass over the reachable nodes per variable, each derivative node
+/// built once (memoised) and simplified like any node, so subexpressions
+/// that do not depend on a variable fold to 0 and shared terms stay shared
+/// with the function itself.
+pub fn diff(outputs: &[Expr], wrt: &[Expr]) -> Vec<Vec<Expr>> {
+    let nodes = reachable(outputs);
+    let zero = constant(0.0);
+    let one = constant(1.0);
+    let mut cols: Vec<Vec<Expr>> = Vec::with_capacity(wrt.len());
+    for &x in wrt {
+        debug_assert!(matches!(node(x), Node::Var(_)), "diff with respect to a non-variable");
+        let mut d: HashMap<Expr, Expr> = HashMap::with_capacity(nodes.len());
+        for &e in &nodes {
+            // operands have smaller ids, so they are done
+            let g = |a: Expr| d.get(&a).copied().unwrap_or(zero);
+            let de = match node(e) {
+                Node::Const(_) => zero,
+                Node::Var(_) => {
+                    if e == x {
+                        one
+                    } else {
+                        zero
+                    }
+                }
+                Node::Add(a, b) => mk_add(g(a), g(b)),
+                Node::Sub(a, b) => mk_sub(g(a), g(b)),
+                Node::Mul(a, b) => mk_add(mk_mul(g(a), b), mk_mul(a, g(b))),
+                // (a/b)' = (a' − (a/b) b') / b
+                Node::Div(a, b) => mk_div(mk_sub(g(a), mk_mul(e, g(b))), b),
+                Node::Neg(a) => mk_neg(g(a)),
+                Node::Sin(a) => mk_mul(mk_unary(a, f64::cos, Node::Cos), g(a)),
+                Node::Cos(a) => mk_neg(mk_mul(mk_unary(a, f64::sin, Node::Sin), g(a))),
+                Node::Exp(a) => mk_mul(e, g(a)),
+                Node::Tanh(a) => mk_mul(mk_sub(one, mk_mul(e, e)), g(a)),
+            };
+            if de != zero {
+                d.insert(e, de);
+            }
+        }
+        cols.push(outputs.iter().map(|o| d.get(o).copied().unwrap_or(zero)).collect());
+    }
+    (0..outputs.len()).map(|i| cols.iter().map(|c| c[i]).collect()).collect()
+}
+
 /// Operation counts of the part of the DAG reachable from some outputs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct OpCount {
@@ -441,4 +487,47 @@ pub fn count_ops(outputs: &[Expr]) -> OpCount {
     }
     c.trig = trig_args.len();
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn diff_matches_hand_derivatives_and_finite_differences() {
+        reset();
+        let x = var("x[0]");
+        let y = var("x[1]");
+        let (sx, cx) = x.sin_cos();
+        let (sy, cy) = y.sin_cos();
+        let one = constant(1.0);
+        // f = sin x · y + exp(x y) / (1 + y²) − tanh(x − y) cos y
+        let f = sx * y + (x * y).exp() / (one + y * y) - (x - y).tanh() * cy;
+        let g = cx * cx + constant(3.0) * x; // no y
+        let d = diff(&[f, g], &[x, y]);
+        assert_eq!(d[1][1], constant(0.0), "∂g/∂y folds to 0");
+        for &(a, b) in &[(0.3, -0.7), (1.2, 0.4), (-2.0, 1.5)] {
+            let v = eval(&[d[0][0], d[0][1], d[1][0]], &[a, b]);
+            let (t, e) = ((a - b).tanh(), (a * b).exp());
+            let sech2 = 1.0 - t * t;
+            let fx = a.cos() * b + b * e / (1.0 + b * b) - sech2 * b.cos();
+            let fy = a.sin() + (a * e * (1.0 + b * b) - 2.0 * b * e) / (1.0 + b * b).powi(2)
+                + sech2 * b.cos()
+                + t * b.sin();
+            let gx = -2.0 * a.cos() * a.sin() + 3.0;
+            for (got, want) in v.iter().zip([fx, fy, gx]) {
+                assert!((got - want).abs() < 1e-12 * want.abs().max(1.0), "{got} vs {want}");
+            }
+            // central differences of the function itself
+            let h = 1e-6;
+            let fd = |da: f64, db: f64| {
+                let p = eval(&[f], &[a + da, b + db])[0];
+                let m = eval(&[f], &[a - da, b - db])[0];
+                (p - m) / (2.0 * h)
+            };
+            assert!((fd(h, 0.0) - v[0]).abs() < 1e-6 * v[0].abs().max(1.0));
+            assert!((fd(0.0, h) - v[1]).abs() < 1e-6 * v[1].abs().max(1.0));
+        }
+        reset();
+    }
 }

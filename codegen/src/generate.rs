@@ -1,6 +1,7 @@
 //! `generate(&Machine, &Config)`: a pure function from a machine to Rust source.
 
 use crate::dynamics::Dynamics;
+use crate::ldlt::Ldlt;
 use crate::emit::{FnSpec, Output, emit_fn, lit, pretty};
 use crate::expr::{self, Expr, OpCount};
 use crate::machine::{JointKind, Machine, Role};
@@ -74,9 +75,9 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
     let specs: Vec<FnSpec<'_>> = vec![
         FnSpec {
             name: "mass_matrix",
-            doc: " Mass matrix M(q), armature included (symmetric).".into(),
+            doc: " Mass matrix M(q), armature included (symmetric), by the composite-rigid-body algorithm.".into(),
             inputs: &["q"],
-            output: Output::Matrix(dynamics.mass_matrix(&q)),
+            output: Output::Matrix(dynamics.mass_matrix_crba(&q)),
         },
         FnSpec {
             name: "coriolis",
@@ -110,23 +111,86 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
             output: Output::Vector(dynamics.inverse_dynamics(&q, &qd, &qdd)),
         },
         FnSpec {
+            name: "mass_matrix_inverse",
+            doc: " M⁻¹(q) (symmetric), from the LDLᵀ factors of the composite-rigid-body M: \
+                  ∂q̈/∂τ of forward dynamics."
+                .into(),
+            inputs: &["q"],
+            output: Output::Matrix(mass_matrix_inverse(&dynamics, &q)),
+        },
+        FnSpec {
+            name: "inverse_dynamics_derivatives",
+            doc: " (∂τ/∂q, ∂τ/∂q̇) of inverse dynamics, row i = τ_i (∂τ/∂q̈ = M): \
+                  symbolic derivatives of the fused τ, joint forces included."
+                .into(),
+            inputs: &["q", "qd", "qdd"],
+            output: {
+                let t = dynamics.inverse_dynamics(&q, &qd, &qdd);
+                expr::begin_section("derivatives with respect to q");
+                let dq = expr::diff(&t, &q);
+                expr::begin_section("derivatives with respect to qd");
+                let dqd = expr::diff(&t, &qd);
+                Output::Tuple(vec![Output::Matrix(dq), Output::Matrix(dqd)])
+            },
+        },
+        FnSpec {
+            name: "end_point",
+            doc: " World position of the end point: the origin of the last link's frame \
+                  (for FERIC the Hooke point).".into(),
+            inputs: &["q"],
+            output: Output::Vector(end_point(&dynamics, &q).to_vec()),
+        },
+        FnSpec {
+            name: "end_point_jacobian",
+            doc: " ∂(end point)/∂q: 3 × DOF, world axes (end-point velocity = J q̇).".into(),
+            inputs: &["q"],
+            output: {
+                let p = end_point(&dynamics, &q);
+                expr::begin_section("jacobian");
+                Output::Matrix(expr::diff(&p, &q))
+            },
+        },
+        FnSpec {
+            name: "link_frames",
+            doc: " World frame of every link (locked ones included, in joint order) as \
+                  3 × 4 [R | p]: rotation world ← link and origin.".into(),
+            inputs: &["q"],
+            output: Output::Array(
+                dynamics
+                    .body_poses(&q)
+                    .iter()
+                    .map(|p| {
+                        Output::Matrix(
+                            (0..3)
+                                .map(|i| {
+                                    let mut row = p.rotation[i].to_vec();
+                                    row.push(p.origin[i]);
+                                    row
+                                })
+                                .collect(),
+                        )
+                    })
+                    .collect(),
+            ),
+        },
+        FnSpec {
             name: "forward_dynamics",
             doc: " Forward dynamics q̈ = M⁻¹ (τ − V − G − F), unrolled LDLᵀ on the stack.".into(),
             inputs: &["q", "qd", "tau"],
-            output: Output::Vector(dynamics.forward_dynamics(&q, &qd, &tau)),
+            output: Output::Vector(forward_dynamics(&dynamics, &q, &qd, &tau)),
         },
     ];
-    let mut fns = Vec::new();
-    let mut ops = Vec::new();
-    for s in &specs {
-        let (t, c) = emit_fn(s, n);
-        fns.push(t);
-        ops.push((s.name.to_string(), c));
-    }
     let rt: syn::Path = syn::parse_str(&config.runtime_crate).map_err(|e| GenerateError {
         model: machine.name.clone(),
         message: format!("bad runtime crate path `{}`: {e}", config.runtime_crate),
     })?;
+    let mut fns = Vec::new();
+    let mut ops = Vec::new();
+    for s in &specs {
+        let (t, c) = emit_fn(s, n, &rt);
+        fns.push(t);
+        ops.push((s.name.to_string(), c));
+    }
     let items = items(machine, &dynamics, &rt, &ops, fns);
     let body = pretty(items).map_err(|e| GenerateError {
         model: machine.name.clone(),
@@ -135,6 +199,34 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
     let code = header(machine, config, &dynamics, &ops) + &body;
     expr::reset();
     Ok(Generated { name: machine.name.clone(), code, ops })
+}
+
+/// q̈ = M⁻¹ (τ − V − G − F) with M from the composite-rigid-body algorithm.
+fn forward_dynamics(d: &Dynamics, q: &[Expr], qd: &[Expr], tau: &[Expr]) -> Vec<Expr> {
+    // factor first: the factorisation is the long dependency chain, and
+    // code emitted in creation order lets it overlap with the bias
+    let m = d.mass_matrix_crba(q);
+    expr::begin_section("LDLt factorisation");
+    let f = Ldlt::factor(&m);
+    let b = d.bias(q, qd);
+    expr::begin_section("LDLt solve");
+    let rhs: Vec<Expr> = tau.iter().zip(b).map(|(&t, b)| t - b).collect();
+    f.solve(&rhs)
+}
+
+/// M⁻¹ from the LDLᵀ factors of the composite-rigid-body mass matrix.
+fn mass_matrix_inverse(d: &Dynamics, q: &[Expr]) -> Vec<Vec<Expr>> {
+    let m = d.mass_matrix_crba(q);
+    expr::begin_section("LDLt factorisation");
+    let f = Ldlt::factor(&m);
+    expr::begin_section("inverse");
+    f.inverse()
+}
+
+/// Origin of the last link's frame in the world.
+fn end_point(d: &Dynamics, q: &[Expr]) -> [Expr; 3] {
+    expr::begin_section("end point");
+    d.end_point(q, [0.0; 3])
 }
 
 fn header(machine: &Machine, config: &Config, d: &Dynamics, ops: &[(String, OpCount)]) -> String {

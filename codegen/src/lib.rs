@@ -6,11 +6,13 @@
 #![warn(missing_docs)]
 
 mod builder;
+mod crba;
 mod dynamics;
 mod emit;
 pub mod expr;
 mod generate;
 mod kinematics;
+mod ldlt;
 mod machine;
 mod parse;
 mod rnea;
@@ -26,5 +28,6 @@ pub use kinematics::{
 };
 pub use machine::*;
 pub use parse::{ModelError, load_machine, parse_machine};
+pub use ldlt::Ldlt;
 pub use rnea::{BodyTerms, rnea, rnea_terms};
 pub use scalar::Scalar;

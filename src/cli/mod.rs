@@ -17,7 +17,11 @@ mod export;
 mod generate;
 mod history;
 mod models;
+mod simulate;
+mod demo;
 mod validate;
+mod valve_size;
+mod workspace;
 
 pub use common::{CliError, CliResult};
 
@@ -49,8 +53,16 @@ pub enum Cli {
     Estimate(estimate::Experiment),
     /// Compare a model with measurements: residuals, noise floor, whiteness, simulation error.
     Validate(validate::Args),
+    /// Size the valves along end-point trajectories (inverse dynamics, Eq. 24–35, Fig. 7).
+    ValveSize(valve_size::Args),
+    /// Reachable workspace in the vertical plane of the arm (Fig. 2), with edited link lengths.
+    Workspace(workspace::Args),
     /// Residual RMS per coordinate over the runs of `sylva validate`.
     History(history::Args),
+    /// Simulate a model under a scenario file: trajectory CSV, Fig. 9/10 SVGs, summary.
+    Simulate(simulate::Args),
+    /// Run the paper's Table II simulation on feric8 and compare with the paper.
+    Demo(demo::Args),
 }
 
 impl Cli {
@@ -65,7 +77,11 @@ impl Cli {
             Cli::Export(a) => export::run(a),
             Cli::Estimate(a) => estimate::run(a),
             Cli::Validate(a) => validate::run(a),
+            Cli::ValveSize(a) => valve_size::run(a),
+            Cli::Workspace(a) => workspace::run(a),
             Cli::History(a) => history::run(a),
+            Cli::Simulate(a) => simulate::run(a),
+            Cli::Demo(a) => demo::run(a),
         }
     }
 }

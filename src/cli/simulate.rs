@@ -3,7 +3,7 @@
 
 use super::common::{CliError, CliResult, load_model, print};
 use crate::Model;
-use crate::sim::analysis::{Summary, summarize, table_ii};
+use crate::sim::analysis::{Summary, summarize};
 use crate::sim::modal::{self, Stability};
 use crate::sim::{Method, Scenario, Setup, report};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -15,9 +15,11 @@ use std::path::{Path, PathBuf};
 /// controller, inputs) and writes trajectory.csv, the figures of the paper
 /// (fig9_torques.svg, fig10_response.svg) and summary.json.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "The scenario format is documented in docs/simulation.md; \
+#[command(
+    after_help = "The scenario format is documented in docs/simulation.md; \
     scenarios/paper-table2.toml is the paper's Table II.\n\nExample:\n  \
-    sylva simulate feric8 scenarios/paper-table2.toml --out out/table2")]
+    sylva simulate feric8 scenarios/paper-table2.toml --out out/table2"
+)]
 pub struct Args {
     /// Built-in model name (generated code) or path of a machine TOML
     /// (interpreted).
@@ -37,8 +39,7 @@ pub fn run(args: Args) -> CliResult {
     let loaded = load_model(&args.model, args.variant.as_deref())?;
     let scenario = Scenario::from_file(&args.scenario)?;
     let setup = scenario.resolve(loaded.model())?;
-    let (summary, text) = execute(loaded.model(), &setup, &args.out)?;
-    let _ = summary;
+    let (_, text) = execute(loaded.model(), &setup, &args.out)?;
     print(&text)
 }
 
@@ -51,7 +52,11 @@ pub(crate) fn stability(model: &dyn Model, setup: &Setup) -> Option<Stability> {
 
 /// Runs a resolved scenario, writes every file into `out` and returns the
 /// summary and the printed report.
-pub(crate) fn execute(model: &dyn Model, setup: &Setup, out: &Path) -> Result<(Summary, String), CliError> {
+pub(crate) fn execute(
+    model: &dyn Model,
+    setup: &Setup,
+    out: &Path,
+) -> Result<(Summary, String), CliError> {
     let stab = stability(model, setup);
     if let (Method::Rk4 { step }, Some(s)) = (setup.method, &stab)
         && step >= s.rk4_limit
@@ -78,7 +83,8 @@ pub(crate) fn execute(model: &dyn Model, setup: &Setup, out: &Path) -> Result<(S
     bar.finish_and_clear();
     let outcome = outcome?;
     let summary = summarize(model, setup, &outcome, stab);
-    let files = report::render_outputs(setup, &outcome.trajectory, &summary).map_err(CliError::failure)?;
+    let files =
+        report::render_outputs(setup, &outcome.trajectory, &summary).map_err(CliError::failure)?;
     let written = report::write_files(out, &files)
         .map_err(|e| CliError::failure(format!("cannot write into {}: {e}", out.display())))?;
     let mut text = report_text(&summary);
@@ -91,16 +97,28 @@ pub(crate) fn execute(model: &dyn Model, setup: &Setup, out: &Path) -> Result<(S
 
 fn step_of(s: &Summary) -> String {
     match s.integrator.method {
-        "dopri5" => format!("dopri5, {} accepted / {} rejected steps, h {:.2e}..{:.2e} s",
-            s.integrator.accepted_steps, s.integrator.rejected_steps, s.integrator.min_step, s.integrator.max_step),
-        m => format!("{m}, h = {} s, {} steps", s.step_s, s.integrator.accepted_steps),
+        "dopri5" => format!(
+            "dopri5, {} accepted / {} rejected steps, h {:.2e}..{:.2e} s",
+            s.integrator.accepted_steps,
+            s.integrator.rejected_steps,
+            s.integrator.min_step,
+            s.integrator.max_step
+        ),
+        m => format!(
+            "{m}, h = {} s, {} steps",
+            s.step_s, s.integrator.accepted_steps
+        ),
     }
 }
 
 /// The human-readable report of a run.
 pub(crate) fn report_text(s: &Summary) -> String {
     let mut t = String::new();
-    let _ = writeln!(t, "model {}, scenario {} ({} s simulated)", s.model, s.scenario, s.duration_s);
+    let _ = writeln!(
+        t,
+        "model {}, scenario {} ({} s simulated)",
+        s.model, s.scenario, s.duration_s
+    );
     if !s.description.is_empty() {
         let _ = writeln!(t, "  {}", s.description);
     }
@@ -113,8 +131,15 @@ pub(crate) fn report_text(s: &Summary) -> String {
         );
     }
     if !s.gains.is_empty() {
-        let _ = writeln!(t, "gains (Eq. 37 from the model's m_ii at the initial pose) beside Table II:");
-        let _ = writeln!(t, "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12}", "joint", "m_ii", "kp", "kp Table II", "kv", "kv Table II");
+        let _ = writeln!(
+            t,
+            "gains (Eq. 37 from the model's m_ii at the initial pose) beside Table II:"
+        );
+        let _ = writeln!(
+            t,
+            "  {:<8} {:>12} {:>12} {:>12} {:>12} {:>12}",
+            "joint", "m_ii", "kp", "kp Table II", "kv", "kv Table II"
+        );
         for g in &s.gains {
             let paper = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.0}"));
             let _ = writeln!(
@@ -129,20 +154,34 @@ pub(crate) fn report_text(s: &Summary) -> String {
             );
         }
     }
-    let responses: Vec<_> = s.actuated.iter().filter_map(|a| a.step_response.as_ref().map(|r| (a, r))).collect();
+    let responses: Vec<_> = s
+        .actuated
+        .iter()
+        .filter_map(|a| a.step_response.as_ref().map(|r| (a, r)))
+        .collect();
     if !responses.is_empty() {
         let _ = writeln!(t, "step response:");
-        let _ = writeln!(t, "  {:<8} {:>10} {:>11} {:>10} {:>14} {:>14}", "joint", "q_d", "overshoot", "settling", "E_ss = q_d-q_ss", "peak torque");
+        let _ = writeln!(
+            t,
+            "  {:<8} {:>10} {:>11} {:>10} {:>14} {:>14}",
+            "joint", "q_d", "overshoot", "settling", "E_ss = q_d-q_ss", "peak torque"
+        );
         for (a, r) in responses {
             let unit = a.motion.display_unit;
-            let scale = if unit == "deg" { 180.0 / std::f64::consts::PI } else { 1000.0 };
+            let scale = if unit == "deg" {
+                180.0 / std::f64::consts::PI
+            } else {
+                1000.0
+            };
             let _ = writeln!(
                 t,
                 "  {:<8} {:>6.2} {unit:<3} {:>9} {:>10} {:>10.4} {unit:<3} {:>10.0} {}",
                 a.motion.name,
                 r.setpoint * scale,
-                r.overshoot_percent.map_or("-".into(), |v| format!("{v:.2} %")),
-                r.settling_time_s.map_or("not settled".into(), |v| format!("{v:.2} s")),
+                r.overshoot_percent
+                    .map_or("-".into(), |v| format!("{v:.2} %")),
+                r.settling_time_s
+                    .map_or("not settled".into(), |v| format!("{v:.2} s")),
                 r.steady_state_error_display,
                 a.motion.peak_force,
                 if unit == "deg" { "N m" } else { "N" },
@@ -153,7 +192,12 @@ pub(crate) fn report_text(s: &Summary) -> String {
         let parts: Vec<String> = s
             .spring_damper
             .iter()
-            .map(|m| format!("{} {:.4} {}", m.name, m.peak_deviation_display, m.display_unit))
+            .map(|m| {
+                format!(
+                    "{} {:.4} {}",
+                    m.name, m.peak_deviation_display, m.display_unit
+                )
+            })
             .collect();
         let _ = writeln!(t, "peak base motion: {}", parts.join(", "));
     }
@@ -170,8 +214,18 @@ pub(crate) fn report_text(s: &Summary) -> String {
                     d.time_constant_s,
                     d.damping_ratio,
                     d.damped_frequency_hz,
-                    d.first_peak * if p.motion.unit == "rad" { 180.0 / std::f64::consts::PI } else { 1000.0 },
-                    d.last_peak * if p.motion.unit == "rad" { 180.0 / std::f64::consts::PI } else { 1000.0 },
+                    d.first_peak
+                        * if p.motion.unit == "rad" {
+                            180.0 / std::f64::consts::PI
+                        } else {
+                            1000.0
+                        },
+                    d.last_peak
+                        * if p.motion.unit == "rad" {
+                            180.0 / std::f64::consts::PI
+                        } else {
+                            1000.0
+                        },
                     p.motion.display_unit,
                 );
             }
@@ -195,6 +249,5 @@ pub(crate) fn report_text(s: &Summary) -> String {
         s.wall_time_s,
         s.real_time_factor
     );
-    let _ = table_ii;
     t
 }

@@ -556,12 +556,22 @@ pub fn load_csv_reader<R: Read>(
             choice.order = order;
         }
         let (window, order) = (choice.window, choice.order);
+        // q̇ gets its own window: the q̈-optimal one smooths velocities more
+        // than they need, which biases velocity-dependent effects (friction)
+        let (window1, order1) = match opts.sg_window {
+            Some(_) => (window, order),
+            None => {
+                let c1 = choose_window(&q, dt, sigma, 1, opts.sg_order, opts.max_window);
+                (c1.window, c1.order)
+            }
+        };
         let mut pilot = |k: usize| super::sg::derivative_rms(&q, dt, sigma, k);
-        let (n1s, b1) = kernel_error(window, order, 1, dt, sigma, &mut pilot);
+        let (n1s, b1) = kernel_error(window1, order1, 1, dt, sigma, &mut pilot);
         let (n2s, b2) = kernel_error(window, order, 2, dt, sigma, &mut pilot);
-        let sg_qd = sg_filter(&q, dt, window, order, 1);
+        let sg_qd = sg_filter(&q, dt, window1, order1, 1);
         let sg_qdd = sg_filter(&q, dt, window, order, 2);
         let src = DerivativeSource::SavitzkyGolay { window, order };
+        let src1 = DerivativeSource::SavitzkyGolay { window: window1, order: order1 };
         let mut check = |col: Vec<f64>, reference: &[f64], what: &str| -> Vec<f64> {
             match consistency(&col, reference) {
                 Some(s) if (s.to_radians() - 1.0).abs() < 0.15 => {
@@ -585,7 +595,7 @@ pub fn load_csv_reader<R: Read>(
                 let s = difference_noise(&v);
                 (v, DerivativeSource::Measured, s, 0.0)
             }
-            None => (sg_qd, src.clone(), n1s, b1),
+            None => (sg_qd, src1, n1s, b1),
         };
         let (qdd, qdd_source, qdd_noise, qdd_bias) = match qdd {
             Some(v) => {
@@ -710,8 +720,9 @@ fn fill_gap(t: &[f64], v: &mut [f64], a: usize, b: usize) {
             idx.push(k);
         }
     }
-    for k in b + 1..(b + 3).min(v.len()) {
-        if v[k].is_finite() {
+    let right = (b + 3).min(v.len());
+    for (k, val) in v.iter().enumerate().take(right).skip(b + 1) {
+        if val.is_finite() {
             idx.push(k);
         }
     }

@@ -238,7 +238,15 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     let resid_raw = residuals(dynamics, data);
     let y = layout.stack(&resid_raw);
     let (q, qd, qdd) = trajectory(data);
-    let traj = Trajectory { q: &q, qd: &qd, qdd: &qdd };
+    let smooth: Vec<Option<(usize, usize)>> = data
+        .channels
+        .iter()
+        .map(|c| match c.qdd_source {
+            crate::data::DerivativeSource::SavitzkyGolay { window, order } => Some((window, order)),
+            crate::data::DerivativeSource::Measured => None,
+        })
+        .collect();
+    let traj = Trajectory { q: &q, qd: &qd, qdd: &qdd, smooth: &smooth, dt: data.dt };
     let cands = catalog(dynamics, &traj, &layout, &y, opts);
     Problem { layout, y, cands, resid_raw }
 }
@@ -266,8 +274,19 @@ fn plausible(kind: EffectKind, values: &[f64], machine: &Machine, target: &str) 
         EffectKind::Payload => {
             let j = machine.joints.iter().find(|j| j.name == target);
             let m0 = j.map_or(0.0, |j| j.body.mass);
-            if m0 + values[0] <= 0.0 {
+            // a COM farther from the link than the whole machine is long is not a payload
+            let size: f64 = machine
+                .joints
+                .iter()
+                .map(|j| j.origin.translation.iter().map(|x| x * x).sum::<f64>().sqrt())
+                .sum::<f64>()
+                + 2.0;
+            let m = values[0];
+            let c = (values[1] * values[1] + values[2] * values[2] + values[3] * values[3]).sqrt() / m.abs().max(1e-300);
+            if m0 + m <= 0.0 {
                 Err("the link would have no mass left".into())
+            } else if c > size {
+                Err(format!("its centre of mass would be {c:.1} m from the link frame, farther than the machine reaches ({size:.1} m)"))
             } else {
                 Ok(())
             }
@@ -485,28 +504,224 @@ fn estimate(
     if idx.is_empty() {
         return Vec::new();
     }
+    let is_payload = |s: usize| prob.cands[s].kind == EffectKind::Payload;
+    // linear effects and the payloads' linearised screening columns together
     let g = grams(&idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(), &prob.y, rows, 1);
     let all: Vec<usize> = (0..idx.len()).collect();
     let (theta, _) = g.fit(&all);
-    let sel_cols: Vec<&[f64]> = idx.iter().map(|&i| cols[i]).collect();
-    let resid = residual_after(&prob.y, &sel_cols, theta.as_slice());
-    let cov: DMatrix<f64> = hac_covariance(&sel_cols, &resid, rows, bandwidth);
-    let mut out = Vec::new();
-    let mut off = 0;
+    let mut theta: Vec<f64> = theta.as_slice().to_vec();
+    // payloads: a point mass (m, c) fitted by Gauss–Newton on all ten
+    // inertial columns, alternating with the linear effects
+    let mut payload: std::collections::BTreeMap<usize, (Vec<f64>, Vec<f64>)> = Default::default();
+    let lin: Vec<usize> = selected.iter().copied().filter(|&s| !is_payload(s)).collect();
+    let lin_idx: Vec<usize> = lin.iter().flat_map(|&s| groups[s].clone()).collect();
+    let offsets: Vec<usize> = selected
+        .iter()
+        .scan(0, |o, &s| {
+            let v = *o;
+            *o += groups[s].len();
+            Some(v)
+        })
+        .collect();
+    if selected.iter().any(|&s| is_payload(s)) {
+        for _round in 0..3 {
+            for (si, &s) in selected.iter().enumerate() {
+                if !is_payload(s) {
+                    continue;
+                }
+                // residual with everything else removed
+                let mut y = prob.y.clone();
+                for (sj, &o) in selected.iter().enumerate() {
+                    if sj == si {
+                        continue;
+                    }
+                    subtract(&mut y, &prob.cands[o], &groups[o], cols, &theta[offsets[sj]..offsets[sj] + groups[o].len()], payload.get(&o));
+                }
+                let c = &prob.cands[s];
+                let start = &theta[offsets[si]..offsets[si] + 4];
+                let fit = point_mass_fit(c, &y, start);
+                payload.insert(s, fit);
+            }
+            if lin_idx.is_empty() {
+                break;
+            }
+            let mut y = prob.y.clone();
+            for &s in selected.iter().filter(|&&s| is_payload(s)) {
+                subtract(&mut y, &prob.cands[s], &groups[s], cols, &[], payload.get(&s));
+            }
+            let g = grams(&lin_idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(), &y, rows, 1);
+            let (th, _) = g.fit(&(0..lin_idx.len()).collect::<Vec<_>>());
+            let mut k = 0;
+            for (si, &s) in selected.iter().enumerate() {
+                if is_payload(s) {
+                    continue;
+                }
+                for j in 0..groups[s].len() {
+                    theta[offsets[si] + j] = th[k];
+                    k += 1;
+                }
+            }
+        }
+    }
+    // covariance: every effect's (linearised) columns and the final residual
+    let mut jcols: Vec<Vec<f64>> = Vec::new();
     for &s in selected {
         let c = &prob.cands[s];
+        if let Some((pi, theta_mc)) = payload.get(&s) {
+            let _ = pi;
+            jcols.extend(point_mass_jacobian(c, theta_mc));
+        } else {
+            jcols.extend(groups[s].iter().map(|&i| cols[i].to_vec()));
+        }
+    }
+    let mut resid = prob.y.clone();
+    for (si, &s) in selected.iter().enumerate() {
+        subtract(&mut resid, &prob.cands[s], &groups[s], cols, &theta[offsets[si]..offsets[si] + groups[s].len()], payload.get(&s));
+    }
+    let jrefs: Vec<&[f64]> = jcols.iter().map(|c| c.as_slice()).collect();
+    let cov: DMatrix<f64> = hac_covariance(&jrefs, &resid, rows, bandwidth);
+    let mut out = Vec::new();
+    let mut off = 0;
+    for (si, &s) in selected.iter().enumerate() {
+        let c = &prob.cands[s];
         let k = groups[s].len();
+        // payload covariance is over the point-mass parameters (m, cx, cy, cz)
+        let kc = if payload.contains_key(&s) { 4 } else { k };
+        let (names, values) = match payload.get(&s) {
+            Some((pi, _)) => (c.params.clone(), pi.clone()),
+            None => (c.params.clone(), theta[offsets[si]..offsets[si] + k].to_vec()),
+        };
         out.push(Estimated {
             kind: Some(c.kind),
             target: c.target.clone(),
-            names: c.params.clone(),
-            values: (off..off + k).map(|i| theta[i]).collect(),
-            cov: (off..off + k).map(|i| (off..off + k).map(|j| cov[(i, j)]).collect()).collect(),
+            names,
+            values,
+            cov: (off..off + kc).map(|i| (off..off + kc).map(|j| cov[(i, j)]).collect()).collect(),
             setting: c.setting.clone(),
         });
-        off += k;
+        off += kc;
     }
     out
+}
+
+/// Removes an effect's prediction from `y`: linear columns times `theta`,
+/// or, for a fitted payload, its ten inertial columns times δπ.
+fn subtract(y: &mut [f64], c: &Candidate, group: &[usize], cols: &[&[f64]], theta: &[f64], payload: Option<&(Vec<f64>, Vec<f64>)>) {
+    if let Some((pi, _)) = payload {
+        for (k, col) in c.cols.iter().chain(&c.extra).enumerate() {
+            for (v, x) in y.iter_mut().zip(col) {
+                *v -= x * pi[k];
+            }
+        }
+        return;
+    }
+    for (&i, &t) in group.iter().zip(theta) {
+        for (v, x) in y.iter_mut().zip(cols[i]) {
+            *v -= x * t;
+        }
+    }
+}
+
+/// δπ of a point mass m at c (link frame): mass, first moments, inertia about
+/// the link origin as tensor entries (xx, yy, zz, xy, yz, xz).
+fn point_mass_pi(th: &[f64]) -> [f64; 10] {
+    let (m, x, y, z) = (th[0], th[1], th[2], th[3]);
+    [m, m * x, m * y, m * z, m * (y * y + z * z), m * (x * x + z * z), m * (x * x + y * y), -m * x * y, -m * y * z, -m * x * z]
+}
+
+/// ∂δπ/∂(m, cx, cy, cz), 10 × 4.
+fn point_mass_dpi(th: &[f64]) -> [[f64; 4]; 10] {
+    let (m, x, y, z) = (th[0], th[1], th[2], th[3]);
+    [
+        [1.0, 0.0, 0.0, 0.0],
+        [x, m, 0.0, 0.0],
+        [y, 0.0, m, 0.0],
+        [z, 0.0, 0.0, m],
+        [y * y + z * z, 0.0, 2.0 * m * y, 2.0 * m * z],
+        [x * x + z * z, 2.0 * m * x, 0.0, 2.0 * m * z],
+        [x * x + y * y, 2.0 * m * x, 2.0 * m * y, 0.0],
+        [-x * y, -m * y, -m * x, 0.0],
+        [-y * z, 0.0, -m * z, -m * y],
+        [-x * z, -m * z, 0.0, -m * x],
+    ]
+}
+
+fn point_mass_jacobian(c: &Candidate, th: &[f64]) -> Vec<Vec<f64>> {
+    let d = point_mass_dpi(th);
+    let all: Vec<&Vec<f64>> = c.cols.iter().chain(&c.extra).collect();
+    (0..4)
+        .map(|j| {
+            let mut col = vec![0.0; all[0].len()];
+            for (k, y) in all.iter().enumerate() {
+                if d[k][j] != 0.0 {
+                    for (o, v) in col.iter_mut().zip(y.iter()) {
+                        *o += d[k][j] * v;
+                    }
+                }
+            }
+            col
+        })
+        .collect()
+}
+
+/// Levenberg–Marquardt fit of a point mass to `y` through the ten inertial
+/// columns. `start` is the linear (m, m·c) estimate. Returns (δπ, (m, c)).
+fn point_mass_fit(c: &Candidate, y: &[f64], start: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let all: Vec<&Vec<f64>> = c.cols.iter().chain(&c.extra).collect();
+    let mut g = DMatrix::<f64>::zeros(10, 10);
+    let mut b = nalgebra::DVector::<f64>::zeros(10);
+    for a in 0..10 {
+        b[a] = all[a].iter().zip(y).map(|(x, v)| x * v).sum();
+        for k in a..10 {
+            let v: f64 = all[a].iter().zip(all[k].iter()).map(|(x, z)| x * z).sum();
+            g[(a, k)] = v;
+            g[(k, a)] = v;
+        }
+    }
+    let cost = |th: &[f64]| {
+        let pi = nalgebra::DVector::from_row_slice(&point_mass_pi(th));
+        -2.0 * pi.dot(&b) + (pi.transpose() * &g * &pi)[(0, 0)]
+    };
+    // start from the unconstrained ten-parameter fit (exact for any rigid
+    // payload); fall back to the linearised screening estimate
+    let free10 = select::solve(&g, &b);
+    let pick = |m: f64, h: [f64; 3]| {
+        if m.abs() > 1e-9 { Some(vec![m, h[0] / m, h[1] / m, h[2] / m]) } else { None }
+    };
+    let mut th = pick(free10[0], [free10[1], free10[2], free10[3]])
+        .or_else(|| pick(start[0], [start[1], start[2], start[3]]))
+        .unwrap_or_else(|| vec![start[0], 0.0, 0.0, 0.0]);
+    let mut lambda = 1e-3;
+    let mut f = cost(&th);
+    for _ in 0..60 {
+        let d = point_mass_dpi(&th);
+        let jd = DMatrix::from_fn(10, 4, |i, j| d[i][j]);
+        let pi = nalgebra::DVector::from_row_slice(&point_mass_pi(&th));
+        let grad = jd.transpose() * (&b - &g * &pi);
+        let h = jd.transpose() * &g * &jd;
+        let mut improved = false;
+        for _ in 0..10 {
+            let mut hd = h.clone();
+            for i in 0..4 {
+                hd[(i, i)] += lambda * h[(i, i)].max(1e-12);
+            }
+            let step = select::solve(&hd, &grad);
+            let cand: Vec<f64> = (0..4).map(|i| th[i] + step[i]).collect();
+            let fc = cost(&cand);
+            if fc < f {
+                th = cand;
+                f = fc;
+                lambda = (lambda * 0.3).max(1e-9);
+                improved = true;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    (point_mass_pi(&th).to_vec(), th)
 }
 
 /// Noise floor (RMS) of the inverse-dynamics residual per coordinate,
@@ -532,7 +747,7 @@ pub fn noise_floor(dynamics: &Dynamics, data: &Dataset) -> Vec<f64> {
             let ch = &data.channels[c];
             let mut v = ch.tau_noise * ch.tau_noise;
             for (j, cj) in data.channels.iter().enumerate() {
-                v += m2[c][j] * cj.qdd_noise * cj.qdd_noise;
+                v += m2[c][j] * (cj.qdd_noise * cj.qdd_noise + cj.qdd_bias * cj.qdd_bias);
             }
             if let Role::SpringDamper { stiffness, damping, .. } = m.joints[dynamics.free()[c]].role {
                 v += (stiffness * ch.q_noise).powi(2) + (damping * ch.qd_noise).powi(2);

@@ -73,6 +73,9 @@ pub struct Candidate {
     pub setting: Option<(String, f64)>,
     /// Coordinates (model order) the effect acts on directly.
     pub coords: Vec<usize>,
+    /// Columns used only to refine the estimate (a payload's six inertia
+    /// columns: the point-mass fit is nonlinear in the COM).
+    pub extra: Vec<Vec<f64>>,
 }
 
 /// Stacked layout of the least-squares problem.
@@ -131,6 +134,24 @@ pub struct Trajectory<'a> {
     pub qd: &'a [Vec<f64>],
     /// Accelerations per sample.
     pub qdd: &'a [Vec<f64>],
+    /// Savitzky–Golay (window, order) that produced each coordinate's q̈.
+    pub smooth: &'a [Option<(usize, usize)>],
+    /// Sample period, s.
+    pub dt: f64,
+}
+
+impl Trajectory<'_> {
+    /// A joint-local effect signal as the residual sees it. An effect that
+    /// switches quickly (Coulomb friction at a velocity reversal) makes q̈
+    /// jump; the differentiation smooths that jump away, so the residual
+    /// holds the effect smoothed by the same filter. Applying the filter to
+    /// the regressor keeps the estimate unbiased.
+    pub fn seen(&self, c: usize, raw: Vec<f64>) -> Vec<f64> {
+        match self.smooth.get(c).copied().flatten() {
+            Some((w, o)) if w <= raw.len() => crate::data::sg::sg_filter(&raw, self.dt, w, o, 0),
+            _ => raw,
+        }
+    }
 }
 
 fn expand(m: &Machine, x: &[f64], positions: bool) -> Vec<f64> {
@@ -157,7 +178,9 @@ fn expand(m: &Machine, x: &[f64], positions: bool) -> Vec<f64> {
 /// Generalized-force regressor of one body's ten inertial parameters
 /// (m, m·c, inertia about the body origin: xx, yy, zz, xy, yz, xz as tensor
 /// entries), for every free coordinate, at one state. Linear and exact.
-fn body_regressors(
+/// Ten-parameter inertial regressors of several bodies at one state
+/// (free coordinates in, one column per parameter and body out).
+pub fn body_regressors(
     m: &Machine,
     free: &[usize],
     bodies: &[usize],
@@ -291,7 +314,9 @@ pub fn catalog(
         match j.role {
             Role::Actuated | Role::Passive => {
                 let passive = matches!(j.role, Role::Passive);
-                if let Some(col) = layout.single(c, qd) {
+                let signal = |f: &dyn Fn(usize) -> f64| traj.seen(c, (0..layout.samples).map(f).collect());
+                let vis = signal(&qd);
+                if let Some(col) = layout.single(c, |k| vis[k]) {
                     out.push(Candidate {
                         kind: if passive { EffectKind::PassiveDamping } else { EffectKind::Viscous },
                         target: name.clone(),
@@ -299,6 +324,7 @@ pub fn catalog(
                         cols: vec![col],
                         setting: None,
                         coords: vec![c],
+                            extra: Vec::new(),
                     });
                 }
                 let eps = if j.effects.coulomb_smoothing > 0.0 {
@@ -306,7 +332,8 @@ pub fn catalog(
                 } else {
                     0.01
                 };
-                if let Some(col) = layout.single(c, |k| (qd(k) / eps).tanh()) {
+                let coul = signal(&|k| (qd(k) / eps).tanh());
+                if let Some(col) = layout.single(c, |k| coul[k]) {
                     out.push(Candidate {
                         kind: EffectKind::Coulomb,
                         target: name.clone(),
@@ -314,15 +341,17 @@ pub fn catalog(
                         cols: vec![col],
                         setting: Some(("coulomb_smoothing".into(), eps)),
                         coords: vec![c],
+                            extra: Vec::new(),
                     });
                 }
                 // Stribeck: keep the velocity whose column best matches the residual
                 let mut best: Option<(f64, f64, Vec<f64>)> = None;
                 for &vs in &opts.stribeck_velocities {
-                    let Some(col) = layout.single(c, |k| {
+                    let st = signal(&|k| {
                         let r = qd(k) / vs;
                         (-(r * r)).exp() * (qd(k) / eps).tanh()
-                    }) else {
+                    });
+                    let Some(col) = layout.single(c, |k| st[k]) else {
                         continue;
                     };
                     let (dot, nn) = col
@@ -342,6 +371,7 @@ pub fn catalog(
                         cols: vec![col],
                         setting: Some(("stribeck_velocity".into(), vs)),
                         coords: vec![c],
+                            extra: Vec::new(),
                     });
                 }
                 if !passive {
@@ -353,6 +383,7 @@ pub fn catalog(
                             cols: vec![col],
                             setting: None,
                             coords: vec![c],
+                            extra: Vec::new(),
                         });
                     }
                     if let Some(col) = layout.single(c, |_| 1.0) {
@@ -363,6 +394,7 @@ pub fn catalog(
                             cols: vec![col],
                             setting: None,
                             coords: vec![c],
+                            extra: Vec::new(),
                         });
                     }
                 }
@@ -393,6 +425,7 @@ pub fn catalog(
             cols: kc,
             setting: None,
             coords: springs.clone(),
+            extra: Vec::new(),
         });
         out.push(Candidate {
             kind: EffectKind::BaseDamping,
@@ -401,6 +434,7 @@ pub fn catalog(
             cols: bc,
             setting: None,
             coords: springs.clone(),
+            extra: Vec::new(),
         });
     }
     // payload (ten inertial parameters) on every body with mass
@@ -440,6 +474,7 @@ pub fn catalog(
         if cols.iter().all(|c| c.iter().all(|x| x.abs() < 1e-300)) {
             continue;
         }
+        let extra = cols.split_off(4);
         out.push(Candidate {
             kind: EffectKind::Payload,
             target: m.joints[b].name.clone(),
@@ -447,6 +482,7 @@ pub fn catalog(
             cols,
             setting: None,
             coords: Vec::new(),
+            extra,
         });
     }
     // terrain slope: finite differences of the whole model in the gravity direction
@@ -474,6 +510,7 @@ pub fn catalog(
         cols: slope_cols,
         setting: None,
         coords: Vec::new(),
+        extra: Vec::new(),
     });
     // sensor offsets of revolute link coordinates: Δτ = −∂τ/∂q_c · δ
     for c in 0..n {
@@ -501,6 +538,7 @@ pub fn catalog(
             cols: vec![layout.stack(&per)],
             setting: None,
             coords: vec![c],
+                            extra: Vec::new(),
         });
     }
     out

@@ -62,28 +62,20 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
         EffectKind::Payload => {
             link = Some(e.target.clone());
             let m = v[0];
-            // delta method for c = h / m
-            let cov = |a: usize, b: usize| e.cov.get(a).and_then(|r| r.get(b)).copied().unwrap_or(0.0);
+            // the covariance is over the point-mass parameters (m, cx, cy, cz)
             match mass_change(machine, e) {
                 Some(MassChange::Payload(b)) => {
                     parameters.insert("mass".into(), param(m, var(0)));
                     for (a, axis) in ["x", "y", "z"].iter().enumerate() {
-                        let h = v[1 + a];
-                        let g = [-h / (m * m), 1.0 / m];
-                        let s = g[0] * g[0] * cov(0, 0) + 2.0 * g[0] * g[1] * cov(0, 1 + a) + g[1] * g[1] * cov(1 + a, 1 + a);
-                        parameters.insert(format!("com_{axis}"), param(b.com[a], s));
+                        parameters.insert(format!("com_{axis}"), param(b.com[a], var(1 + a)));
                     }
                 }
                 Some(MassChange::Link { mass, com }) => {
                     kind_name = "link_mass".into();
-                    let j = machine.joints.iter().find(|j| j.name == e.target);
-                    let (m0, c0) = j.map_or((0.0, [0.0; 3]), |j| (j.body.mass, j.body.com));
                     parameters.insert("mass".into(), param(mass, var(0)));
                     for (a, axis) in ["x", "y", "z"].iter().enumerate() {
-                        let h = m0 * c0[a] + v[1 + a];
-                        let g = [-h / (mass * mass), 1.0 / mass];
-                        let s = g[0] * g[0] * cov(0, 0) + 2.0 * g[0] * g[1] * cov(0, 1 + a) + g[1] * g[1] * cov(1 + a, 1 + a);
-                        parameters.insert(format!("com_{axis}"), param(com[a], s));
+                        let w = m / mass;
+                        parameters.insert(format!("com_{axis}"), param(com[a], w * w * var(1 + a)));
                     }
                 }
                 None => {

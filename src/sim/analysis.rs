@@ -29,9 +29,33 @@ pub struct TableIIRow {
 
 /// Table II: simulation parameters of the paper.
 pub const TABLE_II: [TableIIRow; 3] = [
-    TableIIRow { name: "swing", initial_deg: 0.0, setpoint_deg: 10.0, zeta: 1.0, frequency_hz: 0.15, kp: 93_997.0, kv: 199_469.0 },
-    TableIIRow { name: "boom", initial_deg: 0.0, setpoint_deg: -10.0, zeta: 1.0, frequency_hz: 0.34, kp: 564_595.0, kv: 528_577.0 },
-    TableIIRow { name: "stick", initial_deg: 0.0, setpoint_deg: -10.0, zeta: 1.0, frequency_hz: 0.34, kp: 173_207.0, kv: 162_158.0 },
+    TableIIRow {
+        name: "swing",
+        initial_deg: 0.0,
+        setpoint_deg: 10.0,
+        zeta: 1.0,
+        frequency_hz: 0.15,
+        kp: 93_997.0,
+        kv: 199_469.0,
+    },
+    TableIIRow {
+        name: "boom",
+        initial_deg: 0.0,
+        setpoint_deg: -10.0,
+        zeta: 1.0,
+        frequency_hz: 0.34,
+        kp: 564_595.0,
+        kv: 528_577.0,
+    },
+    TableIIRow {
+        name: "stick",
+        initial_deg: 0.0,
+        setpoint_deg: -10.0,
+        zeta: 1.0,
+        frequency_hz: 0.34,
+        kp: 173_207.0,
+        kv: 162_158.0,
+    },
 ];
 
 /// The Table II row of a joint, for models of the paper's machine
@@ -46,7 +70,9 @@ pub fn table_ii(model: &str, joint: &str) -> Option<&'static TableIIRow> {
 /// Mean of `y` over the last `fraction` of the time span (at least one
 /// sample).
 pub fn final_mean(t: &[f64], y: &[f64], fraction: f64) -> f64 {
-    let (Some(&t0), Some(&t1)) = (t.first(), t.last()) else { return f64::NAN };
+    let (Some(&t0), Some(&t1)) = (t.first(), t.last()) else {
+        return f64::NAN;
+    };
     let from = t1 - fraction * (t1 - t0);
     let (s, c) = t
         .iter()
@@ -139,13 +165,21 @@ pub fn decay_fit(t: &[f64], y: &[f64], center: f64) -> Result<Decay, String> {
         .map(|(i, _)| i)
         .ok_or("no oscillation (the coordinate never crosses its final value)")?;
     let top = peaks[start].1;
-    let used: Vec<(f64, f64)> =
-        peaks[start..].iter().copied().take_while(|p| p.1 > 1e-9 * top.max(1e-300)).collect();
+    let used: Vec<(f64, f64)> = peaks[start..]
+        .iter()
+        .copied()
+        .take_while(|p| p.1 > 1e-9 * top.max(1e-300))
+        .collect();
     if used.len() < 3 {
-        return Err(format!("only {} peak(s) after the largest one; a longer run is needed", used.len()));
+        return Err(format!(
+            "only {} peak(s) after the largest one; a longer run is needed",
+            used.len()
+        ));
     }
     let m = used.len() as f64;
-    let (st, sl) = used.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1.ln()));
+    let (st, sl) = used
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1.ln()));
     let (mt, ml) = (st / m, sl / m);
     let (mut sxy, mut sxx) = (0.0, 0.0);
     for p in &used {
@@ -167,6 +201,13 @@ pub fn decay_fit(t: &[f64], y: &[f64], center: f64) -> Result<Decay, String> {
         last_peak_time_s: last.0,
         last_peak: last.1,
     })
+}
+
+/// max |yₖ₊₁ − 2yₖ + yₖ₋₁| (0 for fewer than 3 samples).
+pub fn second_difference(y: &[f64]) -> f64 {
+    y.windows(3)
+        .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Range of motion of one coordinate.
@@ -221,6 +262,9 @@ pub struct Actuated {
     pub motion: Motion,
     /// Step response (PD-controlled joints only).
     pub step_response: Option<StepResponse>,
+    /// Smoothness of the applied torque: max |τₖ₊₁ − 2τₖ + τₖ₋₁| over the
+    /// samples, divided by max |τ| (0 for a constant or linear torque).
+    pub torque_second_difference: f64,
 }
 
 /// Summary of a passive coordinate.
@@ -345,7 +389,13 @@ pub fn summarize(
                         steady_state_error_display: (g.setpoint - q_ss) * scale,
                     }
                 });
-                actuated.push(Actuated { motion: m, step_response });
+                let torque_second_difference =
+                    second_difference(&tr.tau[i]) / m.peak_force.max(1e-300);
+                actuated.push(Actuated {
+                    motion: m,
+                    step_response,
+                    torque_second_difference,
+                });
             }
             Role::SpringDamper => spring_damper.push(m),
             Role::Passive => {
@@ -353,7 +403,11 @@ pub fn summarize(
                     Ok(d) => (Some(d), None),
                     Err(e) => (None, Some(e)),
                 };
-                passive.push(Passive { motion: m, decay, decay_note });
+                passive.push(Passive {
+                    motion: m,
+                    decay,
+                    decay_note,
+                });
             }
         }
     }
@@ -385,7 +439,11 @@ pub fn summarize(
             .iter()
             .map(|g| {
                 let row = table_ii(model.name(), &g.name);
-                GainsRow { gains: g.clone(), table_ii_kp: row.map(|r| r.kp), table_ii_kv: row.map(|r| r.kv) }
+                GainsRow {
+                    gains: g.clone(),
+                    table_ii_kp: row.map(|r| r.kp),
+                    table_ii_kv: row.map(|r| r.kv),
+                }
             })
             .collect(),
         actuated,
@@ -406,7 +464,10 @@ mod tests {
         let t: Vec<f64> = (0..20001).map(|i| i as f64 * 1e-3).collect();
         let y: Vec<f64> = t
             .iter()
-            .map(|&t| 1.0 - (-z * w * t).exp() * ((wd * t).cos() + z / (1.0 - z * z).sqrt() * (wd * t).sin()))
+            .map(|&t| {
+                1.0 - (-z * w * t).exp()
+                    * ((wd * t).cos() + z / (1.0 - z * z).sqrt() * (wd * t).sin())
+            })
             .collect();
         let os = overshoot_percent(&y, 0.0, 1.0).unwrap();
         let exact = 100.0 * (-std::f64::consts::PI * z / (1.0 - z * z).sqrt()).exp();
@@ -420,7 +481,10 @@ mod tests {
     fn decay_fit_recovers_a_damped_sine() {
         let (sigma, wd) = (0.2_f64, 3.0_f64);
         let t: Vec<f64> = (0..30001).map(|i| i as f64 * 1e-3).collect();
-        let y: Vec<f64> = t.iter().map(|&t| 5.0 + 0.1 * (-sigma * t).exp() * (wd * t).cos()).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&t| 5.0 + 0.1 * (-sigma * t).exp() * (wd * t).cos())
+            .collect();
         let d = decay_fit(&t, &y, 5.0).unwrap();
         assert!((d.sigma_per_s - sigma).abs() < 1e-3, "{d:?}");
         assert!((d.damped_frequency_hz - wd / (2.0 * std::f64::consts::PI)).abs() < 1e-3);

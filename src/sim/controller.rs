@@ -68,7 +68,8 @@ impl PdGravity {
 impl Controller for PdGravity {
     fn torque(&mut self, _t: f64, q: &[f64], qd: &[f64], tau_out: &mut [f64]) {
         for (i, tau) in tau_out.iter_mut().enumerate() {
-            *tau = self.kp[i] * (self.setpoint[i] - q[i]) - self.kv[i] * qd[i] + self.feedforward[i];
+            *tau =
+                self.kp[i] * (self.setpoint[i] - q[i]) - self.kv[i] * qd[i] + self.feedforward[i];
         }
     }
 }
@@ -99,12 +100,18 @@ pub struct Signal {
 impl Signal {
     /// A constant signal.
     pub fn constant(value: f64) -> Self {
-        Signal { constant: value, ..Signal::default() }
+        Signal {
+            constant: value,
+            ..Signal::default()
+        }
     }
 
     /// A piecewise-linear signal through `points`.
     pub fn piecewise_linear(points: Vec<(f64, f64)>) -> Self {
-        Signal { points, ..Signal::default() }
+        Signal {
+            points,
+            ..Signal::default()
+        }
     }
 
     /// Value at time `t` (allocation-free).
@@ -140,7 +147,9 @@ pub struct OpenLoop {
 impl OpenLoop {
     /// No inputs on `dof` coordinates.
     pub fn none(dof: usize) -> Self {
-        OpenLoop { signals: vec![None; dof] }
+        OpenLoop {
+            signals: vec![None; dof],
+        }
     }
 
     /// Adds the inputs at `t` to `tau`.

@@ -27,6 +27,12 @@ pub enum SimError {
         /// Time of the step, s.
         t: f64,
     },
+    /// An argument of [`integrate`](super::integrate()) is out of range
+    /// (non-positive step, sample period or duration, non-finite state).
+    InvalidArgument {
+        /// What is wrong.
+        message: String,
+    },
     /// The run was stopped by its observer (for example on Ctrl-C).
     Stopped {
         /// Time reached, s.
@@ -64,6 +70,7 @@ impl fmt::Display for SimError {
                 "the semi-implicit integrator met a singular matrix at t = {t:.6} s\n  help: use \
                  a smaller `step` or another integrator"
             ),
+            SimError::InvalidArgument { message } => write!(f, "{message}"),
             SimError::Stopped { t, reason } => write!(f, "stopped at t = {t:.6} s: {reason}"),
         }
     }

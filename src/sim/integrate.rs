@@ -113,7 +113,13 @@ impl Rk4 {
     /// Buffers for a state of length `dim`.
     pub fn new(dim: usize) -> Self {
         let v = || vec![0.0; dim];
-        Rk4 { k1: v(), k2: v(), k3: v(), k4: v(), tmp: v() }
+        Rk4 {
+            k1: v(),
+            k2: v(),
+            k3: v(),
+            k4: v(),
+            tmp: v(),
+        }
     }
 
     /// Advances `x` from `t` to `t + h` (4 evaluations of f).
@@ -131,8 +137,8 @@ impl Rk4 {
         sys.derivative(t + 0.5 * h, &self.tmp, &mut self.k3)?;
         axpy(&mut self.tmp, x, h, &[(1.0, &self.k3)]);
         sys.derivative(t + h, &self.tmp, &mut self.k4)?;
-        for i in 0..x.len() {
-            x[i] += h / 6.0 * (self.k1[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi += h / 6.0 * (self.k1[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
         }
         Ok(())
     }
@@ -233,20 +239,57 @@ impl Dopri5 {
         sys.derivative(t + C3 * h, tmp, k3)?;
         axpy(tmp, x, h, &[(A41, &k1[..]), (A42, &k2[..]), (A43, &k3[..])]);
         sys.derivative(t + C4 * h, tmp, k4)?;
-        axpy(tmp, x, h, &[(A51, &k1[..]), (A52, &k2[..]), (A53, &k3[..]), (A54, &k4[..])]);
+        axpy(
+            tmp,
+            x,
+            h,
+            &[
+                (A51, &k1[..]),
+                (A52, &k2[..]),
+                (A53, &k3[..]),
+                (A54, &k4[..]),
+            ],
+        );
         sys.derivative(t + C5 * h, tmp, k5)?;
-        axpy(tmp, x, h, &[(A61, &k1[..]), (A62, &k2[..]), (A63, &k3[..]), (A64, &k4[..]), (A65, &k5[..])]);
+        axpy(
+            tmp,
+            x,
+            h,
+            &[
+                (A61, &k1[..]),
+                (A62, &k2[..]),
+                (A63, &k3[..]),
+                (A64, &k4[..]),
+                (A65, &k5[..]),
+            ],
+        );
         sys.derivative(t + h, tmp, k6)?;
-        axpy(&mut self.y1, x, h, &[(A71, &k1[..]), (A73, &k3[..]), (A74, &k4[..]), (A75, &k5[..]), (A76, &k6[..])]);
+        axpy(
+            &mut self.y1,
+            x,
+            h,
+            &[
+                (A71, &k1[..]),
+                (A73, &k3[..]),
+                (A74, &k4[..]),
+                (A75, &k5[..]),
+                (A76, &k6[..]),
+            ],
+        );
         sys.derivative(t + h, &self.y1, k7)?;
         let mut sum = 0.0;
         for i in 0..x.len() {
-            let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let e =
+                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let sc = self.atol + self.rtol * x[i].abs().max(self.y1[i].abs());
             sum += (e / sc) * (e / sc);
         }
         let err = (sum / x.len().max(1) as f64).sqrt();
-        Ok(if err.is_finite() && all_finite(&self.y1) { err } else { f64::INFINITY })
+        Ok(if err.is_finite() && all_finite(&self.y1) {
+            err
+        } else {
+            f64::INFINITY
+        })
     }
 
     /// Accepts the last tried step of `h` from `x`: prepares the dense output
@@ -261,8 +304,8 @@ impl Dopri5 {
             r2[i] = ydiff;
             r3[i] = bspl;
             r4[i] = ydiff - h * k7[i] - bspl;
-            r5[i] = h
-                * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
+            r5[i] =
+                h * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
         }
         x.copy_from_slice(&self.y1);
         self.k.swap(0, 6);
@@ -335,7 +378,15 @@ impl SemiImplicit {
         let mut evals = 2;
         sys.derivative(t, x, &mut self.f0)?;
         if self.since_jacobian >= self.jacobian_every {
-            jacobian_fd(sys, t, x, &self.f0, &mut self.xt, &mut self.f1, &mut self.jac)?;
+            jacobian_fd(
+                sys,
+                t,
+                x,
+                &self.f0,
+                &mut self.xt,
+                &mut self.f1,
+                &mut self.jac,
+            )?;
             evals += n as u64;
             self.jacobians += 1;
             self.since_jacobian = 0;
@@ -356,16 +407,16 @@ impl SemiImplicit {
         }
         self.k1.copy_from_slice(&self.f0);
         lu_solve(&self.lu, &self.perm, n, &mut self.k1);
-        for i in 0..n {
-            self.xt[i] = x[i] + h * self.k1[i];
+        for ((xt, xi), k1) in self.xt.iter_mut().zip(x.iter()).zip(&self.k1) {
+            *xt = xi + h * k1;
         }
         sys.derivative(t + h, &self.xt, &mut self.f1)?;
-        for i in 0..n {
-            self.k2[i] = self.f1[i] - 2.0 * self.k1[i];
+        for ((k2, f1), k1) in self.k2.iter_mut().zip(&self.f1).zip(&self.k1) {
+            *k2 = f1 - 2.0 * k1;
         }
         lu_solve(&self.lu, &self.perm, n, &mut self.k2);
-        for i in 0..n {
-            x[i] += h * (1.5 * self.k1[i] + 0.5 * self.k2[i]);
+        for ((xi, k1), k2) in x.iter_mut().zip(&self.k1).zip(&self.k2) {
+            *xi += h * (1.5 * k1 + 0.5 * k2);
         }
         Ok(evals)
     }
@@ -488,7 +539,13 @@ struct SampleClock {
 
 impl SampleClock {
     fn new(t0: f64, t_end: f64, period: f64) -> Self {
-        SampleClock { t0, period, t_end, k: 0, done: false }
+        SampleClock {
+            t0,
+            period,
+            t_end,
+            k: 0,
+            done: false,
+        }
     }
 
     fn peek(&self) -> Option<f64> {
@@ -496,7 +553,11 @@ impl SampleClock {
             return None;
         }
         let t = self.t0 + self.k as f64 * self.period;
-        if t >= self.t_end - 1e-9 * self.period { Some(self.t_end) } else { Some(t) }
+        if t >= self.t_end - 1e-9 * self.period {
+            Some(self.t_end)
+        } else {
+            Some(t)
+        }
     }
 
     fn advance(&mut self) {
@@ -519,6 +580,43 @@ pub fn sample_count(t0: f64, t_end: f64, period: f64) -> usize {
     n
 }
 
+fn check_arguments(
+    method: &Method,
+    t0: f64,
+    t_end: f64,
+    x: &[f64],
+    sample_period: f64,
+) -> Result<(), SimError> {
+    let bad = |message: String| Err(SimError::InvalidArgument { message });
+    let pos = |v: f64| v.is_finite() && v > 0.0;
+    if !(t0.is_finite() && t_end.is_finite() && t_end > t0) {
+        return bad(format!(
+            "the end time {t_end} must be finite and after the start {t0}"
+        ));
+    }
+    if !pos(sample_period) {
+        return bad(format!(
+            "the sample period must be positive, got {sample_period}"
+        ));
+    }
+    let steps_ok = match *method {
+        Method::Rk4 { step } | Method::SemiImplicit { step, .. } => pos(step),
+        Method::Dopri5 {
+            rtol,
+            atol,
+            initial_step,
+            max_step,
+        } => pos(rtol) && pos(atol) && pos(initial_step) && pos(max_step),
+    };
+    if !steps_ok {
+        return bad(format!("the parameters of {method:?} must be positive"));
+    }
+    if !all_finite(x) {
+        return bad("the initial state is not finite".into());
+    }
+    Ok(())
+}
+
 /// An output callback: `(system, t, x)`; returning an error stops the run.
 pub type Observer<'o, S> = dyn FnMut(&mut S, f64, &[f64]) -> Result<(), SimError> + 'o;
 
@@ -537,6 +635,7 @@ pub fn integrate<S: OdeSystem + ?Sized>(
 ) -> Result<Stats, SimError> {
     let n = sys.dim();
     crate::check_len("x", x.len(), n)?;
+    check_arguments(method, t0, t_end, x, sample_period)?;
     let mut stats = Stats::new(method.name());
     let mut clock = SampleClock::new(t0, t_end, sample_period);
     let mut t = t0;
@@ -579,7 +678,12 @@ pub fn integrate<S: OdeSystem + ?Sized>(
                 stats.jacobian_evaluations = s.jacobians;
             }
         }
-        Method::Dopri5 { rtol, atol, initial_step, max_step } => {
+        Method::Dopri5 {
+            rtol,
+            atol,
+            initial_step,
+            max_step,
+        } => {
             let mut dp = Dopri5::new(n, rtol, atol);
             let mut xs = vec![0.0; n];
             dp.start(sys, t, x)?;
@@ -610,8 +714,11 @@ pub fn integrate<S: OdeSystem + ?Sized>(
                         clock.advance();
                     }
                     t = t_new;
-                    let mut factor =
-                        if err == 0.0 { 5.0 } else { (0.9 * err.powf(-0.2)).clamp(0.2, 5.0) };
+                    let mut factor = if err == 0.0 {
+                        5.0
+                    } else {
+                        (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                    };
                     if last_rejected {
                         factor = factor.min(1.0);
                     }
@@ -620,8 +727,11 @@ pub fn integrate<S: OdeSystem + ?Sized>(
                 } else {
                     stats.rejected_steps += 1;
                     last_rejected = true;
-                    let factor =
-                        if err.is_finite() { (0.9 * err.powf(-0.2)).clamp(0.2, 1.0) } else { 0.2 };
+                    let factor = if err.is_finite() {
+                        (0.9 * err.powf(-0.2)).clamp(0.2, 1.0)
+                    } else {
+                        0.2
+                    };
                     h *= factor;
                     if h < 16.0 * f64::EPSILON * t.abs().max(1.0) {
                         return Err(SimError::StepUnderflow { t, step: h });
@@ -662,7 +772,11 @@ mod tests {
             let mut y = [0.0];
             dp.dense_output(theta, &mut y);
             let exact = theta.powi(4);
-            assert!((y[0] - exact).abs() < 1e-14, "theta {theta}: {} vs {exact}", y[0]);
+            assert!(
+                (y[0] - exact).abs() < 1e-14,
+                "theta {theta}: {} vs {exact}",
+                y[0]
+            );
         }
     }
 

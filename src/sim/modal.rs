@@ -47,7 +47,8 @@ pub fn stiffness_matrix(
     crate::check_len("extra_diagonal", extra_diagonal.len(), n)?;
     let zero = vec![0.0; n];
     let mut qt = q.to_vec();
-    let (mut g, mut f, mut plus, mut minus) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut g, mut f, mut plus, mut minus) =
+        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     let mut eval = |qt: &[f64], out: &mut [f64]| -> Result<(), DimensionError> {
         model.gravity(qt, &mut g)?;
         model.joint_forces(qt, &zero, &mut f)?;
@@ -96,14 +97,21 @@ pub fn modes(model: &dyn Model, q: &[f64], extra_diagonal: &[f64]) -> Result<Vec
             let phi = l_inv.transpose() * eig.eigenvectors.column(c);
             let kphi = &k * &phi;
             let dominant = (0..n)
-                .max_by(|&a, &b| (phi[a] * kphi[a]).abs().total_cmp(&(phi[b] * kphi[b]).abs()))
+                .max_by(|&a, &b| {
+                    (phi[a] * kphi[a])
+                        .abs()
+                        .total_cmp(&(phi[b] * kphi[b]).abs())
+                })
                 .unwrap_or(0);
             let omega = w2.abs().sqrt();
             Mode {
                 omega_squared: w2,
                 omega,
                 frequency_hz: omega / (2.0 * std::f64::consts::PI),
-                dominant: model.coordinate(dominant).map(|c| c.name.to_string()).unwrap_or_default(),
+                dominant: model
+                    .coordinate(dominant)
+                    .map(|c| c.name.to_string())
+                    .unwrap_or_default(),
             }
         })
         .collect();
@@ -139,7 +147,9 @@ pub fn rk4_step_limit(eigenvalues: &[Complex<f64>]) -> f64 {
             }
             prev = s;
         }
-        let Some((mut lo, mut hi)) = found else { continue };
+        let Some((mut lo, mut hi)) = found else {
+            continue;
+        };
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
             if rk4_amplification(lam / r * mid) > 1.0 + 1e-12 {
@@ -197,8 +207,13 @@ pub fn stability(
 ) -> Result<Stability, String> {
     let n = model.dof();
     let modes = modes(model, q, &vec![0.0; n])?;
-    let top = modes.iter().max_by(|a, b| a.omega.total_cmp(&b.omega)).cloned();
-    let (omega_max, coord) = top.map(|m| (m.omega, m.dominant)).unwrap_or((0.0, String::new()));
+    let top = modes
+        .iter()
+        .max_by(|a, b| a.omega.total_cmp(&b.omega))
+        .cloned();
+    let (omega_max, coord) = top
+        .map(|m| (m.omega, m.dominant))
+        .unwrap_or((0.0, String::new()));
     let mut sys = MechanicalSystem::new(model, controller);
     let x: Vec<f64> = q.iter().chain(qd).copied().collect();
     let eigs = jacobian_eigenvalues(&mut sys, t, &x).map_err(|e| e.to_string())?;
@@ -207,7 +222,11 @@ pub fn stability(
         open_loop_modes: modes,
         omega_max,
         omega_max_coordinate: coord,
-        rk4_bound: if omega_max > 0.0 { RK4_REAL_AXIS_LIMIT / omega_max } else { f64::INFINITY },
+        rk4_bound: if omega_max > 0.0 {
+            RK4_REAL_AXIS_LIMIT / omega_max
+        } else {
+            f64::INFINITY
+        },
         jacobian_spectral_radius: radius,
         rk4_limit: rk4_step_limit(&eigs),
     })
@@ -225,6 +244,9 @@ mod tests {
         let real = rk4_step_limit(&[Complex::new(-10.0, 0.0)]);
         assert!((real - x / 10.0).abs() < 1e-9, "{real}");
         let imag = rk4_step_limit(&[Complex::new(0.0, 5.0), Complex::new(0.0, -5.0)]);
-        assert!((imag - RK4_IMAGINARY_AXIS_LIMIT / 5.0).abs() < 1e-6, "{imag}");
+        assert!(
+            (imag - RK4_IMAGINARY_AXIS_LIMIT / 5.0).abs() < 1e-6,
+            "{imag}"
+        );
     }
 }

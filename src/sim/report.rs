@@ -65,14 +65,22 @@ fn compose(title: &str, panels: &[String]) -> String {
             Some(rest) => rest.split_once("?>").map(|x| x.1).unwrap_or(rest),
             None => body,
         };
-        let _ = writeln!(s, "<g transform=\"translate({},{})\">{}</g>", c * PANEL.0, 40 + r * PANEL.1, body);
+        let _ = writeln!(
+            s,
+            "<g transform=\"translate({},{})\">{}</g>",
+            c * PANEL.0,
+            40 + r * PANEL.1,
+            body
+        );
     }
     s.push_str("</svg>\n");
     s
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 fn figure(title: &str, t: &[f64], panels: &[Panel]) -> Result<String, String> {
@@ -82,7 +90,11 @@ fn figure(title: &str, t: &[f64], panels: &[Panel]) -> Result<String, String> {
             title: &p.title,
             x_label: "time (s)",
             y_label: &p.y_label,
-            series: vec![Series { label: &p.title, x: t, y: &p.y }],
+            series: vec![Series {
+                label: &p.title,
+                x: t,
+                y: &p.y,
+            }],
             band: None,
             size: PANEL,
         })?);
@@ -100,7 +112,11 @@ fn scale(joint: JointType) -> (f64, &'static str) {
 /// Fig. 9 (actuator torques) and Fig. 10 (joint errors, base motion, Hooke
 /// angles) as `(file name, SVG)`. Machines without some of these coordinates
 /// get what they have: every actuated, spring–damper and passive coordinate.
-pub fn figures(setup: &Setup, tr: &Trajectory, model_name: &str) -> Result<Vec<(String, String)>, String> {
+pub fn figures(
+    setup: &Setup,
+    tr: &Trajectory,
+    model_name: &str,
+) -> Result<Vec<(String, String)>, String> {
     let n = tr.names.len();
     let by_role = |r: Role| (0..n).filter(move |&i| tr.roles[i] == r);
     let mut out = Vec::new();
@@ -120,7 +136,14 @@ pub fn figures(setup: &Setup, tr: &Trajectory, model_name: &str) -> Result<Vec<(
         })
         .collect();
     if !torques.is_empty() {
-        out.push(("fig9_torques.svg".to_string(), figure(&format!("Fig. 9: applied actuator torques ({model_name})"), &tr.t, &torques)?));
+        out.push((
+            "fig9_torques.svg".to_string(),
+            figure(
+                &format!("Fig. 9: applied actuator torques ({model_name})"),
+                &tr.t,
+                &torques,
+            )?,
+        ));
     }
 
     let mut panels = Vec::new();
@@ -145,7 +168,11 @@ pub fn figures(setup: &Setup, tr: &Trajectory, model_name: &str) -> Result<Vec<(
     sd.sort_by_key(|&i| (tr.joints[i] == JointType::Prismatic, i));
     for i in sd.into_iter().chain(by_role(Role::Passive)) {
         let (s, unit) = scale(tr.joints[i]);
-        let kind = if tr.roles[i] == Role::Passive { "passive" } else { "base" };
+        let kind = if tr.roles[i] == Role::Passive {
+            "passive"
+        } else {
+            "base"
+        };
         let k = panels.len();
         panels.push(Panel {
             title: format!("({}) {} {}", letter(k), kind, tr.names[i]),
@@ -154,7 +181,14 @@ pub fn figures(setup: &Setup, tr: &Trajectory, model_name: &str) -> Result<Vec<(
         });
     }
     if !panels.is_empty() {
-        out.push(("fig10_response.svg".to_string(), figure(&format!("Fig. 10: transient response ({model_name})"), &tr.t, &panels)?));
+        out.push((
+            "fig10_response.svg".to_string(),
+            figure(
+                &format!("Fig. 10: transient response ({model_name})"),
+                &tr.t,
+                &panels,
+            )?,
+        ));
     }
     Ok(out)
 }

@@ -74,7 +74,11 @@ pub struct Outcome {
 impl Outcome {
     /// Simulated seconds per wall-clock second.
     pub fn real_time_factor(&self) -> f64 {
-        if self.wall_time_s > 0.0 { self.duration / self.wall_time_s } else { f64::INFINITY }
+        if self.wall_time_s > 0.0 {
+            self.duration / self.wall_time_s
+        } else {
+            f64::INFINITY
+        }
     }
 }
 
@@ -113,14 +117,31 @@ pub fn simulate(
             progress(t);
             Ok(())
         };
-        integrate(&mut sys, method, 0.0, duration, &mut x, sample_period, &mut record)?
+        integrate(
+            &mut sys,
+            method,
+            0.0,
+            duration,
+            &mut x,
+            sample_period,
+            &mut record,
+        )?
     };
-    Ok(Outcome { trajectory: traj, stats, wall_time_s: start.elapsed().as_secs_f64(), duration })
+    Ok(Outcome {
+        trajectory: traj,
+        stats,
+        wall_time_s: start.elapsed().as_secs_f64(),
+        duration,
+    })
 }
 
 impl Setup {
     /// Runs the scenario on `model` (the model it was resolved against).
-    pub fn run(&self, model: &dyn Model, progress: &mut dyn FnMut(f64)) -> Result<Outcome, SimError> {
+    pub fn run(
+        &self,
+        model: &dyn Model,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Outcome, SimError> {
         let mut controller = self.controller.clone();
         simulate(
             model,

@@ -32,7 +32,11 @@ pub struct ScenarioError {
 
 impl fmt::Display for ScenarioError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}:{}: {}\n  help: {}", self.file, self.line, self.col, self.message, self.help)
+        write!(
+            f,
+            "{}:{}:{}: {}\n  help: {}",
+            self.file, self.line, self.col, self.message, self.help
+        )
     }
 }
 
@@ -185,12 +189,28 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
-    fn at(&self, span: Option<Range<usize>>, message: String, help: impl Into<String>) -> ScenarioError {
+    fn at(
+        &self,
+        span: Option<Range<usize>>,
+        message: String,
+        help: impl Into<String>,
+    ) -> ScenarioError {
         let offset = span.map(|s| s.start).unwrap_or(0).min(self.src.len());
         let before = &self.src[..offset];
         let line = before.matches('\n').count() + 1;
-        let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
-        ScenarioError { file: self.file.to_string(), line, col, message, help: help.into() }
+        let col = before
+            .rsplit('\n')
+            .next()
+            .map(|l| l.chars().count())
+            .unwrap_or(0)
+            + 1;
+        ScenarioError {
+            file: self.file.to_string(),
+            line,
+            col,
+            message,
+            help: help.into(),
+        }
     }
 
     fn err<T>(&self, s: &Spanned<T>, message: String, help: impl Into<String>) -> ScenarioError {
@@ -203,7 +223,11 @@ fn positive(ctx: &Ctx, v: &Spanned<f64>, key: &str, unit: &str) -> Result<f64, S
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(ctx.err(v, format!("`{key}` must be a positive number, got {x}"), format!("give `{key}` in {unit}, > 0")))
+        Err(ctx.err(
+            v,
+            format!("`{key}` must be a positive number, got {x}"),
+            format!("give `{key}` in {unit}, > 0"),
+        ))
     }
 }
 
@@ -212,7 +236,11 @@ fn non_negative(ctx: &Ctx, v: &Spanned<f64>, key: &str, unit: &str) -> Result<f6
     if x.is_finite() && x >= 0.0 {
         Ok(x)
     } else {
-        Err(ctx.err(v, format!("`{key}` must be ≥ 0, got {x}"), format!("give `{key}` in {unit}, ≥ 0")))
+        Err(ctx.err(
+            v,
+            format!("`{key}` must be ≥ 0, got {x}"),
+            format!("give `{key}` in {unit}, ≥ 0"),
+        ))
     }
 }
 
@@ -221,13 +249,18 @@ fn finite(ctx: &Ctx, v: &Spanned<f64>, key: &str) -> Result<f64, ScenarioError> 
     if x.is_finite() {
         Ok(x)
     } else {
-        Err(ctx.err(v, format!("`{key}` must be a finite number, got {x}"), "use a finite number"))
+        Err(ctx.err(
+            v,
+            format!("`{key}` must be a finite number, got {x}"),
+            "use a finite number",
+        ))
     }
 }
 
 fn help_for_toml(message: &str) -> String {
     if message.contains("unknown field") {
-        "remove or rename this key; the accepted keys are listed above and in docs/simulation.md".into()
+        "remove or rename this key; the accepted keys are listed above and in docs/simulation.md"
+            .into()
     } else if message.contains("missing field") {
         "add the missing key (see docs/simulation.md for its meaning and units)".into()
     } else if message.contains("invalid type") {
@@ -240,13 +273,21 @@ fn help_for_toml(message: &str) -> String {
 }
 
 /// Names and roles of a model's coordinates, for messages.
-fn coordinate_list(model: &dyn Model, filter: impl Fn(Role, JointType) -> bool) -> String {
+fn coordinate_list(model: &dyn Model, filter: &dyn Fn(Role, JointType) -> bool) -> String {
     let names: Vec<String> = (0..model.dof())
         .filter_map(|i| model.coordinate(i))
         .filter(|c| filter(c.role, c.joint))
         .map(|c| format!("{} ({}, {})", c.name, c.joint.as_str(), c.role.as_str()))
         .collect();
-    if names.is_empty() { "none".into() } else { names.join(", ") }
+    if names.is_empty() {
+        let all = coordinate_list(model, &|_, _| true);
+        format!(
+            "none (the coordinates of model `{}` are {all})",
+            model.name()
+        )
+    } else {
+        names.join(", ")
+    }
 }
 
 impl Scenario {
@@ -257,7 +298,11 @@ impl Scenario {
             let msg = e.message().trim().to_string();
             ctx.at(e.span(), msg.clone(), help_for_toml(&msg))
         })?;
-        Ok(Scenario { file: file.to_string(), src: src.to_string(), raw })
+        Ok(Scenario {
+            file: file.to_string(),
+            src: src.to_string(),
+            raw,
+        })
     }
 
     /// Reads and parses a scenario file.
@@ -290,18 +335,23 @@ impl Scenario {
     /// builds the initial state, computes the gains (Eq. 37, from M_ii at the
     /// initial configuration) and the gravity feed-forward (Fig. 8).
     pub fn resolve(&self, model: &dyn Model) -> Result<Setup, ScenarioError> {
-        let ctx = Ctx { file: &self.file, src: &self.src };
+        let ctx = Ctx {
+            file: &self.file,
+            src: &self.src,
+        };
         let n = model.dof();
-        let names: Vec<&str> =
-            (0..n).map(|i| model.coordinate(i).map(|c| c.name).unwrap_or("")).collect();
+        let names: Vec<&str> = (0..n)
+            .map(|i| model.coordinate(i).map(|c| c.name).unwrap_or(""))
+            .collect();
         let coord = |i: usize| model.coordinate(i).expect("index below dof");
-        let find = |key: &Spanned<String>, table: &str, filter: &dyn Fn(Role, JointType) -> bool| {
-            let name = key.get_ref();
-            match names.iter().position(|n| n == name) {
-                Some(i) if filter(coord(i).role, coord(i).joint) => Ok(i),
-                Some(i) => {
-                    let c = coord(i);
-                    Err(ctx.err(
+        let find =
+            |key: &Spanned<String>, table: &str, filter: &dyn Fn(Role, JointType) -> bool| {
+                let name = key.get_ref();
+                match names.iter().position(|n| n == name) {
+                    Some(i) if filter(coord(i).role, coord(i).joint) => Ok(i),
+                    Some(i) => {
+                        let c = coord(i);
+                        Err(ctx.err(
                         key,
                         format!(
                             "`{name}` in {table} is a {} {} coordinate, which is not allowed here",
@@ -314,14 +364,17 @@ impl Scenario {
                             coordinate_list(model, filter)
                         ),
                     ))
+                    }
+                    None => Err(ctx.err(
+                        key,
+                        format!(
+                            "model `{}` has no coordinate `{name}` (in {table})",
+                            model.name()
+                        ),
+                        format!("valid names here: {}", coordinate_list(model, filter)),
+                    )),
                 }
-                None => Err(ctx.err(
-                    key,
-                    format!("model `{}` has no coordinate `{name}` (in {table})", model.name()),
-                    format!("valid names here: {}", coordinate_list(model, filter)),
-                )),
-            }
-        };
+            };
         let any = |_: Role, _: JointType| true;
         let revolute = |_: Role, j: JointType| j == JointType::Revolute;
         let actuated = |r: Role, _: JointType| r == Role::Actuated;
@@ -361,10 +414,21 @@ impl Scenario {
         let method = match integrator {
             "rk4" => Method::Rk4 { step },
             "dopri5" => {
-                let rtol = sim.rtol.as_ref().map(|v| positive(&ctx, v, "rtol", "(relative)")).transpose()?;
-                let atol = sim.atol.as_ref().map(|v| positive(&ctx, v, "atol", "SI units")).transpose()?;
-                let max_step =
-                    sim.max_step.as_ref().map(|v| positive(&ctx, v, "max_step", "s")).transpose()?;
+                let rtol = sim
+                    .rtol
+                    .as_ref()
+                    .map(|v| positive(&ctx, v, "rtol", "(relative)"))
+                    .transpose()?;
+                let atol = sim
+                    .atol
+                    .as_ref()
+                    .map(|v| positive(&ctx, v, "atol", "SI units"))
+                    .transpose()?;
+                let max_step = sim
+                    .max_step
+                    .as_ref()
+                    .map(|v| positive(&ctx, v, "max_step", "s"))
+                    .transpose()?;
                 Method::Dopri5 {
                     rtol: rtol.unwrap_or(1e-6),
                     atol: atol.unwrap_or(1e-9),
@@ -375,16 +439,24 @@ impl Scenario {
             "semi-implicit" => {
                 let every = match &sim.jacobian_every {
                     None => 1,
-                    Some(v) if *v.get_ref() >= 1 && *v.get_ref() <= i64::from(u32::MAX) => *v.get_ref() as u32,
+                    Some(v) if *v.get_ref() >= 1 && *v.get_ref() <= i64::from(u32::MAX) => {
+                        *v.get_ref() as u32
+                    }
                     Some(v) => {
                         return Err(ctx.err(
                             v,
-                            format!("`jacobian_every` must be a whole number ≥ 1, got {}", v.get_ref()),
+                            format!(
+                                "`jacobian_every` must be a whole number ≥ 1, got {}",
+                                v.get_ref()
+                            ),
                             "1 recomputes the Jacobian every step",
                         ));
                     }
                 };
-                Method::SemiImplicit { step, jacobian_every: every }
+                Method::SemiImplicit {
+                    step,
+                    jacobian_every: every,
+                }
             }
             other => {
                 return Err(ctx.err(
@@ -400,7 +472,10 @@ impl Scenario {
             None => step.max(0.01),
         };
         if sample_period > duration {
-            let v = sim.sample_rate.as_ref().expect("default period ≤ step ≤ duration");
+            let v = sim
+                .sample_rate
+                .as_ref()
+                .expect("default period ≤ step ≤ duration");
             return Err(ctx.err(
                 v,
                 format!("`sample_rate` gives fewer than one sample in {duration} s"),
@@ -425,7 +500,11 @@ impl Scenario {
                 let filter: &dyn Fn(Role, JointType) -> bool = if deg { &revolute } else { &any };
                 let i = find(key, table, filter)?;
                 let x = finite(&ctx, v, key.get_ref())?;
-                let (slot, target) = if vel { (&mut set_d, &mut qd0) } else { (&mut set, &mut q0) };
+                let (slot, target) = if vel {
+                    (&mut set_d, &mut qd0)
+                } else {
+                    (&mut set, &mut q0)
+                };
                 if let Some(prev) = slot[i] {
                     return Err(ctx.err(
                         key,
@@ -462,7 +541,7 @@ impl Scenario {
                                 "remove the joints, or set kind = \"pd-gravity\"",
                             ));
                         }
-                        for v in [&cr.feedforward, &cr.passive_nominal].into_iter().flatten() {
+                        if let Some(v) = cr.feedforward.as_ref().or(cr.passive_nominal.as_ref()) {
                             return Err(ctx.err(
                                 v,
                                 "this key applies only to kind = \"pd-gravity\"".into(),
@@ -505,7 +584,12 @@ impl Scenario {
         })
     }
 
-    fn signal(&self, ctx: &Ctx, key: &Spanned<String>, v: &Spanned<RawInput>) -> Result<Signal, ScenarioError> {
+    fn signal(
+        &self,
+        ctx: &Ctx,
+        key: &Spanned<String>,
+        v: &Spanned<RawInput>,
+    ) -> Result<Signal, ScenarioError> {
         let r = v.get_ref();
         let name = key.get_ref();
         if r.constant.is_none() && r.points.is_none() && r.sine.is_empty() {
@@ -527,7 +611,11 @@ impl Scenario {
             for pt in p.get_ref() {
                 let [t, val] = *pt.get_ref();
                 if !t.is_finite() || !val.is_finite() {
-                    return Err(ctx.err(pt, "non-finite value in `points`".into(), "use finite numbers"));
+                    return Err(ctx.err(
+                        pt,
+                        "non-finite value in `points`".into(),
+                        "use finite numbers",
+                    ));
                 }
                 if t <= last {
                     return Err(ctx.err(
@@ -544,9 +632,17 @@ impl Scenario {
             let sr = sine.get_ref();
             let f = non_negative(ctx, &sr.frequency_hz, "frequency_hz", "Hz")?;
             if !sr.amplitude.is_finite() || !sr.phase_deg.is_finite() {
-                return Err(ctx.err(sine, "non-finite sine parameter".into(), "use finite numbers"));
+                return Err(ctx.err(
+                    sine,
+                    "non-finite sine parameter".into(),
+                    "use finite numbers",
+                ));
             }
-            s.sines.push(Sine { amplitude: sr.amplitude, frequency_hz: f, phase: sr.phase_deg.to_radians() });
+            s.sines.push(Sine {
+                amplitude: sr.amplitude,
+                frequency_hz: f,
+                phase: sr.phase_deg.to_radians(),
+            });
         }
         Ok(s)
     }
@@ -558,7 +654,11 @@ impl Scenario {
         model: &dyn Model,
         c: &Spanned<RawController>,
         q0: &[f64],
-        find: &dyn Fn(&Spanned<String>, &str, &dyn Fn(Role, JointType) -> bool) -> Result<usize, ScenarioError>,
+        find: &dyn Fn(
+            &Spanned<String>,
+            &str,
+            &dyn Fn(Role, JointType) -> bool,
+        ) -> Result<usize, ScenarioError>,
         actuated: &dyn Fn(Role, JointType) -> bool,
     ) -> Result<(PdGravity, Vec<JointGains>, Vec<f64>, &'static str), ScenarioError> {
         let n = model.dof();
@@ -584,7 +684,11 @@ impl Scenario {
             let revolute = c_i.joint == JointType::Revolute;
             let setpoint = match (&j.setpoint, &j.setpoint_deg) {
                 (Some(a), Some(_)) => {
-                    return Err(ctx.err(a, format!("`{name}` has both `setpoint` and `setpoint_deg`"), "keep one"));
+                    return Err(ctx.err(
+                        a,
+                        format!("`{name}` has both `setpoint` and `setpoint_deg`"),
+                        "keep one",
+                    ));
                 }
                 (Some(a), None) => finite(ctx, a, "setpoint")?,
                 (None, Some(d)) if revolute => finite(ctx, d, "setpoint_deg")?.to_radians(),
@@ -693,7 +797,11 @@ impl Scenario {
         };
         if !feedforward {
             if let Some(v) = &cr.passive_nominal {
-                return Err(ctx.err(v, "`passive_nominal` without gravity feed-forward".into(), "remove it"));
+                return Err(ctx.err(
+                    v,
+                    "`passive_nominal` without gravity feed-forward".into(),
+                    "remove it",
+                ));
             }
             return Ok((pd, gains, Vec::new(), "home"));
         }
@@ -705,10 +813,15 @@ impl Scenario {
         }
         if passive_nominal == "equilibrium" {
             passive_equilibrium(model, &mut qn).map_err(|e| {
-                let span = cr.passive_nominal.as_ref().map_or_else(|| c.span(), |v| v.span());
+                let span = cr
+                    .passive_nominal
+                    .as_ref()
+                    .map_or_else(|| c.span(), |v| v.span());
                 ctx.at(
                     Some(span),
-                    format!("cannot find the rest position of the passive joints at the set-point: {e}"),
+                    format!(
+                        "cannot find the rest position of the passive joints at the set-point: {e}"
+                    ),
                     "set passive_nominal = \"home\" in [controller]",
                 )
             })?;
@@ -728,8 +841,9 @@ impl Scenario {
 pub fn passive_equilibrium(model: &dyn Model, q: &mut [f64]) -> Result<(), String> {
     let n = model.dof();
     crate::check_len("q", q.len(), n).map_err(|e| e.to_string())?;
-    let p: Vec<usize> =
-        (0..n).filter(|&i| model.coordinate(i).map(|c| c.role) == Some(Role::Passive)).collect();
+    let p: Vec<usize> = (0..n)
+        .filter(|&i| model.coordinate(i).map(|c| c.role) == Some(Role::Passive))
+        .collect();
     if p.is_empty() {
         return Ok(());
     }
@@ -737,7 +851,9 @@ pub fn passive_equilibrium(model: &dyn Model, q: &mut [f64]) -> Result<(), Strin
     let (mut g, mut f) = (vec![0.0; n], vec![0.0; n]);
     let mut resid = |q: &[f64], out: &mut [f64]| -> Result<f64, String> {
         model.gravity(q, &mut g).map_err(|e| e.to_string())?;
-        model.joint_forces(q, &zero, &mut f).map_err(|e| e.to_string())?;
+        model
+            .joint_forces(q, &zero, &mut f)
+            .map_err(|e| e.to_string())?;
         for (k, &i) in p.iter().enumerate() {
             out[k] = g[i] + f[i];
         }
@@ -764,7 +880,10 @@ pub fn passive_equilibrium(model: &dyn Model, q: &mut [f64]) -> Result<(), Strin
             }
         }
         let rhs = nalgebra::DVector::from_iterator(np, r.iter().map(|v| -v));
-        let d = jac.lu().solve(&rhs).ok_or("the passive joints feel no gravity stiffness")?;
+        let d = jac
+            .lu()
+            .solve(&rhs)
+            .ok_or("the passive joints feel no gravity stiffness")?;
         let big = d.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
         let damp = if big > 0.2 { 0.2 / big } else { 1.0 };
         for (k, &i) in p.iter().enumerate() {

@@ -27,7 +27,11 @@ impl<'a> MechanicalSystem<'a> {
     /// Couples a model with a controller.
     pub fn new(model: &'a dyn Model, controller: &'a mut dyn Controller) -> Self {
         let n = model.dof();
-        MechanicalSystem { model, controller, tau: vec![0.0; n] }
+        MechanicalSystem {
+            model,
+            controller,
+            tau: vec![0.0; n],
+        }
     }
 
     /// The model.

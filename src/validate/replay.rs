@@ -77,10 +77,10 @@ pub(crate) fn replay(
         substeps,
     };
     // Non-integrated coordinates: copy the data (or zeros).
-    for c in 0..dof {
-        if kin[c] != Kin::Free {
+    for (c, &kc) in kin.iter().enumerate() {
+        if kc != Kin::Free {
             let ch = &data.channels[c];
-            let held = kin[c] == Kin::Held;
+            let held = kc == Kin::Held;
             for k in 0..n {
                 out.q[c][k] = if held { 0.0 } else { ch.q[k] };
                 out.qd[c][k] = if held { 0.0 } else { ch.qd[k] };
@@ -308,9 +308,9 @@ fn equilibrium(
         .filter(|&c| kin[c] == Kin::Free && !data.channels[c].measured)
         .collect();
     let mut base = vec![0.0; dof];
-    for c in 0..dof {
-        if data.channels[c].measured {
-            base[c] = data.channels[c].q[k];
+    for (b, ch) in base.iter_mut().zip(&data.channels) {
+        if ch.measured {
+            *b = ch.q[k];
         }
     }
     if unknown.is_empty() {
@@ -422,7 +422,7 @@ fn positive_definite(a: &mut [f64], n: usize) -> bool {
         for k in 0..j {
             d -= a[j * n + k] * a[j * n + k];
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();
@@ -448,7 +448,7 @@ pub(crate) fn solve_in_place(a: &mut [f64], b: &mut [f64], n: usize) -> bool {
                 piv = r;
             }
         }
-        if !(a[piv * n + col].abs() > 0.0) {
+        if a[piv * n + col].is_nan() || a[piv * n + col] == 0.0 {
             return false;
         }
         if piv != col {
