@@ -28,7 +28,14 @@ fn joint_mut<'a>(m: &'a mut Machine, name: &str) -> &'a mut sylva_codegen::Joint
 fn nominal_data_yields_no_effect() {
     let m = feric();
     let r = run(&m, &m, &Record::default());
-    assert!(r.effects.is_empty(), "false positives: {:?}", r.effects.iter().map(|e| (&e.kind, &e.coordinate)).collect::<Vec<_>>());
+    assert!(
+        r.effects.is_empty(),
+        "false positives: {:?}",
+        r.effects
+            .iter()
+            .map(|e| (&e.kind, &e.coordinate))
+            .collect::<Vec<_>>()
+    );
 }
 
 #[test]
@@ -42,10 +49,18 @@ fn boom_coulomb_and_viscous_friction_found() {
     let r = run(&truth, &nominal, &Record::default());
     let first = &r.effects[0];
     assert_eq!(first.coordinate.as_deref(), Some("boom"), "{:?}", first);
-    let c = r.effects.iter().find(|e| e.kind == "coulomb" && e.coordinate.as_deref() == Some("boom")).expect("coulomb");
+    let c = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "coulomb" && e.coordinate.as_deref() == Some("boom"))
+        .expect("coulomb");
     let p = &c.parameters["coulomb"];
     assert!(p.ci95[0] <= 3000.0 && 3000.0 <= p.ci95[1], "{p:?}");
-    let v = r.effects.iter().find(|e| e.kind == "viscous" && e.coordinate.as_deref() == Some("boom")).expect("viscous");
+    let v = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "viscous" && e.coordinate.as_deref() == Some("boom"))
+        .expect("viscous");
     let p = &v.parameters["viscous"];
     assert!(p.ci95[0] <= 20000.0 && 20000.0 <= p.ci95[1], "{p:?}");
 }
@@ -60,7 +75,14 @@ fn probe_low_noise_friction() {
     j.effects.viscous = 20000.0;
     println!("eps {}", j.effects.coulomb_smoothing);
     for qn in [2e-6, 2e-5] {
-        let r = run(&truth, &nominal, &Record { q_noise: qn, ..Record::default() });
+        let r = run(
+            &truth,
+            &nominal,
+            &Record {
+                q_noise: qn,
+                ..Record::default()
+            },
+        );
         let _ = r;
     }
 }
@@ -86,15 +108,26 @@ fn payload_on_head_found_with_its_com() {
             }
         }
     }
-    j.body = sylva_codegen::Body { mass: mt, com, inertia };
+    j.body = sylva_codegen::Body {
+        mass: mt,
+        com,
+        inertia,
+    };
     let r = run(&truth, &nominal, &Record::default());
     let first = &r.effects[0];
-    assert_eq!((first.kind.as_str(), first.link.as_deref()), ("payload", Some("head")), "{first:?}");
+    assert_eq!(
+        (first.kind.as_str(), first.link.as_deref()),
+        ("payload", Some("head")),
+        "{first:?}"
+    );
     let m = &first.parameters["mass"];
     assert!(m.ci95[0] <= mp && mp <= m.ci95[1], "{m:?}");
     for (axis, truth) in [("x", cp[0]), ("y", cp[1]), ("z", cp[2])] {
         let c = &first.parameters[&format!("com_{axis}")];
-        assert!(c.ci95[0] <= truth && truth <= c.ci95[1], "com_{axis}: {c:?} vs {truth}");
+        assert!(
+            c.ci95[0] <= truth && truth <= c.ci95[1],
+            "com_{axis}: {c:?} vs {truth}"
+        );
     }
 }
 
@@ -139,7 +172,11 @@ fn swing_armature_found() {
     joint_mut(&mut truth, "swing").effects.armature = 5000.0;
     let r = run(&truth, &nominal, &Record::default());
     let first = &r.effects[0];
-    assert_eq!((first.kind.as_str(), first.coordinate.as_deref()), ("armature", Some("swing")), "{first:?}");
+    assert_eq!(
+        (first.kind.as_str(), first.coordinate.as_deref()),
+        ("armature", Some("swing")),
+        "{first:?}"
+    );
     let p = &first.parameters["armature"];
     assert!(p.ci95[0] <= 5000.0 && 5000.0 <= p.ci95[1], "{p:?}");
 }

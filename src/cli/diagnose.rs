@@ -38,10 +38,16 @@ pub struct Args {
 /// Runs the diagnosis end to end; returns the report and the nominal machine.
 pub fn run_diagnosis(machine: &Machine, data_path: &Path) -> Result<Report, CliError> {
     let model = crate::InterpretedModel::from_machine(machine.clone());
-    let data = crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
+    let data =
+        crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
     let d = Dynamics::new(machine.clone());
     let noise = noise_floor(&d, &data);
-    Ok(diagnose(machine, &data, &noise, &DiagnoseOptions::default()))
+    Ok(diagnose(
+        machine,
+        &data,
+        &noise,
+        &DiagnoseOptions::default(),
+    ))
 }
 
 /// `sylva diagnose`.
@@ -60,7 +66,8 @@ pub fn run(a: Args) -> CliResult {
     }
     let report = run_diagnosis(&machine, &a.data)?;
     let json = serde_json::to_string_pretty(&report).map_err(CliError::failure)?;
-    std::fs::create_dir_all(&a.out).map_err(|e| CliError::failure(format!("cannot create {}: {e}", a.out.display())))?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| CliError::failure(format!("cannot create {}: {e}", a.out.display())))?;
     write_atomic(&a.out.join("report.json"), &json)
         .map_err(|e| CliError::failure(format!("cannot write report.json: {e}")))?;
     let plots = residual_plots(&machine, &a.data, &report)?;
@@ -87,16 +94,26 @@ pub fn apply_report(path: &Path, machine: &Machine, report: &Report) -> CliResul
         println!("nothing to apply: no effect was accepted");
         return Ok(());
     }
-    let text = std::fs::read_to_string(path).map_err(|e| CliError::failure(format!("cannot read {}: {e}", path.display())))?;
-    let estimates: Vec<_> = report.effects.iter().map(|e| e.estimate().clone()).collect();
-    let new = crate::diagnose::apply_to_toml(&text, machine, &estimates).map_err(CliError::failure)?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::failure(format!("cannot read {}: {e}", path.display())))?;
+    let estimates: Vec<_> = report
+        .effects
+        .iter()
+        .map(|e| e.estimate().clone())
+        .collect();
+    let new =
+        crate::diagnose::apply_to_toml(&text, machine, &estimates).map_err(CliError::failure)?;
     // the edited file must still be a valid model before anything is replaced
     sylva_codegen::parse_machine(&new, &path.display().to_string()).map_err(|e| {
-        CliError::failure(format!("the edited model would not parse, nothing written:\n{e}"))
+        CliError::failure(format!(
+            "the edited model would not parse, nothing written:\n{e}"
+        ))
     })?;
     let backup = backup_path(path);
-    std::fs::copy(path, &backup).map_err(|e| CliError::failure(format!("cannot back up {}: {e}", path.display())))?;
-    write_atomic(path, &new).map_err(|e| CliError::failure(format!("cannot write {}: {e}", path.display())))?;
+    std::fs::copy(path, &backup)
+        .map_err(|e| CliError::failure(format!("cannot back up {}: {e}", path.display())))?;
+    write_atomic(path, &new)
+        .map_err(|e| CliError::failure(format!("cannot write {}: {e}", path.display())))?;
     println!(
         "applied {} effect(s) to {} (backup: {}); run `cargo build` to regenerate, then `sylva validate`",
         report.effects.len(),
@@ -124,9 +141,14 @@ pub fn backup_path(path: &Path) -> PathBuf {
         .unwrap_or(first)
 }
 
-fn residual_plots(machine: &Machine, data_path: &Path, report: &Report) -> Result<Vec<(String, String)>, CliError> {
+fn residual_plots(
+    machine: &Machine,
+    data_path: &Path,
+    report: &Report,
+) -> Result<Vec<(String, String)>, CliError> {
     let model = crate::InterpretedModel::from_machine(machine.clone());
-    let data = crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
+    let data =
+        crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
     let before = crate::diagnose::residuals(&Dynamics::new(machine.clone()), &data);
     let mut fitted = machine.clone();
     for e in &report.effects {
@@ -146,8 +168,16 @@ fn residual_plots(machine: &Machine, data_path: &Path, report: &Report) -> Resul
             x_label: "time (s)",
             y_label: "τ measured − τ model (N·m or N)",
             series: vec![
-                Series { label: "nominal model", x: &data.t, y: &b },
-                Series { label: "with accepted effects", x: &data.t, y: &a },
+                Series {
+                    label: "nominal model",
+                    x: &data.t,
+                    y: &b,
+                },
+                Series {
+                    label: "with accepted effects",
+                    x: &data.t,
+                    y: &a,
+                },
             ],
             band: Some(2.0 * s.noise_floor),
             size: (900, 300),

@@ -571,7 +571,10 @@ pub fn load_csv_reader<R: Read>(
         let sg_qd = sg_filter(&q, dt, window1, order1, 1);
         let sg_qdd = sg_filter(&q, dt, window, order, 2);
         let src = DerivativeSource::SavitzkyGolay { window, order };
-        let src1 = DerivativeSource::SavitzkyGolay { window: window1, order: order1 };
+        let src1 = DerivativeSource::SavitzkyGolay {
+            window: window1,
+            order: order1,
+        };
         let mut check = |col: Vec<f64>, reference: &[f64], what: &str| -> Vec<f64> {
             match consistency(&col, reference) {
                 Some(s) if (s.to_radians() - 1.0).abs() < 0.15 => {

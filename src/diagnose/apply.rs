@@ -35,11 +35,14 @@ fn point_inertia(m: f64, r: [f64; 3]) -> Mat3 {
 /// Inertia tensor is physically consistent (PSD with the triangle inequality).
 fn consistent(i: &Mat3) -> bool {
     let tr = i[0][0] + i[1][1] + i[2][2];
-    let s: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| if a == b { tr / 2.0 } else { 0.0 } - i[a][b]));
+    let s: Mat3 = std::array::from_fn(|a| {
+        std::array::from_fn(|b| if a == b { tr / 2.0 } else { 0.0 } - i[a][b])
+    });
     let tol = 1e-9 * tr.abs().max(1e-12);
     let m1 = s[0][0];
     let m2 = s[0][0] * s[1][1] - s[0][1] * s[1][0];
-    let det = s[0][0] * (s[1][1] * s[2][2] - s[1][2] * s[2][1]) - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0])
+    let det = s[0][0] * (s[1][1] * s[2][2] - s[1][2] * s[2][1])
+        - s[0][1] * (s[1][0] * s[2][2] - s[1][2] * s[2][0])
         + s[0][2] * (s[1][0] * s[2][1] - s[1][1] * s[2][0]);
     m1 >= -tol && m2 >= -tol * tr && det >= -tol * tr * tr && s[1][1] >= -tol && s[2][2] >= -tol
 }
@@ -56,7 +59,11 @@ pub fn mass_change(machine: &Machine, e: &Estimated) -> Option<MassChange> {
         let p = point_inertia(dm, com);
         let ic: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| io[a][b] - p[a][b]));
         let inertia = if consistent(&ic) { ic } else { [[0.0; 3]; 3] };
-        Some(MassChange::Payload(Body { mass: dm, com, inertia }))
+        Some(MassChange::Payload(Body {
+            mass: dm,
+            com,
+            inertia,
+        }))
     } else {
         let m0 = j.body.mass;
         let mass = m0 + dm;
@@ -64,7 +71,11 @@ pub fn mass_change(machine: &Machine, e: &Estimated) -> Option<MassChange> {
             return None;
         }
         let c0 = j.body.com;
-        let com = [(m0 * c0[0] + v[1]) / mass, (m0 * c0[1] + v[2]) / mass, (m0 * c0[2] + v[3]) / mass];
+        let com = [
+            (m0 * c0[0] + v[1]) / mass,
+            (m0 * c0[1] + v[2]) / mass,
+            (m0 * c0[2] + v[3]) / mass,
+        ];
         Some(MassChange::Link { mass, com })
     }
 }
@@ -75,7 +86,9 @@ fn merge(a: &Body, b: &Body) -> Body {
     let ra: [f64; 3] = std::array::from_fn(|k| a.com[k] - com[k]);
     let rb: [f64; 3] = std::array::from_fn(|k| b.com[k] - com[k]);
     let (pa, pb) = (point_inertia(a.mass, ra), point_inertia(b.mass, rb));
-    let inertia = std::array::from_fn(|r| std::array::from_fn(|c| a.inertia[r][c] + pa[r][c] + b.inertia[r][c] + pb[r][c]));
+    let inertia = std::array::from_fn(|r| {
+        std::array::from_fn(|c| a.inertia[r][c] + pa[r][c] + b.inertia[r][c] + pb[r][c])
+    });
     Body { mass, com, inertia }
 }
 
@@ -122,7 +135,9 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         for (name, dv) in e.names.iter().zip(v) {
             let coord = name.split_once('_').map_or("", |x| x.1);
             if let Some(j) = m.joints.iter_mut().find(|j| j.name == coord)
-                && let Role::SpringDamper { stiffness, damping, .. } = &mut j.role
+                && let Role::SpringDamper {
+                    stiffness, damping, ..
+                } = &mut j.role
             {
                 if kind == EffectKind::BaseStiffness {
                     *stiffness += dv;
@@ -133,7 +148,9 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         return;
     }
-    let Some(j) = m.joints.iter_mut().find(|j| j.name == e.target) else { return };
+    let Some(j) = m.joints.iter_mut().find(|j| j.name == e.target) else {
+        return;
+    };
     let fx = &mut j.effects;
     match kind {
         EffectKind::Viscous | EffectKind::PassiveDamping => fx.viscous += v[0],
@@ -146,15 +163,16 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         EffectKind::Stribeck => {
             let vs = e.setting.as_ref().map_or(0.05, |s| s.1);
             let base = fx.stribeck.map_or(fx.coulomb, |s| s.static_friction);
-            fx.stribeck = Some(Stribeck { static_friction: base + v[0], velocity: vs });
+            fx.stribeck = Some(Stribeck {
+                static_friction: base + v[0],
+                velocity: vs,
+            });
         }
         EffectKind::Armature => fx.armature += v[0],
         EffectKind::Offset => fx.offset += v[0],
-        EffectKind::SensorOffset => {
-            // q_measured = q_true + δ: the joint frame turns back by δ
-            if j.kind == JointKind::Revolute {
-                j.origin.rotation = matmul(&j.origin.rotation, &rot_axis(j.axis, -v[0]));
-            }
+        // q_measured = q_true + δ: the joint frame turns back by δ
+        EffectKind::SensorOffset if j.kind == JointKind::Revolute => {
+            j.origin.rotation = matmul(&j.origin.rotation, &rot_axis(j.axis, -v[0]));
         }
         _ => {}
     }
@@ -193,7 +211,10 @@ fn link_table<'a>(doc: &'a mut DocumentMut, name: &str) -> Result<&'a mut Table,
 }
 
 fn add_to(t: &mut Table, key: &str, delta: f64) {
-    let old = t.get(key).and_then(|i| i.as_float().or_else(|| i.as_integer().map(|x| x as f64))).unwrap_or(0.0);
+    let old = t
+        .get(key)
+        .and_then(|i| i.as_float().or_else(|| i.as_integer().map(|x| x as f64)))
+        .unwrap_or(0.0);
     t[key] = value(fmt(old + delta));
 }
 
@@ -207,13 +228,21 @@ fn set_vec(t: &mut Table, key: &str, v: [f64; 3]) {
 
 /// Writes the effects into a model TOML text; returns the new text.
 /// Every effect becomes keys the parser understands (see docs/model-format.md).
-pub fn apply_to_toml(text: &str, machine: &Machine, effects: &[Estimated]) -> Result<String, ApplyError> {
-    let mut doc: DocumentMut = text.parse().map_err(|e| ApplyError(format!("the model TOML does not parse: {e}")))?;
+pub fn apply_to_toml(
+    text: &str,
+    machine: &Machine,
+    effects: &[Estimated],
+) -> Result<String, ApplyError> {
+    let mut doc: DocumentMut = text
+        .parse()
+        .map_err(|e| ApplyError(format!("the model TOML does not parse: {e}")))?;
     for e in effects {
         let Some(kind) = e.kind else { continue };
         let v = &e.values;
         match kind {
-            EffectKind::Viscous | EffectKind::PassiveDamping => add_to(link_table(&mut doc, &e.target)?, "viscous", v[0]),
+            EffectKind::Viscous | EffectKind::PassiveDamping => {
+                add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
+            }
             EffectKind::Coulomb => {
                 let t = link_table(&mut doc, &e.target)?;
                 add_to(t, "coulomb", v[0]);
@@ -226,7 +255,10 @@ pub fn apply_to_toml(text: &str, machine: &Machine, effects: &[Estimated]) -> Re
             EffectKind::Stribeck => {
                 let t = link_table(&mut doc, &e.target)?;
                 let coulomb = t.get("coulomb").and_then(|i| i.as_float()).unwrap_or(0.0);
-                let old = t.get("stribeck_static").and_then(|i| i.as_float()).unwrap_or(coulomb);
+                let old = t
+                    .get("stribeck_static")
+                    .and_then(|i| i.as_float())
+                    .unwrap_or(coulomb);
                 t["stribeck_static"] = value(fmt(old + v[0]));
                 t["stribeck_velocity"] = value(fmt(e.setting.as_ref().map_or(0.05, |s| s.1)));
             }
@@ -266,8 +298,12 @@ pub fn apply_to_toml(text: &str, machine: &Machine, effects: &[Estimated]) -> Re
                         }
                         t["inertia"] = value(it);
                     }
-                    t.decor_mut().set_prefix("\n# added by `sylva diagnose --apply`\n");
-                    match doc.get_mut("payload").and_then(|i| i.as_array_of_tables_mut()) {
+                    t.decor_mut()
+                        .set_prefix("\n# added by `sylva diagnose --apply`\n");
+                    match doc
+                        .get_mut("payload")
+                        .and_then(|i| i.as_array_of_tables_mut())
+                    {
                         Some(arr) => arr.push(t),
                         None => {
                             let mut arr = toml_edit::ArrayOfTables::new();
@@ -285,7 +321,9 @@ pub fn apply_to_toml(text: &str, machine: &Machine, effects: &[Estimated]) -> Re
             },
             EffectKind::TerrainSlope => {
                 let g = doc.entry("gravity").or_insert(Item::Table(Table::new()));
-                let t = g.as_table_mut().ok_or_else(|| ApplyError("`gravity` is not a table".into()))?;
+                let t = g
+                    .as_table_mut()
+                    .ok_or_else(|| ApplyError("`gravity` is not a table".into()))?;
                 for (k, dv) in [("slope_roll", v[0]), ("slope_pitch", v[1])] {
                     if t.contains_key(k) {
                         add_to(t, k, dv);
@@ -304,7 +342,9 @@ pub fn apply_to_toml(text: &str, machine: &Machine, effects: &[Estimated]) -> Re
                     .get_mut("base")
                     .and_then(|i| i.as_table_mut())
                     .ok_or_else(|| ApplyError("the model has no [base] table".into()))?;
-                let totals = base.get(key).is_some_and(|i| i.is_inline_table() || i.is_table());
+                let totals = base
+                    .get(key)
+                    .is_some_and(|i| i.is_inline_table() || i.is_table());
                 for (name, dv) in e.names.iter().zip(v) {
                     let coord = name.split_once('_').map_or("", |x| x.1).to_string();
                     let current = machine
@@ -312,25 +352,38 @@ pub fn apply_to_toml(text: &str, machine: &Machine, effects: &[Estimated]) -> Re
                         .iter()
                         .find(|j| j.name == coord)
                         .and_then(|j| match j.role {
-                            Role::SpringDamper { stiffness, damping, .. } => {
-                                Some(if kind == EffectKind::BaseStiffness { stiffness } else { damping })
-                            }
+                            Role::SpringDamper {
+                                stiffness, damping, ..
+                            } => Some(if kind == EffectKind::BaseStiffness {
+                                stiffness
+                            } else {
+                                damping
+                            }),
                             _ => None,
                         })
                         .unwrap_or(0.0);
                     if totals {
                         let tbl = base.get_mut(key).and_then(|i| i.as_table_like_mut());
                         if let Some(tbl) = tbl {
-                            let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(current);
+                            let old = tbl
+                                .get(&coord)
+                                .and_then(|i| i.as_float())
+                                .unwrap_or(current);
                             tbl.insert(&coord, value(fmt(old + dv)));
                         }
                     } else {
                         // tyre-derived: a multiplicative correction per coordinate
-                        let entry = base.entry(scale_key).or_insert(value(toml_edit::InlineTable::new()));
+                        let entry = base
+                            .entry(scale_key)
+                            .or_insert(value(toml_edit::InlineTable::new()));
                         if let Some(tbl) = entry.as_table_like_mut() {
                             let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(1.0);
                             let nominal = if old != 0.0 { current / old } else { current };
-                            let new = if nominal != 0.0 { (current + dv) / nominal } else { old };
+                            let new = if nominal != 0.0 {
+                                (current + dv) / nominal
+                            } else {
+                                old
+                            };
                             tbl.insert(&coord, value(fmt(new)));
                         }
                     }
@@ -343,11 +396,15 @@ pub fn apply_to_toml(text: &str, machine: &Machine, effects: &[Estimated]) -> Re
 
 /// The TOML lines an effect adds (for the report and the terminal).
 pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
-    let Some(kind) = e.kind else { return String::new() };
+    let Some(kind) = e.kind else {
+        return String::new();
+    };
     let v = &e.values;
     let link = |body: &str| format!("[[link]]  # name = \"{}\"\n{body}", e.target);
     match kind {
-        EffectKind::Viscous | EffectKind::PassiveDamping => link(&format!("viscous = {}  # added", fmt(v[0]))),
+        EffectKind::Viscous | EffectKind::PassiveDamping => {
+            link(&format!("viscous = {}  # added", fmt(v[0])))
+        }
         EffectKind::Coulomb => link(&format!(
             "coulomb = {}  # added\ncoulomb_smoothing = {}",
             fmt(v[0]),
@@ -360,7 +417,10 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         )),
         EffectKind::Armature => link(&format!("armature = {}  # added", fmt(v[0]))),
         EffectKind::Offset => link(&format!("offset = {}  # added", fmt(v[0]))),
-        EffectKind::SensorOffset => link(&format!("theta_deg = <theta_deg> - {}  # sensor reads high by this much", fmt(v[0].to_degrees()))),
+        EffectKind::SensorOffset => link(&format!(
+            "theta_deg = <theta_deg> - {}  # sensor reads high by this much",
+            fmt(v[0].to_degrees())
+        )),
         EffectKind::TerrainSlope => format!(
             "[gravity]\nslope_roll_deg = {}\nslope_pitch_deg = {}",
             fmt(v[0].to_degrees()),
@@ -375,20 +435,31 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 fmt(b.com[1]),
                 fmt(b.com[2])
             ),
-            Some(MassChange::Link { mass, com }) => {
-                link(&format!("mass = {}\ncom = [{}, {}, {}]", fmt(mass), fmt(com[0]), fmt(com[1]), fmt(com[2])))
-            }
+            Some(MassChange::Link { mass, com }) => link(&format!(
+                "mass = {}\ncom = [{}, {}, {}]",
+                fmt(mass),
+                fmt(com[0]),
+                fmt(com[1]),
+                fmt(com[2])
+            )),
             None => String::new(),
         },
         EffectKind::BaseStiffness | EffectKind::BaseDamping => {
-            let what = if kind == EffectKind::BaseStiffness { "stiffness" } else { "damping" };
+            let what = if kind == EffectKind::BaseStiffness {
+                "stiffness"
+            } else {
+                "damping"
+            };
             let parts: Vec<String> = e
                 .names
                 .iter()
                 .zip(v)
                 .map(|(n, d)| format!("{} {:+}", n.split_once('_').map_or("", |x| x.1), fmt(*d)))
                 .collect();
-            format!("[base]  # {what} change per coordinate: {}", parts.join(", "))
+            format!(
+                "[base]  # {what} change per coordinate: {}",
+                parts.join(", ")
+            )
         }
     }
 }

@@ -191,10 +191,15 @@ struct Problem {
     resid_raw: Vec<Vec<f64>>,
 }
 
-fn trajectory(data: &Dataset) -> (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+/// Per-sample vectors (sample-major) of one quantity.
+type Samples = Vec<Vec<f64>>;
+
+fn trajectory(data: &Dataset) -> (Samples, Samples, Samples) {
     let n = data.t.len();
     let col = |f: &dyn Fn(&crate::data::Channel) -> &Vec<f64>| -> Vec<Vec<f64>> {
-        (0..n).map(|k| data.channels.iter().map(|c| f(c)[k]).collect()).collect()
+        (0..n)
+            .map(|k| data.channels.iter().map(|c| f(c)[k]).collect())
+            .collect()
     };
     (col(&|c| &c.q), col(&|c| &c.qd), col(&|c| &c.qdd))
 }
@@ -234,7 +239,11 @@ pub fn usable_rows(dynamics: &Dynamics, data: &Dataset) -> Vec<usize> {
 fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptions) -> Problem {
     let rows = usable_rows(dynamics, data);
     let weight: Vec<f64> = rows.iter().map(|&c| 1.0 / noise[c].max(1e-12)).collect();
-    let layout = Layout { rows, weight, samples: data.t.len() };
+    let layout = Layout {
+        rows,
+        weight,
+        samples: data.t.len(),
+    };
     let resid_raw = residuals(dynamics, data);
     let y = layout.stack(&resid_raw);
     let (q, qd, qdd) = trajectory(data);
@@ -246,9 +255,20 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
             crate::data::DerivativeSource::Measured => None,
         })
         .collect();
-    let traj = Trajectory { q: &q, qd: &qd, qdd: &qdd, smooth: &smooth, dt: data.dt };
+    let traj = Trajectory {
+        q: &q,
+        qd: &qd,
+        qdd: &qdd,
+        smooth: &smooth,
+        dt: data.dt,
+    };
     let cands = catalog(dynamics, &traj, &layout, &y, opts);
-    Problem { layout, y, cands, resid_raw }
+    Problem {
+        layout,
+        y,
+        cands,
+        resid_raw,
+    }
 }
 
 fn flat_cols(cands: &[Candidate]) -> (Vec<&[f64]>, Vec<Vec<usize>>) {
@@ -265,10 +285,21 @@ fn flat_cols(cands: &[Candidate]) -> (Vec<&[f64]>, Vec<Vec<usize>>) {
     (cols, groups)
 }
 
-fn plausible(kind: EffectKind, values: &[f64], machine: &Machine, target: &str) -> Result<(), String> {
-    let neg = |what: &str| Err(format!("estimated {what} is negative, which is not physical"));
+fn plausible(
+    kind: EffectKind,
+    values: &[f64],
+    machine: &Machine,
+    target: &str,
+) -> Result<(), String> {
+    let neg = |what: &str| {
+        Err(format!(
+            "estimated {what} is negative, which is not physical"
+        ))
+    };
     match kind {
-        EffectKind::Viscous | EffectKind::PassiveDamping if values[0] < 0.0 => neg("viscous friction"),
+        EffectKind::Viscous | EffectKind::PassiveDamping if values[0] < 0.0 => {
+            neg("viscous friction")
+        }
         EffectKind::Coulomb if values[0] < 0.0 => neg("Coulomb friction"),
         EffectKind::Armature if values[0] < 0.0 => neg("armature"),
         EffectKind::Payload => {
@@ -278,15 +309,25 @@ fn plausible(kind: EffectKind, values: &[f64], machine: &Machine, target: &str) 
             let size: f64 = machine
                 .joints
                 .iter()
-                .map(|j| j.origin.translation.iter().map(|x| x * x).sum::<f64>().sqrt())
+                .map(|j| {
+                    j.origin
+                        .translation
+                        .iter()
+                        .map(|x| x * x)
+                        .sum::<f64>()
+                        .sqrt()
+                })
                 .sum::<f64>()
                 + 2.0;
             let m = values[0];
-            let c = (values[1] * values[1] + values[2] * values[2] + values[3] * values[3]).sqrt() / m.abs().max(1e-300);
+            let c = (values[1] * values[1] + values[2] * values[2] + values[3] * values[3]).sqrt()
+                / m.abs().max(1e-300);
             if m0 + m <= 0.0 {
                 Err("the link would have no mass left".into())
             } else if c > size {
-                Err(format!("its centre of mass would be {c:.1} m from the link frame, farther than the machine reaches ({size:.1} m)"))
+                Err(format!(
+                    "its centre of mass would be {c:.1} m from the link frame, farther than the machine reaches ({size:.1} m)"
+                ))
             } else {
                 Ok(())
             }
@@ -300,7 +341,12 @@ fn plausible(kind: EffectKind, values: &[f64], machine: &Machine, target: &str) 
 
 /// Runs the diagnosis. `machine` is the nominal model (variant applied);
 /// `noise` is the noise floor (RMS) per coordinate.
-pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &DiagnoseOptions) -> Report {
+pub fn diagnose(
+    machine: &Machine,
+    data: &Dataset,
+    noise: &[f64],
+    opts: &DiagnoseOptions,
+) -> Report {
     let copts = CatalogOptions::default();
     let nominal = Dynamics::new(machine.clone());
     let n = nominal.dof();
@@ -332,7 +378,11 @@ pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &Diagnos
             if banned[ci] || selected.contains(&ci) {
                 continue;
             }
-            let idx: Vec<usize> = selected.iter().flat_map(|&s| groups[s].clone()).chain(grp.clone()).collect();
+            let idx: Vec<usize> = selected
+                .iter()
+                .flat_map(|&s| groups[s].clone())
+                .chain(grp.clone())
+                .collect();
             let cv = g.cv(&idx);
             if best.is_none_or(|b| cv < b.1) {
                 best = Some((ci, cv));
@@ -356,7 +406,11 @@ pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &Diagnos
             break;
         }
         // significance and plausibility of the candidate within the current set
-        let idx: Vec<usize> = selected.iter().flat_map(|&s| groups[s].clone()).chain(groups[ci].clone()).collect();
+        let idx: Vec<usize> = selected
+            .iter()
+            .flat_map(|&s| groups[s].clone())
+            .chain(groups[ci].clone())
+            .collect();
         let (theta, _) = g.fit(&idx);
         let off = idx.len() - groups[ci].len();
         let vals: Vec<f64> = (off..idx.len()).map(|i| theta[i]).collect();
@@ -367,7 +421,10 @@ pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &Diagnos
             .map(|i| theta[i].abs() / cov[(i, i)].max(1e-300).sqrt())
             .fold(0.0f64, f64::max);
         let verdict = if z < opts.min_z {
-            Err(format!("not significant (|estimate|/s.e. = {z:.1} < {})", opts.min_z))
+            Err(format!(
+                "not significant (|estimate|/s.e. = {z:.1} < {})",
+                opts.min_z
+            ))
         } else {
             plausible(cand.kind, &vals, machine, &cand.target)
         };
@@ -389,9 +446,12 @@ pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &Diagnos
     }
     // final estimates, refined for nonlinear effects by re-linearising
     let mut estimates = estimate(&prob, &groups, &selected, &cols, rows, bandwidth);
-    let nonlinear = selected
-        .iter()
-        .any(|&s| matches!(prob.cands[s].kind, EffectKind::TerrainSlope | EffectKind::SensorOffset));
+    let nonlinear = selected.iter().any(|&s| {
+        matches!(
+            prob.cands[s].kind,
+            EffectKind::TerrainSlope | EffectKind::SensorOffset
+        )
+    });
     if nonlinear {
         for _ in 0..opts.refine_passes {
             let mut m2 = machine.clone();
@@ -406,7 +466,9 @@ pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &Diagnos
                 .iter()
                 .filter_map(|&s| {
                     let c = &prob.cands[s];
-                    p2.cands.iter().position(|x| x.kind == c.kind && x.target == c.target)
+                    p2.cands
+                        .iter()
+                        .position(|x| x.kind == c.kind && x.target == c.target)
                 })
                 .collect();
             let delta = estimate(&p2, &g2, &sel2, &c2, rows, bandwidth);
@@ -424,7 +486,9 @@ pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &Diagnos
         apply_to_machine(&mut fitted, e);
     }
     let after = residuals(&Dynamics::new(fitted), data);
-    let rms = |r: &[Vec<f64>], c: usize| (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt();
+    let rms = |r: &[Vec<f64>], c: usize| {
+        (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt()
+    };
     let coordinates: Vec<CoordinateSummary> = (0..n)
         .map(|c| CoordinateSummary {
             name: data.channels[c].name.clone(),
@@ -442,16 +506,29 @@ pub fn diagnose(machine: &Machine, data: &Dataset, noise: &[f64], opts: &Diagnos
     let unexplained = report::unexplained(data, &after, &coordinates, opts.unexplained_ratio);
     // the best few candidates never tried to the end are listed for context
     let verdict = match (effects.is_empty(), unexplained.is_empty()) {
-        (true, true) => "no missing effect found: the model explains the data to its noise floor".to_string(),
+        (true, true) => {
+            "no missing effect found: the model explains the data to its noise floor".to_string()
+        }
         (true, false) => format!(
             "no catalog effect explains the residual; unexplained on {}",
-            unexplained.iter().map(|u| u.coordinate.as_str()).collect::<Vec<_>>().join(", ")
+            unexplained
+                .iter()
+                .map(|u| u.coordinate.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
-        (false, true) => format!("{} effect(s) found; the residual falls to the noise floor", effects.len()),
+        (false, true) => format!(
+            "{} effect(s) found; the residual falls to the noise floor",
+            effects.len()
+        ),
         (false, false) => format!(
             "{} effect(s) found; still unexplained on {}",
             effects.len(),
-            unexplained.iter().map(|u| u.coordinate.as_str()).collect::<Vec<_>>().join(", ")
+            unexplained
+                .iter()
+                .map(|u| u.coordinate.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     Report {
@@ -506,14 +583,23 @@ fn estimate(
     }
     let is_payload = |s: usize| prob.cands[s].kind == EffectKind::Payload;
     // linear effects and the payloads' linearised screening columns together
-    let g = grams(&idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(), &prob.y, rows, 1);
+    let g = grams(
+        &idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(),
+        &prob.y,
+        rows,
+        1,
+    );
     let all: Vec<usize> = (0..idx.len()).collect();
     let (theta, _) = g.fit(&all);
     let mut theta: Vec<f64> = theta.as_slice().to_vec();
     // payloads: a point mass (m, c) fitted by Gauss–Newton on all ten
     // inertial columns, alternating with the linear effects
     let mut payload: std::collections::BTreeMap<usize, (Vec<f64>, Vec<f64>)> = Default::default();
-    let lin: Vec<usize> = selected.iter().copied().filter(|&s| !is_payload(s)).collect();
+    let lin: Vec<usize> = selected
+        .iter()
+        .copied()
+        .filter(|&s| !is_payload(s))
+        .collect();
     let lin_idx: Vec<usize> = lin.iter().flat_map(|&s| groups[s].clone()).collect();
     let offsets: Vec<usize> = selected
         .iter()
@@ -535,7 +621,14 @@ fn estimate(
                     if sj == si {
                         continue;
                     }
-                    subtract(&mut y, &prob.cands[o], &groups[o], cols, &theta[offsets[sj]..offsets[sj] + groups[o].len()], payload.get(&o));
+                    subtract(
+                        &mut y,
+                        &prob.cands[o],
+                        &groups[o],
+                        cols,
+                        &theta[offsets[sj]..offsets[sj] + groups[o].len()],
+                        payload.get(&o),
+                    );
                 }
                 let c = &prob.cands[s];
                 let start = &theta[offsets[si]..offsets[si] + 4];
@@ -547,9 +640,21 @@ fn estimate(
             }
             let mut y = prob.y.clone();
             for &s in selected.iter().filter(|&&s| is_payload(s)) {
-                subtract(&mut y, &prob.cands[s], &groups[s], cols, &[], payload.get(&s));
+                subtract(
+                    &mut y,
+                    &prob.cands[s],
+                    &groups[s],
+                    cols,
+                    &[],
+                    payload.get(&s),
+                );
             }
-            let g = grams(&lin_idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(), &y, rows, 1);
+            let g = grams(
+                &lin_idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(),
+                &y,
+                rows,
+                1,
+            );
             let (th, _) = g.fit(&(0..lin_idx.len()).collect::<Vec<_>>());
             let mut k = 0;
             for (si, &s) in selected.iter().enumerate() {
@@ -576,7 +681,14 @@ fn estimate(
     }
     let mut resid = prob.y.clone();
     for (si, &s) in selected.iter().enumerate() {
-        subtract(&mut resid, &prob.cands[s], &groups[s], cols, &theta[offsets[si]..offsets[si] + groups[s].len()], payload.get(&s));
+        subtract(
+            &mut resid,
+            &prob.cands[s],
+            &groups[s],
+            cols,
+            &theta[offsets[si]..offsets[si] + groups[s].len()],
+            payload.get(&s),
+        );
     }
     let jrefs: Vec<&[f64]> = jcols.iter().map(|c| c.as_slice()).collect();
     let cov: DMatrix<f64> = hac_covariance(&jrefs, &resid, rows, bandwidth);
@@ -589,14 +701,19 @@ fn estimate(
         let kc = if payload.contains_key(&s) { 4 } else { k };
         let (names, values) = match payload.get(&s) {
             Some((pi, _)) => (c.params.clone(), pi.clone()),
-            None => (c.params.clone(), theta[offsets[si]..offsets[si] + k].to_vec()),
+            None => (
+                c.params.clone(),
+                theta[offsets[si]..offsets[si] + k].to_vec(),
+            ),
         };
         out.push(Estimated {
             kind: Some(c.kind),
             target: c.target.clone(),
             names,
             values,
-            cov: (off..off + kc).map(|i| (off..off + kc).map(|j| cov[(i, j)]).collect()).collect(),
+            cov: (off..off + kc)
+                .map(|i| (off..off + kc).map(|j| cov[(i, j)]).collect())
+                .collect(),
             setting: c.setting.clone(),
         });
         off += kc;
@@ -606,7 +723,14 @@ fn estimate(
 
 /// Removes an effect's prediction from `y`: linear columns times `theta`,
 /// or, for a fitted payload, its ten inertial columns times δπ.
-fn subtract(y: &mut [f64], c: &Candidate, group: &[usize], cols: &[&[f64]], theta: &[f64], payload: Option<&(Vec<f64>, Vec<f64>)>) {
+fn subtract(
+    y: &mut [f64],
+    c: &Candidate,
+    group: &[usize],
+    cols: &[&[f64]],
+    theta: &[f64],
+    payload: Option<&(Vec<f64>, Vec<f64>)>,
+) {
     if let Some((pi, _)) = payload {
         for (k, col) in c.cols.iter().chain(&c.extra).enumerate() {
             for (v, x) in y.iter_mut().zip(col) {
@@ -626,7 +750,18 @@ fn subtract(y: &mut [f64], c: &Candidate, group: &[usize], cols: &[&[f64]], thet
 /// the link origin as tensor entries (xx, yy, zz, xy, yz, xz).
 fn point_mass_pi(th: &[f64]) -> [f64; 10] {
     let (m, x, y, z) = (th[0], th[1], th[2], th[3]);
-    [m, m * x, m * y, m * z, m * (y * y + z * z), m * (x * x + z * z), m * (x * x + y * y), -m * x * y, -m * y * z, -m * x * z]
+    [
+        m,
+        m * x,
+        m * y,
+        m * z,
+        m * (y * y + z * z),
+        m * (x * x + z * z),
+        m * (x * x + y * y),
+        -m * x * y,
+        -m * y * z,
+        -m * x * z,
+    ]
 }
 
 /// ∂δπ/∂(m, cx, cy, cz), 10 × 4.
@@ -686,7 +821,11 @@ fn point_mass_fit(c: &Candidate, y: &[f64], start: &[f64]) -> (Vec<f64>, Vec<f64
     // payload); fall back to the linearised screening estimate
     let free10 = select::solve(&g, &b);
     let pick = |m: f64, h: [f64; 3]| {
-        if m.abs() > 1e-9 { Some(vec![m, h[0] / m, h[1] / m, h[2] / m]) } else { None }
+        if m.abs() > 1e-9 {
+            Some(vec![m, h[0] / m, h[1] / m, h[2] / m])
+        } else {
+            None
+        }
     };
     let mut th = pick(free10[0], [free10[1], free10[2], free10[3]])
         .or_else(|| pick(start[0], [start[1], start[2], start[3]]))
@@ -732,7 +871,11 @@ pub fn noise_floor(dynamics: &Dynamics, data: &Dataset) -> Vec<f64> {
     let n = dynamics.dof();
     let m = dynamics.machine();
     let (q, _, _) = trajectory(data);
-    let picks: Vec<usize> = if q.is_empty() { vec![] } else { (0..20).map(|i| i * (q.len() - 1) / 19).collect() };
+    let picks: Vec<usize> = if q.is_empty() {
+        vec![]
+    } else {
+        (0..20).map(|i| i * (q.len() - 1) / 19).collect()
+    };
     let mut m2 = vec![vec![0.0; n]; n];
     for &k in &picks {
         let mm = dynamics.mass_matrix(&q[k]);
@@ -749,7 +892,10 @@ pub fn noise_floor(dynamics: &Dynamics, data: &Dataset) -> Vec<f64> {
             for (j, cj) in data.channels.iter().enumerate() {
                 v += m2[c][j] * (cj.qdd_noise * cj.qdd_noise + cj.qdd_bias * cj.qdd_bias);
             }
-            if let Role::SpringDamper { stiffness, damping, .. } = m.joints[dynamics.free()[c]].role {
+            if let Role::SpringDamper {
+                stiffness, damping, ..
+            } = m.joints[dynamics.free()[c]].role
+            {
                 v += (stiffness * ch.q_noise).powi(2) + (damping * ch.qd_noise).powi(2);
             }
             v.sqrt()

@@ -192,7 +192,10 @@ pub fn body_regressors(
     let qda = expand(m, qd, false);
     let qdda = expand(m, qdd, false);
     let (_, terms) = rnea_terms(m, &qa, &qda, &qdda, m.gravity);
-    bodies.iter().map(|&b| body_regressor(m, free, &terms, b)).collect()
+    bodies
+        .iter()
+        .map(|&b| body_regressor(m, free, &terms, b))
+        .collect()
 }
 
 fn body_regressor(
@@ -204,7 +207,11 @@ fn body_regressor(
     let t = &terms[body];
     let (w, wd, vd) = (t.w, t.wd, t.vd);
     let cross = |a: [f64; 3], b: [f64; 3]| {
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
     };
     // wrench (f, n about origin) per unit parameter, body frame
     let mut wrenches = [([0.0; 3], [0.0; 3]); 10];
@@ -273,8 +280,9 @@ fn body_regressor(
 
 /// Parameters of a payload candidate: mass, first moments m·c and the
 /// inertia change about the link origin (tensor entries).
-pub const PAYLOAD_PARAMS: [&str; 10] =
-    ["mass", "mx", "my", "mz", "ixx", "iyy", "izz", "ixy", "iyz", "ixz"];
+pub const PAYLOAD_PARAMS: [&str; 10] = [
+    "mass", "mx", "my", "mz", "ixx", "iyy", "izz", "ixy", "iyz", "ixz",
+];
 
 /// Parameters of the candidate catalog.
 #[derive(Clone, Debug)]
@@ -285,7 +293,9 @@ pub struct CatalogOptions {
 
 impl Default for CatalogOptions {
     fn default() -> Self {
-        CatalogOptions { stribeck_velocities: vec![0.02, 0.05, 0.1, 0.2] }
+        CatalogOptions {
+            stribeck_velocities: vec![0.02, 0.05, 0.1, 0.2],
+        }
     }
 }
 
@@ -314,17 +324,22 @@ pub fn catalog(
         match j.role {
             Role::Actuated | Role::Passive => {
                 let passive = matches!(j.role, Role::Passive);
-                let signal = |f: &dyn Fn(usize) -> f64| traj.seen(c, (0..layout.samples).map(f).collect());
+                let signal =
+                    |f: &dyn Fn(usize) -> f64| traj.seen(c, (0..layout.samples).map(f).collect());
                 let vis = signal(&qd);
                 if let Some(col) = layout.single(c, |k| vis[k]) {
                     out.push(Candidate {
-                        kind: if passive { EffectKind::PassiveDamping } else { EffectKind::Viscous },
+                        kind: if passive {
+                            EffectKind::PassiveDamping
+                        } else {
+                            EffectKind::Viscous
+                        },
                         target: name.clone(),
                         params: vec!["viscous".into()],
                         cols: vec![col],
                         setting: None,
                         coords: vec![c],
-                            extra: Vec::new(),
+                        extra: Vec::new(),
                     });
                 }
                 let eps = if j.effects.coulomb_smoothing > 0.0 {
@@ -341,7 +356,7 @@ pub fn catalog(
                         cols: vec![col],
                         setting: Some(("coulomb_smoothing".into(), eps)),
                         coords: vec![c],
-                            extra: Vec::new(),
+                        extra: Vec::new(),
                     });
                 }
                 // Stribeck: keep the velocity whose column best matches the residual
@@ -371,7 +386,7 @@ pub fn catalog(
                         cols: vec![col],
                         setting: Some(("stribeck_velocity".into(), vs)),
                         coords: vec![c],
-                            extra: Vec::new(),
+                        extra: Vec::new(),
                     });
                 }
                 if !passive {
@@ -404,7 +419,9 @@ pub fn catalog(
     }
     // base stiffness and damping: one group over all spring–damper coordinates
     let springs: Vec<usize> = (0..n)
-        .filter(|&c| matches!(joint(c).role, Role::SpringDamper { .. }) && layout.row_of(c).is_some())
+        .filter(|&c| {
+            matches!(joint(c).role, Role::SpringDamper { .. }) && layout.row_of(c).is_some()
+        })
         .collect();
     if !springs.is_empty() {
         let mut kc = Vec::new();
@@ -417,7 +434,12 @@ pub fn catalog(
             kc.extend(layout.single(c, |k| traj.q[k][c] - rest));
             bc.extend(layout.single(c, |k| traj.qd[k][c]));
         }
-        let names = |p: &str| springs.iter().map(|&c| format!("{p}_{}", joint(c).name)).collect();
+        let names = |p: &str| {
+            springs
+                .iter()
+                .map(|&c| format!("{p}_{}", joint(c).name))
+                .collect()
+        };
         out.push(Candidate {
             kind: EffectKind::BaseStiffness,
             target: "base".into(),
@@ -440,7 +462,15 @@ pub fn catalog(
     // payload (ten inertial parameters) on every body with mass
     let zeros = vec![0.0; n];
     let preload_rows: Vec<usize> = (0..n)
-        .filter(|&c| matches!(joint(c).role, Role::SpringDamper { preload_equilibrium: true, .. }))
+        .filter(|&c| {
+            matches!(
+                joint(c).role,
+                Role::SpringDamper {
+                    preload_equilibrium: true,
+                    ..
+                }
+            )
+        })
         .collect();
     // bodies with mass that some free coordinate moves (the base body is left
     // to the base stiffness effects: its mass error is confounded with preload)
@@ -528,7 +558,10 @@ pub fn catalog(
                 qm[c] -= h;
                 let a = dynamics.inverse_dynamics(&qp, &traj.qd[k], &traj.qdd[k]);
                 let b = dynamics.inverse_dynamics(&qm, &traj.qd[k], &traj.qdd[k]);
-                a.iter().zip(&b).map(|(x, y)| -(x - y) / (2.0 * h)).collect()
+                a.iter()
+                    .zip(&b)
+                    .map(|(x, y)| -(x - y) / (2.0 * h))
+                    .collect()
             })
             .collect();
         out.push(Candidate {
@@ -538,7 +571,7 @@ pub fn catalog(
             cols: vec![layout.stack(&per)],
             setting: None,
             coords: vec![c],
-                            extra: Vec::new(),
+            extra: Vec::new(),
         });
     }
     out

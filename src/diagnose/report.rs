@@ -43,7 +43,10 @@ impl std::fmt::Display for G {
 
 fn param(value: f64, var: f64) -> Param {
     let h = Z95 * var.max(0.0).sqrt();
-    Param { value, ci95: [value - h, value + h] }
+    Param {
+        value,
+        ci95: [value - h, value + h],
+    }
 }
 
 /// Builds the reported effect from an estimate.
@@ -87,7 +90,10 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             link = Some("world".into());
             for (i, n) in ["slope_roll", "slope_pitch"].iter().enumerate() {
                 parameters.insert(n.to_string(), param(v[i], var(i)));
-                let d = param(v[i].to_degrees(), var(i) * (180.0 / std::f64::consts::PI).powi(2));
+                let d = param(
+                    v[i].to_degrees(),
+                    var(i) * (180.0 / std::f64::consts::PI).powi(2),
+                );
                 parameters.insert(format!("{n}_deg"), d);
             }
         }
@@ -101,7 +107,9 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                     .iter()
                     .find(|j| j.name == coord)
                     .and_then(|j| match j.role {
-                        Role::SpringDamper { stiffness, damping, .. } => Some(if stiff { stiffness } else { damping }),
+                        Role::SpringDamper {
+                            stiffness, damping, ..
+                        } => Some(if stiff { stiffness } else { damping }),
                         _ => None,
                     })
                     .unwrap_or(0.0);
@@ -119,7 +127,10 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             parameters.insert("sensor_offset".into(), param(v[0], var(0)));
             parameters.insert(
                 "sensor_offset_deg".into(),
-                param(v[0].to_degrees(), var(0) * (180.0 / std::f64::consts::PI).powi(2)),
+                param(
+                    v[0].to_degrees(),
+                    var(0) * (180.0 / std::f64::consts::PI).powi(2),
+                ),
             );
         }
         _ => {
@@ -154,7 +165,11 @@ fn corr(a: &[f64], b: &[f64]) -> f64 {
         saa += (x - ma) * (x - ma);
         sbb += (y - mb) * (y - mb);
     }
-    if saa <= 0.0 || sbb <= 0.0 { 0.0 } else { sab / (saa * sbb).sqrt() }
+    if saa <= 0.0 || sbb <= 0.0 {
+        0.0
+    } else {
+        sab / (saa * sbb).sqrt()
+    }
 }
 
 /// Coordinates whose residual stays above the noise band after the fit.
@@ -172,7 +187,9 @@ pub(super) fn unexplained(
         }
         let r: Vec<f64> = after.iter().map(|v| v[c]).collect();
         // window of largest RMS: 5 % of the record, at least 0.5 s
-        let w = ((0.5 / data.dt.max(1e-12)).ceil() as usize).max(n / 20).clamp(1, n.max(1));
+        let w = ((0.5 / data.dt.max(1e-12)).ceil() as usize)
+            .max(n / 20)
+            .clamp(1, n.max(1));
         let mut acc: f64 = r[..w.min(n)].iter().map(|x| x * x).sum();
         let mut best = (acc, 0usize);
         for k in w..n {
@@ -246,7 +263,9 @@ pub fn print_table(r: &Report) {
     println!("diagnosis of {} against {}", r.model, r.data);
     println!("{}", r.verdict);
     if !r.effects.is_empty() {
-        println!("\n rank  effect            where        parameters (95 % interval)                          explained");
+        println!(
+            "\n rank  effect            where        parameters (95 % interval)                          explained"
+        );
         for (i, e) in r.effects.iter().enumerate() {
             let place = e.coordinate.as_deref().or(e.link.as_deref()).unwrap_or("-");
             let ps: Vec<String> = e
@@ -254,7 +273,14 @@ pub fn print_table(r: &Report) {
                 .iter()
                 .filter(|(k, _)| !k.ends_with("_deg") || e.kind == "terrain_slope")
                 .filter(|(k, _)| e.kind != "terrain_slope" || k.ends_with("_deg"))
-                .map(|(k, p)| format!("{k} = {:.4} [{:.4}, {:.4}]", G(p.value), G(p.ci95[0]), G(p.ci95[1])))
+                .map(|(k, p)| {
+                    format!(
+                        "{k} = {:.4} [{:.4}, {:.4}]",
+                        G(p.value),
+                        G(p.ci95[0]),
+                        G(p.ci95[1])
+                    )
+                })
                 .collect();
             println!(
                 " {:>4}  {:<16}  {:<11}  {:<52}  {:>6.1} %",
@@ -284,7 +310,11 @@ pub fn print_table(r: &Report) {
     for u in &r.unexplained {
         println!(
             "\n unexplained on {}: {:.2}× the noise floor, largest in t = {:.2}–{:.2} s (RMS {:.4})",
-            u.coordinate, u.ratio_to_noise, u.window[0], u.window[1], G(u.rms)
+            u.coordinate,
+            u.ratio_to_noise,
+            u.window[0],
+            u.window[1],
+            G(u.rms)
         );
         for h in &u.hints {
             println!("   - {h}");
@@ -299,7 +329,9 @@ pub fn print_table(r: &Report) {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// Writes a self-contained HTML report with inline SVG plots.
@@ -310,13 +342,25 @@ pub fn write_html(r: &Report, plots: &[(String, String)]) -> String {
          td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}th{background:#eee}\
          td.l{text-align:left}pre{background:#f6f6f6;padding:8px}</style></head><body>",
     );
-    h += &format!("<h1>Diagnosis of {}</h1><p>data: {}</p><p><b>{}</b></p>", esc(&r.model), esc(&r.data), esc(&r.verdict));
+    h += &format!(
+        "<h1>Diagnosis of {}</h1><p>data: {}</p><p><b>{}</b></p>",
+        esc(&r.model),
+        esc(&r.data),
+        esc(&r.verdict)
+    );
     h += "<h2>Effects (ranked)</h2><table><tr><th>#</th><th>effect</th><th>where</th><th>parameters (95 % interval)</th><th>explained</th></tr>";
     for (i, e) in r.effects.iter().enumerate() {
         let ps: Vec<String> = e
             .parameters
             .iter()
-            .map(|(k, p)| format!("{k} = {:.5} [{:.5}, {:.5}]", G(p.value), G(p.ci95[0]), G(p.ci95[1])))
+            .map(|(k, p)| {
+                format!(
+                    "{k} = {:.5} [{:.5}, {:.5}]",
+                    G(p.value),
+                    G(p.ci95[0]),
+                    G(p.ci95[1])
+                )
+            })
             .collect();
         h += &format!(
             "<tr><td>{}</td><td class=l>{}</td><td class=l>{}</td><td class=l>{}</td><td>{:.1} %</td></tr>",
@@ -348,7 +392,10 @@ pub fn write_html(r: &Report, plots: &[(String, String)]) -> String {
                 u.ratio_to_noise,
                 u.window[0],
                 u.window[1],
-                u.hints.iter().map(|x| format!("<li>{}</li>", esc(x))).collect::<String>()
+                u.hints
+                    .iter()
+                    .map(|x| format!("<li>{}</li>", esc(x)))
+                    .collect::<String>()
             );
         }
         h += "</ul>";
@@ -356,7 +403,12 @@ pub fn write_html(r: &Report, plots: &[(String, String)]) -> String {
     if !r.rejected.is_empty() {
         h += "<h2>Considered and rejected</h2><ul>";
         for x in &r.rejected {
-            h += &format!("<li>{} at {}: {}</li>", esc(&x.kind), esc(&x.coordinate), esc(&x.reason));
+            h += &format!(
+                "<li>{} at {}: {}</li>",
+                esc(&x.kind),
+                esc(&x.coordinate),
+                esc(&x.reason)
+            );
         }
         h += "</ul>";
     }

@@ -21,7 +21,7 @@ pub struct Grams {
 /// `cols[p]` and `y` are stacked sample-major with `rows` entries per sample.
 pub fn grams(cols: &[&[f64]], y: &[f64], rows: usize, folds: usize) -> Grams {
     let p = cols.len();
-    let samples = if rows == 0 { 0 } else { y.len() / rows };
+    let samples = y.len().checked_div(rows).unwrap_or(0);
     let folds = folds.max(1);
     let mut xx = vec![DMatrix::zeros(p, p); folds];
     let mut xy = vec![DVector::zeros(p); folds];
@@ -31,7 +31,9 @@ pub fn grams(cols: &[&[f64]], y: &[f64], rows: usize, folds: usize) -> Grams {
     let nz: Vec<Vec<usize>> = cols
         .iter()
         .map(|c| {
-            (0..rows).filter(|&r| (0..samples).any(|k| c[k * rows + r] != 0.0)).collect()
+            (0..rows)
+                .filter(|&r| (0..samples).any(|k| c[k * rows + r] != 0.0))
+                .collect()
         })
         .collect();
     for f in 0..folds {
@@ -45,7 +47,11 @@ pub fn grams(cols: &[&[f64]], y: &[f64], rows: usize, folds: usize) -> Grams {
         for a in 0..p {
             xy[f][a] = dot_rows(cols[a], y, rows, k0, k1, &nz[a]);
             for b in a..p {
-                let shared: Vec<usize> = nz[a].iter().copied().filter(|r| nz[b].contains(r)).collect();
+                let shared: Vec<usize> = nz[a]
+                    .iter()
+                    .copied()
+                    .filter(|r| nz[b].contains(r))
+                    .collect();
                 let v = dot_rows(cols[a], cols[b], rows, k0, k1, &shared);
                 xx[f][(a, b)] = v;
                 xx[f][(b, a)] = v;
@@ -57,7 +63,11 @@ pub fn grams(cols: &[&[f64]], y: &[f64], rows: usize, folds: usize) -> Grams {
 
 fn dot_rows(a: &[f64], b: &[f64], rows: usize, k0: usize, k1: usize, which: &[usize]) -> f64 {
     if which.len() == rows {
-        return a[k0 * rows..k1 * rows].iter().zip(&b[k0 * rows..k1 * rows]).map(|(x, y)| x * y).sum();
+        return a[k0 * rows..k1 * rows]
+            .iter()
+            .zip(&b[k0 * rows..k1 * rows])
+            .map(|(x, y)| x * y)
+            .sum();
     }
     let mut s = 0.0;
     for k in k0..k1 {
@@ -103,15 +113,15 @@ impl Grams {
         let folds = self.xx.len();
         let mut a_all = DMatrix::zeros(idx.len(), idx.len());
         let mut b_all = DVector::zeros(idx.len());
-        let subs: Vec<(DMatrix<f64>, DVector<f64>)> =
-            (0..folds).map(|f| (self.sub(&self.xx[f], idx), self.subv(&self.xy[f], idx))).collect();
+        let subs: Vec<(DMatrix<f64>, DVector<f64>)> = (0..folds)
+            .map(|f| (self.sub(&self.xx[f], idx), self.subv(&self.xy[f], idx)))
+            .collect();
         for (a, b) in &subs {
             a_all += a;
             b_all += b;
         }
         let mut err = 0.0;
-        for f in 0..folds {
-            let (af, bf) = &subs[f];
+        for (f, (af, bf)) in subs.iter().enumerate() {
             if folds == 1 {
                 let th = solve(af, bf);
                 err += self.yy[f] - 2.0 * th.dot(bf) + (th.transpose() * af * &th)[(0, 0)];
@@ -156,12 +166,17 @@ pub fn pinv(a: &DMatrix<f64>) -> DMatrix<f64> {
 /// are stacked sample-major with `rows` per sample; scores are summed over
 /// the rows of a sample, and lags up to `bandwidth` samples are weighted by
 /// the Bartlett kernel.
-pub fn hac_covariance(cols: &[&[f64]], resid: &[f64], rows: usize, bandwidth: usize) -> DMatrix<f64> {
+pub fn hac_covariance(
+    cols: &[&[f64]],
+    resid: &[f64],
+    rows: usize,
+    bandwidth: usize,
+) -> DMatrix<f64> {
     let p = cols.len();
-    let samples = if rows == 0 { 0 } else { resid.len() / rows };
+    let samples = resid.len().checked_div(rows).unwrap_or(0);
     let mut xtx: DMatrix<f64> = DMatrix::zeros(p, p);
     let mut scores: Vec<DVector<f64>> = vec![DVector::zeros(p); samples];
-    for k in 0..samples {
+    for (k, score) in scores.iter_mut().enumerate() {
         for r in 0..rows {
             let i = k * rows + r;
             for a in 0..p {
@@ -169,7 +184,7 @@ pub fn hac_covariance(cols: &[&[f64]], resid: &[f64], rows: usize, bandwidth: us
                 if xa == 0.0 {
                     continue;
                 }
-                scores[k][a] += xa * resid[i];
+                score[a] += xa * resid[i];
                 for b in 0..p {
                     xtx[(a, b)] += xa * cols[b][i];
                 }

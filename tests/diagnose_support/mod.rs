@@ -26,8 +26,11 @@ impl Rng {
 }
 
 pub fn feric() -> Machine {
-    sylva_codegen::load_machine(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml")))
-        .expect("feric parses")
+    sylva_codegen::load_machine(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/model/feric.toml"
+    )))
+    .expect("feric parses")
 }
 
 /// Recording settings.
@@ -48,7 +51,16 @@ pub struct Record {
 
 impl Default for Record {
     fn default() -> Self {
-        Record { seconds: 30.0, rate: 100.0, step: 0.002, q_noise: 2e-5, tau_noise_rel: 0.002, seed: 1, amplitude: 0.12, exact_derivatives: false }
+        Record {
+            seconds: 30.0,
+            rate: 100.0,
+            step: 0.002,
+            q_noise: 2e-5,
+            tau_noise_rel: 0.002,
+            seed: 1,
+            amplitude: 0.12,
+            exact_derivatives: false,
+        }
     }
 }
 
@@ -58,7 +70,10 @@ pub fn record(truth: &Machine, r: &Record) -> String {
     let n = d.dof();
     let free = d.free().to_vec();
     let names: Vec<String> = free.iter().map(|&i| truth.joints[i].name.clone()).collect();
-    let actuated: Vec<bool> = free.iter().map(|&i| matches!(truth.joints[i].role, Role::Actuated)).collect();
+    let actuated: Vec<bool> = free
+        .iter()
+        .map(|&i| matches!(truth.joints[i].role, Role::Actuated))
+        .collect();
     let zeros = vec![0.0; n];
     let m0 = d.mass_matrix(&zeros);
     // excitation: a few incommensurate sines per actuated joint, starting at rest
@@ -67,7 +82,11 @@ pub fn record(truth: &Machine, r: &Record) -> String {
         // smoothly faded in over 3 s (C² "smootherstep"), so torques have no kinks
         let x = (t / 3.0).min(1.0);
         let ramp = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x);
-        let dramp = if x < 1.0 { 30.0 * x * x * (1.0 - x) * (1.0 - x) / 3.0 } else { 0.0 };
+        let dramp = if x < 1.0 {
+            30.0 * x * x * (1.0 - x) * (1.0 - x) / 3.0
+        } else {
+            0.0
+        };
         let mut p = 0.0;
         let mut v = 0.0;
         for (k, f) in freqs.iter().enumerate() {
@@ -99,7 +118,8 @@ pub fn record(truth: &Machine, r: &Record) -> String {
     let h = r.step;
     let every = ((1.0 / r.rate) / h).round().max(1.0) as usize;
     let steps = (r.seconds / h).round() as usize;
-    let mut rows: Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>)> = Vec::new();
+    type Row = (f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+    let mut rows: Vec<Row> = Vec::new();
     for s in 0..=steps {
         let tau = torque(t, &q, &qd);
         if s % every == 0 {
@@ -146,12 +166,15 @@ pub fn record(truth: &Machine, r: &Record) -> String {
     csv.push('\n');
     for (t, q, tau, qdv, qddv) in &rows {
         csv += &format!("{t:.6}");
-        for c in 0..n {
-            csv += &format!(",{:.9e}", q[c] + r.q_noise * rng.normal());
+        for qc in q.iter() {
+            csv += &format!(",{:.9e}", qc + r.q_noise * rng.normal());
         }
         for c in 0..n {
             if actuated[c] {
-                csv += &format!(",{:.9e}", tau[c] + r.tau_noise_rel * tau_rms[c] * rng.normal());
+                csv += &format!(
+                    ",{:.9e}",
+                    tau[c] + r.tau_noise_rel * tau_rms[c] * rng.normal()
+                );
             }
         }
         if r.exact_derivatives {
