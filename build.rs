@@ -2,7 +2,9 @@
 //! into a separate index used only by the tests, the small analytic models
 //! under `tests/models/`.
 fn main() {
-    let builtin = sylva_codegen::Builder::new().models_in("model").and_then(|b| b.generate());
+    let builtin = sylva_codegen::Builder::new()
+        .models_in("model")
+        .and_then(|b| b.generate());
     let tests = sylva_codegen::Builder::new()
         .index_name("sylva_test_models.rs")
         .models_in("tests/models")

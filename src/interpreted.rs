@@ -54,7 +54,10 @@ impl InterpretedModel {
                 None => {
                     let mut available = vec![m.name.clone()];
                     available.extend(m.variants.iter().map(|x| x.name.clone()));
-                    return Err(LoadError::UnknownVariant { name: v.to_string(), available });
+                    return Err(LoadError::UnknownVariant {
+                        name: v.to_string(),
+                        available,
+                    });
                 }
             },
         };
@@ -82,7 +85,11 @@ impl InterpretedModel {
                 (j.name.clone(), (kind, role))
             })
             .unzip();
-        InterpretedModel { dynamics, names, kinds }
+        InterpretedModel {
+            dynamics,
+            names,
+            kinds,
+        }
     }
 
     /// The underlying dynamics (machine, free coordinates, preload).
@@ -108,7 +115,11 @@ impl Model for InterpretedModel {
     }
     fn coordinate(&self, i: usize) -> Option<Coordinate<'_>> {
         let (joint, role) = *self.kinds.get(i)?;
-        Some(Coordinate { name: &self.names[i], joint, role })
+        Some(Coordinate {
+            name: &self.names[i],
+            joint,
+            role,
+        })
     }
     fn op_counts(&self) -> &[FunctionOps] {
         &[]

@@ -3,7 +3,9 @@
 //! [`sin_cos`] is implemented here, the same bits with `std` and `libm`:
 //! x = kπ/64 + r, a 128-entry table of sin(kπ/64) in double-double, and
 //! short Taylor polynomials of r (|r| ≤ π/128), about 25 floating-point
-//! operations and 13 deep for both results, below one ulp of error. The
+//! operations and 13 deep for both results. Results are within 2 ulp of
+//! glibc's (98 % identical, 2 % one ulp apart, a few in 10⁵ two; near the
+//! zeros of large arguments within 10⁻²² |x| absolute). The
 //! platform `sin`/`cos` are used only for |x| ≥ 10⁵ and non-finite x.
 //! `std`'s `f64::sin_cos` calls `sin` and `cos` separately, and trigonometry
 //! is a large part of every generated function; [`sin_cos_n`] evaluates all
@@ -161,7 +163,6 @@ static SIN_TABLE: [[u64; 2]; 128] = [
     [0xbfa91f65f10dd814, 0x3c2912bd0d569a90],
 ];
 
-
 /// (sin x, cos x) for |x| < FAST_LIMIT: x = kπ/64 + r with |r| ≤ π/128, a
 /// table for kπ/64 and short Taylor polynomials for r (exact to 1e-20):
 /// sin x = S + (S_lo + S (cos r − 1) + C sin r), and likewise cos x.
@@ -194,10 +195,14 @@ fn is_small(x: f64) -> bool {
     f64::from_bits(x.to_bits() & !(1 << 63)) < FAST_LIMIT
 }
 
-/// (sin x, cos x), both within 1 ulp, sharing one range reduction.
+/// (sin x, cos x), sharing one range reduction (accuracy: see the module).
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if is_small(x) { fast_sin_cos(x) } else { slow_sin_cos(x) }
+    if is_small(x) {
+        fast_sin_cos(x)
+    } else {
+        slow_sin_cos(x)
+    }
 }
 
 /// [`sin_cos`] of several angles at once, bit-identical to [`sin_cos`] of
@@ -374,7 +379,7 @@ mod tests {
     }
 
     #[test]
-    fn sin_cos_matches_the_platform_within_one_ulp_plus_tiny_absolute() {
+    fn sin_cos_matches_the_platform_within_two_ulp_plus_tiny_absolute() {
         let mut x = 0x1234_5678_9abc_def0u64;
         let mut next = || {
             x ^= x << 13;
@@ -390,7 +395,7 @@ mod tests {
             let (s, c) = sin_cos(a);
             let (s0, c0) = (a.sin(), a.cos());
             for (got, want) in [(s, s0), (c, c0)] {
-                // 1 ulp each for the kernel and the platform, or the rounding of
+                // 1.5 ulp here and 0.5 in the platform, or the rounding of
                 // the reduced argument near a zero of the function
                 let u = ulps(got, want);
                 assert!(
@@ -417,7 +422,10 @@ mod tests {
         }
         // one huge angle sends all of them through the exact path
         let (s, c) = sin_cos_n([0.5, 1e9]);
-        assert_eq!((s, c), ([0.5f64.sin(), 1e9f64.sin()], [0.5f64.cos(), 1e9f64.cos()]));
+        assert_eq!(
+            (s, c),
+            ([0.5f64.sin(), 1e9f64.sin()], [0.5f64.cos(), 1e9f64.cos()])
+        );
     }
 
     #[test]
@@ -436,7 +444,10 @@ mod tests {
         for k in -8..=8 {
             let x = k as f64 * core::f64::consts::FRAC_PI_4;
             let (s, c) = sin_cos(x);
-            assert!((s - x.sin()).abs() < 1e-16 && (c - x.cos()).abs() < 1e-16, "{x}");
+            assert!(
+                (s - x.sin()).abs() < 1e-16 && (c - x.cos()).abs() < 1e-16,
+                "{x}"
+            );
         }
     }
 }

@@ -97,8 +97,20 @@ impl std::error::Error for DimensionError {}
 
 /// Checks a slice length.
 #[inline]
-pub fn check_len(argument: &'static str, got: usize, expected: usize) -> Result<(), DimensionError> {
-    if got == expected { Ok(()) } else { Err(DimensionError { argument, expected, got }) }
+pub fn check_len(
+    argument: &'static str,
+    got: usize,
+    expected: usize,
+) -> Result<(), DimensionError> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(DimensionError {
+            argument,
+            expected,
+            got,
+        })
+    }
 }
 
 /// Equations of motion M(q) q̈ + V(q, q̇) + G(q) + F(q, q̇) = τ of a model whose
@@ -164,4 +176,90 @@ pub trait FixedModel<const N: usize> {
     fn inverse_dynamics(&self, q: &[f64; N], qd: &[f64; N], qdd: &[f64; N]) -> [f64; N];
     /// Forward dynamics q̈ = M⁻¹ (τ − V − G − F).
     fn forward_dynamics(&self, q: &[f64; N], qd: &[f64; N], tau: &[f64; N]) -> [f64; N];
+    /// M⁻¹(q), i.e. ∂q̈/∂τ of forward dynamics. The default factors
+    /// [`FixedModel::mass_matrix`] by LDLᵀ on the stack; generated models
+    /// override it with unrolled code.
+    fn mass_matrix_inverse(&self, q: &[f64; N]) -> [[f64; N]; N] {
+        ldlt_inverse(&self.mass_matrix(q))
+    }
+    /// (∂τ/∂q, ∂τ/∂q̇) of [`FixedModel::inverse_dynamics`], row i = τ_i
+    /// (∂τ/∂q̈ = M). Generated models override this with exact symbolic
+    /// derivatives; the default is central differences (about 8 significant
+    /// digits), for other implementations.
+    fn inverse_dynamics_derivatives(
+        &self,
+        q: &[f64; N],
+        qd: &[f64; N],
+        qdd: &[f64; N],
+    ) -> ([[f64; N]; N], [[f64; N]; N]) {
+        let mut dq = [[0.0; N]; N];
+        let mut dqd = [[0.0; N]; N];
+        for j in 0..N {
+            for (wrt, out) in [(0, &mut dq), (1, &mut dqd)] {
+                let (mut xp, mut xm) = if wrt == 0 { (*q, *q) } else { (*qd, *qd) };
+                let x = xp[j];
+                let h = 1e-6 * (1.0 + if x < 0.0 { -x } else { x });
+                xp[j] = x + h;
+                xm[j] = x - h;
+                let step = xp[j] - xm[j];
+                let (tp, tm) = if wrt == 0 {
+                    (
+                        self.inverse_dynamics(&xp, qd, qdd),
+                        self.inverse_dynamics(&xm, qd, qdd),
+                    )
+                } else {
+                    (
+                        self.inverse_dynamics(q, &xp, qdd),
+                        self.inverse_dynamics(q, &xm, qdd),
+                    )
+                };
+                for i in 0..N {
+                    out[i][j] = (tp[i] - tm[i]) / step;
+                }
+            }
+        }
+        (dq, dqd)
+    }
+}
+
+/// Inverse of a symmetric positive definite matrix by LDLᵀ, on the stack.
+fn ldlt_inverse<const N: usize>(m: &[[f64; N]; N]) -> [[f64; N]; N] {
+    let mut l = [[0.0; N]; N];
+    let mut d = [0.0; N];
+    for j in 0..N {
+        let mut dj = m[j][j];
+        for k in 0..j {
+            dj -= l[j][k] * l[j][k] * d[k];
+        }
+        d[j] = dj;
+        for i in (j + 1)..N {
+            let mut s = m[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k] * d[k];
+            }
+            l[i][j] = s / dj;
+        }
+    }
+    let mut inv = [[0.0; N]; N];
+    for c in 0..N {
+        let mut y = [0.0; N];
+        y[c] = 1.0;
+        for i in 0..N {
+            for k in 0..i {
+                y[i] -= l[i][k] * y[k];
+            }
+        }
+        for i in 0..N {
+            y[i] /= d[i];
+        }
+        for i in (0..N).rev() {
+            for k in (i + 1)..N {
+                y[i] -= l[k][i] * y[k];
+            }
+        }
+        for i in 0..N {
+            inv[i][c] = y[i];
+        }
+    }
+    inv
 }

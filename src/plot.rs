@@ -41,7 +41,11 @@ const COLORS: [RGBColor; 6] = [
 ];
 
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
@@ -83,10 +87,13 @@ pub fn render(chart: &Chart<'_>) -> Result<String, String> {
             .map_err(|e| e.to_string())?;
         if let Some(b) = chart.band {
             let grey = RGBColor(200, 200, 200);
-            c.draw_series(std::iter::once(Rectangle::new([(x0, -b), (x1, b)], grey.mix(0.4).filled())))
-                .map_err(|e| e.to_string())?
-                .label("noise band")
-                .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], grey.filled()));
+            c.draw_series(std::iter::once(Rectangle::new(
+                [(x0, -b), (x1, b)],
+                grey.mix(0.4).filled(),
+            )))
+            .map_err(|e| e.to_string())?
+            .label("noise band")
+            .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 16, y + 4)], grey.filled()));
         }
         for (i, s) in chart.series.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
@@ -96,7 +103,9 @@ pub fn render(chart: &Chart<'_>) -> Result<String, String> {
             c.draw_series(LineSeries::new(pts, color.stroke_width(1)))
                 .map_err(|e| e.to_string())?
                 .label(s.label)
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 16, y)], color.stroke_width(2))
+                });
         }
         if chart.series.len() > 1 || chart.band.is_some() {
             c.configure_series_labels()

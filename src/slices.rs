@@ -8,7 +8,11 @@ pub fn as_array<'a, const N: usize>(
     argument: &'static str,
     s: &'a [f64],
 ) -> Result<&'a [f64; N], DimensionError> {
-    s.try_into().map_err(|_| DimensionError { argument, expected: N, got: s.len() })
+    s.try_into().map_err(|_| DimensionError {
+        argument,
+        expected: N,
+        got: s.len(),
+    })
 }
 
 /// Mutable version of [`as_array`].
@@ -18,7 +22,11 @@ pub fn as_array_mut<'a, const N: usize>(
     s: &'a mut [f64],
 ) -> Result<&'a mut [f64; N], DimensionError> {
     let got = s.len();
-    s.try_into().map_err(|_| DimensionError { argument, expected: N, got })
+    s.try_into().map_err(|_| DimensionError {
+        argument,
+        expected: N,
+        got,
+    })
 }
 
 /// Copies a fixed-size matrix into a row-major slice of length N·N

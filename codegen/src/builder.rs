@@ -2,11 +2,9 @@
 //!
 //! ```no_run
 //! // build.rs of a user crate
-//! fn main() {
-//!     if let Err(e) = sylva_codegen::Builder::new().model("machine.toml").generate() {
-//!         eprintln!("{e}");
-//!         std::process::exit(1);
-//!     }
+//! if let Err(e) = sylva_codegen::Builder::new().model("machine.toml").generate() {
+//!     eprintln!("{e}");
+//!     std::process::exit(1);
 //! }
 //! ```
 //! and in the crate: `include!(concat!(env!("OUT_DIR"), "/sylva_models.rs"));`,
@@ -87,8 +85,10 @@ impl Builder {
     /// Adds every `*.toml` file in a folder (sorted by name).
     pub fn models_in(&mut self, dir: impl AsRef<Path>) -> Result<&mut Self, BuildError> {
         let dir = dir.as_ref();
-        let rd = std::fs::read_dir(dir)
-            .map_err(|source| BuildError::Io { path: dir.display().to_string(), source })?;
+        let rd = std::fs::read_dir(dir).map_err(|source| BuildError::Io {
+            path: dir.display().to_string(),
+            source,
+        })?;
         let mut files: Vec<PathBuf> = rd
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.extension().is_some_and(|x| x == "toml"))
@@ -159,7 +159,9 @@ impl Builder {
         let from_env = self.out_dir.is_none();
         let out_dir = match &self.out_dir {
             Some(d) => d.clone(),
-            None => std::env::var_os("OUT_DIR").map(PathBuf::from).ok_or(BuildError::NoOutDir)?,
+            None => std::env::var_os("OUT_DIR")
+                .map(PathBuf::from)
+                .ok_or(BuildError::NoOutDir)?,
         };
         if !self.no_rerun && std::env::var_os("OUT_DIR").is_some() {
             for p in &self.models {
@@ -173,7 +175,10 @@ impl Builder {
         );
         let mut all = Vec::new();
         for (m, label) in self.machines()? {
-            let cfg = Config { source: label, runtime_crate: rt.clone() };
+            let cfg = Config {
+                source: label,
+                runtime_crate: rt.clone(),
+            };
             let g = generate(&m, &cfg)?;
             let file = format!("{}.rs", m.name);
             let path = out_dir.join(&file);
@@ -185,11 +190,21 @@ impl Builder {
             };
             index += &format!(
                 "#[doc = {:?}]\npub mod {} {{\n    {inc}\n}}\n",
-                format!(" {} ({} DOF), generated from `{}`.", m.description, m.dof(), cfg.source),
+                format!(
+                    " {} ({} DOF), generated from `{}`.",
+                    m.description,
+                    m.dof(),
+                    cfg.source
+                ),
                 m.name
             );
             all.push(format!("&{}::{}", m.name, type_name(&m.name)));
-            written.push(Written { name: m.name.clone(), path, changed, generated: g });
+            written.push(Written {
+                name: m.name.clone(),
+                path,
+                changed,
+                generated: g,
+            });
         }
         index += &format!(
             "\n/// Every generated model, for look-up by name.\npub static ALL: &[&(dyn {rt}::Model + Sync)] = &[{}];\n",
@@ -217,7 +232,10 @@ pub fn write_if_changed(path: &Path, content: &str) -> Result<bool, BuildError> 
     if std::fs::read_to_string(path).is_ok_and(|old| old == content) {
         return Ok(false);
     }
-    let io = |source| BuildError::Io { path: path.display().to_string(), source };
+    let io = |source| BuildError::Io {
+        path: path.display().to_string(),
+        source,
+    };
     if let Some(dir) = path.parent()
         && !dir.as_os_str().is_empty()
     {

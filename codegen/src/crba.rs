@@ -44,7 +44,8 @@ enum Rotation {
 fn is_signed_permutation(m: &[[f64; 3]; 3]) -> bool {
     let unit = |x: f64| x == 0.0 || x == 1.0 || x == -1.0;
     m.iter().flatten().all(|&x| unit(x))
-        && m.iter().all(|r| r.iter().filter(|&&x| x != 0.0).count() == 1)
+        && m.iter()
+            .all(|r| r.iter().filter(|&&x| x != 0.0).count() == 1)
 }
 
 /// `r0 = perm · Rot(e_k, θ0)` for a coordinate axis ±e_k, if such a split exists.
@@ -141,14 +142,13 @@ fn rotate_about_axis<S: Scalar>(j: &M3<S>, k: usize, s: S, c: S) -> M3<S> {
 }
 
 impl Dynamics {
-    /// Mass matrix M(q) (armature included) by the composite-rigid-body
-    /// algorithm: the same matrix as [`Dynamics::mass_matrix`] (to rounding)
-    /// for far fewer operations.
-    pub fn mass_matrix_crba<S: Scalar>(&self, q: &[S]) -> Vec<Vec<S>> {
+    /// Rotation parent ← body, origin in the parent, and the rotation's
+    /// split (see [`split_rotation`]) of every joint frame.
+    #[allow(clippy::type_complexity)]
+    fn joint_frames<S: Scalar>(&self, q: &[S]) -> (Vec<M3<S>>, Vec<V3<S>>, Vec<Rotation>) {
         let machine = self.machine();
         let qa = self.joint_positions(q);
         let nj = machine.joints.len();
-        // rotation parent ← body and origin of each joint frame
         let mut rot: Vec<M3<S>> = Vec::with_capacity(nj);
         let mut pos: Vec<V3<S>> = Vec::with_capacity(nj);
         let mut split: Vec<Rotation> = Vec::with_capacity(nj);
@@ -175,6 +175,66 @@ impl Dynamics {
                 }
             }
         }
+        (rot, pos, split)
+    }
+
+    /// Gravity terms G(q) from composite first moments: G_i = e_i · (g_i × h_i)
+    /// for a revolute joint and −M_i e_i · g_i for a prismatic one, with h_i
+    /// the first moment of the subtree about the joint origin, M_i its mass
+    /// and g_i gravity, all in the joint frame. The same vector as
+    /// [`Dynamics::gravity`] (to rounding) in about two thirds of the work.
+    pub fn gravity_composite<S: Scalar>(&self, q: &[S]) -> Vec<S> {
+        let machine = self.machine();
+        let nj = machine.joints.len();
+        let (rot, pos, _) = self.joint_frames(q);
+        // gravity in every joint frame, root to tip
+        let mut g: Vec<V3<S>> = Vec::with_capacity(nj);
+        for (i, j) in machine.joints.iter().enumerate() {
+            let gp = match j.parent {
+                Some(p) => g[p],
+                None => v3c(machine.gravity),
+            };
+            g.push(mul_mtv(&rot[i], gp));
+        }
+        // composite mass and first moment, tip to root
+        let mut mass: Vec<f64> = machine.joints.iter().map(|j| j.body.mass).collect();
+        let mut h: Vec<V3<S>> = machine
+            .joints
+            .iter()
+            .map(|j| v3c(j.body.com.map(|x| j.body.mass * x)))
+            .collect();
+        for i in (0..nj).rev() {
+            let Some(p) = machine.joints[i].parent else {
+                continue;
+            };
+            if mass[i] == 0.0 {
+                continue;
+            }
+            S::section(&format!("composite {}", machine.joints[i].name));
+            let hp = add(mul_mv(&rot[i], h[i]), scale(pos[i], S::from_f64(mass[i])));
+            h[p] = add(h[p], hp);
+            mass[p] += mass[i];
+        }
+        self.free()
+            .iter()
+            .map(|&i| {
+                let j = &machine.joints[i];
+                let e: V3<S> = v3c(j.axis.map(snap));
+                match j.kind {
+                    JointKind::Revolute => dot(e, cross(g[i], h[i])),
+                    JointKind::Prismatic => -(S::from_f64(mass[i]) * dot(e, g[i])),
+                }
+            })
+            .collect()
+    }
+
+    /// Mass matrix M(q) (armature included) by the composite-rigid-body
+    /// algorithm: the same matrix as [`Dynamics::mass_matrix`] (to rounding)
+    /// for far fewer operations.
+    pub fn mass_matrix_crba<S: Scalar>(&self, q: &[S]) -> Vec<Vec<S>> {
+        let machine = self.machine();
+        let nj = machine.joints.len();
+        let (rot, pos, split) = self.joint_frames(q);
         // composite inertias, tip to root
         let mut comp: Vec<Composite<S>> = machine
             .joints
@@ -190,11 +250,17 @@ impl Dynamics {
                         *x += b.mass * (delta - c[r] * c[k]);
                     }
                 }
-                Composite { m: b.mass, h: v3c(c.map(|x| b.mass * x)), j: m3c(jo) }
+                Composite {
+                    m: b.mass,
+                    h: v3c(c.map(|x| b.mass * x)),
+                    j: m3c(jo),
+                }
             })
             .collect();
         for i in (0..nj).rev() {
-            let Some(p) = machine.joints[i].parent else { continue };
+            let Some(p) = machine.joints[i].parent else {
+                continue;
+            };
             let ci = comp[i];
             if ci.m == 0.0
                 && ci.h.iter().all(|x| x.as_const() == Some(0.0))
@@ -218,16 +284,19 @@ impl Dynamics {
                 Rotation::General => congruence(r, &ci.j),
             };
             // shift from the child origin to the parent origin (parent axes):
-            // J += m(|p|²1 − p pᵀ) + 2(p·h)1 − p hᵀ − h pᵀ, with h = R h_child
+            // J += m(|p|²1 − p pᵀ) + 2(p·h)1 − p hᵀ − h pᵀ, with h = R h_child;
+            // the diagonal without the terms that cancel: Σ_{k≠a} p_k (m p_k + 2 h_k)
             let mm = S::from_f64(ci.m);
-            let pp = dot(pv, pv);
-            let ph = dot(pv, hr);
             let two = S::from_f64(2.0);
             let mut shift = [[S::zero(); 3]; 3];
             for a in 0..3 {
-                for b in a..3 {
-                    let diag = if a == b { mm * pp + two * ph } else { S::zero() };
-                    let x = diag - mm * (pv[a] * pv[b]) - (pv[a] * hr[b] + hr[a] * pv[b]);
+                let mut d = S::zero();
+                for k in (0..3).filter(|&k| k != a) {
+                    d = d + pv[k] * (mm * pv[k] + two * hr[k]);
+                }
+                shift[a][a] = d;
+                for b in (a + 1)..3 {
+                    let x = -(mm * (pv[a] * pv[b]) + (pv[a] * hr[b] + hr[a] * pv[b]));
                     shift[a][b] = x;
                     shift[b][a] = x;
                 }
@@ -348,7 +417,7 @@ mod tests {
     }
 
     #[test]
-    fn crba_equals_the_newton_euler_columns_on_every_model() {
+    fn crba_and_composite_gravity_equal_newton_euler_on_every_model() {
         let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut uniform = || {
             seed ^= seed << 13;
@@ -361,6 +430,14 @@ mod tests {
         for (name, d) in &models {
             for _ in 0..50 {
                 let q: Vec<f64> = (0..d.dof()).map(|_| uniform()).collect();
+                let (g, gc) = (d.gravity(&q), d.gravity_composite(&q));
+                let gs = g.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+                for (i, (x, y)) in g.iter().zip(&gc).enumerate() {
+                    assert!(
+                        (x - y).abs() <= 1e-12 * gs,
+                        "{name} G[{i}] at {q:?}: RNEA {x} vs composite {y}"
+                    );
+                }
                 let a = d.mass_matrix(&q);
                 let b = d.mass_matrix_crba(&q);
                 let scale = a.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));

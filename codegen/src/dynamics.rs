@@ -24,12 +24,20 @@ impl Dynamics {
     /// Prepares a machine (with its locks already applied).
     pub fn new(machine: Machine) -> Self {
         let free = machine.free();
-        let mut d = Dynamics { preload: vec![0.0; free.len()], free, machine };
+        let mut d = Dynamics {
+            preload: vec![0.0; free.len()],
+            free,
+            machine,
+        };
         let zeros = vec![0.0; d.free.len()];
         let g_home = d.gravity(&zeros);
         for (k, &i) in d.free.iter().enumerate() {
-            if let Role::SpringDamper { stiffness, rest, preload_equilibrium: true, .. } =
-                d.machine.joints[i].role
+            if let Role::SpringDamper {
+                stiffness,
+                rest,
+                preload_equilibrium: true,
+                ..
+            } = d.machine.joints[i].role
             {
                 // G + k (0 − rest) + p = 0 at home
                 d.preload[k] = -g_home[k] + stiffness * rest;
@@ -108,7 +116,10 @@ impl Dynamics {
         let z = self.zeros::<S>();
         let mut m = vec![vec![S::zero(); n]; n];
         for j in 0..n {
-            S::section(&format!("column {}", self.machine.joints[self.free[j]].name));
+            S::section(&format!(
+                "column {}",
+                self.machine.joints[self.free[j]].name
+            ));
             let mut e = z.clone();
             e[j] = S::one();
             let col = self.rnea_free(q, &z, &e, false);
@@ -149,7 +160,13 @@ impl Dynamics {
                 S::section(&format!("joint {}", j.name));
                 let c = S::from_f64;
                 let mut f = S::zero();
-                if let Role::SpringDamper { stiffness, damping, rest, .. } = j.role {
+                if let Role::SpringDamper {
+                    stiffness,
+                    damping,
+                    rest,
+                    ..
+                } = j.role
+                {
                     f = f + c(stiffness) * (q[k] - c(rest)) + c(damping) * qd[k];
                 }
                 let fx = &j.effects;

@@ -83,7 +83,11 @@ pub fn lit(x: f64) -> TokenStream {
         return quote!(f64::NAN);
     }
     if x.is_infinite() {
-        return if x > 0.0 { quote!(f64::INFINITY) } else { quote!(f64::NEG_INFINITY) };
+        return if x > 0.0 {
+            quote!(f64::INFINITY)
+        } else {
+            quote!(f64::NEG_INFINITY)
+        };
     }
     let l = Literal::f64_unsuffixed(x.abs());
     if x < 0.0 { quote!((-#l)) } else { quote!(#l) }
@@ -108,10 +112,23 @@ fn var_tokens(name: &str) -> TokenStream {
 fn sanitize(label: &str) -> String {
     let s: String = label
         .chars()
-        .map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' })
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
         .collect();
-    if s.chars().next().is_some_and(|c| c.is_ascii_digit()) { format!("v_{s}") } else { s }
+    if s.chars().next().is_some_and(|c| c.is_ascii_digit()) {
+        format!("v_{s}")
+    } else {
+        s
+    }
 }
+
+/// Names declared per `let` (see the declarations in [`emit_fn`]).
+const DECLARATION_GROUP: usize = 64;
 
 /// Section name of the batched trigonometry at the top of a function.
 const TRIG_SECTION: &str = "sin and cos of the joint angles";
@@ -129,7 +146,11 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
     let reach: HashSet<Expr> = nodes.iter().copied().collect();
     // uses of each node inside this function (outputs count as uses)
     let mut uses: HashMap<Expr, usize> = HashMap::new();
-    for e in outs.iter().copied().chain(nodes.iter().flat_map(|&e| operands(e))) {
+    for e in outs
+        .iter()
+        .copied()
+        .chain(nodes.iter().flat_map(|&e| operands(e)))
+    {
         *uses.entry(e).or_default() += 1;
     }
     let is_mul = |e: Expr| matches!(expr::node(e), Node::Mul(..));
@@ -185,6 +206,11 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
         }
     };
     let mut stmts: Vec<TokenStream> = Vec::new();
+    // every `let` opens a debug-info scope nested in the previous one, and
+    // LLVM recurses once per level: declare the names in groups up front and
+    // assign them below (deferred initialisation), so thousands of values
+    // nest only a few dozen scopes deep
+    let mut declared: Vec<proc_macro2::Ident> = Vec::new();
     let mark = format_ident!("{}", SECTION_MARK);
     // sin and cos of input variables, all in one call
     let mut trig_args: Vec<Expr> = Vec::new();
@@ -265,11 +291,15 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
             names.insert(e, quote!(#id));
             names.insert(c, quote!(#cid));
             done_cos.insert(c);
-            stmts.push(quote!(let (#id, #cid) = #rt::math::sin_cos(#arg);));
+            stmts.push(quote!((#id, #cid) = #rt::math::sin_cos(#arg);));
+            declared.push(id);
+            declared.push(cid);
             continue;
         }
         let rhs = if let Some(&(m, left)) = fused.get(&e) {
-            let Node::Mul(x, y) = expr::node(m) else { unreachable!("fused node is a product") };
+            let Node::Mul(x, y) = expr::node(m) else {
+                unreachable!("fused node is a product")
+            };
             let (x, y) = (o(x), o(y));
             let other = match nd {
                 Node::Add(a, b) | Node::Sub(a, b) => o(if left { b } else { a }),
@@ -325,7 +355,8 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
             }
         };
         names.insert(e, quote!(#id));
-        stmts.push(quote!(let #id = #rhs;));
+        stmts.push(quote!(#id = #rhs;));
+        declared.push(id);
     }
     let nlit = Literal::usize_unsuffixed(n);
     let fname = format_ident!("{}", spec.name);
@@ -338,11 +369,21 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
             quote!(#id: &[f64; #nlit])
         })
         .collect();
+    let decls = declared.chunks(DECLARATION_GROUP).map(|g| {
+        if g.len() == 1 {
+            let a = &g[0];
+            quote!(let #a;)
+        } else {
+            quote!(let (#(#g),*);)
+        }
+    });
+    let stmts: Vec<TokenStream> = decls.chain(stmts).collect();
     let (ret_ty, ret) = spec.output.tokens(&|e| operand(e, &names));
     let body = quote! {
         #[doc = #doc]
         #[inline]
         #[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic)]
+        #[deny(clippy::panic, clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
         pub fn #fname(#(#args),*) -> #ret_ty {
             #(#stmts)*
             #ret
@@ -365,8 +406,54 @@ pub fn pretty(tokens: TokenStream) -> Result<String, syn::Error> {
     let file: syn::File = syn::parse2(tokens)?;
     let text = prettyplease::unparse(&file);
     let mut out = String::with_capacity(text.len());
-    for line in text.lines() {
+    let mut lines = text.lines();
+    while let Some(line) = lines.next() {
         let t = line.trim_start();
+        if t == "let (" {
+            // a declaration group (one name per line from prettyplease): reflow
+            let indent = &line[..line.len() - t.len()];
+            let mut names: Vec<&str> = Vec::new();
+            let mut raw: Vec<&str> = vec![line];
+            let mut closed = false;
+            for l in lines.by_ref() {
+                raw.push(l);
+                let n = l.trim();
+                if n == ");" {
+                    closed = true;
+                    break;
+                }
+                let name = n.trim_end_matches(',');
+                if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                    break;
+                }
+                names.push(name);
+            }
+            if !closed {
+                // not a declaration group: copy, then continue after it
+                for l in raw {
+                    out.push_str(l);
+                    out.push('\n');
+                }
+                continue;
+            }
+            out.push_str(indent);
+            out.push_str("let (\n");
+            let mut row = String::new();
+            for n in names {
+                if !row.is_empty() && indent.len() + 4 + row.len() + n.len() + 2 > 100 {
+                    out.push_str(&format!("{indent}    {}\n", row.trim_end()));
+                    row.clear();
+                }
+                row.push_str(n);
+                row.push_str(", ");
+            }
+            if !row.is_empty() {
+                out.push_str(&format!("{indent}    {}\n", row.trim_end()));
+            }
+            out.push_str(indent);
+            out.push_str(");\n");
+            continue;
+        }
         if let Some(rest) = t.strip_prefix(SECTION_MARK) {
             let indent = &line[..line.len() - t.len()];
             let label = rest.trim_start_matches("!(\"").trim_end_matches("\");");

@@ -60,7 +60,10 @@ thread_local! {
 
 impl Arena {
     fn new() -> Self {
-        Arena { section_names: vec![String::new()], ..Default::default() }
+        Arena {
+            section_names: vec![String::new()],
+            ..Default::default()
+        }
     }
 }
 
@@ -172,8 +175,8 @@ fn ordered(a: Expr, b: Expr) -> (Expr, Expr) {
 fn mk_add(a: Expr, b: Expr) -> Expr {
     match (cval(a), cval(b)) {
         (Some(x), Some(y)) => return constant(x + y),
-        (Some(x), _) if x == 0.0 => return b,
-        (_, Some(y)) if y == 0.0 => return a,
+        (Some(0.0), _) => return b,
+        (_, Some(0.0)) => return a,
         _ => {}
     }
     match (neg_inner(a), neg_inner(b)) {
@@ -195,6 +198,20 @@ fn mk_add(a: Expr, b: Expr) -> Expr {
     if a == b {
         return mk_mul(constant(2.0), a);
     }
+    // (x − y) + y = x
+    if let Node::Sub(x, y) = node(a)
+        && y == b
+    {
+        return x;
+    }
+    if let Node::Sub(x, y) = node(b)
+        && y == a
+    {
+        return x;
+    }
+    if let Some(one) = pythagoras(a, b) {
+        return one;
+    }
     let (a, b) = ordered(a, b);
     intern(Node::Add(a, b))
 }
@@ -202,12 +219,25 @@ fn mk_add(a: Expr, b: Expr) -> Expr {
 fn mk_sub(a: Expr, b: Expr) -> Expr {
     match (cval(a), cval(b)) {
         (Some(x), Some(y)) => return constant(x - y),
-        (Some(x), _) if x == 0.0 => return mk_neg(b),
-        (_, Some(y)) if y == 0.0 => return a,
+        (Some(0.0), _) => return mk_neg(b),
+        (_, Some(0.0)) => return a,
         _ => {}
     }
     if a == b {
         return constant(0.0);
+    }
+    // (x + y) − y = x, (x − y) − x = −y, x − (x + y) = −y, x − (x − y) = y
+    match node(a) {
+        Node::Add(x, y) if y == b => return x,
+        Node::Add(x, y) if x == b => return y,
+        Node::Sub(x, y) if x == b => return mk_neg(y),
+        _ => {}
+    }
+    match node(b) {
+        Node::Add(x, y) if x == a => return mk_neg(y),
+        Node::Add(x, y) if y == a => return mk_neg(x),
+        Node::Sub(x, y) if x == a => return y,
+        _ => {}
     }
     if let Some(y) = neg_inner(b) {
         return mk_add(a, y);
@@ -221,6 +251,21 @@ fn mk_sub(a: Expr, b: Expr) -> Expr {
         return mk_add(a, constant(-y));
     }
     intern(Node::Sub(a, b))
+}
+
+/// sin²x + cos²x = 1 (either order).
+fn pythagoras(a: Expr, b: Expr) -> Option<Expr> {
+    let square_of = |e: Expr| match node(e) {
+        Node::Mul(x, y) if x == y => Some(x),
+        _ => None,
+    };
+    let (x, y) = (square_of(a)?, square_of(b)?);
+    match (node(x), node(y)) {
+        (Node::Sin(p), Node::Cos(r)) | (Node::Cos(p), Node::Sin(r)) if p == r => {
+            Some(constant(1.0))
+        }
+        _ => None,
+    }
 }
 
 fn mk_neg(a: Expr) -> Expr {
@@ -237,12 +282,12 @@ fn mk_neg(a: Expr) -> Expr {
 fn mk_mul(a: Expr, b: Expr) -> Expr {
     match (cval(a), cval(b)) {
         (Some(x), Some(y)) => return constant(x * y),
-        (Some(x), _) if x == 0.0 => return constant(0.0),
-        (_, Some(y)) if y == 0.0 => return constant(0.0),
-        (Some(x), _) if x == 1.0 => return b,
-        (_, Some(y)) if y == 1.0 => return a,
-        (Some(x), _) if x == -1.0 => return mk_neg(b),
-        (_, Some(y)) if y == -1.0 => return mk_neg(a),
+        (Some(0.0), _) => return constant(0.0),
+        (_, Some(0.0)) => return constant(0.0),
+        (Some(1.0), _) => return b,
+        (_, Some(1.0)) => return a,
+        (Some(-1.0), _) => return mk_neg(b),
+        (_, Some(-1.0)) => return mk_neg(a),
         _ => {}
     }
     // pull signs out so that a·b and (−a)·b share one product
@@ -276,8 +321,8 @@ fn mk_mul(a: Expr, b: Expr) -> Expr {
 fn mk_div(a: Expr, b: Expr) -> Expr {
     match (cval(a), cval(b)) {
         (Some(x), Some(y)) => return constant(x / y),
-        (Some(x), _) if x == 0.0 => return constant(0.0),
-        (_, Some(y)) if y == 1.0 => return a,
+        (Some(0.0), _) => return constant(0.0),
+        (_, Some(1.0)) => return a,
         (_, Some(y)) => return mk_mul(a, constant(1.0 / y)),
         _ => {}
     }
@@ -330,7 +375,10 @@ impl Scalar for Expr {
         constant(x)
     }
     fn sin_cos(self) -> (Self, Self) {
-        (mk_unary(self, f64::sin, Node::Sin), mk_unary(self, f64::cos, Node::Cos))
+        (
+            mk_unary(self, f64::sin, Node::Sin),
+            mk_unary(self, f64::cos, Node::Cos),
+        )
     }
     fn exp(self) -> Self {
         mk_unary(self, f64::exp, Node::Exp)
@@ -359,7 +407,11 @@ impl Scalar for Expr {
 /// Evaluates expressions numerically with the given variable values
 /// (indexed like [`var`] creation order). Used to test the DAG against f64.
 pub fn eval(outputs: &[Expr], vars: &[f64]) -> Vec<f64> {
-    let max = outputs.iter().map(|e| e.0).max().map_or(0, |m| m as usize + 1);
+    let max = outputs
+        .iter()
+        .map(|e| e.0)
+        .max()
+        .map_or(0, |m| m as usize + 1);
     let nodes: Vec<Node> = ARENA.with(|a| a.borrow().nodes[..max].to_vec());
     let mut val = vec![0.0; max];
     for (i, n) in nodes.iter().enumerate() {
@@ -393,7 +445,10 @@ pub fn diff(outputs: &[Expr], wrt: &[Expr]) -> Vec<Vec<Expr>> {
     let one = constant(1.0);
     let mut cols: Vec<Vec<Expr>> = Vec::with_capacity(wrt.len());
     for &x in wrt {
-        debug_assert!(matches!(node(x), Node::Var(_)), "diff with respect to a non-variable");
+        debug_assert!(
+            matches!(node(x), Node::Var(_)),
+            "diff with respect to a non-variable"
+        );
         let mut d: HashMap<Expr, Expr> = HashMap::with_capacity(nodes.len());
         for &e in &nodes {
             // operands have smaller ids, so they are done
@@ -422,9 +477,16 @@ pub fn diff(outputs: &[Expr], wrt: &[Expr]) -> Vec<Vec<Expr>> {
                 d.insert(e, de);
             }
         }
-        cols.push(outputs.iter().map(|o| d.get(o).copied().unwrap_or(zero)).collect());
+        cols.push(
+            outputs
+                .iter()
+                .map(|o| d.get(o).copied().unwrap_or(zero))
+                .collect(),
+        );
     }
-    (0..outputs.len()).map(|i| cols.iter().map(|c| c[i]).collect()).collect()
+    (0..outputs.len())
+        .map(|i| cols.iter().map(|c| c[i]).collect())
+        .collect()
 }
 
 /// Operation counts of the part of the DAG reachable from some outputs.
@@ -499,7 +561,7 @@ mod tests {
         let x = var("x[0]");
         let y = var("x[1]");
         let (sx, cx) = x.sin_cos();
-        let (sy, cy) = y.sin_cos();
+        let (_, cy) = y.sin_cos();
         let one = constant(1.0);
         // f = sin x · y + exp(x y) / (1 + y²) − tanh(x − y) cos y
         let f = sx * y + (x * y).exp() / (one + y * y) - (x - y).tanh() * cy;
@@ -511,12 +573,16 @@ mod tests {
             let (t, e) = ((a - b).tanh(), (a * b).exp());
             let sech2 = 1.0 - t * t;
             let fx = a.cos() * b + b * e / (1.0 + b * b) - sech2 * b.cos();
-            let fy = a.sin() + (a * e * (1.0 + b * b) - 2.0 * b * e) / (1.0 + b * b).powi(2)
+            let fy = a.sin()
+                + (a * e * (1.0 + b * b) - 2.0 * b * e) / (1.0 + b * b).powi(2)
                 + sech2 * b.cos()
                 + t * b.sin();
             let gx = -2.0 * a.cos() * a.sin() + 3.0;
             for (got, want) in v.iter().zip([fx, fy, gx]) {
-                assert!((got - want).abs() < 1e-12 * want.abs().max(1.0), "{got} vs {want}");
+                assert!(
+                    (got - want).abs() < 1e-12 * want.abs().max(1.0),
+                    "{got} vs {want}"
+                );
             }
             // central differences of the function itself
             let h = 1e-6;

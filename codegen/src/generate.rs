@@ -1,9 +1,9 @@
 //! `generate(&Machine, &Config)`: a pure function from a machine to Rust source.
 
 use crate::dynamics::Dynamics;
-use crate::ldlt::Ldlt;
 use crate::emit::{FnSpec, Output, emit_fn, lit, pretty};
 use crate::expr::{self, Expr, OpCount};
+use crate::ldlt::Ldlt;
 use crate::machine::{JointKind, Machine, Role};
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
@@ -19,7 +19,10 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        Config { source: "<memory>".into(), runtime_crate: "sylva".into() }
+        Config {
+            source: "<memory>".into(),
+            runtime_crate: "sylva".into(),
+        }
     }
 }
 
@@ -60,7 +63,9 @@ pub fn type_name(model: &str) -> String {
 }
 
 fn vars(prefix: &str, n: usize) -> Vec<Expr> {
-    (0..n).map(|i| expr::var(&format!("{prefix}[{i}]"))).collect()
+    (0..n)
+        .map(|i| expr::var(&format!("{prefix}[{i}]")))
+        .collect()
 }
 
 /// Generates the Rust module for a machine (locks already applied).
@@ -87,9 +92,9 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
         },
         FnSpec {
             name: "gravity",
-            doc: " Gravity terms G(q).".into(),
+            doc: " Gravity terms G(q), from composite first moments.".into(),
             inputs: &["q"],
-            output: Output::Vector(dynamics.gravity(&q)),
+            output: Output::Vector(dynamics.gravity_composite(&q)),
         },
         FnSpec {
             name: "joint_forces",
@@ -198,7 +203,11 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
     })?;
     let code = header(machine, config, &dynamics, &ops) + &body;
     expr::reset();
-    Ok(Generated { name: machine.name.clone(), code, ops })
+    Ok(Generated {
+        name: machine.name.clone(),
+        code,
+        ops,
+    })
 }
 
 /// q̈ = M⁻¹ (τ − V − G − F) with M from the composite-rigid-body algorithm.
@@ -241,7 +250,12 @@ fn header(machine: &Machine, config: &Config, d: &Dynamics, ops: &[(String, OpCo
     );
     for (k, &i) in d.free().iter().enumerate() {
         let j = &machine.joints[i];
-        h += &format!("//   {k}: {} ({}, {})\n", j.name, kind_str(j.kind), role_str(&j.role));
+        h += &format!(
+            "//   {k}: {} ({}, {})\n",
+            j.name,
+            kind_str(j.kind),
+            role_str(&j.role)
+        );
     }
     let locked: Vec<String> = machine
         .joints
@@ -254,7 +268,7 @@ fn header(machine: &Machine, config: &Config, d: &Dynamics, ops: &[(String, OpCo
     h += "//\n// Operations (from the expression DAG):\n";
     for (name, c) in ops {
         h += &format!(
-            "//   {name:<17} {:>5} mul {:>5} add {:>3} div {:>3} sin_cos {:>3} exp/tanh\n",
+            "//   {name:<28} {:>5} mul {:>5} add {:>3} div {:>3} sin_cos {:>3} exp/tanh\n",
             c.mul, c.add, c.div, c.trig, c.transcendental
         );
     }
@@ -360,6 +374,17 @@ fn items(
             #[inline]
             fn forward_dynamics(&self, q: &[f64; #nl], qd: &[f64; #nl], tau: &[f64; #nl]) -> [f64; #nl] {
                 forward_dynamics(q, qd, tau)
+            }
+            #[inline]
+            fn mass_matrix_inverse(&self, q: &[f64; #nl]) -> [[f64; #nl]; #nl] { mass_matrix_inverse(q) }
+            #[inline]
+            fn inverse_dynamics_derivatives(
+                &self,
+                q: &[f64; #nl],
+                qd: &[f64; #nl],
+                qdd: &[f64; #nl],
+            ) -> ([[f64; #nl]; #nl], [[f64; #nl]; #nl]) {
+                inverse_dynamics_derivatives(q, qd, qdd)
             }
         }
 

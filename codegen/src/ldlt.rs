@@ -5,6 +5,8 @@
 //!
 //! The arithmetic is that of [`crate::ldlt_solve`], term for term.
 
+#![allow(clippy::needless_range_loop)] // index loops mirror the formulas
+
 use crate::scalar::Scalar;
 
 /// M = L D Lᵀ with unit lower-triangular L.
@@ -106,6 +108,10 @@ mod tests {
                 assert!((p - f64::from(i == j)).abs() < 1e-12, "({i},{j}) {p}");
             }
         }
-        assert_eq!(x, crate::ldlt_solve(m, b.to_vec()), "same arithmetic as ldlt_solve");
+        assert_eq!(
+            x,
+            crate::ldlt_solve(m, b.to_vec()),
+            "same arithmetic as ldlt_solve"
+        );
     }
 }

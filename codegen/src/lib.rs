@@ -26,8 +26,8 @@ pub use kinematics::{
     Pose, Twist, body_poses, body_velocities, com_positions, gravity_potential, point_position,
     rigid_kinetic_energy,
 };
+pub use ldlt::Ldlt;
 pub use machine::*;
 pub use parse::{ModelError, load_machine, parse_machine};
-pub use ldlt::Ldlt;
 pub use rnea::{BodyTerms, rnea, rnea_terms};
 pub use scalar::Scalar;

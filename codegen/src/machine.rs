@@ -80,7 +80,10 @@ pub struct Transform {
 
 impl Transform {
     /// The identity transform.
-    pub const IDENTITY: Transform = Transform { rotation: IDENTITY, translation: [0.0; 3] };
+    pub const IDENTITY: Transform = Transform {
+        rotation: IDENTITY,
+        translation: [0.0; 3],
+    };
 }
 
 /// Mass properties of one body.
@@ -97,7 +100,11 @@ pub struct Body {
 
 impl Body {
     /// A massless body.
-    pub const MASSLESS: Body = Body { mass: 0.0, com: [0.0; 3], inertia: [[0.0; 3]; 3] };
+    pub const MASSLESS: Body = Body {
+        mass: 0.0,
+        com: [0.0; 3],
+        inertia: [[0.0; 3]; 3],
+    };
 }
 
 /// One joint (= one generalized coordinate) and the body it carries.
@@ -154,7 +161,9 @@ pub struct Machine {
 impl Machine {
     /// Indices of the free (unlocked) coordinates, in order.
     pub fn free(&self) -> Vec<usize> {
-        (0..self.joints.len()).filter(|&i| self.joints[i].locked.is_none()).collect()
+        (0..self.joints.len())
+            .filter(|&i| self.joints[i].locked.is_none())
+            .collect()
     }
 
     /// Number of free coordinates.

@@ -105,7 +105,10 @@ pub fn rnea_terms<S: Scalar>(
             ),
             JointKind::Prismatic => {
                 let w = w_in;
-                let extra = add(scale(cross(w, e), S::from_f64(2.0) * qd[i]), scale(e, qdd[i]));
+                let extra = add(
+                    scale(cross(w, e), S::from_f64(2.0) * qd[i]),
+                    scale(e, qdd[i]),
+                );
                 (w, wd_in, add(vd_in, extra))
             }
         };
@@ -122,7 +125,15 @@ pub fn rnea_terms<S: Scalar>(
             (lab(fc, "fc"), lab(nc, "nc"))
         };
         force_c.push((fc, nc));
-        t.push(BodyTerms { rot, pos, w, wd, vd, f: zero3, n: zero3 });
+        t.push(BodyTerms {
+            rot,
+            pos,
+            w,
+            wd,
+            vd,
+            f: zero3,
+            n: zero3,
+        });
     }
     // inward pass: children have larger indices than parents
     let mut f: Vec<V3<S>> = force_c.iter().map(|x| x.0).collect();

@@ -5,15 +5,21 @@ use sylva_codegen::expr::{self, Expr, Node};
 use sylva_codegen::{Dynamics, Scalar, generate, load_machine};
 
 fn feric() -> sylva_codegen::Machine {
-    load_machine(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../model/feric.toml")))
-        .expect("feric.toml parses")
+    load_machine(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../model/feric.toml"
+    )))
+    .expect("feric.toml parses")
 }
 
 /// Deterministic pseudo-random numbers (no dependency needed).
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
     }
 }
@@ -62,7 +68,10 @@ fn simplifier_folds_identities() {
     assert_eq!(x + y, y + x, "commutative operands are canonical");
     assert_eq!(x * y, y * x);
     assert_eq!((-x) * y, -(x * y));
-    assert!(matches!(expr::node(Expr::from_f64(2.0) * Expr::from_f64(3.0)), Node::Const(_)));
+    assert!(matches!(
+        expr::node(Expr::from_f64(2.0) * Expr::from_f64(3.0)),
+        Node::Const(_)
+    ));
     // hash-consing: building the same expression twice gives the same node
     let a = (x * y + x).sin_cos().0;
     let b = (y * x + x).sin_cos().0;

@@ -79,10 +79,10 @@ pub fn run(a: Args) -> CliResult {
         print_table(&report);
         println!("\nwrote {}/report.json and report.html", a.out.display());
     }
-    if a.apply {
-        if let Some(path) = toml_path {
-            apply_report(&path, &machine, &report)?;
-        }
+    if a.apply
+        && let Some(path) = toml_path
+    {
+        apply_report(&path, &machine, &report)?;
     }
     Ok(())
 }

@@ -10,15 +10,15 @@
 
 mod common;
 // One line per command:
-mod estimate;
+mod demo;
 mod diagnose;
+mod estimate;
 mod eval;
 mod export;
 mod generate;
 mod history;
 mod models;
 mod simulate;
-mod demo;
 mod validate;
 mod valve_size;
 mod workspace;

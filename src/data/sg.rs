@@ -97,7 +97,7 @@ fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
 /// odd and at most `y.len()`; a shorter series returns NaNs.
 pub fn sg_filter(y: &[f64], h: f64, window: usize, order: usize, deriv: usize) -> Vec<f64> {
     let n = y.len();
-    if window > n || window % 2 == 0 {
+    if window > n || window.is_multiple_of(2) {
         return vec![f64::NAN; n];
     }
     let m = window / 2;

@@ -569,15 +569,18 @@ impl SampleClock {
     }
 }
 
-/// Number of samples [`integrate`] reports for these times.
+/// At least the number of samples [`integrate`] reports for these times
+/// (for preallocation; 0 for arguments it rejects).
 pub fn sample_count(t0: f64, t_end: f64, period: f64) -> usize {
-    let mut c = SampleClock::new(t0, t_end, period);
-    let mut n = 0;
-    while c.peek().is_some() {
-        n += 1;
-        c.advance();
+    if !(period > 0.0 && period.is_finite() && t_end.is_finite() && t0.is_finite() && t_end > t0) {
+        return 0; // integrate rejects these arguments
     }
-    n
+    let n = ((t_end - t0) / period).ceil() + 2.0;
+    if n < usize::MAX as f64 {
+        n as usize
+    } else {
+        usize::MAX
+    }
 }
 
 fn check_arguments(

@@ -100,7 +100,9 @@ pub fn simulate(
     let n = model.dof();
     crate::check_len("q0", q0.len(), n)?;
     crate::check_len("qd0", qd0.len(), n)?;
-    let mut traj = Trajectory::new(model, sample_count(0.0, duration, sample_period));
+    // preallocate the samples (up to 2^20; beyond that the vectors grow)
+    let capacity = sample_count(0.0, duration, sample_period).min(1 << 20);
+    let mut traj = Trajectory::new(model, capacity);
     let mut x: Vec<f64> = q0.iter().chain(qd0).copied().collect();
     let mut tau = vec![0.0; n];
     let start = Instant::now();

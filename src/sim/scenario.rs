@@ -482,6 +482,19 @@ impl Scenario {
                 format!("use sample_rate ≥ {} Hz", 1.0 / duration),
             ));
         }
+        const MAX_SAMPLES: f64 = 1e7;
+        if duration / sample_period > MAX_SAMPLES {
+            let message = format!(
+                "{duration} s at {} Hz would record {:.0} samples, more than {MAX_SAMPLES:e}",
+                1.0 / sample_period,
+                duration / sample_period
+            );
+            let help = format!("use sample_rate ≤ {} Hz", MAX_SAMPLES / duration);
+            return Err(match &sim.sample_rate {
+                Some(v) => ctx.err(v, message, help),
+                None => ctx.err(&sim.step, message, help + " (it defaults to 1/step)"),
+            });
+        }
 
         // [initial]
         let init = &self.raw.initial;

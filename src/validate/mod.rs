@@ -559,10 +559,13 @@ fn noise_floor(
             };
             let d1 = mk(&c.qd_source, 1);
             let d2 = mk(&c.qdd_source, 2);
-            let w = d1
-                .as_ref()
-                .or(d2.as_ref())
-                .map_or(1, |v: &Vec<f64>| v.len());
+            // q̇ and q̈ may use windows of different lengths: centre both
+            let w = [d1.as_ref(), d2.as_ref()]
+                .into_iter()
+                .flatten()
+                .map(|v: &Vec<f64>| v.len())
+                .max()
+                .unwrap_or(1);
             Kern { m: w / 2, d1, d2 }
         })
         .collect();
@@ -618,13 +621,22 @@ fn noise_floor(
                 // Combined kernel over the window of raw position samples.
                 let w = 2 * kj.m + 1;
                 let mut s2 = 0.0;
+                // tap i of a centred kernel of length l sits at i + m − l/2
+                let tap = |k: &Vec<f64>, i: usize| -> f64 {
+                    let off = kj.m - k.len() / 2;
+                    if i >= off && i - off < k.len() {
+                        k[i - off]
+                    } else {
+                        0.0
+                    }
+                };
                 for i in 0..w {
                     let mut v = if i == kj.m { a_q[c] } else { 0.0 };
                     if let Some(d1) = &kj.d1 {
-                        v += a_qd[c] * d1[i];
+                        v += a_qd[c] * tap(d1, i);
                     }
                     if let Some(d2) = &kj.d2 {
-                        v += mcj * d2[i];
+                        v += mcj * tap(d2, i);
                     }
                     s2 += v * v;
                 }

@@ -947,14 +947,14 @@ fn variant(ctx: &Ctx<'_>, i: usize, v: &RawVariant, joints: &[Joint]) -> R<Varia
                     "give each locked coordinate once, in `lock` (SI) or `lock_deg` (degrees)",
                 ));
             }
-            if let Some((lo, hi)) = joint.and_then(|jt| jt.limits) {
-                if value < lo || value > hi {
-                    return Err(ctx.err(
-                        &p,
-                        format!("locked value of `{name}` is outside its limits [{lo}, {hi}]"),
-                        "lock the coordinate at a value inside its `limits`",
-                    ));
-                }
+            if let Some((lo, hi)) = joint.and_then(|jt| jt.limits)
+                && (value < lo || value > hi)
+            {
+                return Err(ctx.err(
+                    &p,
+                    format!("locked value of `{name}` is outside its limits [{lo}, {hi}]"),
+                    "lock the coordinate at a value inside its `limits`",
+                ));
             }
             locks.push((j, value));
         }

@@ -1,0 +1,168 @@
+#!/usr/bin/env bash
+# Side-by-side timing of the generated FERIC models and Pinocchio 4.1 on the
+# same URDFs, pinned to one core, in one session. Opt-in: nothing else in
+# the project runs or needs this. See benches/compare/README.md.
+#
+# Usage: benches/compare/run.sh [--quick] [--no-native] [--core N]
+#   --quick      criterion 0.3 s warm-up + 1 s per function, Pinocchio 5 reps
+#   --no-native  skip the `-C target-cpu=native` build of the generated code
+#   --core N     CPU to pin both benchmarks to (default 1)
+# Env: PIN_SRC   the Pinocchio benchmark sources (default ../shared/pinocchio-bench)
+#      PIN_BUILD where it is built, outside the repository (default ../pin-build)
+#      CXX       C++ compiler for Pinocchio (default clang++, then clang++-14)
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+cd "$ROOT"
+PIN_SRC="${PIN_SRC:-$(dirname "$ROOT")/shared/pinocchio-bench}"
+PIN_BUILD="${PIN_BUILD:-$(dirname "$ROOT")/pin-build}"
+CORE=1
+QUICK=0
+NATIVE=1
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --quick) QUICK=1 ;;
+    --no-native) NATIVE=0 ;;
+    --core) CORE="${2:?--core needs a CPU number}"; shift ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    *) echo "unknown argument: $1 (see --help)" >&2; exit 2 ;;
+  esac
+  shift
+done
+OUT="$ROOT/target/compare"
+mkdir -p "$OUT"
+MODELS=(feric8 feric5 feric3)
+
+step() { printf '\n==> %s\n' "$*" >&2; }
+need() { command -v "$1" >/dev/null || { echo "error: \`$1\` not found: $2" >&2; exit 1; }; }
+need taskset "install util-linux"
+need python3 "needed to read the JSON results"
+
+# --- Pinocchio ---------------------------------------------------------------
+if [ ! -x "$PIN_BUILD/bench_pinocchio" ]; then
+  [ -f "$PIN_SRC/build.sh" ] || { echo "error: $PIN_SRC/build.sh not found; set PIN_SRC" >&2; exit 1; }
+  if [ -z "${CXX:-}" ]; then
+    for c in clang++ clang++-14; do command -v "$c" >/dev/null && { export CXX=$c; break; }; done
+  fi
+  [ -n "${CXX:-}" ] || { echo "error: no clang++ (g++ makes Pinocchio 1.7-2x slower, which would flatter sylva): apt-get install -y clang-14" >&2; exit 1; }
+  step "building Pinocchio benchmark with $CXX into $PIN_BUILD"
+  bash "$PIN_SRC/build.sh" "$PIN_BUILD"
+fi
+
+# --- URDFs -------------------------------------------------------------------
+step "exporting URDFs"
+cargo build --release --quiet --bin sylva
+for m in "${MODELS[@]}"; do
+  target/release/sylva export urdf "$m" -o "$OUT/$m.urdf"
+done
+
+# --- criterion benches of the generated functions --------------------------------
+CRIT_ARGS=(--bench --noplot)
+PIN_REPS=11
+if [ "$QUICK" = 1 ]; then
+  CRIT_ARGS+=(--warm-up-time 0.3 --measurement-time 1)
+  PIN_REPS=5
+fi
+# Builds `benches/generated.rs` (RUSTFLAGS and target folder from the
+# environment) and prints the path of its executable.
+build_bench() {
+  cargo bench --bench generated --no-run --message-format=json 2>/dev/null |
+    python3 -c 'import json,sys
+for l in sys.stdin:
+    try: m=json.loads(l)
+    except ValueError: continue
+    if m.get("reason")=="compiler-artifact" and m.get("target",{}).get("name")=="generated" and m.get("executable"):
+        print(m["executable"])'
+}
+step "building benches/generated.rs (portable x86-64)"
+BIN_PORTABLE="$(build_bench)"
+[ -x "$BIN_PORTABLE" ] || { echo "error: could not build benches/generated.rs; run \`cargo bench --bench generated --no-run\`" >&2; exit 1; }
+BIN_NATIVE=""
+if [ "$NATIVE" = 1 ]; then
+  step "building benches/generated.rs with -C target-cpu=native (target/compare-native, first time takes minutes)"
+  BIN_NATIVE="$(RUSTFLAGS="-C target-cpu=native" CARGO_TARGET_DIR="$ROOT/target/compare-native" build_bench)"
+  [ -x "$BIN_NATIVE" ] || { echo "error: the native build failed" >&2; exit 1; }
+fi
+
+# Runs one criterion binary pinned, with its own criterion output folder.
+run_crit() { # BIN LABEL
+  local dir="$OUT/criterion-$2"
+  rm -rf "$dir"
+  step "criterion ($2), pinned to CPU $CORE"
+  CRITERION_HOME="$dir" taskset -c "$CORE" "$1" "${CRIT_ARGS[@]}" 'generated_' >"$OUT/criterion-$2.log" 2>&1 ||
+    { tail -20 "$OUT/criterion-$2.log" >&2; exit 1; }
+}
+run_pin() { # PASS
+  for m in "${MODELS[@]}"; do
+    step "Pinocchio $m (pass $1), pinned to CPU $CORE"
+    taskset -c "$CORE" "$PIN_BUILD/bench_pinocchio" "$OUT/$m.urdf" --reps "$PIN_REPS" --json >"$OUT/pinocchio-$m-$1.json"
+  done
+}
+
+# Pinocchio before and after the generated code, so drift shows up.
+run_pin 1
+run_crit "$BIN_PORTABLE" portable
+[ -n "$BIN_NATIVE" ] && run_crit "$BIN_NATIVE" native
+run_pin 2
+
+# --- table -------------------------------------------------------------------
+python3 - "$OUT" "$NATIVE" "${MODELS[@]}" <<'EOF' | tee "$OUT/table.txt"
+import json, os, sys
+out, native, models = sys.argv[1], sys.argv[2] == "1", sys.argv[3:]
+
+def crit(label, model, fn):
+    p = os.path.join(out, f"criterion-{label}", f"generated_{model}", fn, "new", "estimates.json")
+    try:
+        return json.load(open(p))["median"]["point_estimate"]
+    except (OSError, KeyError, ValueError):
+        return None
+
+def pin(model):
+    # per algorithm: the lower of the two passes' medians (favours Pinocchio)
+    best, checks = {}, True
+    for k in (1, 2):
+        j = json.load(open(os.path.join(out, f"pinocchio-{model}-{k}.json")))
+        checks &= j["checks_ok"]
+        for r in j["results"]:
+            best[r["name"]] = min(best.get(r["name"], float("inf")), r["median_ns"])
+    return best, checks
+
+# (row, generated function, Pinocchio algorithms: the fastest one counts)
+rows = [
+    ("tau = M qdd + V + G + F", "inverse_dynamics", ["rnea"]),
+    ("M", "mass_matrix", ["crba LOCAL (upper triangle only)"]),
+    ("G", "gravity", ["computeGeneralizedGravity"]),
+    ("V + G (+ F)", "bias", ["nonLinearEffects"]),
+    ("forward dynamics", "forward_dynamics",
+     ["aba LOCAL", "aba WORLD", "FD = crba + nle + cholesky"]),
+]
+labels = ["portable"] + (["native"] if native else [])
+print()
+print("Median ns per call, pinned to one core, one session; ratio = sylva / Pinocchio")
+print("(speed-up = its inverse). Pinocchio: fastest listed algorithm, lower of two passes.")
+hdr = f"{'model':<7} {'function':<24} {'Pinocchio':>10}"
+for l in labels:
+    hdr += f" {'sylva ' + l:>16} {'ratio':>6} {'speed-up':>8}"
+print(hdr)
+print("-" * len(hdr))
+worst = {l: float("inf") for l in labels}
+for m in models:
+    p, ok = pin(m)
+    for name, fn, algs in rows:
+        pv = min(p[a] for a in algs if a in p)
+        line = f"{m:<7} {name:<24} {pv:>10.1f}"
+        for l in labels:
+            s = crit(l, m, fn)
+            if s is None:
+                line += f" {'-':>16} {'-':>6} {'-':>8}"
+                continue
+            line += f" {s:>16.1f} {s / pv:>6.3f} {pv / s:>7.1f}x"
+            if m == "feric8":
+                worst[l] = min(worst[l], pv / s)
+        print(line)
+    if not ok:
+        print(f"warning: Pinocchio's own consistency checks failed on {m}")
+print()
+for l in labels:
+    print(f"feric8, smallest speed-up ({l}): {worst[l]:.1f}x")
+EOF
+echo "results: $OUT (table.txt, pinocchio-*.json, criterion-*/)" >&2
