@@ -48,6 +48,25 @@ if [ ! -x "$PIN_BUILD/bench_pinocchio" ]; then
   bash "$PIN_SRC/build.sh" "$PIN_BUILD"
 fi
 
+# computeRNEADerivatives is not in the shared benchmark: a small companion
+# built with the same flags, around the shared file (see pinocchio_derivatives.cpp).
+DERIV_SRC="$ROOT/benches/compare/pinocchio_derivatives.cpp"
+if [ ! -x "$PIN_BUILD/pinocchio_derivatives" ] || [ "$DERIV_SRC" -nt "$PIN_BUILD/pinocchio_derivatives" ]; then
+  if [ -z "${CXX:-}" ]; then
+    for c in clang++ clang++-14; do command -v "$c" >/dev/null && { export CXX=$c; break; }; done
+  fi
+  [ -n "${CXX:-}" ] || { echo "error: no clang++: apt-get install -y clang-14" >&2; exit 1; }
+  P="$(ls -d "$PIN_BUILD"/venv/lib/python3*/site-packages/cmeel.prefix | head -1)"
+  step "building the computeRNEADerivatives companion with $CXX"
+  "$CXX" -O3 -march=native -DNDEBUG -std=c++17 -w -I"$PIN_SRC" \
+    -I"$P/include" -I"$P/include/eigen3" -I"$P/include/urdfdom" -I"$P/include/urdfdom_headers" \
+    -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
+    -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
+    -DBENCH_VARIANT=pinocchio_derivatives -DBENCH_CXXFLAGS="-O3 -march=native ($CXX)" \
+    "$DERIV_SRC" -o "$PIN_BUILD/pinocchio_derivatives" \
+    -L"$P/lib" -Wl,-rpath,"$P/lib" -lurdfdom_model
+fi
+
 # --- URDFs -------------------------------------------------------------------
 step "exporting URDFs"
 cargo build --release --quiet --bin sylva
@@ -95,6 +114,7 @@ run_pin() { # PASS
   for m in "${MODELS[@]}"; do
     step "Pinocchio $m (pass $1), pinned to CPU $CORE"
     taskset -c "$CORE" "$PIN_BUILD/bench_pinocchio" "$OUT/$m.urdf" --reps "$PIN_REPS" --json >"$OUT/pinocchio-$m-$1.json"
+    taskset -c "$CORE" "$PIN_BUILD/pinocchio_derivatives" "$OUT/$m.urdf" --reps "$PIN_REPS" >"$OUT/pinocchio-derivatives-$m-$1.json"
   done
 }
 
@@ -120,10 +140,13 @@ def pin(model):
     # per algorithm: the lower of the two passes' medians (favours Pinocchio)
     best, checks = {}, True
     for k in (1, 2):
-        j = json.load(open(os.path.join(out, f"pinocchio-{model}-{k}.json")))
-        checks &= j["checks_ok"]
-        for r in j["results"]:
-            best[r["name"]] = min(best.get(r["name"], float("inf")), r["median_ns"])
+        for f in (f"pinocchio-{model}-{k}.json", f"pinocchio-derivatives-{model}-{k}.json"):
+            j = json.load(open(os.path.join(out, f)))
+            checks &= j["checks_ok"]
+            for r in j["results"]:
+                if f.startswith("pinocchio-derivatives") and r["name"] == "rnea":
+                    continue
+                best[r["name"]] = min(best.get(r["name"], float("inf")), r["median_ns"])
     return best, checks
 
 # (row, generated function, Pinocchio algorithms: the fastest one counts)
@@ -134,6 +157,7 @@ rows = [
     ("V + G (+ F)", "bias", ["nonLinearEffects"]),
     ("forward dynamics", "forward_dynamics",
      ["aba LOCAL", "aba WORLD", "FD = crba + nle + cholesky"]),
+    ("dtau/dq, dtau/dqd", "inverse_dynamics_derivatives", ["computeRNEADerivatives"]),
 ]
 labels = ["portable"] + (["native"] if native else [])
 print()
@@ -156,13 +180,13 @@ for m in models:
                 line += f" {'-':>16} {'-':>6} {'-':>8}"
                 continue
             line += f" {s:>16.1f} {s / pv:>6.3f} {pv / s:>7.1f}x"
-            if m == "feric8":
+            if m == "feric8" and fn != "inverse_dynamics_derivatives":
                 worst[l] = min(worst[l], pv / s)
         print(line)
     if not ok:
         print(f"warning: Pinocchio's own consistency checks failed on {m}")
 print()
 for l in labels:
-    print(f"feric8, smallest speed-up ({l}): {worst[l]:.1f}x")
+    print(f"feric8, smallest speed-up of tau, M, G, V + G, FD ({l}): {worst[l]:.1f}x")
 EOF
 echo "results: $OUT (table.txt, pinocchio-*.json, criterion-*/)" >&2
