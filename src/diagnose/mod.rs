@@ -191,25 +191,6 @@ struct Problem {
     resid_raw: Vec<Vec<f64>>,
 }
 
-/// The dataset restricted to its interior samples (see `Dataset::interior`).
-fn interior(data: &Dataset) -> Dataset {
-    let r = data.interior();
-    if r.is_empty() || r.len() == data.t.len() {
-        return data.clone();
-    }
-    let mut d = data.clone();
-    d.t = data.t[r.clone()].to_vec();
-    for c in &mut d.channels {
-        c.q = c.q[r.clone()].to_vec();
-        c.qd = c.qd[r.clone()].to_vec();
-        c.qdd = c.qdd[r.clone()].to_vec();
-        if let Some(t) = &mut c.tau {
-            *t = t[r.clone()].to_vec();
-        }
-    }
-    d
-}
-
 /// Per-sample vectors (sample-major) of one quantity.
 type Samples = Vec<Vec<f64>>;
 
@@ -366,10 +347,6 @@ pub fn diagnose(
     noise: &[f64],
     opts: &DiagnoseOptions,
 ) -> Report {
-    // only samples where every derivative comes from a centred fit: the
-    // off-centre fits at the ends are less accurate than the noise model says
-    let trimmed = interior(data);
-    let data = &trimmed;
     let copts = CatalogOptions::default();
     let nominal = Dynamics::new(machine.clone());
     let n = nominal.dof();
@@ -440,7 +417,14 @@ pub fn diagnose(
         let sel_cols: Vec<&[f64]> = idx.iter().map(|&i| cols[i]).collect();
         let resid = residual_after(&prob.y, &sel_cols, theta.as_slice());
         let cov = hac_covariance(&sel_cols, &resid, rows, bandwidth);
-        let z = (off..idx.len())
+        // a payload must have a significant mass: first moments alone are
+        // what small gravity and smoothing errors look like
+        let tested = if cand.kind == EffectKind::Payload {
+            off..off + 1
+        } else {
+            off..idx.len()
+        };
+        let z = tested
             .map(|i| theta[i].abs() / cov[(i, i)].max(1e-300).sqrt())
             .fold(0.0f64, f64::max);
         let verdict = if z < opts.min_z {
