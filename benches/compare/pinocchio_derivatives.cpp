@@ -71,6 +71,8 @@ int main(int argc, char ** argv)
     escape(data.dtau_dv.data()); }, reps, calls);
   std::printf("{\"nv\": %d, \"calls\": %ld, \"reps\": %d, \"checks_ok\": %s, \"fd_rel_err\": %.2e, \"results\": [", nv, calls, reps,
               err / scale < 1e-6 ? "true" : "false", err / scale);
-  std::printf("{\"name\": \"rnea\", \"median_ns\": %.2f}, {\"name\": \"computeRNEADerivatives\", \"median_ns\": %.2f}]}\n", rnea.median, der.median);
+  std::printf("{\"name\": \"rnea\", \"median_ns\": %.2f, \"min_ns\": %.2f}, "
+              "{\"name\": \"computeRNEADerivatives\", \"median_ns\": %.2f, \"min_ns\": %.2f}]}\n",
+              rnea.median, rnea.min, der.median, der.min);
   return err / scale < 1e-6 ? 0 : 1;
 }

@@ -7,6 +7,7 @@
 #   --quick      criterion 0.3 s warm-up + 1 s per function, Pinocchio 5 reps
 #   --no-native  skip the `-C target-cpu=native` build of the generated code
 #   --core N     CPU to pin both benchmarks to (default 1)
+#   --table-only print the tables of the last run again
 # Env: PIN_SRC   the Pinocchio benchmark sources (default ../shared/pinocchio-bench)
 #      PIN_BUILD where it is built, outside the repository (default ../pin-build)
 #      CXX       C++ compiler for Pinocchio (default clang++, then clang++-14)
@@ -18,12 +19,14 @@ PIN_BUILD="${PIN_BUILD:-$(dirname "$ROOT")/pin-build}"
 CORE=1
 QUICK=0
 NATIVE=1
+TABLE_ONLY=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --quick) QUICK=1 ;;
     --no-native) NATIVE=0 ;;
+    --table-only) TABLE_ONLY=1 ;;
     --core) CORE="${2:?--core needs a CPU number}"; shift ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "unknown argument: $1 (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -37,6 +40,9 @@ need() { command -v "$1" >/dev/null || { echo "error: \`$1\` not found: $2" >&2;
 need taskset "install util-linux"
 need python3 "needed to read the JSON results"
 
+if [ "$TABLE_ONLY" = 1 ]; then
+  [ -d "$OUT/criterion-native" ] || NATIVE=0
+else
 # --- Pinocchio ---------------------------------------------------------------
 if [ ! -x "$PIN_BUILD/bench_pinocchio" ]; then
   [ -f "$PIN_SRC/build.sh" ] || { echo "error: $PIN_SRC/build.sh not found; set PIN_SRC" >&2; exit 1; }
@@ -123,21 +129,26 @@ run_pin 1
 run_crit "$BIN_PORTABLE" portable
 [ -n "$BIN_NATIVE" ] && run_crit "$BIN_NATIVE" native
 run_pin 2
+fi
 
 # --- table -------------------------------------------------------------------
 python3 - "$OUT" "$NATIVE" "${MODELS[@]}" <<'EOF' | tee "$OUT/table.txt"
 import json, os, sys
 out, native, models = sys.argv[1], sys.argv[2] == "1", sys.argv[3:]
 
-def crit(label, model, fn):
-    p = os.path.join(out, f"criterion-{label}", f"generated_{model}", fn, "new", "estimates.json")
+def crit(label, model, fn, stat):
+    d = os.path.join(out, f"criterion-{label}", f"generated_{model}", fn, "new")
     try:
-        return json.load(open(p))["median"]["point_estimate"]
+        if stat == "median":
+            return json.load(open(os.path.join(d, "estimates.json")))["median"]["point_estimate"]
+        s = json.load(open(os.path.join(d, "sample.json")))
+        return min(t / i for t, i in zip(s["times"], s["iters"]))
     except (OSError, KeyError, ValueError):
         return None
 
-def pin(model):
-    # per algorithm: the lower of the two passes' medians (favours Pinocchio)
+def pin(model, stat):
+    # per algorithm: the lower of the two passes' values (favours Pinocchio)
+    key = "median_ns" if stat == "median" else "min_ns"
     best, checks = {}, True
     for k in (1, 2):
         for f in (f"pinocchio-{model}-{k}.json", f"pinocchio-derivatives-{model}-{k}.json"):
@@ -146,7 +157,8 @@ def pin(model):
             for r in j["results"]:
                 if f.startswith("pinocchio-derivatives") and r["name"] == "rnea":
                     continue
-                best[r["name"]] = min(best.get(r["name"], float("inf")), r["median_ns"])
+                v = r.get(key, r["median_ns"])
+                best[r["name"]] = min(best.get(r["name"], float("inf")), v)
     return best, checks
 
 # (row, generated function, Pinocchio algorithms: the fastest one counts)
@@ -160,33 +172,37 @@ rows = [
     ("dtau/dq, dtau/dqd", "inverse_dynamics_derivatives", ["computeRNEADerivatives"]),
 ]
 labels = ["portable"] + (["native"] if native else [])
-print()
-print("Median ns per call, pinned to one core, one session; ratio = sylva / Pinocchio")
-print("(speed-up = its inverse). Pinocchio: fastest listed algorithm, lower of two passes.")
-hdr = f"{'model':<7} {'function':<24} {'Pinocchio':>10}"
-for l in labels:
-    hdr += f" {'sylva ' + l:>16} {'ratio':>6} {'speed-up':>8}"
-print(hdr)
-print("-" * len(hdr))
-worst = {l: float("inf") for l in labels}
-for m in models:
-    p, ok = pin(m)
-    for name, fn, algs in rows:
-        pv = min(p[a] for a in algs if a in p)
-        line = f"{m:<7} {name:<24} {pv:>10.1f}"
-        for l in labels:
-            s = crit(l, m, fn)
-            if s is None:
-                line += f" {'-':>16} {'-':>6} {'-':>8}"
-                continue
-            line += f" {s:>16.1f} {s / pv:>6.3f} {pv / s:>7.1f}x"
-            if m == "feric8" and fn != "inverse_dynamics_derivatives":
-                worst[l] = min(worst[l], pv / s)
-        print(line)
-    if not ok:
-        print(f"warning: Pinocchio's own consistency checks failed on {m}")
-print()
-for l in labels:
-    print(f"feric8, smallest speed-up of tau, M, G, V + G, FD ({l}): {worst[l]:.1f}x")
+for stat, title in [
+    ("median", "Median ns per call"),
+    ("best", "Best ns per call (criterion: fastest sample; Pinocchio: fastest repetition)"),
+]:
+    print()
+    print(f"{title}; pinned to one core, one session; ratio = sylva / Pinocchio")
+    print("(speed-up = its inverse). Pinocchio: fastest listed algorithm, lower of two passes.")
+    hdr = f"{'model':<7} {'function':<24} {'Pinocchio':>10}"
+    for l in labels:
+        hdr += f" {'sylva ' + l:>16} {'ratio':>6} {'speed-up':>8}"
+    print(hdr)
+    print("-" * len(hdr))
+    worst = {l: float("inf") for l in labels}
+    for m in models:
+        p, ok = pin(m, stat)
+        for name, fn, algs in rows:
+            pv = min(p[a] for a in algs if a in p)
+            line = f"{m:<7} {name:<24} {pv:>10.1f}"
+            for l in labels:
+                s = crit(l, m, fn, stat)
+                if s is None:
+                    line += f" {'-':>16} {'-':>6} {'-':>8}"
+                    continue
+                line += f" {s:>16.1f} {s / pv:>6.3f} {pv / s:>7.1f}x"
+                if m == "feric8" and fn != "inverse_dynamics_derivatives":
+                    worst[l] = min(worst[l], pv / s)
+            print(line)
+        if not ok:
+            print(f"warning: Pinocchio's own consistency checks failed on {m}")
+    for l in labels:
+        print(f"feric8, smallest speed-up of tau, M, G, V + G, FD ({l}, {stat}): {worst[l]:.1f}x")
 EOF
+echo >&2
 echo "results: $OUT (table.txt, pinocchio-*.json, criterion-*/)" >&2

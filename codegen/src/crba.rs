@@ -147,6 +147,7 @@ impl Dynamics {
     #[allow(clippy::type_complexity)]
     fn joint_frames<S: Scalar>(&self, q: &[S]) -> (Vec<M3<S>>, Vec<V3<S>>, Vec<Rotation>) {
         let machine = self.machine();
+        S::section("joint frames");
         let qa = self.joint_positions(q);
         let nj = machine.joints.len();
         let mut rot: Vec<M3<S>> = Vec::with_capacity(nj);
@@ -188,6 +189,7 @@ impl Dynamics {
         let nj = machine.joints.len();
         let (rot, pos, _) = self.joint_frames(q);
         // gravity in every joint frame, root to tip
+        S::section("gravity in the joint frames");
         let mut g: Vec<V3<S>> = Vec::with_capacity(nj);
         for (i, j) in machine.joints.iter().enumerate() {
             let gp = match j.parent {
@@ -215,6 +217,7 @@ impl Dynamics {
             h[p] = add(h[p], hp);
             mass[p] += mass[i];
         }
+        S::section("G");
         self.free()
             .iter()
             .map(|&i| {

@@ -198,6 +198,9 @@ fn mk_add(a: Expr, b: Expr) -> Expr {
     if a == b {
         return mk_mul(constant(2.0), a);
     }
+    if let Some(e) = add_constants(a, b).or_else(|| add_constants(b, a)) {
+        return e;
+    }
     // (x − y) + y = x
     if let Node::Sub(x, y) = node(a)
         && y == b
@@ -226,6 +229,9 @@ fn mk_sub(a: Expr, b: Expr) -> Expr {
     if a == b {
         return constant(0.0);
     }
+    if let Some(e) = sub_constants(a, b) {
+        return e;
+    }
     // (x + y) − y = x, (x − y) − x = −y, x − (x + y) = −y, x − (x − y) = y
     match node(a) {
         Node::Add(x, y) if y == b => return x,
@@ -251,6 +257,38 @@ fn mk_sub(a: Expr, b: Expr) -> Expr {
         return mk_add(a, constant(-y));
     }
     intern(Node::Sub(a, b))
+}
+
+/// k + (k2 + x) = (k + k2) + x, k + (x − k2) = x + (k − k2), k + (k2 − x) = (k + k2) − x,
+/// with `k` the constant operand `c`.
+fn add_constants(c: Expr, e: Expr) -> Option<Expr> {
+    let k = cval(c)?;
+    match node(e) {
+        Node::Add(p, x) => Some(mk_add(constant(k + cval(p)?), x)),
+        Node::Sub(x, p) if cval(x).is_none() => Some(mk_add(x, constant(k - cval(p)?))),
+        Node::Sub(p, x) => Some(mk_sub(constant(k + cval(p)?), x)),
+        _ => None,
+    }
+}
+
+/// a − b with the constants of a constant operand and a sum or difference
+/// gathered: (k2 + x) − k = (k2 − k) + x, k − (k2 + x) = (k − k2) − x, …
+fn sub_constants(a: Expr, b: Expr) -> Option<Expr> {
+    if let Some(k) = cval(b) {
+        return match node(a) {
+            Node::Add(p, x) => Some(mk_add(constant(cval(p)? - k), x)),
+            Node::Sub(x, p) if cval(x).is_none() => Some(mk_sub(x, constant(cval(p)? + k))),
+            Node::Sub(p, x) => Some(mk_sub(constant(cval(p)? - k), x)),
+            _ => None,
+        };
+    }
+    let k = cval(a)?;
+    match node(b) {
+        Node::Add(p, x) => Some(mk_sub(constant(k - cval(p)?), x)),
+        Node::Sub(x, p) if cval(x).is_none() => Some(mk_sub(constant(k + cval(p)?), x)),
+        Node::Sub(p, x) => Some(mk_add(constant(k - cval(p)?), x)),
+        _ => None,
+    }
 }
 
 /// sin²x + cos²x = 1 (either order).

@@ -5,6 +5,7 @@ use crate::emit::{FnSpec, Output, emit_fn, lit, pretty};
 use crate::expr::{self, Expr, OpCount};
 use crate::ldlt::Ldlt;
 use crate::machine::{JointKind, Machine, Role};
+use crate::reduce::without_locked_joints;
 use proc_macro2::{Literal, TokenStream};
 use quote::{format_ident, quote};
 
@@ -72,6 +73,9 @@ fn vars(prefix: &str, n: usize) -> Vec<Expr> {
 pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, GenerateError> {
     expr::reset();
     let dynamics = Dynamics::new(machine.clone());
+    // equations of motion from the machine with its locked joints merged
+    // away (kinematics of every link from the full machine)
+    let fast = Dynamics::new(without_locked_joints(machine));
     let n = dynamics.dof();
     let q = vars("q", n);
     let qd = vars("qd", n);
@@ -82,38 +86,38 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
             name: "mass_matrix",
             doc: " Mass matrix M(q), armature included (symmetric), by the composite-rigid-body algorithm.".into(),
             inputs: &["q"],
-            output: Output::Matrix(dynamics.mass_matrix_crba(&q)),
+            output: Output::Matrix(fast.mass_matrix_crba(&q)),
         },
         FnSpec {
             name: "coriolis",
             doc: " Coriolis and centrifugal terms V(q, q̇).".into(),
             inputs: &["q", "qd"],
-            output: Output::Vector(dynamics.coriolis(&q, &qd)),
+            output: Output::Vector(fast.coriolis(&q, &qd)),
         },
         FnSpec {
             name: "gravity",
             doc: " Gravity terms G(q), from composite first moments.".into(),
             inputs: &["q"],
-            output: Output::Vector(dynamics.gravity_composite(&q)),
+            output: Output::Vector(fast.gravity_composite(&q)),
         },
         FnSpec {
             name: "joint_forces",
             doc: " Joint forces F(q, q̇): springs and dampers (with preload), friction, offsets."
                 .into(),
             inputs: &["q", "qd"],
-            output: Output::Vector(dynamics.joint_forces(&q, &qd)),
+            output: Output::Vector(fast.joint_forces(&q, &qd)),
         },
         FnSpec {
             name: "bias",
             doc: " V + G + F, i.e. τ at q̈ = 0.".into(),
             inputs: &["q", "qd"],
-            output: Output::Vector(dynamics.bias(&q, &qd)),
+            output: Output::Vector(fast.bias(&q, &qd)),
         },
         FnSpec {
             name: "inverse_dynamics",
             doc: " Inverse dynamics τ = M q̈ + V + G + F, fused in one recursion.".into(),
             inputs: &["q", "qd", "qdd"],
-            output: Output::Vector(dynamics.inverse_dynamics(&q, &qd, &qdd)),
+            output: Output::Vector(fast.inverse_dynamics(&q, &qd, &qdd)),
         },
         FnSpec {
             name: "mass_matrix_inverse",
@@ -121,7 +125,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
                   ∂q̈/∂τ of forward dynamics."
                 .into(),
             inputs: &["q"],
-            output: Output::Matrix(mass_matrix_inverse(&dynamics, &q)),
+            output: Output::Matrix(mass_matrix_inverse(&fast, &q)),
         },
         FnSpec {
             name: "inverse_dynamics_derivatives",
@@ -130,7 +134,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
                 .into(),
             inputs: &["q", "qd", "qdd"],
             output: {
-                let t = dynamics.inverse_dynamics(&q, &qd, &qdd);
+                let t = fast.inverse_dynamics(&q, &qd, &qdd);
                 expr::begin_section("derivatives with respect to q");
                 let dq = expr::diff(&t, &q);
                 expr::begin_section("derivatives with respect to qd");
@@ -182,7 +186,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
             name: "forward_dynamics",
             doc: " Forward dynamics q̈ = M⁻¹ (τ − V − G − F), unrolled LDLᵀ on the stack.".into(),
             inputs: &["q", "qd", "tau"],
-            output: Output::Vector(forward_dynamics(&dynamics, &q, &qd, &tau)),
+            output: Output::Vector(forward_dynamics(&fast, &q, &qd, &tau)),
         },
     ];
     let rt: syn::Path = syn::parse_str(&config.runtime_crate).map_err(|e| GenerateError {

@@ -15,6 +15,7 @@ mod kinematics;
 mod ldlt;
 mod machine;
 mod parse;
+mod reduce;
 mod rnea;
 mod scalar;
 
@@ -29,5 +30,6 @@ pub use kinematics::{
 pub use ldlt::Ldlt;
 pub use machine::*;
 pub use parse::{ModelError, load_machine, parse_machine};
+pub use reduce::without_locked_joints;
 pub use rnea::{BodyTerms, rnea, rnea_terms};
 pub use scalar::Scalar;
