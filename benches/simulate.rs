@@ -1,84 +1,83 @@
-//! Simulation speed: feric8 under the Table II PD controller, RK4 at 1 kHz
-//! for 1 s of simulated time (1000 steps, 4000 forward-dynamics calls).
+//! Simulation speed: feric8 under the Table II PD controller (scenarios/
+//! paper-table2.toml), RK4 at h = 1 ms. One iteration is one simulated
+//! second (1000 RK4 steps, 4000 forward-dynamics calls), so criterion's
+//! time per iteration is the wall time per simulated second and the
+//! real-time factor is 1 s divided by it.
 //!
-//! `cargo bench --bench simulate`. Two paths through the same integrator:
+//! `cargo bench --bench simulate`:
 //!
-//! - `dyn-model`: [`sylva::sim::MechanicalSystem`] over `&dyn Model` (what
-//!   `sylva simulate` uses, for generated and interpreted models alike),
-//! - `fixed-model`: [`sylva::sim::FixedSystem`] over `FixedModel<8>` (stack
-//!   arrays, no slice checks),
+//! - `sylva-simulate`: [`sylva::sim::Setup::run`], what `sylva simulate`
+//!   runs: the fixed-size path of a built-in model (stack arrays, the
+//!   controller inlined), samples recorded at the scenario's 100 Hz;
+//! - `generic-dyn-model`: [`sylva::sim::Setup::run_generic`], the same run
+//!   through `&dyn Model` and slices (the path of interpreted models);
+//! - `forward-dynamics-x4000`: the floor, 4000 generated forward-dynamics
+//!   calls in a dependent chain (each state from the previous acceleration,
+//!   symplectic Euler at h/4 under the same controller law), as in RK4,
+//!   where every stage needs the previous one. Independent calls with equal
+//!   inputs would overlap in the CPU and measure less than a simulation can
+//!   ever get.
 //!
-//! and, as the floor, `forward-dynamics-only`: the 4000 generated
-//! forward-dynamics calls without integrator or controller.
-//!
-//! After criterion, the real-time factor (simulated seconds per wall-clock
-//! second, from the median of a few timed runs) is printed for each path.
+//! After criterion, a table gives ns per RK4 step and the real-time factor
+//! of each, from the median of 31 timed runs, with the load average.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
+use sylva::FixedModel;
 use sylva::models::feric8::Feric8;
-use sylva::sim::{FixedSystem, MechanicalSystem, Method, OdeSystem, Scenario, SimError, integrate};
+use sylva::sim::{Controller, Scenario, Setup};
 
 const TABLE2: &str = include_str!("../scenarios/paper-table2.toml");
 
-fn setup() -> sylva::sim::Setup {
+/// The Table II scenario, cut to one simulated second.
+fn setup() -> Setup {
     let model = sylva::builtin("feric8").expect("feric8 is built in");
-    Scenario::parse(TABLE2, "scenarios/paper-table2.toml")
+    let mut s = Scenario::parse(TABLE2, "scenarios/paper-table2.toml")
         .and_then(|s| s.resolve(model))
-        .unwrap_or_else(|e| panic!("{e}"))
+        .unwrap_or_else(|e| panic!("{e}"));
+    s.duration = 1.0;
+    s
 }
 
-/// One simulated second at 1 kHz; only the end state is kept.
-fn one_second<S: OdeSystem>(sys: &mut S, x0: &[f64]) -> Result<f64, SimError> {
-    let mut x = x0.to_vec();
-    let mut ignore = |_: &mut S, _: f64, _: &[f64]| Ok(());
-    integrate(
-        sys,
-        &Method::Rk4 { step: 1e-3 },
-        0.0,
-        1.0,
-        &mut x,
-        1.0,
-        &mut ignore,
-    )?;
-    Ok(x[4])
+/// 4000 dependent forward-dynamics calls over one simulated second.
+fn fd_chain(setup: &Setup) -> f64 {
+    let mut ctl = setup.controller.clone();
+    let mut q: [f64; 8] = setup.q0.clone().try_into().expect("8 coordinates");
+    let mut qd: [f64; 8] = setup.qd0.clone().try_into().expect("8 coordinates");
+    let h = 0.25e-3;
+    for k in 0..4000 {
+        let mut tau = [0.0; 8];
+        ctl.torque(k as f64 * h, &q, &qd, &mut tau);
+        let a = Feric8.forward_dynamics(&q, &qd, &tau);
+        for i in 0..8 {
+            qd[i] += h * a[i];
+            q[i] += h * qd[i];
+        }
+    }
+    q[4]
 }
 
 fn bench(c: &mut Criterion) {
     let setup = setup();
     let model = sylva::builtin("feric8").expect("feric8 is built in");
-    let x0: Vec<f64> = setup.q0.iter().chain(&setup.qd0).copied().collect();
-    let mut g = c.benchmark_group("simulate_feric8_rk4_1khz_1s");
+    let fixed = || setup.run(model, &mut |_| {}).expect("stable");
+    let generic = || setup.run_generic(model, &mut |_| {}).expect("stable");
+    assert!(fixed().fixed_size && !generic().fixed_size);
+    assert_eq!(fixed().stats.accepted_steps, 1000);
+
+    let mut g = c.benchmark_group("simulate_feric8_rk4_1khz_per_simulated_second");
     g.sample_size(30).measurement_time(Duration::from_secs(8));
-    g.bench_function("dyn-model", |b| {
-        let mut ctl = setup.controller.clone();
-        let mut sys = MechanicalSystem::new(model, &mut ctl);
-        b.iter(|| black_box(one_second(&mut sys, black_box(&x0)).expect("stable")))
-    });
-    g.bench_function("fixed-model", |b| {
-        let mut ctl = setup.controller.clone();
-        let mut sys = FixedSystem::<Feric8, 8>::new(&Feric8, &mut ctl);
-        b.iter(|| black_box(one_second(&mut sys, black_box(&x0)).expect("stable")))
-    });
-    // the floor: the 4000 forward-dynamics calls alone, at the initial state
-    g.bench_function("forward-dynamics-only", |b| {
-        let q: [f64; 8] = setup.q0.clone().try_into().expect("8 coordinates");
-        let tau = [0.0, 0.0, 0.0, 1e4, 1.5e5, 6e4, 0.0, 0.0];
-        b.iter(|| {
-            let mut acc = 0.0;
-            for _ in 0..4000 {
-                acc +=
-                    sylva::models::feric8::forward_dynamics(black_box(&q), black_box(&q), &tau)[4];
-            }
-            black_box(acc)
-        })
+    g.bench_function("sylva-simulate", |b| b.iter(|| black_box(fixed())));
+    g.bench_function("generic-dyn-model", |b| b.iter(|| black_box(generic())));
+    g.bench_function("forward-dynamics-x4000", |b| {
+        b.iter(|| black_box(fd_chain(black_box(&setup))))
     });
     g.finish();
 
-    // real-time factor from the median of timed runs
-    let rtf = |run: &mut dyn FnMut()| {
-        let mut t: Vec<f64> = (0..21)
+    // median wall time of one simulated second
+    let median = |run: &mut dyn FnMut()| {
+        let mut t: Vec<f64> = (0..31)
             .map(|_| {
                 let s = Instant::now();
                 run();
@@ -86,21 +85,41 @@ fn bench(c: &mut Criterion) {
             })
             .collect();
         t.sort_by(f64::total_cmp);
-        1.0 / t[t.len() / 2]
+        t[t.len() / 2]
     };
-    let mut ctl = setup.controller.clone();
-    let mut sys = MechanicalSystem::new(model, &mut ctl);
-    let dyn_rtf = rtf(&mut || {
-        black_box(one_second(&mut sys, &x0).expect("stable"));
-    });
-    let mut ctl = setup.controller.clone();
-    let mut sys = FixedSystem::<Feric8, 8>::new(&Feric8, &mut ctl);
-    let fixed_rtf = rtf(&mut || {
-        black_box(one_second(&mut sys, &x0).expect("stable"));
-    });
+    let rows = [
+        ("sylva-simulate", median(&mut || drop(black_box(fixed())))),
+        (
+            "generic-dyn-model",
+            median(&mut || drop(black_box(generic()))),
+        ),
+        (
+            "forward-dynamics-x4000",
+            median(&mut || {
+                black_box(fd_chain(&setup));
+            }),
+        ),
+    ];
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
-        "real-time factor, feric8 RK4 at 1 kHz: dyn-model {dyn_rtf:.0}x, fixed-model {fixed_rtf:.0}x"
+        "\nferic8, Table II, RK4 at 1 kHz (1000 steps = 1 simulated second); load average {}",
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
     );
+    println!(
+        "{:<24} {:>14} {:>14} {:>18}",
+        "path", "ns / RK4 step", "ns / FD call", "real-time factor"
+    );
+    for (name, s) in rows {
+        println!(
+            "{name:<24} {:>14.0} {:>14.0} {:>17.0}x",
+            s * 1e6,
+            s * 1e9 / 4000.0,
+            1.0 / s
+        );
+    }
 }
 
 criterion_group!(benches, bench);

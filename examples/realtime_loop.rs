@@ -87,18 +87,25 @@ fn rk4(q: &mut [f64; N], qd: &mut [f64; N], tau: &[f64; N]) {
     }
 }
 
+/// Indices of swing, boom and stick (looked up once, not per step).
+fn arm() -> [usize; 3] {
+    ["swing", "boom", "stick"].map(|name| {
+        feric8::COORDINATES
+            .iter()
+            .position(|c| c.name == name)
+            .expect("feric8 has swing, boom and stick")
+    })
+}
+
 /// Set point at time t: slow sweeps of swing, boom and stick (a working
 /// cycle; steps would make the passive head swing wildly).
 #[inline]
-fn reference(t: f64) -> [f64; N] {
+fn reference(t: f64, [sw, bo, st]: [usize; 3]) -> [f64; N] {
     let mut r = [0.0; N];
-    let idx = |name: &str| feric8::COORDINATES.iter().position(|c| c.name == name);
     let w = |hz: f64| (2.0 * std::f64::consts::PI * hz * t).sin();
-    if let (Some(sw), Some(bo), Some(st)) = (idx("swing"), idx("boom"), idx("stick")) {
-        r[sw] = 0.6 * w(0.02);
-        r[bo] = 0.15 * w(0.05);
-        r[st] = -0.2 * w(0.07);
-    }
+    r[sw] = 0.6 * w(0.02);
+    r[bo] = 0.15 * w(0.05);
+    r[st] = -0.2 * w(0.07);
     r
 }
 
@@ -136,6 +143,7 @@ fn main() {
         }
     }
     let ctl = Controller::new();
+    let arm = arm();
     let (mut q, mut qd) = ([0.0; N], [0.0; N]);
     // allocated once, before the loop
     let mut ctl_log = vec![0u32; steps];
@@ -159,7 +167,7 @@ fn main() {
             late_log[k] = ns(Instant::now().saturating_duration_since(tick));
         }
         let t = k as f64 * DT;
-        let q_ref = reference(t);
+        let q_ref = reference(t, arm);
         let t0 = Instant::now();
         let tau = ctl.torque(black_box(&q), black_box(&qd), &q_ref);
         let t1 = Instant::now();

@@ -63,6 +63,8 @@ pub mod diagnose;
 #[cfg(feature = "tooling")]
 pub mod estimate;
 #[cfg(feature = "tooling")]
+pub mod excite;
+#[cfg(feature = "tooling")]
 pub mod plot;
 #[cfg(feature = "tooling")]
 pub mod sim;

@@ -3,8 +3,8 @@
 mod diagnose_support;
 
 use diagnose_support::{Record, feric, record};
-use sylva::diagnose::{DiagnoseOptions, Report, diagnose, noise_floor};
-use sylva_codegen::{Dynamics, Machine};
+use sylva::diagnose::{DiagnoseOptions, Report, diagnose};
+use sylva_codegen::Machine;
 
 fn run(truth: &Machine, nominal: &Machine, rec: &Record) -> Report {
     let csv = record(truth, rec);
@@ -13,9 +13,7 @@ fn run(truth: &Machine, nominal: &Machine, rec: &Record) -> Report {
     std::fs::write(&path, csv).expect("write");
     let model = sylva::InterpretedModel::from_machine(nominal.clone());
     let data = sylva::data::load_csv(&path, &model, &Default::default()).expect("loads");
-    let d = Dynamics::new(nominal.clone());
-    let noise = noise_floor(&d, &data);
-    let r = diagnose(nominal, &data, &noise, &DiagnoseOptions::default());
+    let r = diagnose(nominal, &data, &DiagnoseOptions::default());
     sylva::diagnose::print_table(&r);
     r
 }
@@ -39,7 +37,6 @@ fn nominal_data_yields_no_effect() {
 }
 
 #[test]
-#[ignore = "issue 4 open: found first at the right joint, but the Coulomb estimate is biased low by about 1.5 % (q̈ smoothing at velocity reversals), just outside its interval"]
 fn boom_coulomb_and_viscous_friction_found() {
     let nominal = feric();
     let mut truth = nominal.clone();
@@ -88,7 +85,6 @@ fn probe_low_noise_friction() {
 }
 
 #[test]
-#[ignore = "issue 4 open: found first on the right link, but the point-mass fit splits the mass with the pin (collinear at the Hooke point)"]
 fn payload_on_head_found_with_its_com() {
     let nominal = feric();
     let mut truth = nominal.clone();
@@ -144,7 +140,6 @@ fn terrain_roll_found() {
 }
 
 #[test]
-#[ignore = "issue 4 open: found first with the right factor to 0.3 %, but the interval is too narrow to contain the truth"]
 fn base_stiffness_too_high_found() {
     let nominal = feric();
     let mut truth = nominal.clone();
@@ -165,7 +160,6 @@ fn base_stiffness_too_high_found() {
 }
 
 #[test]
-#[ignore = "issue 4 open: found first at the right joint, estimate 2 % high, interval too narrow"]
 fn swing_armature_found() {
     let nominal = feric();
     let mut truth = nominal.clone();

@@ -607,6 +607,70 @@ fn rk4_and_dopri5_agree_on_feric8() {
 }
 
 #[test]
+fn fixed_size_path_gives_the_generic_trajectory_on_table2() {
+    let model = sylva::builtin("feric8").unwrap();
+    let setup = Scenario::parse(&table2("0.001", "3.0"), "t.toml")
+        .unwrap()
+        .resolve(model)
+        .unwrap();
+    let fixed = setup.run(model, &mut |_| {}).unwrap();
+    let generic = setup.run_generic(model, &mut |_| {}).unwrap();
+    assert!(fixed.fixed_size && !generic.fixed_size);
+    // the public entry point with a `dyn Controller` takes the fixed path too
+    let mut ctl = setup.controller.clone();
+    let (method, q0, qd0) = (setup.method, &setup.q0, &setup.qd0);
+    let via_dyn = sylva::sim::simulate(
+        model,
+        &mut ctl,
+        &method,
+        3.0,
+        setup.sample_period,
+        q0,
+        qd0,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(via_dyn.fixed_size);
+    assert_eq!(fixed.stats, generic.stats);
+    let (a, b, c) = (&fixed.trajectory, &generic.trajectory, &via_dyn.trajectory);
+    assert_eq!(a.t, b.t);
+    assert_eq!(a.t.len(), 301);
+    for i in 0..8 {
+        for (x, y, z, what) in [
+            (&a.q, &b.q, &c.q, "q"),
+            (&a.qd, &b.qd, &c.qd, "qd"),
+            (&a.tau, &b.tau, &c.tau, "tau"),
+        ] {
+            let scale = y[i].iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            let d = max_abs_diff(&x[i], &y[i]).max(max_abs_diff(&z[i], &y[i]));
+            assert!(d <= 1e-12 * scale, "{what} {}: {d:e}", a.names[i]);
+        }
+    }
+    // a real run: the swing is on its way to the 10 degree set-point
+    let swing = a.index("swing").unwrap();
+    let last = a.q[swing].last().unwrap().to_degrees();
+    assert!(last > 3.0 && last < 15.0, "swing at {last} deg");
+    // an interpreted model never takes the fixed path, RK4 or not
+    let toml = Path::new(env!("CARGO_MANIFEST_DIR")).join("model/feric.toml");
+    let interpreted = InterpretedModel::from_file(&toml, None).unwrap();
+    let mut ctl = setup.controller.clone();
+    let short = sylva::sim::simulate(
+        &interpreted,
+        &mut ctl,
+        &method,
+        0.01,
+        0.01,
+        q0,
+        qd0,
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(!short.fixed_size);
+    let d = max_abs_diff(&short.trajectory.q[swing], &a.q[swing][..2]);
+    assert!(d < 1e-9, "interpreted vs generated swing: {d:e}");
+}
+
+#[test]
 fn a_very_stiff_base_turns_feric8_into_feric5() {
     let src =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml")).unwrap();

@@ -81,6 +81,10 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
     let qd = vars("qd", n);
     let qdd = vars("qdd", n);
     let tau = vars("tau", n);
+    // forward dynamics first: node ids are the emission order, and only
+    // nodes created first put the factorisation ahead of the bias (which
+    // `bias` would otherwise create), so that the two overlap
+    let fd = forward_dynamics(&fast, &q, &qd, &tau);
     let specs: Vec<FnSpec<'_>> = vec![
         FnSpec {
             name: "mass_matrix",
@@ -186,7 +190,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
             name: "forward_dynamics",
             doc: " Forward dynamics q̈ = M⁻¹ (τ − V − G − F), unrolled LDLᵀ on the stack.".into(),
             inputs: &["q", "qd", "tau"],
-            output: Output::Vector(forward_dynamics(&fast, &q, &qd, &tau)),
+            output: Output::Vector(fd),
         },
     ];
     let rt: syn::Path = syn::parse_str(&config.runtime_crate).map_err(|e| GenerateError {
@@ -215,16 +219,27 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
 }
 
 /// q̈ = M⁻¹ (τ − V − G − F) with M from the composite-rigid-body algorithm.
+///
+/// The LDLᵀ eliminates the coordinates from the last to the first (on
+/// the reversed matrix): leaves of the tree before their parents. The tip's
+/// composite inertias are ready first, so the pivot chain starts early, and
+/// a branched tree has no fill-in (the order of Featherstone's LTDL).
 fn forward_dynamics(d: &Dynamics, q: &[Expr], qd: &[Expr], tau: &[Expr]) -> Vec<Expr> {
     // factor first: the factorisation is the long dependency chain, and
     // code emitted in creation order lets it overlap with the bias
     let m = d.mass_matrix_crba(q);
+    let n = m.len();
+    let reversed: Vec<Vec<Expr>> = (0..n)
+        .map(|i| (0..n).map(|j| m[n - 1 - i][n - 1 - j]).collect())
+        .collect();
     expr::begin_section("LDLt factorisation");
-    let f = Ldlt::factor(&m);
+    let f = Ldlt::factor(&reversed);
     let b = d.bias(q, qd);
     expr::begin_section("LDLt solve");
-    let rhs: Vec<Expr> = tau.iter().zip(b).map(|(&t, b)| t - b).collect();
-    f.solve(&rhs)
+    let rhs: Vec<Expr> = tau.iter().zip(b).rev().map(|(&t, b)| t - b).collect();
+    let mut x = f.solve(&rhs);
+    x.reverse();
+    x
 }
 
 /// M⁻¹ from the LDLᵀ factors of the composite-rigid-body mass matrix.

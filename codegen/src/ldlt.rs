@@ -3,7 +3,17 @@
 //! start the factorisation (the long dependency chain of forward dynamics)
 //! before the right-hand side is known, and reuse it for M⁻¹.
 //!
-//! The arithmetic is that of [`crate::ldlt_solve`], term for term.
+//! The method is that of [`crate::ldlt_solve`]; the sums are arranged for
+//! short dependency chains in straight-line code, so the rounding differs
+//! in the last bits:
+//!
+//! - column j is first formed unscaled, s_ij = m_ij − Σ_k l_ik s_jk with
+//!   s_jk = l_jk d_k, and then scaled, l_ij = s_ij / d_j: one product per
+//!   term instead of two;
+//! - the pivot d_j = m_jj − Σ_k l_jk s_jk takes its newest term as
+//!   s_j,j−1² / d_j−1, so it waits one multiply–add, not two products,
+//!   for the previous reciprocal;
+//! - back substitution subtracts the newest unknown last.
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the formulas
 
@@ -23,21 +33,26 @@ impl<S: Scalar> Ldlt<S> {
     pub fn factor(m: &[Vec<S>]) -> Self {
         let n = m.len();
         let mut l = vec![vec![S::zero(); n]; n];
-        let mut d = vec![S::zero(); n];
+        // s[i][k] = l[i][k] d[k]: column k before its scaling by 1/d[k]
+        let mut s = vec![vec![S::zero(); n]; n];
         let mut dinv = vec![S::zero(); n];
         for j in 0..n {
             let mut dj = m[j][j];
             for k in 0..j {
-                dj = dj - l[j][k] * l[j][k] * d[k];
+                dj = if k + 1 == j {
+                    dj - s[j][k] * s[j][k] * dinv[k]
+                } else {
+                    dj - l[j][k] * s[j][k]
+                };
             }
-            d[j] = dj;
             dinv[j] = S::one() / dj;
             for i in (j + 1)..n {
-                let mut s = m[i][j];
+                let mut sij = m[i][j];
                 for k in 0..j {
-                    s = s - l[i][k] * l[j][k] * d[k];
+                    sij = sij - l[i][k] * s[j][k];
                 }
-                l[i][j] = s * dinv[j];
+                s[i][j] = sij;
+                l[i][j] = sij * dinv[j];
             }
         }
         Ldlt { l, dinv }
@@ -56,7 +71,7 @@ impl<S: Scalar> Ldlt<S> {
             y[i] = y[i] * self.dinv[i];
         }
         for i in (0..n).rev() {
-            for k in (i + 1)..n {
+            for k in ((i + 1)..n).rev() {
                 y[i] = y[i] - self.l[k][i] * y[k];
             }
         }
@@ -108,10 +123,13 @@ mod tests {
                 assert!((p - f64::from(i == j)).abs() < 1e-12, "({i},{j}) {p}");
             }
         }
-        assert_eq!(
-            x,
-            crate::ldlt_solve(m, b.to_vec()),
-            "same arithmetic as ldlt_solve"
-        );
+        // the same method as ldlt_solve, with other rounding
+        let y = crate::ldlt_solve(m, b.to_vec());
+        for i in 0..3 {
+            assert!(
+                (x[i] - y[i]).abs() < 1e-14 * y[i].abs().max(1.0),
+                "{x:?} {y:?}"
+            );
+        }
     }
 }

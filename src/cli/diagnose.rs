@@ -2,7 +2,7 @@
 //! effect is missing, the TOML to add; `--apply` writes it.
 
 use super::common::{CliError, CliResult, ModelSpec, load_machine, write_atomic};
-use crate::diagnose::{DiagnoseOptions, Report, diagnose, noise_floor, print_table, write_html};
+use crate::diagnose::{DiagnoseOptions, Report, diagnose, print_table, write_html};
 use crate::plot::{Chart, Series, render};
 use std::path::{Path, PathBuf};
 use sylva_codegen::{Dynamics, Machine};
@@ -40,14 +40,7 @@ pub fn run_diagnosis(machine: &Machine, data_path: &Path) -> Result<Report, CliE
     let model = crate::InterpretedModel::from_machine(machine.clone());
     let data =
         crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
-    let d = Dynamics::new(machine.clone());
-    let noise = noise_floor(&d, &data);
-    Ok(diagnose(
-        machine,
-        &data,
-        &noise,
-        &DiagnoseOptions::default(),
-    ))
+    Ok(diagnose(machine, &data, &DiagnoseOptions::default()))
 }
 
 /// `sylva diagnose`.
@@ -64,7 +57,16 @@ pub fn run(a: Args) -> CliResult {
             a.model
         )));
     }
-    let report = run_diagnosis(&machine, &a.data)?;
+    let mut report = run_diagnosis(&machine, &a.data)?;
+    if let Some(p) = &toml_path {
+        // where the report came from, for `sylva apply`
+        let abs = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
+        report.model_file = Some(abs.display().to_string());
+        report.variant = a.variant.clone();
+        report.model_fingerprint = std::fs::read_to_string(p)
+            .ok()
+            .map(|t| crate::diagnose::model_fingerprint(&t));
+    }
     let json = serde_json::to_string_pretty(&report).map_err(CliError::failure)?;
     std::fs::create_dir_all(&a.out)
         .map_err(|e| CliError::failure(format!("cannot create {}: {e}", a.out.display())))?;
@@ -87,8 +89,9 @@ pub fn run(a: Args) -> CliResult {
     Ok(())
 }
 
-/// Writes the report's effects into the TOML at `path`: backup first, the
-/// new text checked to parse, then an atomic replace.
+/// Writes the report's effects into the TOML at `path` (the shared code of
+/// `sylva apply`): backup first, the new text checked to parse, then an
+/// atomic replace.
 pub fn apply_report(path: &Path, machine: &Machine, report: &Report) -> CliResult {
     if report.effects.is_empty() {
         println!("nothing to apply: no effect was accepted");
@@ -96,49 +99,31 @@ pub fn apply_report(path: &Path, machine: &Machine, report: &Report) -> CliResul
     }
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::failure(format!("cannot read {}: {e}", path.display())))?;
-    let estimates: Vec<_> = report
-        .effects
-        .iter()
-        .map(|e| e.estimate().clone())
-        .collect();
-    let new =
-        crate::diagnose::apply_to_toml(&text, machine, &estimates).map_err(CliError::failure)?;
-    // the edited file must still be a valid model before anything is replaced
-    sylva_codegen::parse_machine(&new, &path.display().to_string()).map_err(|e| {
-        CliError::failure(format!(
-            "the edited model would not parse, nothing written:\n{e}"
-        ))
-    })?;
-    let backup = backup_path(path);
-    std::fs::copy(path, &backup)
-        .map_err(|e| CliError::failure(format!("cannot back up {}: {e}", path.display())))?;
-    write_atomic(path, &new)
-        .map_err(|e| CliError::failure(format!("cannot write {}: {e}", path.display())))?;
+    let all: Vec<usize> = (0..report.effects.len()).collect();
+    let edit = crate::diagnose::apply_report_to_text(
+        &text,
+        &path.display().to_string(),
+        machine,
+        report,
+        &all,
+    )
+    .map_err(CliError::failure)?;
+    if edit.applied.is_empty() {
+        println!(
+            "nothing to apply: {} already applied to {}",
+            edit.already.join(", "),
+            path.display()
+        );
+        return Ok(());
+    }
+    let backup = crate::diagnose::write_with_backup(path, &edit.text).map_err(CliError::failure)?;
     println!(
         "applied {} effect(s) to {} (backup: {}); run `cargo build` to regenerate, then `sylva validate`",
-        report.effects.len(),
+        edit.applied.len(),
         path.display(),
         backup.display()
     );
     Ok(())
-}
-
-/// `FILE.bak`, or `FILE.bak.N` when earlier backups exist.
-pub fn backup_path(path: &Path) -> PathBuf {
-    let mut p = path.as_os_str().to_owned();
-    p.push(".bak");
-    let first = PathBuf::from(&p);
-    if !first.exists() {
-        return first;
-    }
-    (1..)
-        .map(|n| {
-            let mut q = p.clone();
-            q.push(format!(".{n}"));
-            PathBuf::from(q)
-        })
-        .find(|q| !q.exists())
-        .unwrap_or(first)
 }
 
 fn residual_plots(

@@ -10,14 +10,17 @@
 
 mod common;
 // One line per command:
+mod apply;
 mod demo;
 mod diagnose;
 mod estimate;
 mod eval;
+mod excite;
 mod export;
 mod generate;
 mod history;
 mod models;
+mod record;
 mod simulate;
 mod validate;
 mod valve_size;
@@ -43,6 +46,8 @@ pub enum Cli {
     Eval(eval::Args),
     /// Find the physical effect missing from a model, from recorded data.
     Diagnose(diagnose::Args),
+    /// Write the effects of a diagnose report into the model TOML (backup kept).
+    Apply(apply::Args),
     /// Write the generated Rust module of a machine TOML (what build.rs writes).
     Generate(generate::Args),
     /// Export a model to another format (URDF).
@@ -61,6 +66,10 @@ pub enum Cli {
     History(history::Args),
     /// Simulate a model under a scenario file: trajectory CSV, Fig. 9/10 SVGs, summary.
     Simulate(simulate::Args),
+    /// Simulate a scenario and write the recording as a data CSV, with sensor noise.
+    Record(record::Args),
+    /// Design an identification trajectory (Fourier series) and write it as a scenario.
+    Excite(excite::Args),
     /// Run the paper's Table II simulation on feric8 and compare with the paper.
     Demo(demo::Args),
 }
@@ -73,6 +82,7 @@ impl Cli {
             Cli::Models(a) => models::run(a),
             Cli::Eval(a) => eval::run(a),
             Cli::Diagnose(a) => diagnose::run(a),
+            Cli::Apply(a) => apply::run(a),
             Cli::Generate(a) => generate::run(a),
             Cli::Export(a) => export::run(a),
             Cli::Estimate(a) => estimate::run(a),
@@ -81,6 +91,8 @@ impl Cli {
             Cli::Workspace(a) => workspace::run(a),
             Cli::History(a) => history::run(a),
             Cli::Simulate(a) => simulate::run(a),
+            Cli::Record(a) => record::run(a),
+            Cli::Excite(a) => excite::run(a),
             Cli::Demo(a) => demo::run(a),
         }
     }

@@ -648,6 +648,7 @@ pub fn load_csv_reader<R: Read>(
         ));
     }
     Ok(Dataset {
+        residual_sigma: 0.0,
         source: source.to_string(),
         t: t_uniform,
         dt,

@@ -12,6 +12,7 @@
 //! minimises the estimated acceleration error. Everything it did is listed in
 //! [`Dataset::notes`].
 
+pub mod filter;
 mod load;
 pub mod noise;
 pub mod sg;
@@ -30,6 +31,81 @@ pub enum DerivativeSource {
         /// Polynomial order.
         order: usize,
     },
+    /// Consistent Gaussian filtering ([`filter`]): the signal and the torque
+    /// smoothed by one kernel, derivatives from its analytic derivatives.
+    Gaussian {
+        /// Kernel standard deviation, s.
+        sigma: f64,
+    },
+}
+
+impl DerivativeSource {
+    /// Support of the filter in samples (1 when measured).
+    pub fn span(&self, dt: f64) -> usize {
+        match self {
+            DerivativeSource::Measured => 1,
+            DerivativeSource::SavitzkyGolay { window, .. } => *window,
+            DerivativeSource::Gaussian { sigma } => filter::Kernels::gaussian(*sigma, dt).k0.len(),
+        }
+    }
+
+    /// Weights (physical units, centred) that give derivative `d` (0, 1, 2)
+    /// of a coordinate from its raw position samples; `None` when measured.
+    pub fn kernel(&self, d: usize, dt: f64) -> Option<Vec<f64>> {
+        match self {
+            DerivativeSource::Measured => None,
+            DerivativeSource::SavitzkyGolay { window, order } => {
+                if d == 0 {
+                    return Some(vec![1.0]);
+                }
+                Some(
+                    sg::sg_weights(*window, *order, d, window / 2)
+                        .into_iter()
+                        .map(|w| w / dt.powi(d as i32))
+                        .collect(),
+                )
+            }
+            DerivativeSource::Gaussian { sigma } => {
+                let k = filter::Kernels::gaussian(*sigma, dt);
+                Some(match d {
+                    0 => k.k0,
+                    1 => k.k1,
+                    _ => k.k2,
+                })
+            }
+        }
+    }
+
+    /// Smooths an effect signal the way this source smooths what it
+    /// differentiates (same length; edges from renormalised kernels). SG
+    /// sources use their order-0 fit, Gaussian ones the kernel.
+    pub fn smooth_like(&self, x: &[f64], dt: f64) -> Vec<f64> {
+        match self {
+            DerivativeSource::Measured => x.to_vec(),
+            DerivativeSource::SavitzkyGolay { window, order } if *window <= x.len() => {
+                sg::sg_filter(x, dt, *window, *order, 0)
+            }
+            DerivativeSource::SavitzkyGolay { .. } => x.to_vec(),
+            DerivativeSource::Gaussian { sigma } => {
+                let k = filter::Kernels::gaussian(*sigma, dt).k0;
+                let h = k.len() / 2;
+                let n = x.len();
+                (0..n)
+                    .map(|i| {
+                        let (mut s, mut w) = (0.0, 0.0);
+                        for (j, kj) in k.iter().enumerate() {
+                            let p = i as isize + j as isize - h as isize;
+                            if p >= 0 && (p as usize) < n {
+                                s += kj * x[p as usize];
+                                w += kj;
+                            }
+                        }
+                        if w > 0.0 { s / w } else { x[i] }
+                    })
+                    .collect()
+            }
+        }
+    }
 }
 
 /// One coordinate's columns.
@@ -83,6 +159,12 @@ pub struct Dataset {
     /// Samples at each end whose SG derivatives come from off-centre fits
     /// (the largest half-window used); statistics should use [`Dataset::interior`].
     pub edge: usize,
+    /// σ (s) of the Gaussian that residuals τ − τ_model are smoothed with
+    /// after the model is evaluated on this data (0: none). Set by
+    /// [`filter::prepare`]; the state itself is filtered at σ₀
+    /// ([`DerivativeSource::Gaussian`]), the residual at √(σ₀² + σ²) in all.
+    #[serde(default)]
+    pub residual_sigma: f64,
 }
 
 impl Dataset {
@@ -104,6 +186,29 @@ impl Dataset {
         } else {
             0..n
         }
+    }
+
+    /// Smooths a residual series (one coordinate, every sample) with the
+    /// residual kernel; unchanged when there is none or it holds non-finite values.
+    pub fn smooth_residual(&self, r: &[f64]) -> Vec<f64> {
+        if self.residual_sigma <= 0.0 || r.iter().any(|v| !v.is_finite()) {
+            return r.to_vec();
+        }
+        DerivativeSource::Gaussian {
+            sigma: self.residual_sigma,
+        }
+        .smooth_like(r, self.dt)
+    }
+
+    /// σ of the whole filter the residual sees (state kernel and residual
+    /// kernel together), or `None` without consistent filtering.
+    pub fn total_sigma(&self) -> Option<f64> {
+        self.channels.iter().find_map(|c| match c.qdd_source {
+            DerivativeSource::Gaussian { sigma } => {
+                Some((sigma * sigma + self.residual_sigma * self.residual_sigma).sqrt())
+            }
+            _ => None,
+        })
     }
 
     /// The channel of a coordinate, by name.

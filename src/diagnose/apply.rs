@@ -463,3 +463,203 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         }
     }
 }
+
+/// Start of the line that records an applied report in a model TOML
+/// (`diagnose --apply` and `sylva apply` append one per run).
+pub const APPLIED_PREFIX: &str = "# sylva-applied";
+
+fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    h
+}
+
+const FNV_OFFSET: u64 = 0xCBF2_9CE4_8422_2325;
+
+/// Fingerprint (FNV-1a, 16 hex digits) of a model TOML text, ignoring the
+/// applied-report lines and line endings.
+pub fn model_fingerprint(text: &str) -> String {
+    let mut h = FNV_OFFSET;
+    for line in text.lines() {
+        if line.trim_start().starts_with(APPLIED_PREFIX) {
+            continue;
+        }
+        h = fnv1a(line.as_bytes(), h);
+        h = fnv1a(b"\n", h);
+    }
+    format!("{h:016x}")
+}
+
+/// Fingerprint of a report's effects: model, data and every model delta
+/// (values to 11 significant digits, so a JSON round trip keeps it).
+pub fn report_fingerprint(report: &super::Report) -> String {
+    let mut s = format!("{}\n{}\n", report.model, report.data);
+    for e in &report.effects {
+        let r = e.estimate();
+        s.push_str(&format!("{}@{}:{}", e.kind, r.target, r.names.join("/")));
+        for v in &r.values {
+            s.push_str(&format!(" {v:.10e}"));
+        }
+        if let Some((k, v)) = &r.setting {
+            s.push_str(&format!(" {k}={v:.10e}"));
+        }
+        s.push('\n');
+    }
+    format!("{:016x}", fnv1a(s.as_bytes(), FNV_OFFSET))
+}
+
+/// `kind@target` of an effect (`viscous@boom`, `payload@head`,
+/// `terrain_slope@world`, `base_stiffness@base`).
+pub fn effect_id(e: &super::Effect) -> String {
+    format!("{}@{}", e.kind, e.estimate().target)
+}
+
+/// One applied-report line of a model TOML.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct AppliedRecord {
+    /// 1-based line in the file.
+    pub line: usize,
+    /// [`report_fingerprint`] of the report.
+    pub report: String,
+    /// [`model_fingerprint`] of the model right after this apply.
+    pub after: String,
+    /// [`effect_id`]s applied.
+    pub effects: Vec<String>,
+}
+
+/// The applied-report lines of a model TOML, in file order.
+pub fn applied_records(text: &str) -> Vec<AppliedRecord> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let Some(rest) = line.trim_start().strip_prefix(APPLIED_PREFIX) else {
+            continue;
+        };
+        let mut rec = AppliedRecord {
+            line: i + 1,
+            report: String::new(),
+            after: String::new(),
+            effects: Vec::new(),
+        };
+        for tok in rest.split_whitespace() {
+            if let Some(v) = tok.strip_prefix("report=") {
+                rec.report = v.to_string();
+            } else if let Some(v) = tok.strip_prefix("after=") {
+                rec.after = v.to_string();
+            } else if let Some(v) = tok.strip_prefix("effects=") {
+                rec.effects = v.split(',').map(str::to_string).collect();
+            } else if tok.starts_with("data=") {
+                break;
+            }
+        }
+        if !rec.report.is_empty() {
+            out.push(rec);
+        }
+    }
+    out
+}
+
+/// A model text with a report's effects written in.
+#[derive(Clone, Debug)]
+pub struct ReportEdit {
+    /// The new text (equal to the old one when nothing was left to apply).
+    pub text: String,
+    /// Effects written now ([`effect_id`]s).
+    pub applied: Vec<String>,
+    /// Selected effects skipped because an earlier run applied them.
+    pub already: Vec<String>,
+}
+
+/// Writes the selected effects (indices into `report.effects`) of a report
+/// into a model TOML text with [`apply_to_toml`], skipping those an earlier
+/// run of the same report applied (per the applied-report lines), appends
+/// an applied-report line and checks that the result still parses.
+/// `machine` is the model the report was made against (variant applied).
+pub fn apply_report_to_text(
+    text: &str,
+    file: &str,
+    machine: &Machine,
+    report: &super::Report,
+    selected: &[usize],
+) -> Result<ReportEdit, ApplyError> {
+    let fp = report_fingerprint(report);
+    let done: Vec<String> = applied_records(text)
+        .into_iter()
+        .filter(|r| r.report == fp)
+        .flat_map(|r| r.effects)
+        .collect();
+    let (mut todo, mut already) = (Vec::new(), Vec::new());
+    for &i in selected {
+        let Some(e) = report.effects.get(i) else {
+            continue;
+        };
+        let id = effect_id(e);
+        if done.contains(&id) {
+            already.push(id);
+        } else {
+            todo.push((id, e.estimate().clone()));
+        }
+    }
+    if todo.is_empty() {
+        return Ok(ReportEdit {
+            text: text.to_string(),
+            applied: Vec::new(),
+            already,
+        });
+    }
+    let estimates: Vec<Estimated> = todo.iter().map(|t| t.1.clone()).collect();
+    let mut new = apply_to_toml(text, machine, &estimates)?;
+    let after = model_fingerprint(&new);
+    if !new.ends_with('\n') {
+        new.push('\n');
+    }
+    let applied: Vec<String> = todo.into_iter().map(|t| t.0).collect();
+    new.push_str(&format!(
+        "{APPLIED_PREFIX} report={fp} after={after} effects={} data={}\n",
+        applied.join(","),
+        report.data.replace(['\n', '\r'], " ")
+    ));
+    // the edited file must still be a valid model before anything is replaced
+    sylva_codegen::parse_machine(&new, file).map_err(|e| {
+        ApplyError(format!(
+            "the edited model would not parse, nothing written:\n{e}"
+        ))
+    })?;
+    Ok(ReportEdit {
+        text: new,
+        applied,
+        already,
+    })
+}
+
+/// `FILE.bak`, or `FILE.bak.N` when earlier backups exist.
+pub fn backup_path(path: &std::path::Path) -> std::path::PathBuf {
+    let mut p = path.as_os_str().to_owned();
+    p.push(".bak");
+    let first = std::path::PathBuf::from(&p);
+    if !first.exists() {
+        return first;
+    }
+    (1..)
+        .map(|n| {
+            let mut q = p.clone();
+            q.push(format!(".{n}"));
+            std::path::PathBuf::from(q)
+        })
+        .find(|q| !q.exists())
+        .unwrap_or(first)
+}
+
+/// Copies `path` to its [`backup_path`], then replaces it atomically by
+/// `text`. Returns the backup's path; on error the file is untouched.
+pub fn write_with_backup(
+    path: &std::path::Path,
+    text: &str,
+) -> Result<std::path::PathBuf, ApplyError> {
+    let backup = backup_path(path);
+    std::fs::copy(path, &backup)
+        .map_err(|e| ApplyError(format!("cannot back up {}: {e}", path.display())))?;
+    crate::estimate::apply::write_atomic(path, text).map_err(|e| ApplyError(e.to_string()))?;
+    Ok(backup)
+}

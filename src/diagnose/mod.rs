@@ -22,7 +22,11 @@ pub mod select;
 mod apply;
 mod report;
 
-pub use apply::{apply_to_machine, apply_to_toml, toml_snippet};
+pub use apply::{
+    APPLIED_PREFIX, AppliedRecord, ReportEdit, applied_records, apply_report_to_text,
+    apply_to_machine, apply_to_toml, backup_path, effect_id, model_fingerprint, report_fingerprint,
+    toml_snippet, write_with_backup,
+};
 pub use regressors::{Candidate, EffectKind};
 pub use report::{print_table, write_html};
 
@@ -45,9 +49,15 @@ pub struct DiagnoseOptions {
     pub max_effects: usize,
     /// Re-linearisation passes for nonlinear effects.
     pub refine_passes: usize,
+    /// Least share of the residual energy above the noise floor that an
+    /// effect must remove (cross-validated) to be accepted.
+    pub min_excess_share: f64,
     /// A coordinate whose residual RMS stays above this multiple of its
     /// noise floor after the fit is reported as unexplained.
     pub unexplained_ratio: f64,
+    /// Consistent filtering of state and residuals ([`crate::data::filter`]);
+    /// `None` fits the data as loaded.
+    pub filter: Option<crate::data::filter::FilterOptions>,
 }
 
 impl Default for DiagnoseOptions {
@@ -58,7 +68,9 @@ impl Default for DiagnoseOptions {
             min_z: 5.0,
             max_effects: 6,
             refine_passes: 2,
+            min_excess_share: 0.02,
             unexplained_ratio: 1.5,
+            filter: Some(Default::default()),
         }
     }
 }
@@ -182,6 +194,15 @@ pub struct Report {
     pub verdict: String,
     /// Notes (data repairs, coordinates without rows …).
     pub notes: Vec<String>,
+    /// Model TOML that was diagnosed (absolute path); `None` for a built-in model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_file: Option<String>,
+    /// Variant of `model_file` given to `diagnose` (`None`: the whole machine).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<String>,
+    /// [`model_fingerprint`] of that TOML as diagnosed (`sylva apply` checks it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_fingerprint: Option<String>,
 }
 
 struct Problem {
@@ -239,22 +260,19 @@ pub fn usable_rows(dynamics: &Dynamics, data: &Dataset) -> Vec<usize> {
 fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptions) -> Problem {
     let rows = usable_rows(dynamics, data);
     let weight: Vec<f64> = rows.iter().map(|&c| 1.0 / noise[c].max(1e-12)).collect();
-    let layout = Layout {
-        rows,
-        weight,
-        samples: data.t.len(),
-    };
+    let mut layout = Layout::plain(rows, weight, data.t.len());
+    if data.residual_sigma > 0.0 {
+        layout.kernel = crate::data::filter::Kernels::gaussian(data.residual_sigma, data.dt).k0;
+    }
+    if let Some(sigma) = data.total_sigma() {
+        // the smoothed residual is band-limited: samples σ/2 apart carry it all
+        layout.stride = ((sigma / (2.0 * data.dt)).floor() as usize).max(1);
+    }
     let resid_raw = residuals(dynamics, data);
     let y = layout.stack(&resid_raw);
     let (q, qd, qdd) = trajectory(data);
-    let smooth: Vec<Option<(usize, usize)>> = data
-        .channels
-        .iter()
-        .map(|c| match c.qdd_source {
-            crate::data::DerivativeSource::SavitzkyGolay { window, order } => Some((window, order)),
-            crate::data::DerivativeSource::Measured => None,
-        })
-        .collect();
+    let smooth: Vec<crate::data::DerivativeSource> =
+        data.channels.iter().map(|c| c.qdd_source.clone()).collect();
     let traj = Trajectory {
         q: &q,
         qd: &qd,
@@ -339,19 +357,24 @@ fn plausible(
     }
 }
 
-/// Runs the diagnosis. `machine` is the nominal model (variant applied);
-/// `noise` is the noise floor (RMS) per coordinate.
-pub fn diagnose(
-    machine: &Machine,
-    data: &Dataset,
-    noise: &[f64],
-    opts: &DiagnoseOptions,
-) -> Report {
+/// Runs the diagnosis. `machine` is the nominal model (variant applied),
+/// `data` a recording loaded for it. Unless `opts.filter` is `None`, the data
+/// is consistently filtered first; the noise floor per coordinate is then
+/// estimated from it ([`noise_floor`]).
+pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Report {
     let copts = CatalogOptions::default();
     let nominal = Dynamics::new(machine.clone());
+    let prepared = prepare(machine, data, opts.filter.as_ref());
+    let raw_data = data;
+    let data = &prepared;
+    let noise_v = floor_of(machine, raw_data, data);
+    let noise = noise_v.as_slice();
     let n = nominal.dof();
     let mut notes = data.notes.clone();
     let prob = build(&nominal, data, noise, &copts);
+    let prob_rows = prob.layout.rows.len();
+    let resid_nominal = prob.resid_raw.clone();
+    let used_rows = prob.layout.rows.clone();
     if prob.layout.rows.len() < n {
         let missing: Vec<String> = (0..n)
             .filter(|c| !prob.layout.rows.contains(c))
@@ -362,6 +385,184 @@ pub fn diagnose(
             missing.join(", ")
         ));
     }
+    let bandwidth = bandwidth_of(data, &prob.layout);
+    let total0 = prob.y.iter().map(|v| v * v).sum::<f64>().max(1e-300);
+    // Rounds: a nonlinear effect (terrain slope, sensor offset) found in a
+    // round is refined and built into the model the next round is
+    // linearised around, so its linearisation error cannot pose as other
+    // effects.
+    let mut base = machine.clone();
+    let mut carried: Vec<(Estimated, f64)> = Vec::new();
+    let mut rejected: Vec<Rejected> = Vec::new();
+    let mut round_prob = prob;
+    let mut last: Vec<(Estimated, f64)>;
+    let mut round = 0;
+    loop {
+        let sel = select(&round_prob, &base, opts, bandwidth);
+        rejected.extend(sel.rejected.iter().cloned());
+        let rows = round_prob.layout.rows.len();
+        let (cols, groups) = flat_cols(&round_prob.cands);
+        let keys: Vec<(EffectKind, String)> = sel
+            .selected
+            .iter()
+            .map(|&s| (round_prob.cands[s].kind, round_prob.cands[s].target.clone()))
+            .collect();
+        let first = estimate(&round_prob, &groups, &sel.selected, &cols, rows, bandwidth);
+        let est = refine(&base, data, noise, &keys, first, opts, bandwidth);
+        let scale = round_prob.y.iter().map(|v| v * v).sum::<f64>() / total0;
+        last = est
+            .into_iter()
+            .zip(sel.gains.iter().map(|g| g * scale))
+            .collect();
+        let nonlinear = |e: &Estimated| {
+            matches!(
+                e.kind,
+                Some(EffectKind::TerrainSlope | EffectKind::SensorOffset)
+            )
+        };
+        round += 1;
+        // the strongest nonlinear effect only: others found with it may be
+        // its linearisation error, and are looked for again
+        let Some(top) = last.iter().position(|(e, _)| nonlinear(e)) else {
+            break;
+        };
+        if round >= 4 {
+            break;
+        }
+        let (e, gain) = last.swap_remove(top);
+        apply_to_machine(&mut base, &e);
+        merge_estimate(&mut carried, e, gain);
+        let dyn_base = Dynamics::new(base.clone());
+        round_prob = build(&dyn_base, data, noise, &copts);
+        rejected.clear();
+    }
+    for (e, gain) in last {
+        merge_estimate(&mut carried, e, gain);
+    }
+    // ranked by the share they explain
+    carried.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let gains: Vec<f64> = carried.iter().map(|x| x.1).collect();
+    let mut estimates: Vec<Estimated> = carried.into_iter().map(|x| x.0).collect();
+    let keys: Vec<(EffectKind, String)> = estimates
+        .iter()
+        .filter_map(|e| e.kind.map(|k| (k, e.target.clone())))
+        .collect();
+    let rows = prob_rows;
+    // systematic part of the intervals: the same fit on the data filtered
+    // with a 1.5× wider state kernel (same total band). What changes is
+    // the filtering error of nonlinear terms and of noise products, the
+    // model error that the statistical interval does not see.
+    if let (Some(f), Some(total), Some(s0)) =
+        (opts.filter.as_ref(), data.total_sigma(), state_sigma(data))
+        && !estimates.is_empty()
+    {
+        let mut f2 = f.clone();
+        f2.state_sigma = Some(1.5 * s0);
+        f2.total_sigma = Some(total);
+        let data2 = prepare(machine, raw_data, Some(&f2));
+        let noise2 = floor_of(machine, raw_data, &data2);
+        let only = CatalogOptions {
+            only: Some(keys.clone()),
+            ..copts.clone()
+        };
+        let p2 = build(&nominal, &data2, &noise2, &only);
+        let (c2, g2) = flat_cols(&p2.cands);
+        let sel2: Vec<usize> = keys
+            .iter()
+            .filter_map(|(k, t)| p2.cands.iter().position(|x| x.kind == *k && &x.target == t))
+            .collect();
+        if sel2.len() == keys.len() {
+            let b2 = bandwidth_of(&data2, &p2.layout);
+            let e2 = estimate(&p2, &g2, &sel2, &c2, rows, b2);
+            let e2 = refine(machine, &data2, &noise2, &keys, e2, opts, b2);
+            for (e, o) in estimates.iter_mut().zip(&e2) {
+                add_systematic(e, o);
+            }
+        }
+    }
+    // residual after all effects, recomputed on the updated model
+    let mut fitted = machine.clone();
+    for e in &estimates {
+        apply_to_machine(&mut fitted, e);
+    }
+    let after = smoothed(data, residuals(&Dynamics::new(fitted), data));
+    let before = smoothed(data, resid_nominal);
+    let rms = |r: &[Vec<f64>], c: usize| {
+        (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt()
+    };
+    let coordinates: Vec<CoordinateSummary> = (0..n)
+        .map(|c| CoordinateSummary {
+            name: data.channels[c].name.clone(),
+            rms_before: rms(&before, c),
+            rms_after: rms(&after, c),
+            noise_floor: noise[c],
+            used: used_rows.contains(&c),
+        })
+        .collect();
+    let effects: Vec<Effect> = estimates
+        .iter()
+        .zip(&gains)
+        .map(|(e, &gain)| report::effect(machine, e, gain))
+        .collect();
+    let unexplained = report::unexplained(data, &after, &coordinates, opts.unexplained_ratio);
+    // the best few candidates never tried to the end are listed for context
+    let verdict = match (effects.is_empty(), unexplained.is_empty()) {
+        (true, true) => {
+            "no missing effect found: the model explains the data to its noise floor".to_string()
+        }
+        (true, false) => format!(
+            "no catalog effect explains the residual; unexplained on {}",
+            unexplained
+                .iter()
+                .map(|u| u.coordinate.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        (false, true) => format!(
+            "{} effect(s) found; the residual falls to the noise floor",
+            effects.len()
+        ),
+        (false, false) => format!(
+            "{} effect(s) found; still unexplained on {}",
+            effects.len(),
+            unexplained
+                .iter()
+                .map(|u| u.coordinate.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    Report {
+        model: machine.name.clone(),
+        data: data.source.clone(),
+        coordinates,
+        effects,
+        unexplained,
+        rejected,
+        verdict,
+        notes,
+        model_file: None,
+        variant: None,
+        model_fingerprint: None,
+    }
+}
+
+/// Outcome of one forward-stepwise pass.
+struct Selection {
+    selected: Vec<usize>,
+    rejected: Vec<Rejected>,
+    /// Drop of the cross-validated error per selected effect, as a share of
+    /// the problem's total.
+    gains: Vec<f64>,
+}
+
+/// Forward stepwise selection over the candidate groups of `prob`.
+fn select(
+    prob: &Problem,
+    machine: &Machine,
+    opts: &DiagnoseOptions,
+    bandwidth: usize,
+) -> Selection {
     let rows = prob.layout.rows.len();
     let (cols, groups) = flat_cols(&prob.cands);
     let g = grams(&cols, &prob.y, rows, opts.folds);
@@ -371,8 +572,28 @@ pub fn diagnose(
     let mut rejected: Vec<Rejected> = Vec::new();
     let mut cv_cur = g.cv(&[]);
     let mut gains: Vec<f64> = Vec::new();
-    let bandwidth = bandwidth(data);
+    let samples = prob.layout.out_samples().max(1);
     while selected.len() < opts.max_effects {
+        // rows are weighted by their noise floor: mean square 1 is noise.
+        // Stop when every coordinate is within the unexplained ratio; what
+        // an effect must remove is a share of the excess over the noise.
+        let idx_cur: Vec<usize> = selected.iter().flat_map(|&s| groups[s].clone()).collect();
+        let (theta_cur, _) = g.fit(&idx_cur);
+        let sel_cols: Vec<&[f64]> = idx_cur.iter().map(|&i| cols[i]).collect();
+        let r_cur = residual_after(&prob.y, &sel_cols, theta_cur.as_slice());
+        let ms: Vec<f64> = (0..rows)
+            .map(|ri| {
+                (0..samples)
+                    .map(|k| r_cur.get(k * rows + ri).map_or(0.0, |v| v * v))
+                    .sum::<f64>()
+                    / samples as f64
+            })
+            .collect();
+        let limit = opts.unexplained_ratio * opts.unexplained_ratio;
+        if ms.iter().all(|&m| m <= limit) {
+            break;
+        }
+        let excess: f64 = ms.iter().map(|m| (m - 1.0).max(0.0)).sum::<f64>() * samples as f64;
         let mut best: Option<(usize, f64)> = None;
         for (ci, grp) in groups.iter().enumerate() {
             if banned[ci] || selected.contains(&ci) {
@@ -391,6 +612,18 @@ pub fn diagnose(
         let Some((ci, cv)) = best else { break };
         let gain = (cv_cur - cv) / cv_cur.max(1e-300);
         let cand = &prob.cands[ci];
+        if cv_cur - cv < opts.min_excess_share * excess {
+            rejected.push(Rejected {
+                kind: cand.kind.as_str().into(),
+                coordinate: cand.target.clone(),
+                reason: format!(
+                    "best remaining candidate removes only {:.1} % of the residual above the noise floor (needs {:.0} %)",
+                    100.0 * (cv_cur - cv).max(0.0) / excess.max(1e-300),
+                    100.0 * opts.min_excess_share
+                ),
+            });
+            break;
+        }
         if gain < opts.min_gain {
             if gain > 0.0 {
                 rejected.push(Rejected {
@@ -451,119 +684,155 @@ pub fn diagnose(
             }
         }
     }
-    // final estimates, refined for nonlinear effects by re-linearising
-    let mut estimates = estimate(&prob, &groups, &selected, &cols, rows, bandwidth);
-    let nonlinear = selected.iter().any(|&s| {
-        matches!(
-            prob.cands[s].kind,
-            EffectKind::TerrainSlope | EffectKind::SensorOffset
-        )
-    });
-    if nonlinear {
-        for _ in 0..opts.refine_passes {
-            let mut m2 = machine.clone();
-            for e in &estimates {
-                apply_to_machine(&mut m2, e);
-            }
-            let d2 = Dynamics::new(m2);
-            let p2 = build(&d2, data, noise, &copts);
-            let (c2, g2) = flat_cols(&p2.cands);
-            // the same effects, matched by kind and target
-            let sel2: Vec<usize> = selected
-                .iter()
-                .filter_map(|&s| {
-                    let c = &prob.cands[s];
-                    p2.cands
-                        .iter()
-                        .position(|x| x.kind == c.kind && x.target == c.target)
-                })
-                .collect();
-            let delta = estimate(&p2, &g2, &sel2, &c2, rows, bandwidth);
-            for (e, d) in estimates.iter_mut().zip(delta) {
-                for (v, dv) in e.values.iter_mut().zip(&d.values) {
-                    *v += dv;
-                }
-                e.cov = d.cov;
-            }
-        }
-    }
-    // residual after all effects, recomputed on the updated model
-    let mut fitted = machine.clone();
-    for e in &estimates {
-        apply_to_machine(&mut fitted, e);
-    }
-    let after = residuals(&Dynamics::new(fitted), data);
-    let rms = |r: &[Vec<f64>], c: usize| {
-        (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt()
-    };
-    let coordinates: Vec<CoordinateSummary> = (0..n)
-        .map(|c| CoordinateSummary {
-            name: data.channels[c].name.clone(),
-            rms_before: rms(&prob.resid_raw, c),
-            rms_after: rms(&after, c),
-            noise_floor: noise[c],
-            used: prob.layout.rows.contains(&c),
-        })
-        .collect();
-    let effects: Vec<Effect> = estimates
-        .iter()
-        .zip(&gains)
-        .map(|(e, &gain)| report::effect(machine, e, gain))
-        .collect();
-    let unexplained = report::unexplained(data, &after, &coordinates, opts.unexplained_ratio);
-    // the best few candidates never tried to the end are listed for context
-    let verdict = match (effects.is_empty(), unexplained.is_empty()) {
-        (true, true) => {
-            "no missing effect found: the model explains the data to its noise floor".to_string()
-        }
-        (true, false) => format!(
-            "no catalog effect explains the residual; unexplained on {}",
-            unexplained
-                .iter()
-                .map(|u| u.coordinate.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        (false, true) => format!(
-            "{} effect(s) found; the residual falls to the noise floor",
-            effects.len()
-        ),
-        (false, false) => format!(
-            "{} effect(s) found; still unexplained on {}",
-            effects.len(),
-            unexplained
-                .iter()
-                .map(|u| u.coordinate.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    };
-    Report {
-        model: machine.name.clone(),
-        data: data.source.clone(),
-        coordinates,
-        effects,
-        unexplained,
+    Selection {
+        selected,
         rejected,
-        verdict,
-        notes,
+        gains,
     }
 }
 
-/// Bandwidth of the Newey–West kernel, in samples: long enough to cover the
-/// smoothing window of the derivatives and slow model errors.
-fn bandwidth(data: &Dataset) -> usize {
-    let sg = data
-        .channels
+/// Adds an estimate to the list, or its values to the one of the same
+/// effect already there (a nonlinear effect refitted around its own estimate).
+fn merge_estimate(list: &mut Vec<(Estimated, f64)>, e: Estimated, gain: f64) {
+    match list
+        .iter_mut()
+        .find(|(x, _)| x.kind == e.kind && x.target == e.target)
+    {
+        Some((x, g)) => {
+            for (v, d) in x.values.iter_mut().zip(&e.values) {
+                *v += d;
+            }
+            x.cov = e.cov;
+            *g += gain;
+        }
+        None => list.push((e, gain)),
+    }
+}
+
+/// Bandwidth of the Newey–West kernel, in stacked samples: long enough to
+/// cover the smoothing of the residual and slow model errors.
+fn bandwidth_of(data: &Dataset, layout: &Layout) -> usize {
+    let span = match data.total_sigma() {
+        Some(sigma) => (4.0 * sigma / data.dt).ceil() as usize,
+        None => data
+            .channels
+            .iter()
+            .map(|c| c.qdd_source.span(data.dt).max(c.qd_source.span(data.dt)))
+            .max()
+            .unwrap_or(1),
+    };
+    let n = layout.out_samples() as f64;
+    (2 * span.div_ceil(layout.stride.max(1))).max(n.powf(1.0 / 3.0).ceil() as usize * 4)
+}
+
+/// Residual series smoothed by the data's residual kernel (per coordinate).
+fn smoothed(data: &Dataset, r: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+    if data.residual_sigma <= 0.0 || r.is_empty() {
+        return r;
+    }
+    let n = r[0].len();
+    let cols: Vec<Vec<f64>> = (0..n)
+        .map(|c| data.smooth_residual(&r.iter().map(|v| v[c]).collect::<Vec<_>>()))
+        .collect();
+    (0..r.len())
+        .map(|k| (0..n).map(|c| cols[c][k]).collect())
+        .collect()
+}
+
+/// The data as the diagnosis fits it (aligned, consistently filtered unless
+/// `filter` is `None`).
+pub fn prepare(
+    machine: &Machine,
+    data: &Dataset,
+    filter: Option<&crate::data::filter::FilterOptions>,
+) -> Dataset {
+    let model = crate::InterpretedModel::from_machine(machine.clone());
+    crate::validate::prepare_data(&model, data, filter)
+}
+
+fn floor_of(machine: &Machine, raw: &Dataset, data: &Dataset) -> Vec<f64> {
+    let model = crate::InterpretedModel::from_machine(machine.clone());
+    let aligned = crate::validate::prepare_data(&model, raw, None);
+    let raw = (!crate::data::filter::is_filtered(&aligned)).then_some(&aligned);
+    crate::validate::residual_noise_floor(&model, data, raw, 200)
+}
+
+/// σ₀ of the state kernel of consistently filtered data.
+fn state_sigma(data: &Dataset) -> Option<f64> {
+    data.channels.iter().find_map(|c| match c.qdd_source {
+        crate::data::DerivativeSource::Gaussian { sigma } => Some(sigma),
+        _ => None,
+    })
+}
+
+/// Re-linearises nonlinear effects (terrain slope, sensor offsets) around
+/// the model with the current estimates and refits the same effects.
+fn refine(
+    machine: &Machine,
+    data: &Dataset,
+    noise: &[f64],
+    keys: &[(EffectKind, String)],
+    mut estimates: Vec<Estimated>,
+    opts: &DiagnoseOptions,
+    bandwidth: usize,
+) -> Vec<Estimated> {
+    let nonlinear = keys
         .iter()
-        .filter_map(|c| match c.qdd_source {
-            crate::data::DerivativeSource::SavitzkyGolay { window, .. } => Some(window),
-            _ => None,
-        })
-        .max()
-        .unwrap_or(1);
-    let n = data.t.len() as f64;
-    (2 * sg).max(n.powf(1.0 / 3.0).ceil() as usize * 4)
+        .any(|(k, _)| matches!(k, EffectKind::TerrainSlope | EffectKind::SensorOffset));
+    if !nonlinear {
+        return estimates;
+    }
+    let copts = CatalogOptions {
+        only: Some(keys.to_vec()),
+        ..CatalogOptions::default()
+    };
+    for _ in 0..opts.refine_passes {
+        let mut m2 = machine.clone();
+        for e in &estimates {
+            apply_to_machine(&mut m2, e);
+        }
+        let d2 = Dynamics::new(m2);
+        let p2 = build(&d2, data, noise, &copts);
+        let rows = p2.layout.rows.len();
+        let (c2, g2) = flat_cols(&p2.cands);
+        // the same effects, matched by kind and target
+        let sel2: Vec<usize> = keys
+            .iter()
+            .filter_map(|(k, t)| p2.cands.iter().position(|x| x.kind == *k && &x.target == t))
+            .collect();
+        if sel2.len() != keys.len() {
+            break;
+        }
+        let delta = estimate(&p2, &g2, &sel2, &c2, rows, bandwidth);
+        for (e, d) in estimates.iter_mut().zip(delta) {
+            for (v, dv) in e.values.iter_mut().zip(&d.values) {
+                *v += dv;
+            }
+            e.cov = d.cov;
+        }
+    }
+    estimates
+}
+
+/// Adds (other − e)² to the variances of `e`'s reported parameters. A
+/// payload's covariance is over (m, cx, cy, cz) while its values are δπ, so
+/// its difference is taken in that basis.
+fn add_systematic(e: &mut Estimated, other: &Estimated) {
+    let basis = |x: &Estimated| -> Vec<f64> {
+        if x.kind == Some(EffectKind::Payload) && x.values.len() >= 4 {
+            let m = x.values[0];
+            let inv = if m.abs() > 1e-12 { 1.0 / m } else { 0.0 };
+            vec![m, x.values[1] * inv, x.values[2] * inv, x.values[3] * inv]
+        } else {
+            x.values.clone()
+        }
+    };
+    let (a, b) = (basis(e), basis(other));
+    for (i, row) in e.cov.iter_mut().enumerate() {
+        if let (Some(x), Some(y), Some(v)) = (a.get(i), b.get(i), row.get_mut(i)) {
+            *v += (x - y) * (x - y);
+        }
+    }
 }
 
 fn residual_after(y: &[f64], cols: &[&[f64]], theta: &[f64]) -> Vec<f64> {
@@ -870,42 +1139,12 @@ fn point_mass_fit(c: &Candidate, y: &[f64], start: &[f64]) -> (Vec<f64>, Vec<f64
     (point_mass_pi(&th).to_vec(), th)
 }
 
-/// Noise floor (RMS) of the inverse-dynamics residual per coordinate,
-/// estimated from the data: the torque noise plus the angle noise
-/// propagated through the differentiation (M σ_q̈, spring stiffness σ_q and
-/// damping σ_q̇), averaged over the record.
+/// Noise floor (RMS) of the inverse-dynamics residual per coordinate as
+/// [`diagnose`] sees it with default options: the data consistently
+/// filtered, the torque noise and the position noise propagated through the
+/// kernels and the model (see [`crate::validate::residual_noise_floor`]).
 pub fn noise_floor(dynamics: &Dynamics, data: &Dataset) -> Vec<f64> {
-    let n = dynamics.dof();
-    let m = dynamics.machine();
-    let (q, _, _) = trajectory(data);
-    let picks: Vec<usize> = if q.is_empty() {
-        vec![]
-    } else {
-        (0..20).map(|i| i * (q.len() - 1) / 19).collect()
-    };
-    let mut m2 = vec![vec![0.0; n]; n];
-    for &k in &picks {
-        let mm = dynamics.mass_matrix(&q[k]);
-        for i in 0..n {
-            for j in 0..n {
-                m2[i][j] += mm[i][j] * mm[i][j] / picks.len() as f64;
-            }
-        }
-    }
-    (0..n)
-        .map(|c| {
-            let ch = &data.channels[c];
-            let mut v = ch.tau_noise * ch.tau_noise;
-            for (j, cj) in data.channels.iter().enumerate() {
-                v += m2[c][j] * (cj.qdd_noise * cj.qdd_noise + cj.qdd_bias * cj.qdd_bias);
-            }
-            if let Role::SpringDamper {
-                stiffness, damping, ..
-            } = m.joints[dynamics.free()[c]].role
-            {
-                v += (stiffness * ch.q_noise).powi(2) + (damping * ch.qd_noise).powi(2);
-            }
-            v.sqrt()
-        })
-        .collect()
+    let machine = dynamics.machine();
+    let prepared = prepare(machine, data, Some(&Default::default()));
+    floor_of(machine, data, &prepared)
 }

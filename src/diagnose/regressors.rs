@@ -79,20 +79,47 @@ pub struct Candidate {
 }
 
 /// Stacked layout of the least-squares problem.
+///
+/// Every series (one coordinate of a residual or column, over the samples)
+/// is smoothed by the residual kernel of consistent filtering and kept at
+/// every `stride`-th sample before it is stacked: the fit then sees the
+/// same band as the noise floor, with far fewer rows.
 #[derive(Clone, Debug)]
 pub struct Layout {
     /// Model coordinates that give rows (known generalized force).
     pub rows: Vec<usize>,
     /// Weight (1/σ) per row coordinate.
     pub weight: Vec<f64>,
-    /// Number of samples.
+    /// Number of input samples.
     pub samples: usize,
+    /// Residual kernel (weights summing to 1, centred); empty for none.
+    pub kernel: Vec<f64>,
+    /// Keep every `stride`-th smoothed sample (≥ 1).
+    pub stride: usize,
 }
 
 impl Layout {
+    /// A layout without smoothing or decimation.
+    pub fn plain(rows: Vec<usize>, weight: Vec<f64>, samples: usize) -> Layout {
+        Layout {
+            rows,
+            weight,
+            samples,
+            kernel: Vec::new(),
+            stride: 1,
+        }
+    }
+    /// Samples kept after decimation.
+    pub fn out_samples(&self) -> usize {
+        self.samples.div_ceil(self.stride.max(1))
+    }
+    /// Input sample of output sample `i`.
+    pub fn input_index(&self, i: usize) -> usize {
+        i * self.stride.max(1)
+    }
     /// Stacked length.
     pub fn len(&self) -> usize {
-        self.samples * self.rows.len()
+        self.out_samples() * self.rows.len()
     }
     /// True when there is nothing to fit.
     pub fn is_empty(&self) -> bool {
@@ -102,14 +129,41 @@ impl Layout {
     pub fn row_of(&self, c: usize) -> Option<usize> {
         self.rows.iter().position(|&r| r == c)
     }
+    /// One series smoothed and decimated (renormalised kernel at the ends).
+    pub fn post(&self, x: &[f64]) -> Vec<f64> {
+        let stride = self.stride.max(1);
+        if self.kernel.len() <= 1 {
+            return x.iter().step_by(stride).copied().collect();
+        }
+        let h = self.kernel.len() / 2;
+        let n = x.len();
+        (0..n)
+            .step_by(stride)
+            .map(|i| {
+                let lo = i.saturating_sub(h);
+                let hi = (i + h).min(n - 1);
+                let (mut s, mut w) = (0.0, 0.0);
+                for (p, xp) in x.iter().enumerate().take(hi + 1).skip(lo) {
+                    let kj = self.kernel[p + h - i];
+                    s += kj * xp;
+                    w += kj;
+                }
+                s / w
+            })
+            .collect()
+    }
     /// Stacks a per-coordinate, per-sample function (full model coordinate
     /// vectors) into a weighted column.
     pub fn stack(&self, per_sample: &[Vec<f64>]) -> Vec<f64> {
         let nr = self.rows.len();
         let mut out = vec![0.0; self.len()];
-        for (k, v) in per_sample.iter().enumerate() {
-            for (ri, &c) in self.rows.iter().enumerate() {
-                out[k * nr + ri] = v[c] * self.weight[ri];
+        for (ri, &c) in self.rows.iter().enumerate() {
+            let series: Vec<f64> = per_sample.iter().map(|v| v[c]).collect();
+            if series.iter().all(|v| *v == 0.0) {
+                continue;
+            }
+            for (k, v) in self.post(&series).into_iter().enumerate() {
+                out[k * nr + ri] = v * self.weight[ri];
             }
         }
         out
@@ -119,8 +173,9 @@ impl Layout {
         let ri = self.row_of(c)?;
         let nr = self.rows.len();
         let mut out = vec![0.0; self.len()];
-        for k in 0..self.samples {
-            out[k * nr + ri] = f(k) * self.weight[ri];
+        let series: Vec<f64> = (0..self.samples).map(f).collect();
+        for (k, v) in self.post(&series).into_iter().enumerate() {
+            out[k * nr + ri] = v * self.weight[ri];
         }
         Some(out)
     }
@@ -134,8 +189,9 @@ pub struct Trajectory<'a> {
     pub qd: &'a [Vec<f64>],
     /// Accelerations per sample.
     pub qdd: &'a [Vec<f64>],
-    /// Savitzky–Golay (window, order) that produced each coordinate's q̈.
-    pub smooth: &'a [Option<(usize, usize)>],
+    /// How each coordinate's q̈ was obtained (its smoothing is applied to
+    /// joint-local effect signals, see [`Trajectory::seen`]).
+    pub smooth: &'a [crate::data::DerivativeSource],
     /// Sample period, s.
     pub dt: f64,
 }
@@ -147,9 +203,9 @@ impl Trajectory<'_> {
     /// holds the effect smoothed by the same filter. Applying the filter to
     /// the regressor keeps the estimate unbiased.
     pub fn seen(&self, c: usize, raw: Vec<f64>) -> Vec<f64> {
-        match self.smooth.get(c).copied().flatten() {
-            Some((w, o)) if w <= raw.len() => crate::data::sg::sg_filter(&raw, self.dt, w, o, 0),
-            _ => raw,
+        match self.smooth.get(c) {
+            Some(s) => s.smooth_like(&raw, self.dt),
+            None => raw,
         }
     }
 }
@@ -289,12 +345,23 @@ pub const PAYLOAD_PARAMS: [&str; 10] = [
 pub struct CatalogOptions {
     /// Stribeck velocities tried (the best-correlated one is kept).
     pub stribeck_velocities: Vec<f64>,
+    /// Build only these candidates (kind, target); `None` builds them all.
+    pub only: Option<Vec<(EffectKind, String)>>,
+}
+
+impl CatalogOptions {
+    fn wants(&self, kind: EffectKind, target: &str) -> bool {
+        self.only
+            .as_ref()
+            .is_none_or(|o| o.iter().any(|(k, t)| *k == kind && t == target))
+    }
 }
 
 impl Default for CatalogOptions {
     fn default() -> Self {
         CatalogOptions {
             stribeck_velocities: vec![0.02, 0.05, 0.1, 0.2],
+            only: None,
         }
     }
 }
@@ -326,7 +393,14 @@ pub fn catalog(
                 let passive = matches!(j.role, Role::Passive);
                 let signal =
                     |f: &dyn Fn(usize) -> f64| traj.seen(c, (0..layout.samples).map(f).collect());
-                let vis = signal(&qd);
+                // consistent filtering already gives g∗q̇ for the viscous term;
+                // only switching effects need the kernel applied to them
+                let vis = match traj.smooth.get(c) {
+                    Some(crate::data::DerivativeSource::Gaussian { .. }) => {
+                        (0..layout.samples).map(qd).collect()
+                    }
+                    _ => signal(&qd),
+                };
                 if let Some(col) = layout.single(c, |k| vis[k]) {
                     out.push(Candidate {
                         kind: if passive {
@@ -477,7 +551,9 @@ pub fn catalog(
     let bodies: Vec<usize> = (0..m.joints.len())
         .filter(|&b| {
             let j = &m.joints[b];
-            j.body.mass > 0.0 && !matches!(j.role, Role::SpringDamper { .. })
+            j.body.mass > 0.0
+                && !matches!(j.role, Role::SpringDamper { .. })
+                && opts.wants(EffectKind::Payload, &j.name)
         })
         .collect();
     let home = body_regressors(m, &free, &bodies, &zeros, &zeros, &zeros);
@@ -504,7 +580,10 @@ pub fn catalog(
         if cols.iter().all(|c| c.iter().all(|x| x.abs() < 1e-300)) {
             continue;
         }
-        let extra = cols.split_off(4);
+        // all ten inertial columns take part in the selection: with only
+        // (m, m·c) the payload's own inertia m·|c|² is left in the residual
+        // and lands on the neighbouring links
+        let extra = Vec::new();
         out.push(Candidate {
             kind: EffectKind::Payload,
             target: m.joints[b].name.clone(),
@@ -516,36 +595,41 @@ pub fn catalog(
         });
     }
     // terrain slope: finite differences of the whole model in the gravity direction
-    let slope_cols: Vec<Vec<f64>> = [0usize, 1]
-        .iter()
-        .map(|&axis| {
-            let h = 1e-4;
-            let dp = Dynamics::new(tilted(m, axis, h));
-            let dm = Dynamics::new(tilted(m, axis, -h));
-            let per: Vec<Vec<f64>> = (0..layout.samples)
-                .into_par_iter()
-                .map(|k| {
-                    let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                    let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                    a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
-                })
-                .collect();
-            layout.stack(&per)
-        })
-        .collect();
-    out.push(Candidate {
-        kind: EffectKind::TerrainSlope,
-        target: "world".into(),
-        params: vec!["slope_roll".into(), "slope_pitch".into()],
-        cols: slope_cols,
-        setting: None,
-        coords: Vec::new(),
-        extra: Vec::new(),
-    });
+    if opts.wants(EffectKind::TerrainSlope, "world") {
+        let slope_cols: Vec<Vec<f64>> = [0usize, 1]
+            .iter()
+            .map(|&axis| {
+                let h = 1e-4;
+                let dp = Dynamics::new(tilted(m, axis, h));
+                let dm = Dynamics::new(tilted(m, axis, -h));
+                let per: Vec<Vec<f64>> = (0..layout.samples)
+                    .into_par_iter()
+                    .map(|k| {
+                        let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                        let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                        a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+                    })
+                    .collect();
+                layout.stack(&per)
+            })
+            .collect();
+        out.push(Candidate {
+            kind: EffectKind::TerrainSlope,
+            target: "world".into(),
+            params: vec!["slope_roll".into(), "slope_pitch".into()],
+            cols: slope_cols,
+            setting: None,
+            coords: Vec::new(),
+            extra: Vec::new(),
+        });
+    }
     // sensor offsets of revolute link coordinates: Δτ = −∂τ/∂q_c · δ
     for c in 0..n {
         let j = joint(c);
-        if matches!(j.role, Role::SpringDamper { .. }) || j.kind != JointKind::Revolute {
+        if matches!(j.role, Role::SpringDamper { .. })
+            || j.kind != JointKind::Revolute
+            || !opts.wants(EffectKind::SensorOffset, &j.name)
+        {
             continue;
         }
         let h = 1e-6;
@@ -574,6 +658,7 @@ pub fn catalog(
             extra: Vec::new(),
         });
     }
+    out.retain(|c| opts.wants(c.kind, &c.target));
     out
 }
 

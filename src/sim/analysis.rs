@@ -375,20 +375,25 @@ pub fn summarize(
         let m = motion(tr, i);
         match tr.roles[i] {
             Role::Actuated => {
-                let step_response = setup.gains.iter().find(|g| g.index == i).map(|g| {
-                    let (_, _, scale) = display(tr.joints[i]);
-                    let q = &tr.q[i];
-                    let q_ss = m.final_value;
-                    let step = g.setpoint - m.initial;
-                    StepResponse {
-                        setpoint: g.setpoint,
-                        step,
-                        overshoot_percent: overshoot_percent(q, m.initial, g.setpoint),
-                        settling_time_s: settling_time(&tr.t, q, q_ss, 0.02 * step.abs()),
-                        steady_state_error: g.setpoint - q_ss,
-                        steady_state_error_display: (g.setpoint - q_ss) * scale,
-                    }
-                });
+                // a step response only for set-points, not for reference trajectories
+                let step_response = setup
+                    .gains
+                    .iter()
+                    .find(|g| g.index == i && g.reference.is_none())
+                    .map(|g| {
+                        let (_, _, scale) = display(tr.joints[i]);
+                        let q = &tr.q[i];
+                        let q_ss = m.final_value;
+                        let step = g.setpoint - m.initial;
+                        StepResponse {
+                            setpoint: g.setpoint,
+                            step,
+                            overshoot_percent: overshoot_percent(q, m.initial, g.setpoint),
+                            settling_time_s: settling_time(&tr.t, q, q_ss, 0.02 * step.abs()),
+                            steady_state_error: g.setpoint - q_ss,
+                            steady_state_error_display: (g.setpoint - q_ss) * scale,
+                        }
+                    });
                 let torque_second_difference =
                     second_difference(&tr.tau[i]) / m.peak_force.max(1e-300);
                 actuated.push(Actuated {

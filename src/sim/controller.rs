@@ -1,5 +1,6 @@
-//! Controllers: the set-point PD controller with gravity feed-forward of the
-//! paper (Eq. 37–38, Fig. 8) and open-loop torque inputs.
+//! Controllers: the PD controller with gravity feed-forward of the paper
+//! (Eq. 37–38, Fig. 8) on set-points or on finite-Fourier-series reference
+//! trajectories, and open-loop torque inputs.
 
 use crate::{DimensionError, Model, Role};
 
@@ -31,12 +32,102 @@ pub fn eq37_gains(m_ii: f64, zeta: f64, frequency_hz: f64) -> (f64, f64) {
     (w * w * m_ii, 2.0 * zeta * w * m_ii)
 }
 
-/// Set-point PD controller with a constant feed-forward (Eq. 38):
-/// τ_i = k_p,i (q_d,i − q_i) − k_v,i q̇_i + τ_ff,i. Coordinates with zero
-/// gains and zero feed-forward get no torque.
+/// A finite Fourier series reference (Swevers et al. 1997), periodic with
+/// period 1/`base_hz`:
+///
+/// q(t) = q₀ + Σₖ a_k/(ω k) sin(ω k t) − b_k/(ω k) cos(ω k t), ω = 2π `base_hz`,
+///
+/// so q̇(t) = Σₖ a_k cos(ω k t) + b_k sin(ω k t): `a` and `b` are velocity
+/// amplitudes (rad/s or m/s).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Fourier {
+    /// Base frequency, Hz.
+    pub base_hz: f64,
+    /// Coefficients a_k, k = 1…K (rad/s or m/s).
+    pub a: Vec<f64>,
+    /// Coefficients b_k, k = 1…K (same length as `a`).
+    pub b: Vec<f64>,
+    /// Offset q₀ (rad or m).
+    pub offset: f64,
+}
+
+impl Fourier {
+    /// Position, velocity and acceleration at `t` (allocation-free).
+    pub fn eval(&self, t: f64) -> [f64; 3] {
+        let w = 2.0 * std::f64::consts::PI * self.base_hz;
+        let (mut p, mut v, mut acc) = (self.offset, 0.0, 0.0);
+        for (k, (a, b)) in self.a.iter().zip(&self.b).enumerate() {
+            let wk = w * (k + 1) as f64;
+            let (s, c) = (wk * t).sin_cos();
+            p += (a * s - b * c) / wk;
+            v += a * c + b * s;
+            acc += wk * (b * c - a * s);
+        }
+        [p, v, acc]
+    }
+
+    /// Position at `t`.
+    pub fn position(&self, t: f64) -> f64 {
+        self.eval(t)[0]
+    }
+
+    /// Period 1/`base_hz`, s.
+    pub fn period(&self) -> f64 {
+        1.0 / self.base_hz
+    }
+}
+
+/// A feed-forward sampled along a time-varying reference: `values[k]` (one
+/// entry per coordinate) at t = k·`dt`, interpolated by Catmull–Rom cubics
+/// (C¹) and held before 0 and after the last sample.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FeedforwardPath {
+    /// Sample interval, s.
+    pub dt: f64,
+    /// Samples, `values[k][coordinate]`.
+    pub values: Vec<Vec<f64>>,
+}
+
+impl FeedforwardPath {
+    /// True without samples (the constant feed-forward applies).
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// Value of coordinate `i` at time `t` (allocation-free).
+    pub fn value(&self, t: f64, i: usize) -> f64 {
+        let n = self.values.len();
+        if n == 0 {
+            return 0.0;
+        }
+        let x = if self.dt > 0.0 { t / self.dt } else { 0.0 };
+        if n == 1 || x <= 0.0 || !x.is_finite() {
+            return self.values[if x.is_finite() && x > 0.0 { n - 1 } else { 0 }][i];
+        }
+        if x >= (n - 1) as f64 {
+            return self.values[n - 1][i];
+        }
+        let k = x.floor() as usize; // 0 ≤ k < n − 1
+        let u = x - k as f64;
+        let at = |j: isize| self.values[j.clamp(0, n as isize - 1) as usize][i];
+        let k = k as isize;
+        let (p0, p1, p2, p3) = (at(k - 1), at(k), at(k + 1), at(k + 2));
+        0.5 * (2.0 * p1
+            + (p2 - p0) * u
+            + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * u * u
+            + (3.0 * (p1 - p2) + p3 - p0) * u * u * u)
+    }
+}
+
+/// PD controller with feed-forward (Eq. 38):
+/// τ_i = k_p,i (q_d,i − q_i) + k_v,i (q̇_d,i − q̇_i) + τ_ff,i, where q_d is a
+/// constant set-point (q̇_d = 0) or a [`Fourier`] reference trajectory, and
+/// τ_ff is constant or sampled along the reference ([`FeedforwardPath`]).
+/// Coordinates with zero gains and zero feed-forward get no torque.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PdGravity {
-    /// Desired position per coordinate (rad or m).
+    /// Desired position per coordinate (rad or m); for a coordinate with a
+    /// reference trajectory, its value at t = 0.
     pub setpoint: Vec<f64>,
     /// Position gain per coordinate (N m/rad or N/m); 0 where not controlled.
     pub kp: Vec<f64>,
@@ -44,6 +135,12 @@ pub struct PdGravity {
     pub kv: Vec<f64>,
     /// Constant feed-forward per coordinate (N m or N).
     pub feedforward: Vec<f64>,
+    /// Reference trajectory per coordinate (`None`: hold the set-point); an
+    /// empty vector means set-points everywhere.
+    pub reference: Vec<Option<Fourier>>,
+    /// Feed-forward along the references; when not empty it replaces
+    /// `feedforward`.
+    pub feedforward_path: FeedforwardPath,
 }
 
 impl PdGravity {
@@ -63,13 +160,29 @@ impl PdGravity {
         }
         Ok(g)
     }
+
+    /// Desired position and velocity of coordinate `i` at `t`.
+    pub fn desired(&self, t: f64, i: usize) -> (f64, f64) {
+        match self.reference.get(i) {
+            Some(Some(f)) => {
+                let [p, v, _] = f.eval(t);
+                (p, v)
+            }
+            _ => (self.setpoint[i], 0.0),
+        }
+    }
 }
 
 impl Controller for PdGravity {
-    fn torque(&mut self, _t: f64, q: &[f64], qd: &[f64], tau_out: &mut [f64]) {
+    fn torque(&mut self, t: f64, q: &[f64], qd: &[f64], tau_out: &mut [f64]) {
         for (i, tau) in tau_out.iter_mut().enumerate() {
-            *tau =
-                self.kp[i] * (self.setpoint[i] - q[i]) - self.kv[i] * qd[i] + self.feedforward[i];
+            let (q_des, v_des) = self.desired(t, i);
+            let ff = if self.feedforward_path.is_empty() {
+                self.feedforward[i]
+            } else {
+                self.feedforward_path.value(t, i)
+            };
+            *tau = self.kp[i] * (q_des - q[i]) + self.kv[i] * (v_des - qd[i]) + ff;
         }
     }
 }
@@ -201,6 +314,42 @@ mod tests {
         let (kp, kv) = eq37_gains(m, 1.0, 0.15);
         assert!((kp - 93_997.0).abs() < 1e-6);
         assert!((kv - 199_469.0).abs() / 199_469.0 < 1e-4, "{kv}");
+    }
+
+    #[test]
+    fn fourier_derivatives_match_finite_differences() {
+        let f = Fourier {
+            base_hz: 0.13,
+            a: vec![0.2, -0.05, 0.11],
+            b: vec![-0.07, 0.3, 0.01],
+            offset: 0.4,
+        };
+        let h = 1e-5;
+        for t in [0.0, 0.7, 3.1, 7.69] {
+            let [p, v, a] = f.eval(t);
+            let [pp, vp, _] = f.eval(t + h);
+            let [pm, vm, _] = f.eval(t - h);
+            assert!((v - (pp - pm) / (2.0 * h)).abs() < 1e-8, "{t}");
+            assert!((a - (vp - vm) / (2.0 * h)).abs() < 1e-8, "{t}");
+            // periodic
+            assert!((p - f.position(t + f.period())).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn feedforward_path_interpolates_cubics_exactly_inside() {
+        // Catmull–Rom reproduces quadratics between interior samples
+        let g = |t: f64| 1.0 + 2.0 * t - 0.5 * t * t;
+        let path = FeedforwardPath {
+            dt: 0.25,
+            values: (0..9).map(|k| vec![g(k as f64 * 0.25)]).collect(),
+        };
+        for t in [0.3, 0.9, 1.26, 1.7] {
+            assert!((path.value(t, 0) - g(t)).abs() < 1e-12, "{t}");
+        }
+        assert_eq!(path.value(-1.0, 0), g(0.0));
+        assert_eq!(path.value(5.0, 0), g(2.0));
+        assert_eq!(path.value(0.5, 0), g(0.5));
     }
 
     #[test]

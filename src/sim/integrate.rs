@@ -86,13 +86,25 @@ impl Stats {
     }
 }
 
+/// out = x + h Σ c_j k_j (`terms` not empty).
 fn axpy(out: &mut [f64], x: &[f64], h: f64, terms: &[(f64, &[f64])]) {
+    let Some(((c0, k0), rest)) = terms.split_first() else {
+        out.copy_from_slice(x);
+        return;
+    };
     for i in 0..out.len() {
-        let mut s = 0.0;
-        for (c, k) in terms {
+        let mut s = c0 * k0[i];
+        for (c, k) in rest {
             s += c * k[i];
         }
         out[i] = x[i] + h * s;
+    }
+}
+
+/// out = x + h k: an RK4 stage (the arithmetic of [`rk4_step_fixed`]).
+fn stage(out: &mut [f64], x: &[f64], h: f64, k: &[f64]) {
+    for ((o, x), k) in out.iter_mut().zip(x).zip(k) {
+        *o = x + h * k;
     }
 }
 
@@ -130,18 +142,63 @@ impl Rk4 {
         x: &mut [f64],
         h: f64,
     ) -> Result<(), SimError> {
+        let half = 0.5 * h;
         sys.derivative(t, x, &mut self.k1)?;
-        axpy(&mut self.tmp, x, 0.5 * h, &[(1.0, &self.k1)]);
-        sys.derivative(t + 0.5 * h, &self.tmp, &mut self.k2)?;
-        axpy(&mut self.tmp, x, 0.5 * h, &[(1.0, &self.k2)]);
-        sys.derivative(t + 0.5 * h, &self.tmp, &mut self.k3)?;
-        axpy(&mut self.tmp, x, h, &[(1.0, &self.k3)]);
+        stage(&mut self.tmp, x, half, &self.k1);
+        sys.derivative(t + half, &self.tmp, &mut self.k2)?;
+        stage(&mut self.tmp, x, half, &self.k2);
+        sys.derivative(t + half, &self.tmp, &mut self.k3)?;
+        stage(&mut self.tmp, x, h, &self.k3);
         sys.derivative(t + h, &self.tmp, &mut self.k4)?;
+        let sixth = h / 6.0;
         for (i, xi) in x.iter_mut().enumerate() {
-            *xi += h / 6.0 * (self.k1[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
+            *xi += sixth * (self.k1[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
         }
         Ok(())
     }
+}
+
+/// A second-order system q̈ = a(t, q, q̇) on stack arrays: the state is
+/// x = [q; q̇] as two arrays, so no length is checked in the loop.
+pub trait FixedOde<const N: usize> {
+    /// q̈ at (t, q, q̇).
+    fn acceleration(&mut self, t: f64, q: &[f64; N], qd: &[f64; N]) -> Result<[f64; N], SimError>;
+}
+
+/// [`Rk4::step`] on stack arrays: the same stages and the same arithmetic
+/// (bit for bit) for x = [q; q̇], whose first half of ẋ is q̇ itself.
+#[inline]
+pub fn rk4_step_fixed<S: FixedOde<N> + ?Sized, const N: usize>(
+    sys: &mut S,
+    t: f64,
+    q: &mut [f64; N],
+    qd: &mut [f64; N],
+    h: f64,
+) -> Result<(), SimError> {
+    let at = |x: &[f64; N], h: f64, k: &[f64; N]| -> [f64; N] {
+        let mut out = [0.0; N];
+        for i in 0..N {
+            out[i] = x[i] + h * k[i];
+        }
+        out
+    };
+    let half = 0.5 * h;
+    // k1 = (q̇, a1)
+    let a1 = sys.acceleration(t, q, qd)?;
+    let (q2, v2) = (at(q, half, qd), at(qd, half, &a1));
+    let a2 = sys.acceleration(t + half, &q2, &v2)?;
+    let (q3, v3) = (at(q, half, &v2), at(qd, half, &a2));
+    let a3 = sys.acceleration(t + half, &q3, &v3)?;
+    let (q4, v4) = (at(q, h, &v3), at(qd, h, &a3));
+    let a4 = sys.acceleration(t + h, &q4, &v4)?;
+    let sixth = h / 6.0;
+    for i in 0..N {
+        q[i] += sixth * (qd[i] + 2.0 * (v2[i] + v3[i]) + v4[i]);
+    }
+    for i in 0..N {
+        qd[i] += sixth * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i]);
+    }
+    Ok(())
 }
 
 // Dormand–Prince 5(4) tableau.
@@ -620,6 +677,83 @@ fn check_arguments(
     Ok(())
 }
 
+/// The sample loop of the fixed-step methods. Between consecutive sample
+/// times it takes equal sub-steps of at most `step`: `advance(ctx, t, h)`
+/// takes one and returns its derivative evaluations, `finite(ctx)` checks
+/// the new state, `observe(ctx, t)` records a sample.
+#[allow(clippy::too_many_arguments)]
+fn fixed_step_loop<C>(
+    ctx: &mut C,
+    clock: &mut SampleClock,
+    mut t: f64,
+    step: f64,
+    stats: &mut Stats,
+    mut advance: impl FnMut(&mut C, f64, f64) -> Result<u64, SimError>,
+    mut finite: impl FnMut(&C) -> bool,
+    mut observe: impl FnMut(&mut C, f64) -> Result<(), SimError>,
+) -> Result<(), SimError> {
+    while let Some(ts) = clock.peek() {
+        let span = ts - t;
+        let k = ((span / step) - 1e-9).ceil().max(1.0) as u64;
+        let h = span / k as f64;
+        for i in 0..k {
+            let ti = t + i as f64 * h;
+            stats.derivative_evaluations += advance(ctx, ti, h)?;
+            if !finite(ctx) {
+                return Err(SimError::Diverged { t: ti, step: h });
+            }
+            stats.accept(h);
+        }
+        t = ts;
+        observe(ctx, ts)?;
+        clock.advance();
+    }
+    Ok(())
+}
+
+/// An output callback of [`integrate_rk4_fixed`]: `(system, t, q, q̇)`.
+pub type FixedObserver<'o, S, const N: usize> =
+    dyn FnMut(&mut S, f64, &[f64; N], &[f64; N]) -> Result<(), SimError> + 'o;
+
+/// [`integrate`] with [`Method::Rk4`] for a [`FixedOde`]: stack arrays and
+/// static dispatch, the same sample times, sub-steps, checks and statistics,
+/// and the same results bit for bit as `integrate` on the equivalent
+/// [`OdeSystem`] with state x = [q; q̇]. `q` and `qd` hold the initial state
+/// and end with the final one.
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_rk4_fixed<S: FixedOde<N> + ?Sized, const N: usize>(
+    sys: &mut S,
+    step: f64,
+    t0: f64,
+    t_end: f64,
+    q: &mut [f64; N],
+    qd: &mut [f64; N],
+    sample_period: f64,
+    observer: &mut FixedObserver<'_, S, N>,
+) -> Result<Stats, SimError> {
+    let method = Method::Rk4 { step };
+    check_arguments(&method, t0, t_end, q, sample_period)?;
+    check_arguments(&method, t0, t_end, qd, sample_period)?;
+    let mut stats = Stats::new(method.name());
+    let mut clock = SampleClock::new(t0, t_end, sample_period);
+    if let Some(ts) = clock.peek() {
+        observer(sys, ts, q, qd)?;
+        clock.advance();
+    }
+    let mut ctx = (sys, q, qd);
+    fixed_step_loop(
+        &mut ctx,
+        &mut clock,
+        t0,
+        step,
+        &mut stats,
+        |(sys, q, qd), ti, h| rk4_step_fixed(*sys, ti, q, qd, h).map(|()| 4),
+        |(_, q, qd)| all_finite(&q[..]) && all_finite(&qd[..]),
+        |(sys, q, qd), ts| observer(sys, ts, q, qd),
+    )?;
+    Ok(stats)
+}
+
 /// An output callback: `(system, t, x)`; returning an error stops the run.
 pub type Observer<'o, S> = dyn FnMut(&mut S, f64, &[f64]) -> Result<(), SimError> + 'o;
 
@@ -655,28 +789,20 @@ pub fn integrate<S: OdeSystem + ?Sized>(
                 }
                 _ => None,
             };
-            while let Some(ts) = clock.peek() {
-                let span = ts - t;
-                let k = ((span / step) - 1e-9).ceil().max(1.0) as u64;
-                let h = span / k as f64;
-                for i in 0..k {
-                    let ti = t + i as f64 * h;
-                    match &mut semi {
-                        Some(s) => stats.derivative_evaluations += s.step(sys, ti, x, h)?,
-                        None => {
-                            rk4.step(sys, ti, x, h)?;
-                            stats.derivative_evaluations += 4;
-                        }
-                    }
-                    if !all_finite(x) {
-                        return Err(SimError::Diverged { t: ti, step: h });
-                    }
-                    stats.accept(h);
-                }
-                t = ts;
-                observer(sys, ts, x)?;
-                clock.advance();
-            }
+            let mut ctx = (sys, x);
+            fixed_step_loop(
+                &mut ctx,
+                &mut clock,
+                t,
+                step,
+                &mut stats,
+                |(sys, x), ti, h| match &mut semi {
+                    Some(s) => s.step(*sys, ti, x, h),
+                    None => rk4.step(*sys, ti, x, h).map(|()| 4),
+                },
+                |(_, x)| all_finite(x),
+                |(sys, x), ts| observer(sys, ts, x),
+            )?;
             if let Some(s) = &semi {
                 stats.jacobian_evaluations = s.jacobians;
             }

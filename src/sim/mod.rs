@@ -38,6 +38,7 @@
 //! ```
 
 mod error;
+mod fixed;
 
 pub mod analysis;
 pub mod controller;
@@ -51,7 +52,7 @@ pub mod system;
 pub use analysis::{Summary, summarize};
 pub use controller::{Controller, OpenLoop, PdGravity, ScenarioController, Signal};
 pub use error::SimError;
-pub use integrate::{Method, Stats, integrate};
-pub use run::{Outcome, Trajectory, simulate};
+pub use integrate::{FixedOde, Method, Stats, integrate, integrate_rk4_fixed};
+pub use run::{Outcome, Trajectory, simulate, simulate_generic};
 pub use scenario::{Scenario, ScenarioError, Setup};
 pub use system::{FixedSystem, MechanicalSystem, OdeSystem};

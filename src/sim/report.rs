@@ -154,7 +154,14 @@ pub fn figures(
             Some(g) => Panel {
                 title: format!("({}) {} error q_d - q", letter(k), tr.names[i]),
                 y_label: format!("error ({unit})"),
-                y: tr.q[i].iter().map(|v| (g.setpoint - v) * s).collect(),
+                y: tr.q[i]
+                    .iter()
+                    .zip(&tr.t)
+                    .map(|(v, &t)| {
+                        let q_d = g.reference.as_ref().map_or(g.setpoint, |f| f.position(t));
+                        (q_d - v) * s
+                    })
+                    .collect(),
             },
             None => Panel {
                 title: format!("({}) {}", letter(k), tr.names[i]),

@@ -1,10 +1,11 @@
 //! Running a simulation and recording its trajectory.
 
-use super::integrate::{Method, Stats, integrate, sample_count};
+use super::fixed::{WithFixed, with_fixed};
+use super::integrate::{Method, Stats, integrate, integrate_rk4_fixed, sample_count};
 use super::scenario::Setup;
-use super::system::MechanicalSystem;
+use super::system::{FixedSystem, MechanicalSystem};
 use super::{Controller, SimError};
-use crate::{JointType, Model, Role};
+use crate::{FixedModel, JointType, Model, Role};
 use std::time::Instant;
 
 /// Recorded samples, one series per coordinate (SI units).
@@ -42,6 +43,15 @@ impl Trajectory {
         }
     }
 
+    fn push(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &[f64]) {
+        self.t.push(t);
+        for (i, ((q, qd), tau)) in q.iter().zip(qd).zip(tau).enumerate() {
+            self.q[i].push(*q);
+            self.qd[i].push(*qd);
+            self.tau[i].push(*tau);
+        }
+    }
+
     /// Index of a coordinate by name.
     pub fn index(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
@@ -69,6 +79,9 @@ pub struct Outcome {
     pub wall_time_s: f64,
     /// Simulated time, s.
     pub duration: f64,
+    /// True if the run took the fixed-size path of a built-in model (RK4
+    /// on stack arrays, see [`simulate`]), false for the `dyn Model` path.
+    pub fixed_size: bool,
 }
 
 impl Outcome {
@@ -86,6 +99,13 @@ impl Outcome {
 /// seconds, recording every `sample_period`. `progress` is called with the
 /// simulated time at every sample. Samples are preallocated, so the loop
 /// allocates nothing beyond what the model does.
+///
+/// With [`Method::Rk4`] on a built-in (generated) model, the run takes the
+/// fixed-size path: [`FixedSystem`] and
+/// [`integrate_rk4_fixed`](super::integrate::integrate_rk4_fixed), stack
+/// arrays and no dynamic dispatch per step, with results identical bit for
+/// bit to [`simulate_generic`]. Everything else (interpreted models, other
+/// integrators) runs through [`simulate_generic`].
 #[allow(clippy::too_many_arguments)]
 pub fn simulate(
     model: &dyn Model,
@@ -97,55 +117,212 @@ pub fn simulate(
     qd0: &[f64],
     progress: &mut dyn FnMut(f64),
 ) -> Result<Outcome, SimError> {
-    let n = model.dof();
-    crate::check_len("q0", q0.len(), n)?;
-    crate::check_len("qd0", qd0.len(), n)?;
-    // preallocate the samples (up to 2^20; beyond that the vectors grow)
-    let capacity = sample_count(0.0, duration, sample_period).min(1 << 20);
-    let mut traj = Trajectory::new(model, capacity);
-    let mut x: Vec<f64> = q0.iter().chain(qd0).copied().collect();
-    let mut tau = vec![0.0; n];
-    let start = Instant::now();
-    let mut sys = MechanicalSystem::new(model, controller);
-    let stats = {
+    let mut controller = DynController(controller);
+    let run = Run {
+        method,
+        duration,
+        sample_period,
+        q0,
+        qd0,
+        progress,
+    };
+    simulate_with(model, &mut controller, run)
+}
+
+/// [`simulate`] through the `dyn Model` path only, for every model and
+/// integrator: the reference the fixed-size path is tested against.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_generic(
+    model: &dyn Model,
+    controller: &mut dyn Controller,
+    method: &Method,
+    duration: f64,
+    sample_period: f64,
+    q0: &[f64],
+    qd0: &[f64],
+    progress: &mut dyn FnMut(f64),
+) -> Result<Outcome, SimError> {
+    let run = Run {
+        method,
+        duration,
+        sample_period,
+        q0,
+        qd0,
+        progress,
+    };
+    run.generic(model, controller)
+}
+
+/// `&mut dyn Controller` as a sized controller type.
+struct DynController<'c>(&'c mut dyn Controller);
+
+impl Controller for DynController<'_> {
+    #[inline]
+    fn torque(&mut self, t: f64, q: &[f64], qd: &[f64], tau_out: &mut [f64]) {
+        self.0.torque(t, q, qd, tau_out)
+    }
+}
+
+/// The arguments of a run besides model and controller.
+struct Run<'a, 'p> {
+    method: &'a Method,
+    duration: f64,
+    sample_period: f64,
+    q0: &'a [f64],
+    qd0: &'a [f64],
+    progress: &'p mut dyn FnMut(f64),
+}
+
+impl Run<'_, '_> {
+    /// Checks the initial state and preallocates the samples (up to 2^20;
+    /// beyond that the vectors grow).
+    fn trajectory(&self, model: &dyn Model) -> Result<Trajectory, SimError> {
+        let n = model.dof();
+        crate::check_len("q0", self.q0.len(), n)?;
+        crate::check_len("qd0", self.qd0.len(), n)?;
+        let capacity = sample_count(0.0, self.duration, self.sample_period).min(1 << 20);
+        Ok(Trajectory::new(model, capacity))
+    }
+
+    fn generic(
+        self,
+        model: &dyn Model,
+        controller: &mut dyn Controller,
+    ) -> Result<Outcome, SimError> {
+        let mut traj = self.trajectory(model)?;
+        let n = model.dof();
+        let progress = self.progress;
+        let mut x: Vec<f64> = self.q0.iter().chain(self.qd0).copied().collect();
+        let mut tau = vec![0.0; n];
+        let start = Instant::now();
+        let mut sys = MechanicalSystem::new(model, controller);
         let mut record = |sys: &mut MechanicalSystem<'_>, t: f64, x: &[f64]| {
             sys.torque(t, x, &mut tau);
-            traj.t.push(t);
-            for i in 0..n {
-                traj.q[i].push(x[i]);
-                traj.qd[i].push(x[n + i]);
-                traj.tau[i].push(tau[i]);
-            }
+            traj.push(t, &x[..n], &x[n..], &tau);
             progress(t);
             Ok(())
         };
-        integrate(
+        let stats = integrate(
             &mut sys,
-            method,
+            self.method,
             0.0,
-            duration,
+            self.duration,
             &mut x,
-            sample_period,
+            self.sample_period,
             &mut record,
-        )?
+        )?;
+        Ok(Outcome {
+            trajectory: traj,
+            stats,
+            wall_time_s: start.elapsed().as_secs_f64(),
+            duration: self.duration,
+            fixed_size: false,
+        })
+    }
+}
+
+/// The fixed-size RK4 run of a built-in model under controller `C`.
+struct FixedRun<'a, 'p, 'c, C: Controller> {
+    run: Run<'a, 'p>,
+    step: f64,
+    controller: &'c mut C,
+}
+
+impl<C: Controller> WithFixed for FixedRun<'_, '_, '_, C> {
+    type Output = Result<Outcome, SimError>;
+
+    fn run<M: FixedModel<N> + Model, const N: usize>(self, model: &M) -> Self::Output {
+        let FixedRun {
+            run,
+            step,
+            controller,
+        } = self;
+        let mut traj = run.trajectory(model)?;
+        let mut q: [f64; N] = *crate::as_array("q0", run.q0)?;
+        let mut qd: [f64; N] = *crate::as_array("qd0", run.qd0)?;
+        let progress = run.progress;
+        let start = Instant::now();
+        let mut sys = FixedSystem::new(model, controller);
+        let mut record =
+            |sys: &mut FixedSystem<'_, M, C, N>, t: f64, q: &[f64; N], qd: &[f64; N]| {
+                let tau = sys.torque(t, q, qd);
+                traj.push(t, q, qd, &tau);
+                progress(t);
+                Ok(())
+            };
+        let stats = integrate_rk4_fixed(
+            &mut sys,
+            step,
+            0.0,
+            run.duration,
+            &mut q,
+            &mut qd,
+            run.sample_period,
+            &mut record,
+        )?;
+        Ok(Outcome {
+            trajectory: traj,
+            stats,
+            wall_time_s: start.elapsed().as_secs_f64(),
+            duration: run.duration,
+            fixed_size: true,
+        })
+    }
+}
+
+/// [`simulate`] with a controller of static type `C` (inlined in the
+/// fixed-size path).
+fn simulate_with<C: Controller>(
+    model: &dyn Model,
+    controller: &mut C,
+    run: Run<'_, '_>,
+) -> Result<Outcome, SimError> {
+    let (run, controller) = match *run.method {
+        Method::Rk4 { step } => match with_fixed(
+            model,
+            FixedRun {
+                run,
+                step,
+                controller,
+            },
+        ) {
+            Ok(outcome) => return outcome,
+            Err(back) => (back.run, back.controller),
+        },
+        _ => (run, controller),
     };
-    Ok(Outcome {
-        trajectory: traj,
-        stats,
-        wall_time_s: start.elapsed().as_secs_f64(),
-        duration,
-    })
+    run.generic(model, controller)
 }
 
 impl Setup {
-    /// Runs the scenario on `model` (the model it was resolved against).
+    /// Runs the scenario on `model` (the model it was resolved against),
+    /// through [`simulate`]'s fixed-size path where it applies (with the
+    /// scenario's controller inlined).
     pub fn run(
         &self,
         model: &dyn Model,
         progress: &mut dyn FnMut(f64),
     ) -> Result<Outcome, SimError> {
         let mut controller = self.controller.clone();
-        simulate(
+        let run = Run {
+            method: &self.method,
+            duration: self.duration,
+            sample_period: self.sample_period,
+            q0: &self.q0,
+            qd0: &self.qd0,
+            progress,
+        };
+        simulate_with(model, &mut controller, run)
+    }
+
+    /// [`Setup::run`] through the `dyn Model` path only ([`simulate_generic`]).
+    pub fn run_generic(
+        &self,
+        model: &dyn Model,
+        progress: &mut dyn FnMut(f64),
+    ) -> Result<Outcome, SimError> {
+        let mut controller = self.controller.clone();
+        simulate_generic(
             model,
             &mut controller,
             &self.method,

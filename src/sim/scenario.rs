@@ -4,7 +4,9 @@
 //! coordinate names against a model and computes gains, initial state and
 //! feed-forward. Every error names `file:line:col` and the fix.
 
-use super::controller::{OpenLoop, PdGravity, ScenarioController, Signal, Sine, eq37_gains};
+use super::controller::{
+    FeedforwardPath, Fourier, OpenLoop, PdGravity, ScenarioController, Signal, Sine, eq37_gains,
+};
 use super::integrate::Method;
 use crate::{JointType, Model, Role};
 use serde::{Deserialize, Serialize};
@@ -101,6 +103,17 @@ struct RawJoint {
     frequency_hz: Option<Spanned<f64>>,
     kp: Option<Spanned<f64>>,
     kv: Option<Spanned<f64>>,
+    fourier: Option<Spanned<RawFourier>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawFourier {
+    base_hz: Spanned<f64>,
+    a: Spanned<Vec<Spanned<f64>>>,
+    b: Spanned<Vec<Spanned<f64>>>,
+    offset: Option<Spanned<f64>>,
+    offset_deg: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -150,10 +163,13 @@ pub struct JointGains {
     pub frequency_hz: Option<f64>,
     /// Initial position (SI).
     pub initial: f64,
-    /// Set-point q_d (SI).
+    /// Set-point q_d (SI); for a reference trajectory, its value at t = 0.
     pub setpoint: f64,
-    /// Gravity feed-forward Ĝ (N m or N).
+    /// Gravity feed-forward Ĝ (N m or N); along a trajectory, at t = 0.
     pub feedforward: f64,
+    /// Reference trajectory (`fourier = { … }`), if the joint tracks one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Fourier>,
 }
 
 /// A scenario matched to a model: everything a run needs.
@@ -564,7 +580,8 @@ impl Scenario {
                         None
                     }
                     "pd-gravity" => {
-                        let (pd, g, qn, pn) = self.pd(&ctx, model, c, &q0, &find, &actuated)?;
+                        let (pd, g, qn, pn) =
+                            self.pd(&ctx, model, c, &q0, duration, &find, &actuated)?;
                         gains = g;
                         q_nominal = qn;
                         passive_nominal = pn;
@@ -660,13 +677,14 @@ impl Scenario {
         Ok(s)
     }
 
-    #[allow(clippy::type_complexity)]
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
     fn pd(
         &self,
         ctx: &Ctx,
         model: &dyn Model,
         c: &Spanned<RawController>,
         q0: &[f64],
+        duration: f64,
         find: &dyn Fn(
             &Spanned<String>,
             &str,
@@ -685,6 +703,8 @@ impl Scenario {
             kp: vec![0.0; n],
             kv: vec![0.0; n],
             feedforward: vec![0.0; n],
+            reference: vec![None; n],
+            feedforward_path: FeedforwardPath::default(),
         };
         let mut seen = vec![false; n];
         let mut gains = Vec::new();
@@ -695,7 +715,21 @@ impl Scenario {
             let j = jv.get_ref();
             let c_i = model.coordinate(i).expect("index below dof");
             let revolute = c_i.joint == JointType::Revolute;
+            let reference = match &j.fourier {
+                Some(f) => {
+                    if let Some(v) = j.setpoint.as_ref().or(j.setpoint_deg.as_ref()) {
+                        return Err(ctx.err(
+                            v,
+                            format!("`{name}` has both a set-point and a `fourier` trajectory"),
+                            "keep one: a set-point holds a position, `fourier` tracks a trajectory",
+                        ));
+                    }
+                    Some(fourier(ctx, name, f, revolute)?)
+                }
+                None => None,
+            };
             let setpoint = match (&j.setpoint, &j.setpoint_deg) {
+                _ if reference.is_some() => reference.as_ref().map_or(0.0, |f| f.position(0.0)),
                 (Some(a), Some(_)) => {
                     return Err(ctx.err(
                         a,
@@ -715,8 +749,12 @@ impl Scenario {
                 (None, None) => {
                     return Err(ctx.err(
                         jv,
-                        format!("[controller.joints.{name}] has no `setpoint` or `setpoint_deg`"),
-                        "add setpoint_deg = … (revolute) or setpoint = … (rad or m)",
+                        format!(
+                            "[controller.joints.{name}] has no `setpoint`, `setpoint_deg` or \
+                             `fourier`"
+                        ),
+                        "add setpoint_deg = … (revolute), setpoint = … (rad or m), or a \
+                         trajectory fourier = { base_hz = …, a = […], b = […] }",
                     ));
                 }
             };
@@ -746,6 +784,7 @@ impl Scenario {
                 }
             };
             pd.setpoint[i] = setpoint;
+            pd.reference[i] = reference.clone();
             pd.kp[i] = kp;
             pd.kv[i] = kv;
             gains.push(JointGains {
@@ -760,6 +799,7 @@ impl Scenario {
                 initial: q0[i],
                 setpoint,
                 feedforward: 0.0,
+                reference,
             });
         }
         let missing: Vec<&str> = (0..n)
@@ -808,6 +848,10 @@ impl Scenario {
                 }
             },
         };
+        let tracking = pd.reference.iter().any(Option::is_some);
+        if !tracking {
+            pd.reference.clear();
+        }
         if !feedforward {
             if let Some(v) = &cr.passive_nominal {
                 return Err(ctx.err(
@@ -844,8 +888,104 @@ impl Scenario {
         for g in &mut gains {
             g.feedforward = pd.feedforward[g.index];
         }
+        if tracking {
+            // Ĝ along the references: q_nom(t) as above, sampled every ≤ 20 ms
+            // (Catmull–Rom between samples), passive joints warm-started
+            let steps = (duration / FEEDFORWARD_DT).ceil().max(1.0) as usize;
+            let dt = duration / steps as f64;
+            let mut q = qn.clone();
+            let mut values = Vec::with_capacity(steps + 1);
+            for k in 0..=steps {
+                let t = k as f64 * dt;
+                for g in &gains {
+                    q[g.index] = pd.desired(t, g.index).0;
+                }
+                if passive_nominal == "equilibrium" {
+                    passive_equilibrium(model, &mut q).map_err(|e| {
+                        ctx.at(
+                            Some(c.span()),
+                            format!(
+                                "cannot find the rest position of the passive joints along the \
+                                 reference at t = {t:.3} s: {e}"
+                            ),
+                            "set passive_nominal = \"home\" in [controller]",
+                        )
+                    })?;
+                }
+                values.push(
+                    PdGravity::gravity_feedforward(model, &q)
+                        .map_err(|e| ctx.err(c, format!("internal error: {e}"), "report this"))?,
+                );
+            }
+            pd.feedforward_path = FeedforwardPath { dt, values };
+        }
         Ok((pd, gains, qn, passive_nominal))
     }
+}
+
+/// Sample interval (at most) of the gravity feed-forward along a reference.
+const FEEDFORWARD_DT: f64 = 0.02;
+
+/// Checks a `fourier = { … }` table and converts it to SI.
+fn fourier(
+    ctx: &Ctx,
+    name: &str,
+    f: &Spanned<RawFourier>,
+    revolute: bool,
+) -> Result<Fourier, ScenarioError> {
+    let r = f.get_ref();
+    let base_hz = positive(ctx, &r.base_hz, "base_hz", "Hz")?;
+    let coefficients = |v: &Spanned<Vec<Spanned<f64>>>, key: &str| {
+        if v.get_ref().is_empty() {
+            return Err(ctx.err(
+                v,
+                format!("`{key}` of `{name}` is empty"),
+                format!("give one coefficient per harmonic, e.g. {key} = [0.05, -0.02]"),
+            ));
+        }
+        v.get_ref()
+            .iter()
+            .map(|x| finite(ctx, x, key))
+            .collect::<Result<Vec<f64>, _>>()
+    };
+    let a = coefficients(&r.a, "a")?;
+    let b = coefficients(&r.b, "b")?;
+    if a.len() != b.len() {
+        return Err(ctx.err(
+            &r.b,
+            format!(
+                "`a` has {} coefficients and `b` has {}: they must have one per harmonic each",
+                a.len(),
+                b.len()
+            ),
+            "give `a` and `b` the same length (pad with 0.0)",
+        ));
+    }
+    let offset = match (&r.offset, &r.offset_deg) {
+        (Some(v), Some(_)) => {
+            return Err(ctx.err(
+                v,
+                format!("the `fourier` of `{name}` has both `offset` and `offset_deg`"),
+                "keep one",
+            ));
+        }
+        (Some(v), None) => finite(ctx, v, "offset")?,
+        (None, Some(d)) if revolute => finite(ctx, d, "offset_deg")?.to_radians(),
+        (None, Some(d)) => {
+            return Err(ctx.err(
+                d,
+                format!("`{name}` is prismatic; `offset_deg` applies to revolute joints"),
+                "give `offset` in m",
+            ));
+        }
+        (None, None) => 0.0,
+    };
+    Ok(Fourier {
+        base_hz,
+        a,
+        b,
+        offset,
+    })
 }
 
 /// Moves the passive coordinates of `q` to where gravity and their joint

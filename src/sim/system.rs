@@ -3,6 +3,7 @@
 
 use super::SimError;
 use super::controller::Controller;
+use super::integrate::FixedOde;
 use crate::{FixedModel, Model};
 
 /// A first-order system ẋ = f(t, x) that the integrators advance.
@@ -67,32 +68,56 @@ impl OdeSystem for MechanicalSystem<'_> {
     }
 }
 
-/// The same system for a generated model used through [`FixedModel`]: stack
-/// arrays all the way, no dimension checks in the loop. Used by the
-/// benchmarks to measure the dispatch cost of the `dyn Model` path.
-pub struct FixedSystem<'a, M: FixedModel<N>, const N: usize> {
+/// The same system for a generated model used through [`FixedModel`]:
+/// stack arrays all the way, no dimension checks and no dynamic dispatch in
+/// the loop (with a concrete controller type `C`, the controller is inlined
+/// too). `sylva::sim::simulate` uses it with [`integrate_rk4_fixed`] for the
+/// built-in models; as an [`OdeSystem`] it runs under every integrator.
+///
+/// [`integrate_rk4_fixed`]: super::integrate::integrate_rk4_fixed
+pub struct FixedSystem<'a, M: FixedModel<N>, C: Controller + ?Sized, const N: usize> {
     model: &'a M,
-    controller: &'a mut dyn Controller,
+    controller: &'a mut C,
 }
 
-impl<'a, M: FixedModel<N>, const N: usize> FixedSystem<'a, M, N> {
+impl<'a, M: FixedModel<N>, C: Controller + ?Sized, const N: usize> FixedSystem<'a, M, C, N> {
     /// Couples a generated model with a controller.
-    pub fn new(model: &'a M, controller: &'a mut dyn Controller) -> Self {
+    pub fn new(model: &'a M, controller: &'a mut C) -> Self {
         FixedSystem { model, controller }
+    }
+
+    /// The controller's generalized forces at (t, q, q̇).
+    #[inline]
+    pub fn torque(&mut self, t: f64, q: &[f64; N], qd: &[f64; N]) -> [f64; N] {
+        let mut tau = [0.0; N];
+        self.controller.torque(t, q, qd, &mut tau);
+        tau
     }
 }
 
-impl<M: FixedModel<N>, const N: usize> OdeSystem for FixedSystem<'_, M, N> {
+impl<M: FixedModel<N>, C: Controller + ?Sized, const N: usize> FixedOde<N>
+    for FixedSystem<'_, M, C, N>
+{
+    #[inline]
+    fn acceleration(&mut self, t: f64, q: &[f64; N], qd: &[f64; N]) -> Result<[f64; N], SimError> {
+        let tau = self.torque(t, q, qd);
+        Ok(self.model.forward_dynamics(q, qd, &tau))
+    }
+}
+
+impl<M: FixedModel<N>, C: Controller + ?Sized, const N: usize> OdeSystem
+    for FixedSystem<'_, M, C, N>
+{
     fn dim(&self) -> usize {
         2 * N
     }
 
     fn derivative(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), SimError> {
+        crate::check_len("x", x.len(), 2 * N)?;
+        crate::check_len("dx", dx.len(), 2 * N)?;
         let q: &[f64; N] = crate::as_array("x", &x[..N])?;
         let qd: &[f64; N] = crate::as_array("x", &x[N..])?;
-        let mut tau = [0.0; N];
-        self.controller.torque(t, q, qd, &mut tau);
-        let qdd = self.model.forward_dynamics(q, qd, &tau);
+        let qdd = self.acceleration(t, q, qd)?;
         dx[..N].copy_from_slice(qd);
         dx[N..].copy_from_slice(&qdd);
         Ok(())

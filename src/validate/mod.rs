@@ -22,7 +22,6 @@ pub mod stats;
 pub use output::write_outputs;
 pub use stats::{LjungBox, chi2_sf, gamma_q, ljung_box};
 
-use crate::data::sg::sg_weights;
 use crate::data::{Dataset, DerivativeSource};
 use crate::model::{Model, Role};
 use serde::Serialize;
@@ -39,6 +38,10 @@ pub struct ValidateOptions {
     pub lags: usize,
     /// Trajectory samples at which the noise propagation is evaluated.
     pub floor_points: usize,
+    /// Consistent filtering of the state and residuals (see
+    /// [`crate::data::filter`]); `None` uses the data as loaded
+    /// (Savitzky–Golay derivatives, unfiltered torque).
+    pub filter: Option<crate::data::filter::FilterOptions>,
 }
 
 impl Default for ValidateOptions {
@@ -48,8 +51,223 @@ impl Default for ValidateOptions {
             max_step: 0.002,
             lags: 20,
             floor_points: 400,
+            filter: Some(Default::default()),
         }
     }
+}
+
+/// Largest |M_ij| of a model along a recording (at up to 20 samples): the
+/// scale that turns acceleration noise into force noise.
+pub fn inertia_bounds(model: &dyn Model, data: &Dataset) -> Vec<Vec<f64>> {
+    let dof = model.dof();
+    let n = data.len();
+    let mut out = vec![vec![0.0; dof]; dof];
+    if n == 0 || data.channels.len() != dof {
+        return out;
+    }
+    let mut mm = vec![0.0; dof * dof];
+    for p in 0..20 {
+        let k = p * (n - 1) / 19;
+        let q: Vec<f64> = data.channels.iter().map(|c| c.q[k]).collect();
+        if model.mass_matrix(&q, &mut mm).is_ok() {
+            for i in 0..dof {
+                for j in 0..dof {
+                    out[i][j] = f64::max(out[i][j], mm[i * dof + j].abs());
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The data as validation and diagnosis see it: aligned with the model's
+/// coordinates and, unless `filter` is `None`, consistently filtered.
+pub fn prepare_data(
+    model: &dyn Model,
+    data: &Dataset,
+    filter: Option<&crate::data::filter::FilterOptions>,
+) -> Dataset {
+    let names: Vec<String> = (0..model.dof())
+        .map(|i| {
+            model
+                .coordinate(i)
+                .map_or(String::new(), |c| c.name.to_string())
+        })
+        .collect();
+    let mut notes = Vec::new();
+    let mut d = align(data, &names, &mut notes);
+    d.notes.extend(notes);
+    match filter {
+        Some(f) => {
+            let inertia = inertia_bounds(model, &d);
+            crate::data::filter::prepare(&d, &inertia, f)
+        }
+        None => d,
+    }
+}
+
+/// Noise floor (RMS, force units) of the inverse-dynamics residual of each
+/// model coordinate, from the data's own noise figures: torque noise plus
+/// position noise propagated through the derivative kernels and the model,
+/// plus the differentiation bias: with consistent filtering, the filtering
+/// error of nonlinear terms measured by [`filtering_bias`] (`raw` is the
+/// aligned data before filtering; without it that part is left out).
+/// `data` must be in model order (see [`prepare_data`]).
+pub fn residual_noise_floor(
+    model: &dyn Model,
+    data: &Dataset,
+    raw: Option<&Dataset>,
+    points: usize,
+) -> Vec<f64> {
+    let dof = model.dof();
+    let state = |c: usize, k: usize| -> (f64, f64, f64) {
+        let ch = &data.channels[c];
+        (ch.q[k], ch.qd[k], ch.qdd[k])
+    };
+    let used: Vec<usize> = (0..data.len())
+        .filter(|&k| {
+            data.channels
+                .iter()
+                .all(|c| !c.measured || (c.q[k].is_finite() && c.qdd[k].is_finite()))
+        })
+        .collect();
+    let mut parts = noise_floor(model, data, &state, &used, points);
+    if let Some(raw) = raw {
+        for (p, b) in parts.iter_mut().zip(filtering_bias(model, raw, data)) {
+            p.differentiation_bias = b;
+        }
+    }
+    parts
+        .iter()
+        .take(dof)
+        .map(|p| {
+            (p.torque_noise.powi(2) + p.angle_noise.powi(2) + p.differentiation_bias.powi(2)).sqrt()
+        })
+        .collect()
+}
+
+/// Generalized force of each model coordinate: measured, zero for
+/// unactuated ones, `None` when unknown.
+fn known_force(model: &dyn Model, data: &Dataset) -> Vec<Option<Vec<f64>>> {
+    (0..model.dof())
+        .map(|c| {
+            let role = model.coordinate(c).map_or(Role::Actuated, |x| x.role);
+            match (&data.channels[c].tau, role) {
+                (Some(t), _) => Some(t.clone()),
+                (None, Role::Actuated) => None,
+                (None, _) => Some(vec![0.0; data.len()]),
+            }
+        })
+        .collect()
+}
+
+/// Smoothed inverse-dynamics residual per coordinate (coordinate-major;
+/// empty where the force is unknown or a coordinate is not measured).
+fn smoothed_residuals(model: &dyn Model, data: &Dataset) -> Vec<Vec<f64>> {
+    let dof = model.dof();
+    let n = data.len();
+    let force = known_force(model, data);
+    let mut r = vec![vec![f64::NAN; n]; dof];
+    let (mut q, mut qd, mut qdd) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
+    let mut out = vec![0.0; dof];
+    for k in 0..n {
+        for c in 0..dof {
+            let ch = &data.channels[c];
+            (q[c], qd[c], qdd[c]) = (ch.q[k], ch.qd[k], ch.qdd[k]);
+        }
+        if model.inverse_dynamics(&q, &qd, &qdd, &mut out).is_ok() {
+            for c in 0..dof {
+                if let Some(f) = &force[c] {
+                    r[c][k] = f[k] - out[c];
+                }
+            }
+        }
+    }
+    (0..dof)
+        .map(|c| {
+            if force[c].is_none() || !data.channels[c].measured {
+                Vec::new()
+            } else {
+                data.smooth_residual(&r[c])
+            }
+        })
+        .collect()
+}
+
+/// Filtering error of consistently filtered data, per coordinate (RMS): the
+/// residual of the same model on the same recording filtered with a 1.5×
+/// wider state kernel (same total band) minus the residual on `filtered`.
+/// Linear terms commute with the filter and cancel, and so does the noise
+/// the two share; what is left is the second-order error of filtering the
+/// model's nonlinear terms and products of noise, whatever the model's own
+/// errors are. Zero for data that is not consistently filtered.
+pub fn filtering_bias(model: &dyn Model, raw: &Dataset, filtered: &Dataset) -> Vec<f64> {
+    let dof = model.dof();
+    let (Some(total), Some(s0)) = (
+        filtered.total_sigma(),
+        filtered.channels.iter().find_map(|c| match c.qdd_source {
+            DerivativeSource::Gaussian { sigma } => Some(sigma),
+            _ => None,
+        }),
+    ) else {
+        return vec![0.0; dof];
+    };
+    let inertia = inertia_bounds(model, raw);
+    let at = |k: f64| {
+        let opts = crate::data::filter::FilterOptions {
+            state_sigma: Some(k * s0),
+            total_sigma: Some(total.max(k * s0)),
+            ..Default::default()
+        };
+        crate::data::filter::prepare(raw, &inertia, &opts)
+    };
+    let (wide, wider) = (at(1.5), at(2.25));
+    if wider.is_empty() || wide.len() > filtered.len() || wider.len() > wide.len() {
+        return vec![0.0; dof];
+    }
+    let a = smoothed_residuals(model, filtered);
+    let b = smoothed_residuals(model, &wide);
+    let c3 = smoothed_residuals(model, &wider);
+    let (ob, oc) = (
+        (filtered.len() - wide.len()) / 2,
+        (filtered.len() - wider.len()) / 2,
+    );
+    // leave out the ends, where the smoothing kernels are truncated
+    let edge = crate::data::DerivativeSource::Gaussian { sigma: total }.span(raw.dt) / 2;
+    let rms_diff = |x: &[f64], ox: usize, y: &[f64], oy: usize| {
+        let (mut acc, mut cnt) = (0.0, 0usize);
+        for k in edge..wider.len().saturating_sub(edge) {
+            let d = x[k + oc - ox] - y[k + oc - oy];
+            if d.is_finite() {
+                acc += d * d;
+                cnt += 1;
+            }
+        }
+        if cnt > 0 {
+            (acc / cnt as f64).sqrt()
+        } else {
+            0.0
+        }
+    };
+    (0..dof)
+        .map(|c| {
+            if a[c].is_empty() || b[c].is_empty() || c3[c].is_empty() {
+                return 0.0;
+            }
+            // bias(σ) ≈ A σ^p: the differences of the three residuals give
+            // 1.5^p, and bias(σ₀) = |b − a| / (1.5^p − 1). Noise products
+            // (bias falling with σ) and mixtures leave 1.5^p near or below
+            // 1: then |b − a| / 1.5, a middle value.
+            let dab = rms_diff(&b[c], ob, &a[c], 0);
+            let dbc = rms_diff(&c3[c], oc, &b[c], ob);
+            let rho = if dab > 0.0 { dbc / dab } else { 0.0 };
+            if rho > 1.5 {
+                dab / (rho.min(4.0) - 1.0)
+            } else {
+                dab / 1.5
+            }
+        })
+        .collect()
 }
 
 /// Parts of the noise floor (each the RMS of its contribution, in the
@@ -180,6 +398,10 @@ pub struct Validation {
     pub data_notes: Vec<String>,
     /// Notes of the comparison.
     pub notes: Vec<String>,
+    /// σ (s) of the Gaussian the residuals went through in all (state and
+    /// residual kernels of consistent filtering); `None` without it.
+    /// Residual RMS values are of the residual in that band.
+    pub filter_sigma: Option<f64>,
     /// Time stamps (s).
     #[serde(skip)]
     pub t: Vec<f64>,
@@ -193,9 +415,7 @@ pub fn validate(model: &dyn Model, data: &Dataset) -> Validation {
 /// Compares `model` with `data`.
 pub fn validate_with(model: &dyn Model, data: &Dataset, opts: &ValidateOptions) -> Validation {
     let dof = model.dof();
-    let n = data.len();
     let mut notes = Vec::new();
-    let interior = data.interior();
 
     // Align the channels with the model's coordinates by name.
     let names: Vec<String> = (0..dof)
@@ -205,8 +425,23 @@ pub fn validate_with(model: &dyn Model, data: &Dataset, opts: &ValidateOptions) 
                 .map_or(String::new(), |c| c.name.to_string())
         })
         .collect();
-    let aligned = align(data, &names, &mut notes);
+    let mut aligned = align(data, &names, &mut notes);
+    let raw_aligned = aligned.clone();
+    let unmeasured = aligned.channels.iter().any(|c| !c.measured);
+    if unmeasured && opts.filter.is_some() {
+        notes.push(
+            "a coordinate is not measured: its motion is simulated, unfiltered, so residuals use the data \
+             as loaded (no consistent filtering)"
+                .into(),
+        );
+    }
+    if let Some(f) = opts.filter.as_ref().filter(|_| !unmeasured) {
+        let inertia = inertia_bounds(model, &aligned);
+        aligned = crate::data::filter::prepare(&aligned, &inertia, f);
+    }
     let data = &aligned;
+    let n = data.len();
+    let interior = data.interior();
     let roles: Vec<Role> = (0..dof)
         .map(|i| model.coordinate(i).map_or(Role::Actuated, |c| c.role))
         .collect();
@@ -333,21 +568,41 @@ pub fn validate_with(model: &dyn Model, data: &Dataset, opts: &ValidateOptions) 
         }
     }
     let used: Vec<usize> = interior.clone().filter(|&k| valid[k]).collect();
+    // consistent filtering: residuals are compared in the band of the
+    // residual kernel, so both sides are smoothed by it
+    let force: Vec<Option<Vec<f64>>> = force
+        .into_iter()
+        .map(|f| f.map(|v| data.smooth_residual(&v)))
+        .collect();
+    for c in 0..dof {
+        tau_model[c] = data.smooth_residual(&tau_model[c]);
+        inertial[c] = data.smooth_residual(&inertial[c]);
+    }
 
-    let floor = noise_floor(model, data, &state, &used, opts.floor_points);
+    let mut floor = noise_floor(model, data, &state, &used, opts.floor_points);
+    if crate::data::filter::is_filtered(data) && !crate::data::filter::is_filtered(&raw_aligned) {
+        for (p, b) in floor
+            .iter_mut()
+            .zip(filtering_bias(model, &raw_aligned, data))
+        {
+            p.differentiation_bias = b;
+        }
+    }
 
-    // LB stride: samples one SG window apart share no noise.
+    // LB stride: samples one kernel apart share no noise.
+    // (smoothed noise of σ correlates as exp(−L²/4σ²): 2 % at L = 4σ)
+    let stride = match data.total_sigma() {
+        Some(sigma) => (4.0 * sigma / data.dt).ceil() as usize,
+        None => 1,
+    };
     let stride = data
         .channels
         .iter()
         .filter(|c| c.measured)
         .flat_map(|c| [&c.qd_source, &c.qdd_source])
-        .map(|s| match s {
-            DerivativeSource::SavitzkyGolay { window, .. } => *window,
-            DerivativeSource::Measured => 1,
-        })
-        .max()
-        .unwrap_or(1);
+        .filter(|s| !matches!(s, DerivativeSource::Gaussian { .. }))
+        .map(|s| s.span(data.dt))
+        .fold(stride, usize::max);
 
     let mut coordinates = Vec::with_capacity(dof);
     for c in 0..dof {
@@ -453,6 +708,7 @@ pub fn validate_with(model: &dyn Model, data: &Dataset, opts: &ValidateOptions) 
         simulation,
         data_notes: data.notes.clone(),
         notes,
+        filter_sigma: data.total_sigma(),
         t: data.t.clone(),
     }
 }
@@ -530,7 +786,17 @@ fn noise_floor(
         .channels
         .iter()
         .map(|c| FloorParts {
-            torque_noise: if c.tau.is_some() { c.tau_noise } else { 0.0 },
+            torque_noise: match (&c.tau, data.total_sigma()) {
+                (None, _) => 0.0,
+                // raw σ_τ through the whole smoothing kernel
+                (Some(_), Some(sigma)) => {
+                    c.tau_noise
+                        * crate::data::filter::Kernels::gain(
+                            &crate::data::filter::Kernels::gaussian(sigma, data.dt).k0,
+                        )
+                }
+                (Some(_), None) => c.tau_noise,
+            },
             angle_noise: 0.0,
             differentiation_bias: 0.0,
         })
@@ -538,35 +804,48 @@ fn noise_floor(
     if used.is_empty() {
         return parts;
     }
-    // Per channel: SG kernels (scaled to physical units) of q̇ and q̈.
+    // Per channel: kernels (physical units) giving q, q̇ and q̈ from the raw
+    // position samples (q itself is the raw sample unless filtered).
     struct Kern {
         m: usize,
+        d0: Vec<f64>,
         d1: Option<Vec<f64>>,
         d2: Option<Vec<f64>>,
     }
+    // with consistent filtering the residual sees the state kernel and the
+    // residual kernel together: one Gaussian of the total σ
+    let total = data.total_sigma();
+    let widen = |s: &DerivativeSource| match (s, total) {
+        (DerivativeSource::Gaussian { .. }, Some(sigma)) => DerivativeSource::Gaussian { sigma },
+        _ => s.clone(),
+    };
     let kern: Vec<Kern> = data
         .channels
         .iter()
         .map(|c| {
-            let mk = |s: &DerivativeSource, d: usize| match s {
-                DerivativeSource::SavitzkyGolay { window, order } => Some(
-                    sg_weights(*window, *order, d, window / 2)
-                        .into_iter()
-                        .map(|w| w / h.powi(d as i32))
-                        .collect(),
-                ),
-                DerivativeSource::Measured => None,
+            let (qd_src, qdd_src) = (widen(&c.qd_source), widen(&c.qdd_source));
+            let d0 = match (&qd_src, &qdd_src) {
+                (s @ DerivativeSource::Gaussian { .. }, _)
+                | (_, s @ DerivativeSource::Gaussian { .. }) => {
+                    s.kernel(0, h).unwrap_or_else(|| vec![1.0])
+                }
+                _ => vec![1.0],
             };
-            let d1 = mk(&c.qd_source, 1);
-            let d2 = mk(&c.qdd_source, 2);
-            // q̇ and q̈ may use windows of different lengths: centre both
-            let w = [d1.as_ref(), d2.as_ref()]
+            let d1 = qd_src.kernel(1, h);
+            let d2 = qdd_src.kernel(2, h);
+            // the kernels may have different lengths: centre all of them
+            let w = [Some(&d0), d1.as_ref(), d2.as_ref()]
                 .into_iter()
                 .flatten()
                 .map(|v: &Vec<f64>| v.len())
                 .max()
                 .unwrap_or(1);
-            Kern { m: w / 2, d1, d2 }
+            Kern {
+                m: w / 2,
+                d0,
+                d1,
+                d2,
+            }
         })
         .collect();
     let step = used.len().div_ceil(points.max(1)).max(1);
@@ -631,7 +910,7 @@ fn noise_floor(
                     }
                 };
                 for i in 0..w {
-                    let mut v = if i == kj.m { a_q[c] } else { 0.0 };
+                    let mut v = a_q[c] * tap(&kj.d0, i);
                     if let Some(d1) = &kj.d1 {
                         v += a_qd[c] * tap(d1, i);
                     }
