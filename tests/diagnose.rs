@@ -174,3 +174,72 @@ fn swing_armature_found() {
     let p = &first.parameters["armature"];
     assert!(p.ci95[0] <= 5000.0 && 5000.0 <= p.ci95[1], "{p:?}");
 }
+
+#[test]
+fn two_effects_at_once_terrain_roll_and_boom_coulomb() {
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    truth.gravity = sylva::diagnose::regressors::tilted(&nominal, 0, 5f64.to_radians()).gravity;
+    joint_mut(&mut truth, "boom").effects.coulomb = 3000.0;
+    let r = run(&truth, &nominal, &Record::default());
+    let kinds: Vec<(&str, Option<&str>)> = r
+        .effects
+        .iter()
+        .take(2)
+        .map(|e| (e.kind.as_str(), e.coordinate.as_deref()))
+        .collect();
+    assert!(kinds.contains(&("terrain_slope", None)), "{kinds:?}");
+    assert!(kinds.contains(&("coulomb", Some("boom"))), "{kinds:?}");
+    let slope = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "terrain_slope")
+        .unwrap();
+    let p = &slope.parameters["slope_roll_deg"];
+    assert!(p.ci95[0] <= 5.0 && 5.0 <= p.ci95[1], "{p:?}");
+    let c = r.effects.iter().find(|e| e.kind == "coulomb").unwrap();
+    let p = &c.parameters["coulomb"];
+    assert!(p.ci95[0] <= 3000.0 && 3000.0 <= p.ci95[1], "{p:?}");
+    for s in &r.coordinates {
+        assert!(
+            s.rms_after <= 1.5 * s.noise_floor,
+            "{}: {} vs floor {}",
+            s.name,
+            s.rms_after,
+            s.noise_floor
+        );
+    }
+}
+
+/// Cogging: a torque ripple periodic in the stick angle (period 5°), which
+/// no catalog effect (nor any TOML key) can represent.
+fn stick_cogging(q: &[f64], _qd: &[f64]) -> Vec<f64> {
+    let mut f = vec![0.0; q.len()];
+    f[5] = 1500.0 * (2.0 * std::f64::consts::PI * q[5] / 5f64.to_radians()).sin();
+    f
+}
+
+#[test]
+fn effect_outside_the_catalog_is_reported_unexplained_at_its_coordinate() {
+    let nominal = feric();
+    let rec = Record {
+        disturbance: Some(stick_cogging),
+        ..Record::default()
+    };
+    let r = run(&nominal, &nominal, &rec);
+    assert!(
+        r.unexplained.iter().any(|u| u.coordinate == "stick"),
+        "{:?}",
+        r.unexplained
+    );
+    // not forced onto the nearest effect: nothing claims a real share
+    for e in &r.effects {
+        assert!(
+            e.explained_fraction < 0.2,
+            "{} at {:?} claims {:.0} %",
+            e.kind,
+            e.coordinate.as_ref().or(e.link.as_ref()),
+            100.0 * e.explained_fraction
+        );
+    }
+}

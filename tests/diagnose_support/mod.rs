@@ -47,6 +47,9 @@ pub struct Record {
     pub amplitude: f64,
     /// Also write exact qd.* and qdd.* columns (for checking differentiation).
     pub exact_derivatives: bool,
+    /// Generalized force the truth feels on top of the recorded torques
+    /// (an effect no TOML can hold), from (q, q̇).
+    pub disturbance: Option<fn(&[f64], &[f64]) -> Vec<f64>>,
 }
 
 impl Default for Record {
@@ -60,6 +63,7 @@ impl Default for Record {
             seed: 1,
             amplitude: 0.12,
             exact_derivatives: false,
+            disturbance: None,
         }
     }
 }
@@ -123,12 +127,26 @@ pub fn record(truth: &Machine, r: &Record) -> String {
     for s in 0..=steps {
         let tau = torque(t, &q, &qd);
         if s % every == 0 {
-            let qdd = d.forward_dynamics(&q, &qd, &tau);
+            let mut felt = tau.clone();
+            if let Some(extra) = r.disturbance {
+                for (t, e) in felt.iter_mut().zip(extra(&q, &qd)) {
+                    *t += e;
+                }
+            }
+            let qdd = d.forward_dynamics(&q, &qd, &felt);
             rows.push((t, q.clone(), tau.clone(), qd.clone(), qdd));
         }
         // RK4 with the controller evaluated at every stage (continuous-time
         // control: a zero-order hold would make q̈ a saw-tooth between samples)
-        let f = |tt: f64, q: &[f64], qd: &[f64]| d.forward_dynamics(q, qd, &torque(tt, q, qd));
+        let f = |tt: f64, q: &[f64], qd: &[f64]| {
+            let mut tau = torque(tt, q, qd);
+            if let Some(extra) = r.disturbance {
+                for (t, e) in tau.iter_mut().zip(extra(q, qd)) {
+                    *t += e;
+                }
+            }
+            d.forward_dynamics(q, qd, &tau)
+        };
         let k1v = f(t, &q, &qd);
         let q2: Vec<f64> = (0..n).map(|i| q[i] + 0.5 * h * qd[i]).collect();
         let v2: Vec<f64> = (0..n).map(|i| qd[i] + 0.5 * h * k1v[i]).collect();
