@@ -18,8 +18,10 @@
 //!   inputs would overlap in the CPU and measure less than a simulation can
 //!   ever get.
 //!
-//! After criterion, a table gives ns per RK4 step and the real-time factor
-//! of each, from the median of 31 timed runs, with the load average.
+//! After criterion, a table gives ns per RK4 step, ns per forward-dynamics
+//! call and the real-time factor of each, as the median (and the best) of
+//! 31 timed runs, with the load average: on a shared machine the best run
+//! is the one least disturbed.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -75,8 +77,8 @@ fn bench(c: &mut Criterion) {
     });
     g.finish();
 
-    // median wall time of one simulated second
-    let median = |run: &mut dyn FnMut()| {
+    // wall time of one simulated second: (median, best) of 31 runs
+    let timed = |run: &mut dyn FnMut()| {
         let mut t: Vec<f64> = (0..31)
             .map(|_| {
                 let s = Instant::now();
@@ -85,39 +87,41 @@ fn bench(c: &mut Criterion) {
             })
             .collect();
         t.sort_by(f64::total_cmp);
-        t[t.len() / 2]
+        (t[t.len() / 2], t[0])
     };
     let rows = [
-        ("sylva-simulate", median(&mut || drop(black_box(fixed())))),
+        ("sylva-simulate", timed(&mut || drop(black_box(fixed())))),
         (
             "generic-dyn-model",
-            median(&mut || drop(black_box(generic()))),
+            timed(&mut || drop(black_box(generic()))),
         ),
         (
             "forward-dynamics-x4000",
-            median(&mut || {
+            timed(&mut || {
                 black_box(fd_chain(&setup));
             }),
         ),
     ];
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let load: Vec<&str> = load.split_whitespace().take(3).collect();
     println!(
-        "\nferic8, Table II, RK4 at 1 kHz (1000 steps = 1 simulated second); load average {}",
-        load.split_whitespace()
-            .take(3)
-            .collect::<Vec<_>>()
-            .join(" ")
+        "\nferic8, Table II, RK4 at 1 kHz (1000 steps = 1 simulated second), \
+         median (best) of 31 runs; load average {}",
+        load.join(" ")
     );
     println!(
-        "{:<24} {:>14} {:>14} {:>18}",
+        "{:<24} {:>18} {:>18} {:>22}",
         "path", "ns / RK4 step", "ns / FD call", "real-time factor"
     );
-    for (name, s) in rows {
+    for (name, (median, best)) in rows {
         println!(
-            "{name:<24} {:>14.0} {:>14.0} {:>17.0}x",
-            s * 1e6,
-            s * 1e9 / 4000.0,
-            1.0 / s
+            "{name:<24} {:>10.0} ({:>5.0}) {:>10.0} ({:>5.0}) {:>12.0}x ({:>5.0}x)",
+            median * 1e6,
+            best * 1e6,
+            median * 1e9 / 4000.0,
+            best * 1e9 / 4000.0,
+            1.0 / median,
+            1.0 / best
         );
     }
 }

@@ -33,6 +33,9 @@ pub fn feric() -> Machine {
     .expect("feric parses")
 }
 
+/// A generalized force from (q, q̇).
+pub type Disturbance = fn(&[f64], &[f64]) -> Vec<f64>;
+
 /// Recording settings.
 pub struct Record {
     pub seconds: f64,
@@ -49,7 +52,7 @@ pub struct Record {
     pub exact_derivatives: bool,
     /// Generalized force the truth feels on top of the recorded torques
     /// (an effect no TOML can hold), from (q, q̇).
-    pub disturbance: Option<fn(&[f64], &[f64]) -> Vec<f64>>,
+    pub disturbance: Option<Disturbance>,
 }
 
 impl Default for Record {
