@@ -32,22 +32,50 @@ fn validation_ratio(dir: &Path, coordinate: &str) -> f64 {
 }
 
 #[test]
-fn record_diagnose_apply_validate_error_falls() {
+fn record_diagnose_apply_regenerate_validate_error_falls() {
     let dir = tempfile::tempdir().expect("tempdir");
     let d = dir.path();
     let feric = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml"))
         .expect("feric");
-    // the truth has strong viscous friction on the boom; the nominal has none
+    // the truth has Coulomb and viscous friction on the boom; the nominal none
     let i = feric.find("name = \"boom\"").expect("boom link");
     let j = i + feric[i..].find('\n').expect("line end");
-    let truth = format!("{}\nviscous = 300000.0{}", &feric[..j], &feric[j..]);
+    let truth = format!(
+        "{}\ncoulomb = 3000.0\nviscous = 20000.0{}",
+        &feric[..j],
+        &feric[j..]
+    );
     std::fs::write(d.join("truth.toml"), truth).expect("write");
     std::fs::write(d.join("nominal.toml"), &feric).expect("write");
     let s = |p: &str| d.join(p).display().to_string();
-    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/paper-table2.toml");
-    let (ok, text) = sylva(&["simulate", &s("truth.toml"), scenario, "--out", &s("sim")]);
+    // an identification trajectory for the nominal model, recorded from the truth with noise
+    let (ok, text) = sylva(&[
+        "excite",
+        &s("nominal.toml"),
+        "--out",
+        &s("excite.toml"),
+        "--duration",
+        "20",
+        "--evaluations",
+        "40",
+    ]);
     assert!(ok, "{text}");
-    let data = s("sim/trajectory.csv");
+    let (ok, text) = sylva(&[
+        "record",
+        &s("truth.toml"),
+        &s("excite.toml"),
+        "--out",
+        &s("data.csv"),
+        "--noise",
+        "q=2e-5,tau=0.2%",
+        "--seed",
+        "3",
+    ]);
+    assert!(ok, "{text}");
+    let data = s("data.csv");
+    // the generated code of the nominal model, before
+    let (ok, text) = sylva(&["generate", &s("nominal.toml"), "-o", &s("before.rs")]);
+    assert!(ok, "{text}");
     // before: the boom residual is far above its noise floor
     let (ok, text) = sylva(&[
         "validate",
@@ -62,7 +90,7 @@ fn record_diagnose_apply_validate_error_falls() {
     assert!(ok, "{text}");
     let before = validation_ratio(&d.join("v0"), "boom");
     assert!(before > 10.0, "before: {before}");
-    // diagnose names the effect and writes it
+    // diagnose names the effects and writes them
     let (ok, text) = sylva(&[
         "diagnose",
         &s("nominal.toml"),
@@ -75,17 +103,30 @@ fn record_diagnose_apply_validate_error_falls() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("diag/report.json")).expect("report"))
             .expect("json");
-    let first = &report["effects"][0];
-    assert_eq!(first["kind"], "viscous", "{report}");
-    assert_eq!(first["coordinate"], "boom", "{report}");
-    let ci = &first["parameters"]["viscous"]["ci95"];
-    assert!(
-        ci[0].as_f64().unwrap() <= 300000.0 && 300000.0 <= ci[1].as_f64().unwrap(),
-        "{ci}"
-    );
+    let effects = report["effects"].as_array().expect("effects");
+    assert_eq!(effects[0]["coordinate"], "boom", "{report}");
+    for (kind, truth) in [("coulomb", 3000.0), ("viscous", 20000.0)] {
+        let e = effects
+            .iter()
+            .find(|e| e["kind"] == kind && e["coordinate"] == "boom")
+            .unwrap_or_else(|| panic!("{kind} not found: {report}"));
+        let ci = &e["parameters"][kind]["ci95"];
+        assert!(
+            ci[0].as_f64().unwrap() <= truth && truth <= ci[1].as_f64().unwrap(),
+            "{kind}: {ci}"
+        );
+    }
     assert!(d.join("nominal.toml.bak").exists(), "backup kept");
     let edited = std::fs::read_to_string(d.join("nominal.toml")).expect("edited");
     assert!(edited.contains("# [paper] Table I."), "comments kept");
+    // regenerate: the generated code changes with the edited TOML
+    let (ok, text) = sylva(&["generate", &s("nominal.toml"), "-o", &s("after.rs")]);
+    assert!(ok, "{text}");
+    let (b, a) = (
+        std::fs::read_to_string(d.join("before.rs")).expect("before.rs"),
+        std::fs::read_to_string(d.join("after.rs")).expect("after.rs"),
+    );
+    assert_ne!(a, b, "regenerated code must differ");
     // after: the edited model explains the data to its noise floor
     let (ok, text) = sylva(&[
         "validate",
@@ -98,6 +139,10 @@ fn record_diagnose_apply_validate_error_falls() {
         "0",
     ]);
     assert!(ok, "{text}");
-    let after = validation_ratio(&d.join("v1"), "boom");
-    assert!(after <= 1.5, "after: {after} (before {before})");
+    for c in [
+        "swing", "boom", "stick", "bounce", "pitch", "roll", "pin", "head",
+    ] {
+        let after = validation_ratio(&d.join("v1"), c);
+        assert!(after <= 1.5, "{c} after: {after} (boom before {before})");
+    }
 }
