@@ -11,12 +11,14 @@
 //!   controller inlined), samples recorded at the scenario's 100 Hz;
 //! - `generic-dyn-model`: [`sylva::sim::Setup::run_generic`], the same run
 //!   through `&dyn Model` and slices (the path of interpreted models);
-//! - `forward-dynamics-x4000`: the floor, 4000 generated forward-dynamics
-//!   calls in a dependent chain (each state from the previous acceleration,
-//!   symplectic Euler at h/4 under the same controller law), as in RK4,
-//!   where every stage needs the previous one. Independent calls with equal
-//!   inputs would overlap in the CPU and measure less than a simulation can
-//!   ever get.
+//! - `forward-dynamics-x4000`: the reference, 4000 generated
+//!   forward-dynamics calls in a dependent chain (each state from the
+//!   previous acceleration: symplectic Euler at h/4 under the same
+//!   controller), the cost RK4 cannot avoid. Independent calls with equal
+//!   inputs could overlap in the CPU and measure less than a simulation
+//!   can get (a call is long, so little); RK4 itself overlaps a little,
+//!   since the position of its second stage does not wait for the first
+//!   stage's acceleration.
 //!
 //! After criterion, a table gives ns per RK4 step, ns per forward-dynamics
 //! call and the real-time factor of each, as the median (and the best) of

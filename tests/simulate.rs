@@ -872,6 +872,7 @@ fn simulate_writes_csv_figures_and_summary() {
         "528577",
         "162158",
         "real-time factor",
+        "ns per step (fixed-size path",
     ] {
         assert!(stdout.contains(needle), "stdout lacks {needle}:\n{stdout}");
     }

@@ -212,7 +212,7 @@ impl Dynamics {
             if mass[i] == 0.0 {
                 continue;
             }
-            S::section(&format!("composite {}", machine.joints[i].name));
+            S::section_with(|| format!("composite {}", machine.joints[i].name));
             let hp = add(mul_mv(&rot[i], h[i]), scale(pos[i], S::from_f64(mass[i])));
             h[p] = add(h[p], hp);
             mass[p] += mass[i];
@@ -271,7 +271,7 @@ impl Dynamics {
             {
                 continue;
             }
-            S::section(&format!("composite {}", machine.joints[i].name));
+            S::section_with(|| format!("composite {}", machine.joints[i].name));
             let r = &rot[i];
             let pv = pos[i];
             let hr = mul_mv(r, ci.h);
@@ -328,7 +328,7 @@ impl Dynamics {
         let mut m = vec![vec![S::zero(); n]; n];
         for (col, &i) in free.iter().enumerate() {
             let jt = &machine.joints[i];
-            S::section(&format!("column {}", jt.name));
+            S::section_with(|| format!("column {}", jt.name));
             let e: V3<S> = v3c(jt.axis.map(snap));
             let c = comp[i];
             let (mut f, mut nm) = match jt.kind {

@@ -116,10 +116,7 @@ impl Dynamics {
         let z = self.zeros::<S>();
         let mut m = vec![vec![S::zero(); n]; n];
         for j in 0..n {
-            S::section(&format!(
-                "column {}",
-                self.machine.joints[self.free[j]].name
-            ));
+            S::section_with(|| format!("column {}", self.machine.joints[self.free[j]].name));
             let mut e = z.clone();
             e[j] = S::one();
             let col = self.rnea_free(q, &z, &e, false);
@@ -157,7 +154,7 @@ impl Dynamics {
             .enumerate()
             .map(|(k, &i)| {
                 let j = &self.machine.joints[i];
-                S::section(&format!("joint {}", j.name));
+                S::section_with(|| format!("joint {}", j.name));
                 let c = S::from_f64;
                 let mut f = S::zero();
                 if let Role::SpringDamper {

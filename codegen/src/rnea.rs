@@ -67,7 +67,7 @@ pub fn rnea_terms<S: Scalar>(
     let mut force_c: Vec<(V3<S>, V3<S>)> = Vec::with_capacity(n);
     let world_vd = [-gravity[0], -gravity[1], -gravity[2]];
     for (i, j) in m.joints.iter().enumerate() {
-        S::section(&format!("link {}", j.name));
+        S::section_with(|| format!("link {}", j.name));
         let name = &j.name;
         let axis = snap3(j.axis);
         let e: V3<S> = v3c(axis);
@@ -80,17 +80,17 @@ pub fn rnea_terms<S: Scalar>(
         let (rot, pos) = match j.kind {
             JointKind::Revolute => {
                 let (s, c) = q[i].sin_cos();
-                let s = s.label(&format!("s_{name}"));
-                let c = c.label(&format!("c_{name}"));
+                let s = s.label_with(|| format!("s_{name}"));
+                let c = c.label_with(|| format!("c_{name}"));
                 (mul_mm(&r0, &axis_rotation(axis, s, c)), p0)
             }
             JointKind::Prismatic => (r0, add(p0, mul_mv(&r0, scale(e, q[i])))),
         };
         let lab = |v: V3<S>, what: &str| -> V3<S> {
             [
-                v[0].label(&format!("{what}_{name}_x")),
-                v[1].label(&format!("{what}_{name}_y")),
-                v[2].label(&format!("{what}_{name}_z")),
+                v[0].label_with(|| format!("{what}_{name}_x")),
+                v[1].label_with(|| format!("{what}_{name}_y")),
+                v[2].label_with(|| format!("{what}_{name}_z")),
             ]
         };
         let w_in = mul_mtv(&rot, wp);
@@ -144,24 +144,24 @@ pub fn rnea_terms<S: Scalar>(
     let mut tau = vec![S::zero(); n];
     for i in (0..n).rev() {
         let j = &m.joints[i];
-        S::section(&format!("link {} (inward)", j.name));
+        S::section_with(|| format!("link {} (inward)", j.name));
         let name = &j.name;
         let fi = [
-            f[i][0].label(&format!("f_{name}_x")),
-            f[i][1].label(&format!("f_{name}_y")),
-            f[i][2].label(&format!("f_{name}_z")),
+            f[i][0].label_with(|| format!("f_{name}_x")),
+            f[i][1].label_with(|| format!("f_{name}_y")),
+            f[i][2].label_with(|| format!("f_{name}_z")),
         ];
         let ni = [
-            nm[i][0].label(&format!("n_{name}_x")),
-            nm[i][1].label(&format!("n_{name}_y")),
-            nm[i][2].label(&format!("n_{name}_z")),
+            nm[i][0].label_with(|| format!("n_{name}_x")),
+            nm[i][1].label_with(|| format!("n_{name}_y")),
+            nm[i][2].label_with(|| format!("n_{name}_z")),
         ];
         let e: V3<S> = v3c(snap3(j.axis));
         tau[i] = match j.kind {
             JointKind::Revolute => dot(e, ni),
             JointKind::Prismatic => dot(e, fi),
         }
-        .label(&format!("tau_{name}"));
+        .label_with(|| format!("tau_{name}"));
         t[i].f = fi;
         t[i].n = ni;
         if let Some(p) = j.parent {

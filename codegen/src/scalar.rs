@@ -31,6 +31,15 @@ pub trait Scalar:
     }
     /// Mark the start of a block of work (a `// link boom` header in generated code).
     fn section(_name: &str) {}
+    /// [`Scalar::label`] with the name built only when it is used: on
+    /// `f64` the closure never runs (no formatting in numeric code).
+    fn label_with(self, name: impl FnOnce() -> String) -> Self {
+        self.label(&name())
+    }
+    /// [`Scalar::section`] with the name built only when it is used.
+    fn section_with(name: impl FnOnce() -> String) {
+        Self::section(&name())
+    }
 
     /// 0.
     fn zero() -> Self {
@@ -58,6 +67,12 @@ impl Scalar for f64 {
     fn as_const(self) -> Option<f64> {
         Some(self)
     }
+    #[inline(always)]
+    fn label_with(self, _name: impl FnOnce() -> String) -> Self {
+        self
+    }
+    #[inline(always)]
+    fn section_with(_name: impl FnOnce() -> String) {}
 }
 
 /// 3-vector over a scalar.

@@ -88,6 +88,17 @@ pub(crate) fn execute(
     let written = report::write_files(out, &files)
         .map_err(|e| CliError::failure(format!("cannot write into {}: {e}", out.display())))?;
     let mut text = report_text(&summary);
+    let steps = outcome.stats.accepted_steps.max(1) as f64;
+    let _ = writeln!(
+        text,
+        "speed: {:.0} ns per step ({})",
+        outcome.wall_time_s * 1e9 / steps,
+        if outcome.fixed_size {
+            "fixed-size path of the generated model"
+        } else {
+            "dyn Model path"
+        }
+    );
     let _ = writeln!(text, "wrote:");
     for p in written {
         let _ = writeln!(text, "  {}", p.display());

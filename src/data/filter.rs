@@ -69,14 +69,124 @@ impl Kernels {
     }
 }
 
+/// Outputs computed together by [`correlate`]: independent sums the CPU
+/// and the vectoriser can overlap (one sum alone waits on every addition).
+const BLOCK: usize = 16;
+/// The same for strided outputs (scalar loads; fewer sums fit in registers).
+const STRIDED_BLOCK: usize = 8;
+
+/// `out[o] = init + Σ_j k[j]·x[start + o·stride + j]`, every sum in tap
+/// order, so the result is bit for bit that of the plain loop; several
+/// outputs at a time. `x` must cover every tap.
+pub(crate) fn correlate(
+    x: &[f64],
+    k: &[f64],
+    start: usize,
+    stride: usize,
+    init: f64,
+    out: &mut [f64],
+) {
+    let stride = stride.max(1);
+    let len = k.len();
+    let done = if stride == 1 {
+        let mut blocks = out.chunks_exact_mut(BLOCK);
+        for (b, block) in (&mut blocks).enumerate() {
+            let base = start + b * BLOCK;
+            let xs = &x[base..base + BLOCK + len - 1];
+            let mut acc = [init; BLOCK];
+            for (j, &kj) in k.iter().enumerate() {
+                for (a, &v) in acc.iter_mut().zip(&xs[j..j + BLOCK]) {
+                    *a += kj * v;
+                }
+            }
+            block.copy_from_slice(&acc);
+        }
+        out.len() / BLOCK * BLOCK
+    } else {
+        let mut blocks = out.chunks_exact_mut(STRIDED_BLOCK);
+        for (b, block) in (&mut blocks).enumerate() {
+            let base = start + b * STRIDED_BLOCK * stride;
+            let rows: [&[f64]; STRIDED_BLOCK] = std::array::from_fn(|l| {
+                let s = base + l * stride;
+                &x[s..s + len]
+            });
+            let mut acc = [init; STRIDED_BLOCK];
+            for (j, &kj) in k.iter().enumerate() {
+                for (a, r) in acc.iter_mut().zip(&rows) {
+                    *a += kj * r[j];
+                }
+            }
+            block.copy_from_slice(&acc);
+        }
+        out.len() / STRIDED_BLOCK * STRIDED_BLOCK
+    };
+    for (o, y) in out.iter_mut().enumerate().skip(done) {
+        let base = start + o * stride;
+        let mut s = init;
+        for (&kj, &v) in k.iter().zip(&x[base..base + len]) {
+            s += kj * v;
+        }
+        *y = s;
+    }
+}
+
 /// Valid-part convolution: output sample i is centred on input i + half.
 fn convolve(x: &[f64], k: &[f64]) -> Vec<f64> {
     if x.len() < k.len() {
         return Vec::new();
     }
-    (0..=x.len() - k.len())
-        .map(|i| x[i..i + k.len()].iter().zip(k).map(|(a, b)| a * b).sum())
-        .collect()
+    let mut out = vec![0.0; x.len() - k.len() + 1];
+    // −0.0: what `Iterator::sum` starts from
+    correlate(x, k, 0, 1, -0.0, &mut out);
+    out
+}
+
+/// Centred smoothing by the kernel `k` (odd length, positive weights) at
+/// samples 0, `stride`, 2·`stride`, …: y_i = Σ_j k_j x_{i+j−h} / Σ_j k_j,
+/// both sums over the taps inside the record, in tap order (the kernel is
+/// renormalised at the ends; an input sample is kept where no weight
+/// covers it). Interior samples go through [`correlate`].
+pub fn smooth_renormalised(x: &[f64], k: &[f64], stride: usize) -> Vec<f64> {
+    let stride = stride.max(1);
+    let n = x.len();
+    let h = k.len() / 2;
+    let mut out = vec![0.0; n.div_ceil(stride)];
+    if k.is_empty() {
+        for (o, v) in out.iter_mut().zip(x.iter().step_by(stride)) {
+            *o = *v;
+        }
+        return out;
+    }
+    // interior: every tap inside, i − h ≥ 0 and i − h + len − 1 ≤ n − 1
+    let first = h.div_ceil(stride).min(out.len());
+    let last = match (n + h + 1).checked_sub(k.len()) {
+        Some(end) => end.div_ceil(stride).clamp(first, out.len()),
+        None => first,
+    };
+    let mut w_all = 0.0;
+    for &kj in k {
+        w_all += kj;
+    }
+    if last > first {
+        let interior = &mut out[first..last];
+        correlate(x, k, first * stride - h, stride, 0.0, interior);
+        for (o, i) in interior.iter_mut().zip((first..).map(|o| o * stride)) {
+            *o = if w_all > 0.0 { *o / w_all } else { x[i] };
+        }
+    }
+    for o in (0..first).chain(last..out.len()) {
+        let i = o * stride;
+        let (mut s, mut w) = (0.0, 0.0);
+        for (j, kj) in k.iter().enumerate() {
+            let p = i as isize + j as isize - h as isize;
+            if p >= 0 && (p as usize) < n {
+                s += kj * x[p as usize];
+                w += kj;
+            }
+        }
+        out[o] = if w > 0.0 { s / w } else { x[i] };
+    }
+    out
 }
 
 /// The dataset with every signal filtered by the Gaussian kernel of `sigma`
@@ -230,6 +340,10 @@ pub fn prepare(data: &Dataset, inertia: &[Vec<f64>], opts: &FilterOptions) -> Da
         .max(sigma0);
     let mut out = consistent(data, sigma0);
     out.residual_sigma = (total * total - sigma0 * sigma0).max(0.0).sqrt();
+    // within 5σ of the ends the residual kernel is truncated and no longer
+    // composes with the state kernel into a derivative kernel: raw q̈ noise
+    // leaks through there, so statistics leave those samples out
+    out.edge = ((5.0 * out.residual_sigma / dt).ceil() as usize).min(out.t.len() / 4);
     out.notes.push(format!(
         "consistent filtering: q, q̇, q̈ and τ through one Gaussian kernel (σ₀ = {:.1} ms) before the model, \
          residuals smoothed on to σ = {:.0} ms in all (−3 dB at {:.2} Hz); {} samples trimmed at each end",
@@ -274,6 +388,69 @@ fn choose_total(data: &Dataset, inertia: &[Vec<f64>], sigma0: f64, max_sigma: f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The plain loop the blocked versions replace.
+    fn smooth_reference(x: &[f64], k: &[f64], stride: usize) -> Vec<f64> {
+        let h = k.len() / 2;
+        let n = x.len();
+        (0..n)
+            .step_by(stride)
+            .map(|i| {
+                let (mut s, mut w) = (0.0, 0.0);
+                for (j, kj) in k.iter().enumerate() {
+                    let p = i as isize + j as isize - h as isize;
+                    if p >= 0 && (p as usize) < n {
+                        s += kj * x[p as usize];
+                        w += kj;
+                    }
+                }
+                if w > 0.0 { s / w } else { x[i] }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn blocked_smoothing_and_convolution_match_the_plain_loops_bit_for_bit() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in [0, 1, 5, 16, 17, 40, 333, 1000] {
+            let x: Vec<f64> = (0..n).map(|_| next()).collect();
+            for sigma in [0.5, 1.0, 2.3, 9.0, 60.0] {
+                let k = Kernels::gaussian(sigma, 1.0);
+                for stride in [1, 2, 3, 7, 25] {
+                    let fast = smooth_renormalised(&x, &k.k0, stride);
+                    let slow = smooth_reference(&x, &k.k0, stride);
+                    assert_eq!(fast.len(), slow.len(), "n {n} σ {sigma} stride {stride}");
+                    for (a, b) in fast.iter().zip(&slow) {
+                        assert_eq!(a.to_bits(), b.to_bits(), "n {n} σ {sigma} stride {stride}");
+                    }
+                }
+                let plain: Vec<f64> = if n < k.k1.len() {
+                    Vec::new()
+                } else {
+                    (0..=n - k.k1.len())
+                        .map(|i| {
+                            x[i..i + k.k1.len()]
+                                .iter()
+                                .zip(&k.k1)
+                                .map(|(a, b)| a * b)
+                                .sum()
+                        })
+                        .collect()
+                };
+                let fast = convolve(&x, &k.k1);
+                assert_eq!(fast.len(), plain.len());
+                for (a, b) in fast.iter().zip(&plain) {
+                    assert_eq!(a.to_bits(), b.to_bits(), "n {n} σ {sigma}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn kernels_differentiate_polynomials_and_sines() {

@@ -1,9 +1,10 @@
 //! CSV loading and cleaning (format: `docs/data-format.md`).
 
 use super::noise::difference_noise;
-use super::sg::{choose_window, kernel_error, sg_filter};
+use super::sg::{PilotRms, choose_window_with, kernel_error, sg_filter};
 use super::{AngleUnits, Channel, DataError, Dataset, DerivativeSource, LoadOptions};
 use crate::model::{JointType, Model};
+use rayon::prelude::*;
 use std::io::Read;
 use std::path::Path;
 
@@ -498,147 +499,43 @@ pub fn load_csv_reader<R: Read>(
         }
     }
 
-    // Channels: noise, derivatives.
+    // Channels: noise, derivatives (each channel on its own, in parallel).
+    let inputs: Vec<ChannelInput> = names
+        .iter()
+        .enumerate()
+        .map(|(c, name)| {
+            let mut take = |kind: Kind| -> Option<Vec<f64>> {
+                cols.iter()
+                    .position(|x| x.coord == c && x.kind == kind)
+                    .map(|i| cols.swap_remove(i).values)
+            };
+            ChannelInput {
+                name: name.clone(),
+                q: take(Kind::Q),
+                qd: take(Kind::Qd),
+                qdd: take(Kind::Qdd),
+                tau: take(Kind::Tau),
+                role: model.coordinate(c).map(|x| x.role),
+                joint: model.coordinate(c).map(|x| x.joint),
+            }
+        })
+        .collect();
+    let done: Vec<(Channel, Vec<String>, Option<usize>)> = inputs
+        .into_par_iter()
+        .map(|input| channel(input, n, dt, opts))
+        .collect();
     let mut channels = Vec::with_capacity(dof);
     let mut edge = 0usize;
     let mut missing_coords = Vec::new();
-    for (c, name) in names.iter().enumerate() {
-        let take = |cols: &mut Vec<Column>, kind: Kind| -> Option<Vec<f64>> {
-            cols.iter()
-                .position(|x| x.coord == c && x.kind == kind)
-                .map(|i| cols.swap_remove(i).values)
-        };
-        let q = take(&mut cols, Kind::Q);
-        let qd = take(&mut cols, Kind::Qd);
-        let qdd = take(&mut cols, Kind::Qdd);
-        let tau = take(&mut cols, Kind::Tau);
-        let role = model.coordinate(c).map(|x| x.role);
-        let tau_noise = tau.as_deref().map_or(0.0, difference_noise);
-        if tau.is_some() && role != Some(crate::model::Role::Actuated) {
-            notes.push(format!(
-                "`tau.{name}`: a measured force on a {} coordinate is used as an external force",
-                role.map_or("", |r| r.as_str())
-            ));
+    for (ch, ch_notes, ch_edge) in done {
+        notes.extend(ch_notes);
+        if !ch.measured {
+            missing_coords.push(ch.name.clone());
         }
-        let Some(q) = q else {
-            missing_coords.push(name.clone());
-            channels.push(Channel {
-                name: name.clone(),
-                measured: false,
-                q: vec![0.0; n],
-                qd: vec![0.0; n],
-                qdd: vec![0.0; n],
-                tau,
-                qd_source: DerivativeSource::Measured,
-                qdd_source: DerivativeSource::Measured,
-                q_noise: 0.0,
-                tau_noise,
-                qd_noise: 0.0,
-                qdd_noise: 0.0,
-                qd_bias: 0.0,
-                qdd_bias: 0.0,
-            });
-            continue;
-        };
-        let sigma = difference_noise(&q);
-        let unit = match model.coordinate(c).map(|x| x.joint) {
-            Some(JointType::Prismatic) => "m",
-            _ => "rad",
-        };
-        let mut choice = choose_window(&q, dt, sigma, 2, opts.sg_order, opts.max_window);
-        if let Some(w) = opts.sg_window {
-            let w = (w | 1).min(if n % 2 == 1 { n } else { n - 1 });
-            let order = opts
-                .sg_order
-                .unwrap_or(choice.order)
-                .min(w.saturating_sub(1));
-            choice.window = w;
-            choice.order = order;
+        if let Some(e) = ch_edge {
+            edge = edge.max(e);
         }
-        let (window, order) = (choice.window, choice.order);
-        // q̇ gets its own window: the q̈-optimal one smooths velocities more
-        // than they need, which biases velocity-dependent effects (friction)
-        let (window1, order1) = match opts.sg_window {
-            Some(_) => (window, order),
-            None => {
-                let c1 = choose_window(&q, dt, sigma, 1, opts.sg_order, opts.max_window);
-                (c1.window, c1.order)
-            }
-        };
-        let mut pilot = |k: usize| super::sg::derivative_rms(&q, dt, sigma, k);
-        let (n1s, b1) = kernel_error(window1, order1, 1, dt, sigma, &mut pilot);
-        let (n2s, b2) = kernel_error(window, order, 2, dt, sigma, &mut pilot);
-        let sg_qd = sg_filter(&q, dt, window1, order1, 1);
-        let sg_qdd = sg_filter(&q, dt, window, order, 2);
-        let src = DerivativeSource::SavitzkyGolay { window, order };
-        let src1 = DerivativeSource::SavitzkyGolay {
-            window: window1,
-            order: order1,
-        };
-        let mut check = |col: Vec<f64>, reference: &[f64], what: &str| -> Vec<f64> {
-            match consistency(&col, reference) {
-                Some(s) if (s.to_radians() - 1.0).abs() < 0.15 => {
-                    notes.push(format!(
-                        "`{what}.{name}` is {s:.1} times the derivative of `q.{name}`: read as degrees and converted"
-                    ));
-                    col.iter().map(|v| v.to_radians()).collect()
-                }
-                Some(s) if (s - 1.0).abs() > 0.25 => {
-                    notes.push(format!(
-                        "`{what}.{name}` is {s:.3} times the derivative of `q.{name}`; check its units and sign (kept as is)"
-                    ));
-                    col
-                }
-                _ => col,
-            }
-        };
-        let (qd, qd_source, qd_noise, qd_bias) = match qd {
-            Some(v) => {
-                let v = check(v, &sg_qd, "qd");
-                let s = difference_noise(&v);
-                (v, DerivativeSource::Measured, s, 0.0)
-            }
-            None => (sg_qd, src1, n1s, b1),
-        };
-        let (qdd, qdd_source, qdd_noise, qdd_bias) = match qdd {
-            Some(v) => {
-                let v = check(v, &sg_qdd, "qdd");
-                let s = difference_noise(&v);
-                (v, DerivativeSource::Measured, s, 0.0)
-            }
-            None => (sg_qdd, src.clone(), n2s, b2),
-        };
-        let uses_sg =
-            qd_source != DerivativeSource::Measured || qdd_source != DerivativeSource::Measured;
-        if uses_sg {
-            edge = edge.max(window / 2);
-            let what = match (&qd_source, &qdd_source) {
-                (DerivativeSource::Measured, _) => "q̈",
-                (_, DerivativeSource::Measured) => "q̇",
-                _ => "q̇, q̈",
-            };
-            notes.push(format!(
-                "`q.{name}`: noise σ ≈ {sigma:.3e} {unit}; {what} by Savitzky–Golay order {order}, window {window} \
-                 ({:.0} ms), chosen for the least estimated q̈ error (noise {n2s:.3e}, bias {b2:.3e} {unit}/s²)",
-                window as f64 * dt * 1e3
-            ));
-        }
-        channels.push(Channel {
-            name: name.clone(),
-            measured: true,
-            q,
-            qd,
-            qdd,
-            tau,
-            qd_source,
-            qdd_source,
-            q_noise: sigma,
-            tau_noise,
-            qd_noise,
-            qdd_noise,
-            qd_bias,
-            qdd_bias,
-        });
+        channels.push(ch);
     }
     if !missing_coords.is_empty() {
         notes.push(format!(
@@ -656,6 +553,172 @@ pub fn load_csv_reader<R: Read>(
         notes,
         edge,
     })
+}
+
+/// One channel's columns as read, before noise and derivatives.
+struct ChannelInput {
+    name: String,
+    q: Option<Vec<f64>>,
+    qd: Option<Vec<f64>>,
+    qdd: Option<Vec<f64>>,
+    tau: Option<Vec<f64>>,
+    role: Option<crate::model::Role>,
+    joint: Option<JointType>,
+}
+
+/// Noise and derivatives of one channel: the channel, its notes, and the
+/// half-window of its SG fits (`None` when it uses none).
+fn channel(
+    input: ChannelInput,
+    n: usize,
+    dt: f64,
+    opts: &LoadOptions,
+) -> (Channel, Vec<String>, Option<usize>) {
+    let ChannelInput {
+        name,
+        q,
+        qd,
+        qdd,
+        tau,
+        role,
+        joint,
+    } = input;
+    let name = &name;
+    let mut notes = Vec::new();
+    let tau_noise = tau.as_deref().map_or(0.0, difference_noise);
+    if tau.is_some() && role != Some(crate::model::Role::Actuated) {
+        notes.push(format!(
+            "`tau.{name}`: a measured force on a {} coordinate is used as an external force",
+            role.map_or("", |r| r.as_str())
+        ));
+    }
+    let Some(q) = q else {
+        let ch = Channel {
+            name: name.clone(),
+            measured: false,
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+            tau,
+            qd_source: DerivativeSource::Measured,
+            qdd_source: DerivativeSource::Measured,
+            q_noise: 0.0,
+            tau_noise,
+            qd_noise: 0.0,
+            qdd_noise: 0.0,
+            qd_bias: 0.0,
+            qdd_bias: 0.0,
+        };
+        return (ch, notes, None);
+    };
+    let sigma = difference_noise(&q);
+    let unit = match joint {
+        Some(JointType::Prismatic) => "m",
+        _ => "rad",
+    };
+    // one pilot estimate per derivative order, shared by the choices below
+    let mut pilot = PilotRms::new(&q, dt, sigma);
+    let mut choice =
+        choose_window_with(n, dt, sigma, 2, opts.sg_order, opts.max_window, &mut |k| {
+            pilot.get(k)
+        });
+    if let Some(w) = opts.sg_window {
+        let w = (w | 1).min(if n % 2 == 1 { n } else { n - 1 });
+        let order = opts
+            .sg_order
+            .unwrap_or(choice.order)
+            .min(w.saturating_sub(1));
+        choice.window = w;
+        choice.order = order;
+    }
+    let (window, order) = (choice.window, choice.order);
+    // q̇ gets its own window: the q̈-optimal one smooths velocities more
+    // than they need, which biases velocity-dependent effects (friction)
+    let (window1, order1) = match opts.sg_window {
+        Some(_) => (window, order),
+        None => {
+            let c1 =
+                choose_window_with(n, dt, sigma, 1, opts.sg_order, opts.max_window, &mut |k| {
+                    pilot.get(k)
+                });
+            (c1.window, c1.order)
+        }
+    };
+    let mut pilot = |k: usize| pilot.get(k);
+    let (n1s, b1) = kernel_error(window1, order1, 1, dt, sigma, &mut pilot);
+    let (n2s, b2) = kernel_error(window, order, 2, dt, sigma, &mut pilot);
+    let sg_qd = sg_filter(&q, dt, window1, order1, 1);
+    let sg_qdd = sg_filter(&q, dt, window, order, 2);
+    let src = DerivativeSource::SavitzkyGolay { window, order };
+    let src1 = DerivativeSource::SavitzkyGolay {
+        window: window1,
+        order: order1,
+    };
+    let mut check = |col: Vec<f64>, reference: &[f64], what: &str| -> Vec<f64> {
+        match consistency(&col, reference) {
+            Some(s) if (s.to_radians() - 1.0).abs() < 0.15 => {
+                notes.push(format!(
+                    "`{what}.{name}` is {s:.1} times the derivative of `q.{name}`: read as degrees and converted"
+                ));
+                col.iter().map(|v| v.to_radians()).collect()
+            }
+            Some(s) if (s - 1.0).abs() > 0.25 => {
+                notes.push(format!(
+                    "`{what}.{name}` is {s:.3} times the derivative of `q.{name}`; check its units and sign (kept as is)"
+                ));
+                col
+            }
+            _ => col,
+        }
+    };
+    let (qd, qd_source, qd_noise, qd_bias) = match qd {
+        Some(v) => {
+            let v = check(v, &sg_qd, "qd");
+            let s = difference_noise(&v);
+            (v, DerivativeSource::Measured, s, 0.0)
+        }
+        None => (sg_qd, src1, n1s, b1),
+    };
+    let (qdd, qdd_source, qdd_noise, qdd_bias) = match qdd {
+        Some(v) => {
+            let v = check(v, &sg_qdd, "qdd");
+            let s = difference_noise(&v);
+            (v, DerivativeSource::Measured, s, 0.0)
+        }
+        None => (sg_qdd, src.clone(), n2s, b2),
+    };
+    let uses_sg =
+        qd_source != DerivativeSource::Measured || qdd_source != DerivativeSource::Measured;
+    let edge = uses_sg.then_some(window / 2);
+    if uses_sg {
+        let what = match (&qd_source, &qdd_source) {
+            (DerivativeSource::Measured, _) => "q̈",
+            (_, DerivativeSource::Measured) => "q̇",
+            _ => "q̇, q̈",
+        };
+        notes.push(format!(
+            "`q.{name}`: noise σ ≈ {sigma:.3e} {unit}; {what} by Savitzky–Golay order {order}, window {window} \
+             ({:.0} ms), chosen for the least estimated q̈ error (noise {n2s:.3e}, bias {b2:.3e} {unit}/s²)",
+            window as f64 * dt * 1e3
+        ));
+    }
+    let ch = Channel {
+        name: name.clone(),
+        measured: true,
+        q,
+        qd,
+        qdd,
+        tau,
+        qd_source,
+        qdd_source,
+        q_noise: sigma,
+        tau_noise,
+        qd_noise,
+        qdd_noise,
+        qd_bias,
+        qdd_bias,
+    };
+    (ch, notes, edge)
 }
 
 /// Parses a cell: empty, `nan`, `na`, `null` are missing (NaN); `None` when

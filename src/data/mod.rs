@@ -87,22 +87,7 @@ impl DerivativeSource {
             }
             DerivativeSource::SavitzkyGolay { .. } => x.to_vec(),
             DerivativeSource::Gaussian { sigma } => {
-                let k = filter::Kernels::gaussian(*sigma, dt).k0;
-                let h = k.len() / 2;
-                let n = x.len();
-                (0..n)
-                    .map(|i| {
-                        let (mut s, mut w) = (0.0, 0.0);
-                        for (j, kj) in k.iter().enumerate() {
-                            let p = i as isize + j as isize - h as isize;
-                            if p >= 0 && (p as usize) < n {
-                                s += kj * x[p as usize];
-                                w += kj;
-                            }
-                        }
-                        if w > 0.0 { s / w } else { x[i] }
-                    })
-                    .collect()
+                filter::smooth_renormalised(x, &filter::Kernels::gaussian(*sigma, dt).k0, 1)
             }
         }
     }

@@ -111,8 +111,10 @@ pub fn sg_filter(y: &[f64], h: f64, window: usize, order: usize, deriv: usize) -
             / scale
     };
     let mut out = vec![0.0; n];
-    for (i, o) in out.iter_mut().enumerate().take(n - m).skip(m) {
-        *o = dot(&centre, i - m);
+    // centred samples: the same sums, sixteen at a time
+    super::filter::correlate(y, &centre, 0, 1, -0.0, &mut out[m..n - m]);
+    for o in &mut out[m..n - m] {
+        *o /= scale;
     }
     for e in 0..m {
         let w = sg_weights(window, order, deriv, e);
@@ -175,21 +177,17 @@ pub fn derivative_rms(y: &[f64], h: f64, sigma: f64, k: usize) -> f64 {
         // Evaluate at up to ~2000 evenly spaced interior samples.
         let count = n - 2 * m;
         let stride = count.div_ceil(2000).max(1);
-        let (mut s, mut cnt) = (0.0, 0usize);
-        let mut i = m;
-        while i < n - m {
-            let v: f64 = c
-                .iter()
-                .zip(&y[i - m..=i + m])
-                .map(|(a, b)| a * b)
-                .sum::<f64>()
-                / scale;
-            s += v * v;
-            cnt += 1;
-            i += stride;
-        }
+        // the fits centred at m, m + stride, … < n − m
+        let cnt = count.div_ceil(stride);
         if cnt == 0 {
             break;
+        }
+        let mut fits = vec![0.0; cnt];
+        super::filter::correlate(y, &c, 0, stride, -0.0, &mut fits);
+        let mut s = 0.0;
+        for f in &fits {
+            let v = f / scale;
+            s += v * v;
         }
         let ms = s / cnt as f64;
         let noise = sigma * sigma * gain;
@@ -261,19 +259,55 @@ pub fn choose_window(
     order: Option<usize>,
     max_window: usize,
 ) -> WindowChoice {
-    let n = y.len();
+    let mut rms = PilotRms::new(y, h, sigma);
+    choose_window_with(y.len(), h, sigma, deriv, order, max_window, &mut |k| {
+        rms.get(k)
+    })
+}
+
+/// [`derivative_rms`] of one column, each k computed once.
+pub struct PilotRms<'a> {
+    y: &'a [f64],
+    h: f64,
+    sigma: f64,
+    cache: Vec<(usize, f64)>,
+}
+
+impl<'a> PilotRms<'a> {
+    /// Pilot estimates of the column `y` (spacing `h`, noise `sigma`).
+    pub fn new(y: &'a [f64], h: f64, sigma: f64) -> Self {
+        PilotRms {
+            y,
+            h,
+            sigma,
+            cache: Vec::new(),
+        }
+    }
+    /// RMS(y⁽ᵏ⁾).
+    pub fn get(&mut self, k: usize) -> f64 {
+        if let Some(&(_, v)) = self.cache.iter().find(|(kk, _)| *kk == k) {
+            return v;
+        }
+        let v = derivative_rms(self.y, self.h, self.sigma, k);
+        self.cache.push((k, v));
+        v
+    }
+}
+
+/// [`choose_window`] for a column of `n` samples, with the pilot RMS(y⁽ᵏ⁾)
+/// given by `rms` (so several choices on one column share it).
+pub fn choose_window_with(
+    n: usize,
+    h: f64,
+    sigma: f64,
+    deriv: usize,
+    order: Option<usize>,
+    max_window: usize,
+    rms: &mut dyn FnMut(usize) -> f64,
+) -> WindowChoice {
     let orders: Vec<usize> = match order {
         Some(p) => vec![p.max(deriv)],
         None => vec![2.max(deriv), 4],
-    };
-    let mut cache: Vec<(usize, f64)> = Vec::new();
-    let mut rms = |k: usize| -> f64 {
-        if let Some(&(_, v)) = cache.iter().find(|(kk, _)| *kk == k) {
-            return v;
-        }
-        let v = derivative_rms(y, h, sigma, k);
-        cache.push((k, v));
-        v
     };
     let mut best: Option<(f64, WindowChoice)> = None;
     for &p in &orders {
@@ -284,7 +318,7 @@ pub fn choose_window(
             if w > n {
                 break;
             }
-            let (noise, bias) = kernel_error(w, p, deriv, h, sigma, &mut rms);
+            let (noise, bias) = kernel_error(w, p, deriv, h, sigma, rms);
             let mse = noise * noise + bias * bias;
             if best.as_ref().is_none_or(|(b, _)| mse < *b) {
                 best = Some((

@@ -22,6 +22,24 @@ pub mod select;
 mod apply;
 mod report;
 
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn student_t_quantiles_match_tables() {
+        // published two-sided 95 % critical values
+        for (nu, t) in [
+            (3.0, 3.182),
+            (5.0, 2.571),
+            (10.0, 2.228),
+            (30.0, 2.042),
+            (1e9, 1.960),
+        ] {
+            let got = super::student_t_975(nu);
+            assert!((got - t).abs() / t < 0.01, "ν = {nu}: {got} vs {t}");
+        }
+    }
+}
+
 pub use apply::{
     APPLIED_PREFIX, AppliedRecord, ReportEdit, applied_records, apply_report_to_text,
     apply_to_machine, apply_to_toml, backup_path, effect_id, model_fingerprint, report_fingerprint,
@@ -268,6 +286,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         // the smoothed residual is band-limited: samples σ/2 apart carry it all
         layout.stride = ((sigma / (2.0 * data.dt)).floor() as usize).max(1);
     }
+    layout.skip = data.edge;
     let resid_raw = residuals(dynamics, data);
     let y = layout.stack(&resid_raw);
     let (q, qd, qdd) = trajectory(data);
@@ -449,34 +468,38 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         .collect();
     let rows = prob_rows;
     // systematic part of the intervals: the same fit on the data filtered
-    // with a 1.5× wider state kernel (same total band). What changes is
-    // the filtering error of nonlinear terms and of noise products, the
-    // model error that the statistical interval does not see.
+    // differently. What changes is the filtering error of nonlinear terms
+    // and of noise products and what the band weights, model error that
+    // the statistical interval does not see.
     if let (Some(f), Some(total), Some(s0)) =
         (opts.filter.as_ref(), data.total_sigma(), state_sigma(data))
         && !estimates.is_empty()
     {
-        let mut f2 = f.clone();
-        f2.state_sigma = Some(1.5 * s0);
-        f2.total_sigma = Some(total);
-        let data2 = prepare(machine, raw_data, Some(&f2));
-        let noise2 = floor_of(machine, raw_data, &data2);
-        let only = CatalogOptions {
-            only: Some(keys.clone()),
-            ..copts.clone()
-        };
-        let p2 = build(&nominal, &data2, &noise2, &only);
-        let (c2, g2) = flat_cols(&p2.cands);
-        let sel2: Vec<usize> = keys
-            .iter()
-            .filter_map(|(k, t)| p2.cands.iter().position(|x| x.kind == *k && &x.target == t))
-            .collect();
-        if sel2.len() == keys.len() {
-            let b2 = bandwidth_of(&data2, &p2.layout);
-            let e2 = estimate(&p2, &g2, &sel2, &c2, rows, b2);
-            let e2 = refine(machine, &data2, &noise2, &keys, e2, opts, b2);
-            for (e, o) in estimates.iter_mut().zip(&e2) {
-                add_systematic(e, o);
+        // a 1.5× wider state kernel (filtering error of nonlinear terms) and
+        // a 0.7× narrower band (what the band weights differently)
+        for (state, band) in [(1.5 * s0, total), (s0, (0.7 * total).max(1.5 * s0))] {
+            let mut f2 = f.clone();
+            f2.state_sigma = Some(state);
+            f2.total_sigma = Some(band);
+            let data2 = prepare(machine, raw_data, Some(&f2));
+            let noise2 = floor_of(machine, raw_data, &data2);
+            let only = CatalogOptions {
+                only: Some(keys.clone()),
+                ..copts.clone()
+            };
+            let p2 = build(&nominal, &data2, &noise2, &only);
+            let (c2, g2) = flat_cols(&p2.cands);
+            let sel2: Vec<usize> = keys
+                .iter()
+                .filter_map(|(k, t)| p2.cands.iter().position(|x| x.kind == *k && &x.target == t))
+                .collect();
+            if sel2.len() == keys.len() {
+                let b2 = bandwidth_of(&data2, &p2.layout);
+                let e2 = estimate(&p2, &g2, &sel2, &c2, rows, b2);
+                let e2 = refine(machine, &data2, &noise2, &keys, e2, opts, b2);
+                for (e, o) in estimates.iter_mut().zip(&e2) {
+                    add_systematic(e, o);
+                }
             }
         }
     }
@@ -487,7 +510,9 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     }
     let after = smoothed(data, residuals(&Dynamics::new(fitted), data));
     let before = smoothed(data, resid_nominal);
+    let inner = data.interior();
     let rms = |r: &[Vec<f64>], c: usize| {
+        let r = &r[inner.clone()];
         (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt()
     };
     let coordinates: Vec<CoordinateSummary> = (0..n)
@@ -504,7 +529,19 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         .zip(&gains)
         .map(|(e, &gain)| report::effect(machine, e, gain))
         .collect();
-    let unexplained = report::unexplained(data, &after, &coordinates, opts.unexplained_ratio);
+    // the ends (truncated residual kernel) are not evidence of anything
+    let after_inner: Vec<Vec<f64>> = after
+        .iter()
+        .enumerate()
+        .map(|(k, v)| {
+            if inner.contains(&k) {
+                v.clone()
+            } else {
+                vec![0.0; v.len()]
+            }
+        })
+        .collect();
+    let unexplained = report::unexplained(data, &after_inner, &coordinates, opts.unexplained_ratio);
     // the best few candidates never tried to the end are listed for context
     let verdict = match (effects.is_empty(), unexplained.is_empty()) {
         (true, true) => {
@@ -968,6 +1005,13 @@ fn estimate(
     }
     let jrefs: Vec<&[f64]> = jcols.iter().map(|c| c.as_slice()).collect();
     let cov: DMatrix<f64> = hac_covariance(&jrefs, &resid, rows, bandwidth);
+    // a HAC covariance from n samples correlated over `bandwidth` is as
+    // good as ~n/bandwidth independent ones: the ±1.96σ interval becomes a
+    // Student-t one with that many degrees of freedom
+    let samples = resid.len().checked_div(rows).unwrap_or(0);
+    let dof = (samples as f64 / bandwidth.max(1) as f64 - jrefs.len() as f64).max(2.0);
+    let t = student_t_975(dof) / 1.959964;
+    let cov = cov * (t * t);
     let mut out = Vec::new();
     let mut off = 0;
     for (si, &s) in selected.iter().enumerate() {
@@ -995,6 +1039,16 @@ fn estimate(
         off += kc;
     }
     out
+}
+
+/// 97.5 % quantile of Student's t with `nu` degrees of freedom (Cornish–Fisher
+/// expansion about the normal quantile; 0.3 % accurate at ν = 3).
+fn student_t_975(nu: f64) -> f64 {
+    let z: f64 = 1.959964;
+    let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
+    z + (z3 + z) / (4.0 * nu)
+        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * nu * nu)
+        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * nu.powi(3))
 }
 
 /// Removes an effect's prediction from `y`: linear columns times `theta`,

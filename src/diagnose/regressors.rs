@@ -96,6 +96,10 @@ pub struct Layout {
     pub kernel: Vec<f64>,
     /// Keep every `stride`-th smoothed sample (≥ 1).
     pub stride: usize,
+    /// Input samples left out at each end: there the truncated residual
+    /// kernel no longer composes with the state kernel into a derivative
+    /// kernel, and raw q̈ noise leaks through.
+    pub skip: usize,
 }
 
 impl Layout {
@@ -107,15 +111,24 @@ impl Layout {
             samples,
             kernel: Vec::new(),
             stride: 1,
+            skip: 0,
         }
+    }
+    /// Range of decimated samples kept (indices into the full decimated series).
+    fn kept(&self) -> std::ops::Range<usize> {
+        let stride = self.stride.max(1);
+        let skip = self.skip.min(self.samples / 2);
+        let i0 = skip.div_ceil(stride);
+        let i1 = (self.samples - skip).div_ceil(stride).max(i0);
+        i0..i1
     }
     /// Samples kept after decimation.
     pub fn out_samples(&self) -> usize {
-        self.samples.div_ceil(self.stride.max(1))
+        self.kept().len()
     }
     /// Input sample of output sample `i`.
     pub fn input_index(&self, i: usize) -> usize {
-        i * self.stride.max(1)
+        (self.kept().start + i) * self.stride.max(1)
     }
     /// Stacked length.
     pub fn len(&self) -> usize {
@@ -132,33 +145,28 @@ impl Layout {
     /// One series smoothed and decimated (renormalised kernel at the ends).
     pub fn post(&self, x: &[f64]) -> Vec<f64> {
         let stride = self.stride.max(1);
-        if self.kernel.len() <= 1 {
-            return x.iter().step_by(stride).copied().collect();
-        }
-        let h = self.kernel.len() / 2;
-        let n = x.len();
-        (0..n)
-            .step_by(stride)
-            .map(|i| {
-                let lo = i.saturating_sub(h);
-                let hi = (i + h).min(n - 1);
-                let (mut s, mut w) = (0.0, 0.0);
-                for (p, xp) in x.iter().enumerate().take(hi + 1).skip(lo) {
-                    let kj = self.kernel[p + h - i];
-                    s += kj * xp;
-                    w += kj;
-                }
-                s / w
-            })
-            .collect()
+        let full: Vec<f64> = if self.kernel.len() <= 1 {
+            x.iter().step_by(stride).copied().collect()
+        } else {
+            crate::data::filter::smooth_renormalised(x, &self.kernel, stride)
+        };
+        let k = self.kept();
+        full[k.start.min(full.len())..k.end.min(full.len())].to_vec()
     }
     /// Stacks a per-coordinate, per-sample function (full model coordinate
     /// vectors) into a weighted column.
     pub fn stack(&self, per_sample: &[Vec<f64>]) -> Vec<f64> {
+        self.stack_fn(per_sample.len(), |k, c| per_sample[k][c])
+    }
+    /// [`Layout::stack`] of `f(sample, coordinate)` over `count` samples.
+    fn stack_fn(&self, count: usize, f: impl Fn(usize, usize) -> f64) -> Vec<f64> {
         let nr = self.rows.len();
         let mut out = vec![0.0; self.len()];
+        let mut series = vec![0.0; count];
         for (ri, &c) in self.rows.iter().enumerate() {
-            let series: Vec<f64> = per_sample.iter().map(|v| v[c]).collect();
+            for (k, v) in series.iter_mut().enumerate() {
+                *v = f(k, c);
+            }
             if series.iter().all(|v| *v == 0.0) {
                 continue;
             }
@@ -260,6 +268,30 @@ fn body_regressor(
     terms: &[sylva_codegen::BodyTerms<f64>],
     body: usize,
 ) -> [Vec<f64>; 10] {
+    let pos = free_positions(m, free);
+    let nf = free.len();
+    let mut flat = vec![0.0; 10 * nf];
+    body_regressor_into(m, &pos, terms, body, &mut flat);
+    std::array::from_fn(|p| flat[p * nf..(p + 1) * nf].to_vec())
+}
+
+/// Position of each joint among the free coordinates.
+fn free_positions(m: &Machine, free: &[usize]) -> Vec<Option<usize>> {
+    (0..m.joints.len())
+        .map(|i| free.iter().position(|&f| f == i))
+        .collect()
+}
+
+/// [`body_regressor`] into `out` (parameter-major, `10 × free`, zeroed by
+/// the caller).
+fn body_regressor_into(
+    m: &Machine,
+    free_pos: &[Option<usize>],
+    terms: &[sylva_codegen::BodyTerms<f64>],
+    body: usize,
+    out: &mut [f64],
+) {
+    let nf = out.len() / 10;
     let t = &terms[body];
     let (w, wd, vd) = (t.w, t.wd, t.vd);
     let cross = |a: [f64; 3], b: [f64; 3]| {
@@ -299,20 +331,20 @@ fn body_regressor(
         let a2 = cross(w, iw);
         wrenches[4 + p] = ([0.0; 3], [a1[0] + a2[0], a1[1] + a2[1], a1[2] + a2[2]]);
     }
-    let nj = m.joints.len();
-    let mut out: [Vec<f64>; 10] = Default::default();
     for (p, &(f0, n0)) in wrenches.iter().enumerate() {
-        let mut tau_all = vec![0.0; nj];
+        let tau = &mut out[p * nf..(p + 1) * nf];
         let (mut f, mut n) = (f0, n0);
         let mut k = body;
         loop {
             let j = &m.joints[k];
             let e = j.axis;
             let dot = |a: [f64; 3]| a[0] * e[0] + a[1] * e[1] + a[2] * e[2];
-            tau_all[k] = match j.kind {
-                JointKind::Revolute => dot(n),
-                JointKind::Prismatic => dot(f),
-            };
+            if let Some(c) = free_pos[k] {
+                tau[c] = match j.kind {
+                    JointKind::Revolute => dot(n),
+                    JointKind::Prismatic => dot(f),
+                };
+            }
             let Some(parent) = j.parent else { break };
             let r = terms[k].rot;
             let rot = |v: [f64; 3]| {
@@ -329,9 +361,7 @@ fn body_regressor(
             n = [rn[0] + pc[0], rn[1] + pc[1], rn[2] + pc[2]];
             k = parent;
         }
-        out[p] = free.iter().map(|&i| tau_all[i]).collect();
     }
-    out
 }
 
 /// Parameters of a payload candidate: mass, first moments m·c and the
@@ -557,26 +587,60 @@ pub fn catalog(
         })
         .collect();
     let home = body_regressors(m, &free, &bodies, &zeros, &zeros, &zeros);
-    let per: Vec<Vec<[Vec<f64>; 10]>> = (0..layout.samples)
-        .into_par_iter()
-        .map(|k| body_regressors(m, &free, &bodies, &traj.q[k], &traj.qd[k], &traj.qdd[k]))
-        .collect();
-    for (bi, &b) in bodies.iter().enumerate() {
-        let mut cols = Vec::with_capacity(10);
-        for p in 0..10 {
-            let per_sample: Vec<Vec<f64>> = per
-                .iter()
-                .map(|r| {
-                    let mut v = r[bi][p].clone();
-                    // the preload follows the mass: home stays an equilibrium
-                    for &c in &preload_rows {
-                        v[c] -= home[bi][p][c];
-                    }
-                    v
-                })
-                .collect();
-            cols.push(layout.stack(&per_sample));
+    // every body's ten columns per coordinate over the samples, filled a
+    // block of samples at a time (in parallel) and transposed
+    let free_pos = free_positions(m, &free);
+    let per_body = 10 * n;
+    let width = bodies.len() * per_body;
+    let mut series = vec![vec![0.0; layout.samples]; width];
+    const BLOCK: usize = 1024;
+    let mut block = vec![0.0; BLOCK * width];
+    for k0 in (0..layout.samples).step_by(BLOCK) {
+        let k1 = (k0 + BLOCK).min(layout.samples);
+        if width == 0 {
+            break;
         }
+        block[..(k1 - k0) * width]
+            .par_chunks_mut(width)
+            .enumerate()
+            .for_each(|(i, out)| {
+                let k = k0 + i;
+                out.fill(0.0);
+                let qa = expand(m, &traj.q[k], true);
+                let qda = expand(m, &traj.qd[k], false);
+                let qdda = expand(m, &traj.qdd[k], false);
+                let (_, terms) = rnea_terms(m, &qa, &qda, &qdda, m.gravity);
+                for (bi, &b) in bodies.iter().enumerate() {
+                    let o = &mut out[bi * per_body..(bi + 1) * per_body];
+                    body_regressor_into(m, &free_pos, &terms, b, o);
+                }
+            });
+        for (i, row) in block.chunks_exact(width).take(k1 - k0).enumerate() {
+            for (s, &v) in series.iter_mut().zip(row) {
+                s[k0 + i] = v;
+            }
+        }
+    }
+    drop(block);
+    let payload_cols: Vec<Vec<f64>> = (0..bodies.len() * 10)
+        .into_par_iter()
+        .map(|bp| {
+            let (bi, p) = (bp / 10, bp % 10);
+            layout.stack_fn(layout.samples, |k, c| {
+                let v = series[bp * n + c][k];
+                // the preload follows the mass: home stays an equilibrium
+                if preload_rows.contains(&c) {
+                    v - home[bi][p][c]
+                } else {
+                    v
+                }
+            })
+        })
+        .collect();
+    drop(series);
+    let mut payload_cols = payload_cols.into_iter();
+    for &b in &bodies {
+        let cols: Vec<Vec<f64>> = payload_cols.by_ref().take(10).collect();
         if cols.iter().all(|c| c.iter().all(|x| x.abs() < 1e-300)) {
             continue;
         }

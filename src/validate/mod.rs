@@ -183,7 +183,9 @@ fn smoothed_residuals(model: &dyn Model, data: &Dataset) -> Vec<Vec<f64>> {
             }
         }
     }
+    use rayon::prelude::*;
     (0..dof)
+        .into_par_iter()
         .map(|c| {
             if force[c].is_none() || !data.channels[c].measured {
                 Vec::new()
