@@ -504,17 +504,75 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         }
     }
     // residual after all effects, recomputed on the updated model
-    let mut fitted = machine.clone();
-    for e in &estimates {
-        apply_to_machine(&mut fitted, e);
-    }
-    let after = smoothed(data, residuals(&Dynamics::new(fitted), data));
-    let before = smoothed(data, resid_nominal);
+    let fit_with = |list: &[Estimated]| {
+        let mut m = machine.clone();
+        for e in list {
+            apply_to_machine(&mut m, e);
+        }
+        m
+    };
+    let fitted = fit_with(&estimates);
     let inner = data.interior();
     let rms = |r: &[Vec<f64>], c: usize| {
         let r = &r[inner.clone()];
         (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt()
     };
+    // The floor's filtering-bias part depends on the model it is measured
+    // with; the fitted model's is the better estimate of what a right model
+    // leaves (a heavy payload makes the head's nonlinear terms larger). The
+    // larger of the two is reported.
+    let mut noise_fit: Vec<f64> = if estimates.is_empty() {
+        noise.to_vec()
+    } else {
+        floor_of(&fitted, raw_data, data)
+            .iter()
+            .zip(noise)
+            .map(|(a, b)| a.max(*b))
+            .collect()
+    };
+    // an effect that explains little and without which the residual is at
+    // that floor everywhere is dropped (selection weighted by the nominal
+    // floor can let a small one in to absorb the bias difference)
+    let mut gains = gains;
+    let mut k = 0;
+    while k < estimates.len() && estimates.len() > 1 {
+        if gains[k] >= 0.02 {
+            k += 1;
+            continue;
+        }
+        let mut without = estimates.clone();
+        without.remove(k);
+        let r = smoothed(data, residuals(&Dynamics::new(fit_with(&without)), data));
+        let ok = used_rows
+            .iter()
+            .all(|&c| rms(&r, c) <= opts.unexplained_ratio * noise_fit[c]);
+        if ok {
+            let e = estimates.remove(k);
+            let g = gains.remove(k);
+            rejected.push(Rejected {
+                kind: e.kind.map_or("effect", |k| k.as_str()).into(),
+                coordinate: e.target.clone(),
+                reason: format!(
+                    "explains only {:.1} % and the residual is within {}× the noise floor without it",
+                    100.0 * g,
+                    opts.unexplained_ratio
+                ),
+            });
+        } else {
+            k += 1;
+        }
+    }
+    let fitted = fit_with(&estimates);
+    if !estimates.is_empty() {
+        noise_fit = floor_of(&fitted, raw_data, data)
+            .iter()
+            .zip(noise)
+            .map(|(a, b)| a.max(*b))
+            .collect();
+    }
+    let noise = noise_fit.as_slice();
+    let after = smoothed(data, residuals(&Dynamics::new(fitted), data));
+    let before = smoothed(data, resid_nominal);
     let coordinates: Vec<CoordinateSummary> = (0..n)
         .map(|c| CoordinateSummary {
             name: data.channels[c].name.clone(),
