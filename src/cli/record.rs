@@ -6,9 +6,7 @@ use super::common::{CliError, CliResult, load_model, print, write_output};
 use crate::excite::Rng;
 use crate::sim::{Method, Scenario, Trajectory};
 use crate::{JointType, Model, Role};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// Simulates MODEL under a scenario and writes the recording as a data CSV
@@ -366,20 +364,7 @@ pub fn run(a: Args) -> CliResult {
             s.rk4_limit, s.rk4_limit
         );
     }
-    let ms = (setup.duration * 1000.0).round() as u64;
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(ms), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} recording [{bar:40}] {pos}/{len} ms ({eta} left)")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    let outcome = setup.run(model, &mut |t| bar.set_position((t * 1000.0) as u64));
-    bar.finish_and_clear();
-    let outcome = outcome?;
+    let outcome = super::simulate::run_with_progress(&setup, model, "recording")?;
     let comments = vec![
         format!(
             "recorded by `sylva record`: model {} ({}), scenario {}",

@@ -68,20 +68,7 @@ pub(crate) fn execute(
             s.rk4_limit, s.omega_max, s.omega_max_coordinate, s.rk4_limit
         );
     }
-    let ms = (setup.duration * 1000.0).round() as u64;
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(ms), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} simulating [{bar:40}] {pos}/{len} ms ({eta} left)")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    let outcome = setup.run(model, &mut |t| bar.set_position((t * 1000.0) as u64));
-    bar.finish_and_clear();
-    let outcome = outcome?;
+    let outcome = run_with_progress(setup, model, "simulating")?;
     let summary = summarize(model, setup, &outcome, stab);
     let files =
         report::render_outputs(setup, &outcome.trajectory, &summary).map_err(CliError::failure)?;
@@ -261,4 +248,29 @@ pub(crate) fn report_text(s: &Summary) -> String {
         s.real_time_factor
     );
     t
+}
+
+/// Runs a scenario with a progress bar on stderr (hidden when stderr is
+/// not a terminal); `verb` names the work in the bar.
+pub(super) fn run_with_progress(
+    setup: &Setup,
+    model: &dyn Model,
+    verb: &str,
+) -> Result<crate::sim::Outcome, CliError> {
+    let ms = (setup.duration * 1000.0).round() as u64;
+    let bar = if std::io::stderr().is_terminal() {
+        ProgressBar::with_draw_target(Some(ms), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} {verb} [{{bar:40}}] {{pos}}/{{len}} ms ({{eta}} left)"
+        ))
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let outcome = setup.run(model, &mut |t| bar.set_position((t * 1000.0) as u64));
+    bar.finish_and_clear();
+    Ok(outcome?)
 }
