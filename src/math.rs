@@ -13,7 +13,8 @@
 //!
 //! [`exp`], [`tanh`] and [`sqrt`] forward to `std` (feature `std`) or to the
 //! `libm` crate (feature `libm`, for `no_std` targets); [`mul_add`] is one
-//! FMA instruction on targets that have it.
+//! FMA instruction on targets that have it, and [`MulAdd`] lets generated
+//! code compile one body for the target and once more for FMA CPUs.
 
 #[cfg(not(any(feature = "std", feature = "libm")))]
 compile_error!("sylva needs feature `std` or feature `libm` (elementary functions for no_std)");
@@ -330,6 +331,82 @@ pub fn mul_add(a: f64, b: f64, c: f64) -> f64 {
     #[cfg(not(all(target_feature = "fma", any(feature = "std", feature = "libm"))))]
     {
         a * b + c
+    }
+}
+
+/// How generated code evaluates a fused product a·b + c. Every generated
+/// function has one body over this trait, compiled with [`Unfused`] for the
+/// build's target and, on x86-64, also with [`Fused`] inside a function
+/// compiled for CPUs with FMA and AVX2, which [`fma_detected`] selects at
+/// run time.
+pub trait MulAdd {
+    /// a·b + c.
+    fn mul_add(a: f64, b: f64, c: f64) -> f64;
+}
+
+/// [`mul_add`]: one FMA where the build's target has it, `a * b + c`
+/// otherwise.
+#[derive(Clone, Copy, Debug)]
+pub enum Unfused {}
+
+impl MulAdd for Unfused {
+    #[inline(always)]
+    fn mul_add(a: f64, b: f64, c: f64) -> f64 {
+        mul_add(a, b, c)
+    }
+}
+
+/// The fused multiply–add, rounded once: one instruction in code compiled
+/// with FMA enabled (a slow library call elsewhere, so generated code uses
+/// it only there).
+#[derive(Clone, Copy, Debug)]
+pub enum Fused {}
+
+impl MulAdd for Fused {
+    #[inline(always)]
+    fn mul_add(a: f64, b: f64, c: f64) -> f64 {
+        #[cfg(feature = "std")]
+        {
+            a.mul_add(b, c)
+        }
+        #[cfg(all(not(feature = "std"), feature = "libm"))]
+        {
+            libm::fma(a, b, c)
+        }
+        #[cfg(not(any(feature = "std", feature = "libm")))]
+        {
+            a * b + c
+        }
+    }
+}
+
+/// Whether generated functions run their variant compiled for FMA and AVX2:
+/// true on x86-64 CPUs that have both, when the build's target does not
+/// already include FMA (then the plain variant has it) and the environment
+/// variable `SYLVA_FMA` is not `0` (results then match a build for
+/// baseline x86-64 bit for bit). Needs `std` (CPU detection); false
+/// without it. The answer is detected once and cached.
+#[inline]
+pub fn fma_detected() -> bool {
+    #[cfg(all(feature = "std", target_arch = "x86_64", not(target_feature = "fma")))]
+    {
+        use std::sync::atomic::{AtomicU8, Ordering};
+        // 0: not yet detected, 1: no, 2: yes
+        static STATE: AtomicU8 = AtomicU8::new(0);
+        match STATE.load(Ordering::Relaxed) {
+            0 => {
+                let yes = std::is_x86_feature_detected!("fma")
+                    && std::is_x86_feature_detected!("avx2")
+                    && std::env::var_os("SYLVA_FMA").is_none_or(|v| v != "0");
+                STATE.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
+                yes
+            }
+            s => s == 2,
+        }
+    }
+    #[cfg(not(all(feature = "std", target_arch = "x86_64", not(target_feature = "fma"))))]
+    {
+        false
     }
 }
 

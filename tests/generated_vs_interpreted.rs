@@ -146,3 +146,56 @@ fn sweep_all_models() {
         check(case, 20_000, 1000 + k as u64);
     }
 }
+
+/// Every generated function has a plain and an FMA variant (chosen at run
+/// time): both equal the interpreted model, and the public function runs
+/// the FMA one exactly when the CPU has FMA and AVX2. A fused product is
+/// rounded once, in hardware or in the library alike, so the dispatched
+/// result must equal the FMA variant bit for bit.
+#[test]
+fn fma_dispatch_picks_the_variant_the_cpu_can_run_and_both_match_the_reference() {
+    use sylva::math::{Fused, Unfused, fma_detected};
+    use sylva::models::feric8 as g;
+    #[cfg(all(target_arch = "x86_64", not(target_feature = "fma")))]
+    if std::env::var_os("SYLVA_FMA").is_none() {
+        let cpu = is_x86_feature_detected!("fma") && is_x86_feature_detected!("avx2");
+        assert_eq!(fma_detected(), cpu, "detection disagrees with the CPU");
+    }
+    let cases = all_cases!();
+    let case = cases.iter().find(|c| c.name() == "feric8").expect("feric8");
+    let d = case.interpreted();
+    let d = d.dynamics();
+    let mut rng = Rng::new(7);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut differ = 0;
+    for _ in 0..200 {
+        let st = case.random_state(&mut rng);
+        let q: &[f64; 8] = st.q.as_slice().try_into().unwrap();
+        let qd: &[f64; 8] = st.qd.as_slice().try_into().unwrap();
+        let qdd: &[f64; 8] = st.qdd.as_slice().try_into().unwrap();
+        let tau: &[f64; 8] = st.tau.as_slice().try_into().unwrap();
+        let want = d.forward_dynamics(q, qd, tau);
+        let plain = g::forward_dynamics_with::<Unfused>(q, qd, tau);
+        let fused = g::forward_dynamics_with::<Fused>(q, qd, tau);
+        assert_close("qdd plain", &plain, &want, REL, ABS);
+        assert_close("qdd fused", &fused, &want, REL, ABS);
+        let chosen = if fma_detected() { &fused } else { &plain };
+        assert_eq!(bits(&g::forward_dynamics(q, qd, tau)), bits(chosen));
+        differ += usize::from(bits(&plain) != bits(&fused));
+        let want = d.inverse_dynamics(q, qd, qdd);
+        let plain = g::inverse_dynamics_with::<Unfused>(q, qd, qdd);
+        let fused = g::inverse_dynamics_with::<Fused>(q, qd, qdd);
+        assert_close("tau plain", &plain, &want, REL, ABS);
+        assert_close("tau fused", &fused, &want, REL, ABS);
+        let chosen = if fma_detected() { &fused } else { &plain };
+        assert_eq!(bits(&g::inverse_dynamics(q, qd, qdd)), bits(chosen));
+    }
+    // the two variants are really different code (unless the build's
+    // target already fuses, when both round once)
+    if !cfg!(target_feature = "fma") {
+        assert!(
+            differ > 100,
+            "plain and fused agree bit for bit: {differ} of 200 differ"
+        );
+    }
+}

@@ -137,8 +137,8 @@ const TRIG_SECTION: &str = "sin and cos of the joint angles";
 ///
 /// Besides one `let` per node: the sines and cosines of input variables
 /// are computed together by one `sin_cos_n` call at the top, and a product
-/// used only by one sum is fused with it into `math::mul_add` (one FMA
-/// instruction on targets with FMA, `a * b + c` otherwise).
+/// used only by one sum is fused with it into `F::mul_add` (one FMA
+/// instruction in the variant for CPUs with FMA, `a * b + c` otherwise).
 pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpCount) {
     let outs = spec.output.exprs();
     let nodes = expr::reachable(&outs);
@@ -307,11 +307,11 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
             };
             match (nd, left) {
                 // x y + c, c + x y
-                (Node::Add(..), _) => quote!(#rt::math::mul_add(#x, #y, #other)),
+                (Node::Add(..), _) => quote!(F::mul_add(#x, #y, #other)),
                 // x y − c
-                (Node::Sub(..), true) => quote!(#rt::math::mul_add(#x, #y, -#other)),
+                (Node::Sub(..), true) => quote!(F::mul_add(#x, #y, -#other)),
                 // c − x y
-                _ => quote!(#rt::math::mul_add(-#x, #y, #other)),
+                _ => quote!(F::mul_add(-#x, #y, #other)),
             }
         } else {
             match nd {
@@ -379,14 +379,49 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
     });
     let stmts: Vec<TokenStream> = decls.chain(stmts).collect();
     let (ret_ty, ret) = spec.output.tokens(&|e| operand(e, &names));
+    let generic = format_ident!("{}_with", spec.name);
+    let fused = format_ident!("{}_fma", spec.name);
+    let call: Vec<proc_macro2::Ident> =
+        spec.inputs.iter().map(|a| format_ident!("{}", a)).collect();
+    let fused_doc = format!(
+        " [`{}`] compiled for x86-64 CPUs with FMA and AVX2.",
+        spec.name
+    );
+    // one body, compiled twice: for the build's target and, on x86-64, for
+    // CPUs with FMA (chosen at run time), where every fused product is one
+    // instruction
+    let generic_doc = format!(
+        " [`{}`] with a chosen fused multiply–add: `{}_with::<math::Unfused>` gives the \
+         same bits on every CPU of the build's target, `math::Fused` rounds each fused \
+         product once.",
+        spec.name, spec.name
+    );
     let body = quote! {
-        #[doc = #doc]
-        #[inline]
+        #[doc = #generic_doc]
+        #[inline(always)]
         #[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic)]
         #[deny(clippy::panic, clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
-        pub fn #fname(#(#args),*) -> #ret_ty {
+        pub fn #generic<F: #rt::math::MulAdd>(#(#args),*) -> #ret_ty {
             #(#stmts)*
             #ret
+        }
+
+        #[doc = #fused_doc]
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn #fused(#(#args),*) -> #ret_ty {
+            #generic::<#rt::math::Fused>(#(#call),*)
+        }
+
+        #[doc = #doc]
+        #[inline]
+        pub fn #fname(#(#args),*) -> #ret_ty {
+            #[cfg(target_arch = "x86_64")]
+            if #rt::math::fma_detected() {
+                // SAFETY: the CPU has AVX2 and FMA (detected at run time)
+                return unsafe { #fused(#(#call),*) };
+            }
+            #generic::<#rt::math::Unfused>(#(#call),*)
         }
     };
     (body, ops)
