@@ -400,6 +400,58 @@ fn a_degree_column_is_converted_and_reported() {
     assert!(d.channels[1].q.iter().any(|v| v.abs() > 20.0));
 }
 
+/// Regression: a joint that turns more than once in radians (a free
+/// passive joint spinning, data from another engine) was taken for degrees
+/// by the |q| > 6.5 rule and divided by 57. The torque decides: the model
+/// explains it in radians, so the column stays.
+#[test]
+fn a_joint_turning_more_than_once_in_radians_is_not_taken_for_degrees() {
+    let dt = 0.005;
+    let mut rng = Rng(11);
+    let r: Vec<Vec<String>> = (0..1200)
+        .map(|k| {
+            let t = k as f64 * dt;
+            let (mut q, mut qd, qdd) = traj(t);
+            // the elbow winds up: 7.5 rad after 6 s, still smooth
+            q[1] += 1.25 * t;
+            qd[1] += 1.25;
+            let tau = sylva_tau(&q, &qd, &qdd);
+            vec![
+                format!("{t:.6}"),
+                format!("{:.9}", q[0] + 1e-5 * rng.gauss()),
+                format!("{:.9}", q[1] + 1e-5 * rng.gauss()),
+                format!("{:.9}", tau[0]),
+                format!("{:.9}", tau[1]),
+            ]
+        })
+        .collect();
+    let d = load(&to_csv(HEADER, &r)).unwrap();
+    assert!(
+        !notes(&d).contains("`q.elbow` looks like degrees"),
+        "{}",
+        notes(&d)
+    );
+    assert!(notes(&d).contains("kept as radians"), "{}", notes(&d));
+    assert!(d.channels[1].q.iter().any(|v| *v > 7.0));
+    // the same motion written in degrees is still converted
+    let r: Vec<Vec<String>> = r
+        .into_iter()
+        .map(|mut row| {
+            let v: f64 = row[2].parse().unwrap();
+            row[2] = format!("{:.9}", v.to_degrees());
+            row
+        })
+        .collect();
+    let d = load(&to_csv(HEADER, &r)).unwrap();
+    assert!(
+        notes(&d).contains("`q.elbow` looks like degrees")
+            && notes(&d).contains("explains its force in degrees"),
+        "{}",
+        notes(&d)
+    );
+    assert!(d.channels[1].q.iter().all(|v| *v < 8.0));
+}
+
 #[test]
 fn a_velocity_column_in_degrees_is_caught_by_consistency() {
     let dt = 0.01;

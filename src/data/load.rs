@@ -472,12 +472,38 @@ pub fn load_csv_reader<R: Read>(
             AngleUnits::Degrees => true,
             AngleUnits::Auto => {
                 if max_abs > DEGREE_THRESHOLD && max_abs <= DEGREE_MAX {
-                    notes.push(format!(
-                        "`q.{}` looks like degrees (|q| reaches {:.1}, more than {} rad for a revolute joint): \
-                         converted to radians; force the units with --angles rad|deg if this is wrong",
-                        coord.name, max_abs, DEGREE_THRESHOLD
-                    ));
-                    true
+                    // a joint may turn more than once (a free passive joint):
+                    // where the force on the coordinate is known, the units
+                    // are those under which the model explains it
+                    match units_by_dynamics(model, &cols, c, dt) {
+                        Some((rad, deg)) if rad <= deg => {
+                            notes.push(format!(
+                                "`q.{}` reaches {:.1}, more than a turn in radians, but the model explains \
+                                 its force in radians (inverse-dynamics residual RMS {rad:.3e} as radians, {deg:.3e} as \
+                                 degrees): kept as radians; force the units with --angles rad|deg",
+                                coord.name,
+                                max_abs,
+                            ));
+                            false
+                        }
+                        decided => {
+                            let why = match decided {
+                                Some((rad, deg)) => format!(
+                                    "the model explains its force in degrees: inverse-dynamics residual RMS \
+                                     {deg:.3e} as degrees, {rad:.3e} as radians"
+                                ),
+                                None => {
+                                    format!("more than {DEGREE_THRESHOLD} rad for a revolute joint")
+                                }
+                            };
+                            notes.push(format!(
+                                "`q.{}` looks like degrees (|q| reaches {:.1}; {why}): converted to radians; \
+                                 force the units with --angles rad|deg if this is wrong",
+                                coord.name, max_abs
+                            ));
+                            true
+                        }
+                    }
                 } else {
                     if max_abs > DEGREE_MAX {
                         notes.push(format!(
@@ -553,6 +579,76 @@ pub fn load_csv_reader<R: Read>(
         notes,
         edge,
     })
+}
+
+/// Inverse-dynamics residual RMS of coordinate `c` with its angle column
+/// read as radians and as degrees (other columns as they are), or `None`
+/// when its generalized force is not known (an actuated coordinate without
+/// a `tau` column). Derivatives by Savitzky–Golay (order 3, ~0.05 s), at up
+/// to 400 samples away from the ends.
+fn units_by_dynamics(model: &dyn Model, cols: &[Column], c: usize, dt: f64) -> Option<(f64, f64)> {
+    let dof = model.dof();
+    let role = model.coordinate(c)?.role;
+    let tau = cols.iter().find(|x| x.coord == c && x.kind == Kind::Tau);
+    if tau.is_none() && role == crate::model::Role::Actuated {
+        return None;
+    }
+    let n = cols.first()?.values.len();
+    let window = (((0.05 / dt) as usize) | 1).max(7);
+    if n < 3 * window {
+        return None;
+    }
+    let fits = |values: &[f64]| {
+        (
+            sg_filter(values, dt, window, 3, 0),
+            sg_filter(values, dt, window, 3, 1),
+            sg_filter(values, dt, window, 3, 2),
+        )
+    };
+    let mut q = vec![vec![0.0; n]; dof];
+    let mut qd = vec![vec![0.0; n]; dof];
+    let mut qdd = vec![vec![0.0; n]; dof];
+    let mut own = None;
+    for x in cols.iter().filter(|x| x.kind == Kind::Q && x.coord < dof) {
+        let (a, b, cc) = fits(&x.values);
+        if x.coord == c {
+            own = Some((a.clone(), b.clone(), cc.clone()));
+        }
+        (q[x.coord], qd[x.coord], qdd[x.coord]) = (a, b, cc);
+    }
+    let own = own?;
+    let points: Vec<usize> = {
+        let (lo, hi) = (window, n - window);
+        let step = ((hi - lo) / 400).max(1);
+        (lo..hi).step_by(step).collect()
+    };
+    let mut rms = [0.0; 2];
+    for (u, scale) in [1.0, core::f64::consts::PI / 180.0].into_iter().enumerate() {
+        let (mut sum, mut count) = (0.0, 0usize);
+        let mut tq = vec![0.0; dof];
+        let mut out = vec![0.0; dof];
+        let (mut sq, mut sqd, mut sqdd) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
+        for &k in &points {
+            for i in 0..dof {
+                (sq[i], sqd[i], sqdd[i]) = (q[i][k], qd[i][k], qdd[i][k]);
+            }
+            (sq[c], sqd[c], sqdd[c]) = (own.0[k] * scale, own.1[k] * scale, own.2[k] * scale);
+            if model.inverse_dynamics(&sq, &sqd, &sqdd, &mut tq).is_err() {
+                return None;
+            }
+            out[c] = tau.map_or(0.0, |t| t.values[k]);
+            let r = out[c] - tq[c];
+            if r.is_finite() {
+                sum += r * r;
+                count += 1;
+            }
+        }
+        if count == 0 {
+            return None;
+        }
+        rms[u] = (sum / count as f64).sqrt();
+    }
+    Some((rms[0], rms[1]))
 }
 
 /// One channel's columns as read, before noise and derivatives.

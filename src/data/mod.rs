@@ -205,8 +205,10 @@ impl Dataset {
 /// Units of revolute position columns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum AngleUnits {
-    /// Radians, except columns that are obviously degrees: a revolute column
-    /// with |q| > 6.5 somewhere but never above 540 (1.5 turns in degrees).
+    /// Radians, except columns that are evidently degrees: a revolute column
+    /// with |q| > 6.5 somewhere but never above 540 (1.5 turns in degrees),
+    /// and, where the coordinate's force is known, explained better by the
+    /// model when read as degrees.
     #[default]
     Auto,
     /// Always radians: never convert.

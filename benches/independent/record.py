@@ -1,0 +1,214 @@
+#!/usr/bin/env python3
+"""Records feric8-like measurement data with Pinocchio, an engine independent
+of sylva, with hidden effects and noise, for rehearsing `sylva diagnose` on
+data it was not tuned to. Opt-in: needs a Python with `pinocchio` (e.g. the
+venv of ../shared/pinocchio-bench); the project's tests do not use it.
+
+    sylva export urdf feric8 --output feric8.urdf
+    python3 benches/independent/record.py feric8.urdf --out data.csv \
+        --effect coulomb:boom:3000 --effect payload:head:500:1.6,0.3,0 --seed 1
+
+Effects (several allowed):
+  coulomb:JOINT:FC[:EPS]       Fc·tanh(qd/EPS) (EPS default 1e-3: nearly sign)
+  viscous:JOINT:B              B·qd
+  armature:JOINT:IA            reflected inertia on the joint
+  payload:LINK:M:X,Y,Z         point mass on the link (joint frame of LINK)
+  slope:ROLL_DEG:PITCH_DEG     gravity tilted (terrain)
+  stiffness:COORD:SCALE        spring of a base coordinate scaled
+  offset_q:JOINT:RAD           angle sensor reads q + RAD
+  scale_tau:JOINT:S            torque sensor reads S·tau
+  delay_tau:SECONDS            torque channels delayed
+  backlash:JOINT:GAP           dead band of the actuator (torque passes only
+                               outside a gap of the angle to a stiff spring)
+The spring-dampers, friction and preload of the URDF comment are applied
+(F = k (q - rest) + b qd + preload on the left side of M qdd + ... = tau).
+"""
+import argparse, math, re, sys
+import numpy as np
+import pinocchio as pin
+
+
+def text_count(text, what):
+    return text.count(what)
+
+
+def parse_springs(urdf_text):
+    springs = {}
+    for m in re.finditer(r"^\s+(\w+): k = ([-\d.e+]+) [^,]*, b = ([-\d.e+]+) [^,]*, rest = ([-\d.e+]+) [^,]*, preload = ([-\d.e+]+)", urdf_text, re.M):
+        springs[m.group(1)] = tuple(float(m.group(i)) for i in range(2, 6))
+    visc = {m.group(1): float(m.group(2)) for m in re.finditer(r"^\s+(\w+): viscous = ([-\d.e+]+)", urdf_text, re.M)}
+    if len(springs) != text_count(urdf_text, "preload ="):
+        sys.exit("could not read every spring-damper line of the URDF comment")
+    g = re.search(r"gravity .*: \[([^\]]+)\]", urdf_text)
+    gravity = [float(x) for x in g.group(1).split(",")]
+    return springs, visc, gravity
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("urdf")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--rate", type=float, default=200.0)
+    ap.add_argument("--step", type=float, default=2.5e-4)
+    ap.add_argument("--noise-q", type=float, default=2e-5)
+    ap.add_argument("--noise-tau", type=float, default=0.002, help="fraction of each channel's RMS")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--effect", action="append", default=[])
+    ap.add_argument("--trajectory-seed", type=int, default=7)
+    a = ap.parse_args()
+
+    text = open(a.urdf).read()
+    springs, visc, gravity = parse_springs(text)
+    truth = pin.buildModelFromUrdf(a.urdf)
+    nominal = pin.buildModelFromUrdf(a.urdf)
+    names = list(truth.names)[1:]
+    idx = {n: i for i, n in enumerate(names)}
+    for m in (truth, nominal):
+        m.gravity.linear = np.array(gravity)
+    fric = {}  # joint -> (fc, eps)
+    extra_visc = {}
+    stiff_scale = {}
+    q_offset = np.zeros(len(names))
+    tau_scale = {}
+    delay = 0.0
+    backlash = {}
+    for e in a.effect:
+        p = e.split(":")
+        kind = p[0]
+        if kind == "coulomb":
+            fric[p[1]] = (float(p[2]), float(p[3]) if len(p) > 3 else 1e-3)
+        elif kind == "viscous":
+            extra_visc[p[1]] = float(p[2])
+        elif kind == "armature":
+            truth.armature[idx[p[1]]] += float(p[2])
+        elif kind == "payload":
+            jid = truth.getJointId(p[1])
+            c = np.array([float(x) for x in p[3].split(",")])
+            truth.inertias[jid] = truth.inertias[jid] + pin.Inertia(float(p[2]), c, np.zeros((3, 3)))
+        elif kind == "slope":
+            r, pt = math.radians(float(p[1])), math.radians(float(p[2]))
+            gmag = np.linalg.norm(gravity)
+            R = pin.rpy.rpyToMatrix(r, pt, 0.0)
+            truth.gravity.linear = R.T @ np.array([0, 0, -gmag])
+        elif kind == "stiffness":
+            stiff_scale[p[1]] = float(p[2])
+        elif kind == "offset_q":
+            q_offset[idx[p[1]]] = float(p[2])
+        elif kind == "scale_tau":
+            tau_scale[p[1]] = float(p[2])
+        elif kind == "delay_tau":
+            delay = float(p[1])
+        elif kind == "backlash":
+            backlash[p[1]] = float(p[2])
+        else:
+            sys.exit(f"unknown effect {e}")
+    td, nd = truth.createData(), nominal.createData()
+    n = len(names)
+    actuated = [j for j in ("swing", "boom", "stick") if j in idx]
+    act = [idx[j] for j in actuated]
+
+    # reference: sum of sines per actuated joint, starting and ending at rest
+    rng = np.random.default_rng(a.trajectory_seed)
+    amp = {"swing": 0.5, "boom": 0.25, "stick": 0.35}
+    comps = {}
+    for j in actuated:
+        w = 2 * math.pi * rng.uniform(0.05, 0.5, 4)
+        ph = rng.uniform(0, 2 * math.pi, 4)
+        c = rng.uniform(0.4, 1.0, 4)
+        comps[j] = (w, ph, c / c.sum() * amp[j])
+    T = a.duration
+
+    def window(t):  # smooth start and end
+        r = 2.0
+        if t < r:
+            return 0.5 - 0.5 * math.cos(math.pi * t / r)
+        if t > T - r:
+            return 0.5 - 0.5 * math.cos(math.pi * (T - t) / r)
+        return 1.0
+
+    def ref(t):
+        qr, qdr = np.zeros(n), np.zeros(n)
+        h = 1e-5
+        for j in actuated:
+            w, ph, c = comps[j]
+            f = lambda s: window(s) * float(np.sum(c * (np.sin(w * s + ph) - np.sin(ph))))
+            qr[idx[j]] = f(t)
+            qdr[idx[j]] = (f(t + h) - f(t - h)) / (2 * h)
+        return qr, qdr
+
+    kp = {"swing": 4e5, "boom": 4e6, "stick": 2e6}
+    kd = {"swing": 8e4, "boom": 6e5, "stick": 3e5}
+
+    def joint_force(q, qd):
+        f = np.zeros(n)
+        for name, (k, b, rest, pre) in springs.items():
+            i = idx[name]
+            f[i] = k * stiff_scale.get(name, 1.0) * (q[i] - rest) + b * qd[i] + pre
+        for name, b in visc.items():
+            f[idx[name]] += b * qd[idx[name]]
+        for name, b in extra_visc.items():
+            f[idx[name]] += b * qd[idx[name]]
+        for name, (fc, eps) in fric.items():
+            f[idx[name]] += fc * math.tanh(qd[idx[name]] / eps)
+        return f
+
+    def controller(t, q, qd):
+        qr, qdr = ref(t)
+        g = pin.computeGeneralizedGravity(nominal, nd, q)
+        tau = np.zeros(n)
+        for j in actuated:
+            i = idx[j]
+            tau[i] = g[i] + kp[j] * (qr[i] - q[i]) + kd[j] * (qdr[i] - qd[i])
+        return tau
+
+    # backlash: the actuator drives a motor angle m; the joint sees a stiff
+    # spring through a dead band (state carried per joint)
+    def rhs(t, x):
+        q, qd = x[:n], x[n:]
+        tau_c = controller(t, q, qd)
+        tau = tau_c - joint_force(q, qd)
+        qdd = pin.aba(truth, td, q, qd, tau)
+        return np.concatenate([qd, qdd]), tau_c
+
+    q0 = np.zeros(n)
+    x = np.concatenate([q0, np.zeros(n)])
+    h = a.step
+    every = int(round(1.0 / (a.rate * h)))
+    rows = []
+    steps = int(round(T / h))
+    for k in range(steps + 1):
+        t = k * h
+        if k % every == 0:
+            _, tau_c = rhs(t, x)
+            rows.append((t, x[:n].copy(), tau_c.copy()))
+        k1, _ = rhs(t, x)
+        k2, _ = rhs(t + h / 2, x + h / 2 * k1)
+        k3, _ = rhs(t + h / 2, x + h / 2 * k2)
+        k4, _ = rhs(t + h, x + h * k3)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if not np.all(np.isfinite(x)):
+            sys.exit(f"diverged at t = {t}")
+    ts = np.array([r[0] for r in rows])
+    Q = np.array([r[1] for r in rows]) + q_offset
+    TAU = np.array([r[2] for r in rows])
+    if delay > 0:
+        for i in act:
+            TAU[:, i] = np.interp(ts - delay, ts, TAU[:, i])
+    for j, s in tau_scale.items():
+        TAU[:, idx[j]] *= s
+    nr = np.random.default_rng(a.seed)
+    Q = Q + nr.normal(0, a.noise_q, Q.shape)
+    for i in act:
+        rms = math.sqrt(float(np.mean(TAU[:, i] ** 2)))
+        TAU[:, i] += nr.normal(0, a.noise_tau * rms, len(ts))
+    with open(a.out, "w") as f:
+        f.write(f"# recorded by Pinocchio {pin.__version__} (benches/independent/record.py), effects: {a.effect}\n")
+        f.write(",".join(["t"] + [f"q.{c}" for c in names] + [f"tau.{c}" for c in actuated]) + "\n")
+        for r in range(len(ts)):
+            f.write(",".join([f"{ts[r]:.6f}"] + [f"{v:.9g}" for v in Q[r]] + [f"{TAU[r, i]:.9g}" for i in act]) + "\n")
+    print(f"wrote {a.out}: {len(ts)} rows, {T} s at {a.rate} Hz")
+
+
+if __name__ == "__main__":
+    main()
