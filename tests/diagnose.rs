@@ -84,12 +84,11 @@ fn probe_low_noise_friction() {
     }
 }
 
-#[test]
-fn payload_on_head_found_with_its_com() {
-    let nominal = feric();
+/// The nominal machine with a 500 kg point mass on the head, 0.4 m along
+/// its axis and 0.3 m to the side: (truth, mass, COM in the head frame).
+fn with_head_payload(nominal: &Machine) -> (Machine, f64, [f64; 3]) {
     let mut truth = nominal.clone();
     let j = joint_mut(&mut truth, "head");
-    // 500 kg point mass 0.4 m along the head axis and 0.3 m to the side
     let (m0, c0) = (j.body.mass, j.body.com);
     let (mp, cp) = (500.0, [c0[0] + 0.4, 0.3, 0.0]);
     let mt = m0 + mp;
@@ -109,8 +108,10 @@ fn payload_on_head_found_with_its_com() {
         com,
         inertia,
     };
-    let r = run(&truth, &nominal, &Record::default());
-    let first = &r.effects[0];
+    (truth, mp, cp)
+}
+
+fn assert_head_payload(first: &sylva::diagnose::Effect, mp: f64, cp: [f64; 3]) {
     assert_eq!(
         (first.kind.as_str(), first.link.as_deref()),
         ("payload", Some("head")),
@@ -124,6 +125,99 @@ fn payload_on_head_found_with_its_com() {
             c.ci95[0] <= truth && truth <= c.ci95[1],
             "com_{axis}: {c:?} vs {truth}"
         );
+    }
+}
+
+#[test]
+fn payload_on_head_found_with_its_com() {
+    let nominal = feric();
+    let (truth, mp, cp) = with_head_payload(&nominal);
+    let r = run(&truth, &nominal, &Record::default());
+    assert_head_payload(&r.effects[0], mp, cp);
+}
+
+/// Regression (data from another engine): a payload added to a machine
+/// whose tyre preload stays that of the nominal machine makes the base
+/// sag; the model's payload keeps home an equilibrium, so the constant
+/// part of the base residual was left over and dragged the payload fit to
+/// 331 kg and four spurious effects. The truth here holds the nominal
+/// preload (a base offset cancels the preload's change); the diagnosis must
+/// find the payload and that offset.
+#[test]
+fn payload_with_the_nominal_preload_found_with_a_base_offset() {
+    let nominal = feric();
+    let (mut truth, mp, cp) = with_head_payload(&nominal);
+    let expected = hold_nominal_preload(&mut truth, &nominal);
+    let r = run(&truth, &nominal, &Record::default());
+    let payload = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "payload")
+        .expect("payload found");
+    assert_head_payload(payload, mp, cp);
+    assert_base_offset_and_nothing_else(&r, &expected);
+}
+
+/// The same for a 10° terrain roll: the machine leans on its tyres.
+#[test]
+fn terrain_roll_with_the_nominal_preload_found_with_a_base_offset() {
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    truth.gravity = sylva::diagnose::regressors::tilted(&nominal, 0, 10f64.to_radians()).gravity;
+    let expected = hold_nominal_preload(&mut truth, &nominal);
+    let r = run(&truth, &nominal, &Record::default());
+    let slope = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "terrain_slope")
+        .expect("slope found");
+    let p = &slope.parameters["slope_roll_deg"];
+    assert!(p.ci95[0] <= 10.0 && 10.0 <= p.ci95[1], "{p:?}");
+    assert_base_offset_and_nothing_else(&r, &expected);
+}
+
+/// Gives `truth` the nominal machine's preload on every spring–damper
+/// coordinate (the tyres do not know about the change), as a base offset
+/// cancelling the change of its own equilibrium preload; returns the
+/// offsets (coordinate, N or N·m).
+fn hold_nominal_preload(truth: &mut Machine, nominal: &Machine) -> Vec<(String, f64)> {
+    let d_nom = sylva_codegen::Dynamics::new(nominal.clone());
+    let d_truth = sylva_codegen::Dynamics::new(truth.clone());
+    let free = d_truth.free().to_vec();
+    let mut expected = Vec::new();
+    for (c, &i) in free.iter().enumerate() {
+        if matches!(
+            truth.joints[i].role,
+            sylva_codegen::Role::SpringDamper { .. }
+        ) {
+            let shift = d_nom.preload()[c] - d_truth.preload()[c];
+            truth.joints[i].effects.offset += shift;
+            expected.push((truth.joints[i].name.clone(), shift));
+        }
+    }
+    assert!(
+        expected.iter().any(|(_, s)| s.abs() > 1000.0),
+        "{expected:?}"
+    );
+    expected
+}
+
+fn assert_base_offset_and_nothing_else(r: &Report, expected: &[(String, f64)]) {
+    let offset = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "base_offset")
+        .expect("base offset found");
+    for (name, shift) in expected {
+        let p = &offset.parameters[&format!("offset_{name}")];
+        assert!(
+            p.ci95[0] <= *shift && *shift <= p.ci95[1],
+            "offset_{name}: {p:?} vs {shift}"
+        );
+    }
+    assert_eq!(r.effects.len(), 2, "only the effect and the offset");
+    for c in &r.coordinates {
+        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
     }
 }
 
@@ -241,5 +335,55 @@ fn effect_outside_the_catalog_is_reported_unexplained_at_its_coordinate() {
             e.coordinate.as_ref().or(e.link.as_ref()),
             100.0 * e.explained_fraction
         );
+    }
+}
+
+/// The TOML `diagnose --apply` writes for a base offset resolves to the
+/// machine the diagnosis refits with (in memory), and both add exactly the
+/// offset to the generalized force at home (bounce N, pitch N·m).
+#[test]
+fn applied_base_offset_resolves_to_the_fitted_machine() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml");
+    let nominal = feric();
+    let e = Estimated {
+        kind: Some(EffectKind::BaseOffset),
+        target: "base".into(),
+        names: vec!["offset_bounce".into(), "offset_pitch".into()],
+        values: vec![4903.0, -43496.0],
+        cov: vec![vec![0.0; 2]; 2],
+        setting: None,
+    };
+    let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
+    assert!(edited.contains("offset = {"), "{edited}");
+    // applying twice adds up (an offset refitted on top of the first)
+    let twice = apply_to_toml(&edited, &nominal, std::slice::from_ref(&e)).expect("applies");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut fitted = nominal.clone();
+    apply_to_machine(&mut fitted, &e);
+    for (toml, times) in [(&edited, 1.0), (&twice, 2.0)] {
+        let p = dir.path().join("m.toml");
+        std::fs::write(&p, toml).expect("write");
+        let from_toml = sylva_codegen::load_machine(&p).expect("edited TOML parses");
+        let d = sylva_codegen::Dynamics::new(from_toml);
+        let d0 = sylva_codegen::Dynamics::new(nominal.clone());
+        let z = vec![0.0; d.dof()];
+        let f: Vec<f64> = d.joint_forces(&z, &z);
+        let f0: Vec<f64> = d0.joint_forces(&z, &z);
+        let want = [times * 4903.0, times * -43496.0, 0.0];
+        for (c, w) in want.iter().enumerate() {
+            assert!(
+                (f[c] - f0[c] - w).abs() < 1e-6,
+                "coordinate {c}: {} vs {w}",
+                f[c] - f0[c]
+            );
+        }
+        if times == 1.0 {
+            let df: Vec<f64> = sylva_codegen::Dynamics::new(fitted.clone()).joint_forces(&z, &z);
+            for c in 0..d.dof() {
+                assert!((df[c] - f[c]).abs() < 1e-6, "in memory vs TOML at {c}");
+            }
+        }
     }
 }

@@ -131,6 +131,15 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         return;
     }
+    if kind == EffectKind::BaseOffset {
+        for (name, dv) in e.names.iter().zip(v) {
+            let coord = name.split_once('_').map_or("", |x| x.1);
+            if let Some(j) = m.joints.iter_mut().find(|j| j.name == coord) {
+                j.effects.offset += dv;
+            }
+        }
+        return;
+    }
     if kind == EffectKind::BaseStiffness || kind == EffectKind::BaseDamping {
         for (name, dv) in e.names.iter().zip(v) {
             let coord = name.split_once('_').map_or("", |x| x.1);
@@ -332,6 +341,23 @@ pub fn apply_to_toml(
                     }
                 }
             }
+            EffectKind::BaseOffset => {
+                let base = doc
+                    .get_mut("base")
+                    .and_then(|i| i.as_table_mut())
+                    .ok_or_else(|| ApplyError("the model has no [base] table".into()))?;
+                let entry = base
+                    .entry("offset")
+                    .or_insert(value(toml_edit::InlineTable::new()));
+                let tbl = entry
+                    .as_table_like_mut()
+                    .ok_or_else(|| ApplyError("`base.offset` is not a table".into()))?;
+                for (name, dv) in e.names.iter().zip(v) {
+                    let coord = name.split_once('_').map_or("", |x| x.1).to_string();
+                    let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(0.0);
+                    tbl.insert(&coord, value(fmt(old + dv)));
+                }
+            }
             EffectKind::BaseStiffness | EffectKind::BaseDamping => {
                 let (key, scale_key) = if kind == EffectKind::BaseStiffness {
                     ("stiffness", "stiffness_scale")
@@ -444,6 +470,18 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             )),
             None => String::new(),
         },
+        EffectKind::BaseOffset => {
+            let parts: Vec<String> = e
+                .names
+                .iter()
+                .zip(v)
+                .map(|(n, d)| format!("{} = {}", n.split_once('_').map_or("", |x| x.1), fmt(*d)))
+                .collect();
+            format!(
+                "[base]\noffset = {{ {} }}  # constant force: home is not an equilibrium",
+                parts.join(", ")
+            )
+        }
         EffectKind::BaseStiffness | EffectKind::BaseDamping => {
             let what = if kind == EffectKind::BaseStiffness {
                 "stiffness"

@@ -33,6 +33,10 @@ pub enum EffectKind {
     BaseStiffness,
     /// Base damping error on the spring–damper coordinates.
     BaseDamping,
+    /// Constant force on the spring–damper coordinates: the home pose is
+    /// not an equilibrium (the preload does not follow a payload or the
+    /// terrain, a shifted rest position).
+    BaseOffset,
     /// Viscous damping of a passive joint.
     PassiveDamping,
     /// Angle/position sensor offset: q_measured = q_true + δ.
@@ -52,6 +56,7 @@ impl EffectKind {
             EffectKind::TerrainSlope => "terrain_slope",
             EffectKind::BaseStiffness => "base_stiffness",
             EffectKind::BaseDamping => "base_damping",
+            EffectKind::BaseOffset => "base_offset",
             EffectKind::PassiveDamping => "passive_damping",
             EffectKind::SensorOffset => "sensor_offset",
         }
@@ -530,6 +535,7 @@ pub fn catalog(
     if !springs.is_empty() {
         let mut kc = Vec::new();
         let mut bc = Vec::new();
+        let mut oc = Vec::new();
         for &c in &springs {
             let rest = match joint(c).role {
                 Role::SpringDamper { rest, .. } => rest,
@@ -537,6 +543,7 @@ pub fn catalog(
             };
             kc.extend(layout.single(c, |k| traj.q[k][c] - rest));
             bc.extend(layout.single(c, |k| traj.qd[k][c]));
+            oc.extend(layout.single(c, |_| 1.0));
         }
         let names = |p: &str| {
             springs
@@ -558,6 +565,15 @@ pub fn catalog(
             target: "base".into(),
             params: names("damping"),
             cols: bc,
+            setting: None,
+            coords: springs.clone(),
+            extra: Vec::new(),
+        });
+        out.push(Candidate {
+            kind: EffectKind::BaseOffset,
+            target: "base".into(),
+            params: names("offset"),
+            cols: oc,
             setting: None,
             coords: springs.clone(),
             extra: Vec::new(),

@@ -122,6 +122,12 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 }
             }
         }
+        EffectKind::BaseOffset => {
+            link = Some("base".into());
+            for (i, n) in e.names.iter().enumerate() {
+                parameters.insert(n.clone(), param(v[i], var(i)));
+            }
+        }
         EffectKind::SensorOffset => {
             coordinate = Some(e.target.clone());
             parameters.insert("sensor_offset".into(), param(v[0], var(0)));

@@ -73,6 +73,10 @@ pub(crate) struct RawBase {
     /// (written by `sylva diagnose --apply` for tyre-derived bases).
     pub stiffness_scale: Option<RawBaseSd>,
     pub damping_scale: Option<RawBaseSd>,
+    /// Constant generalized force per dof added to the spring–damper force
+    /// (N, N·m): the home pose then is not an equilibrium by this much
+    /// (written by `sylva diagnose --apply`).
+    pub offset: Option<RawBaseSd>,
     #[serde(default)]
     pub tyre: Vec<RawTyre>,
 }

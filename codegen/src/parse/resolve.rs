@@ -1092,7 +1092,24 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
             }
         }
     }
-    for (joint, d) in joints.iter_mut().zip(&dofs) {
+    let offsets: Vec<f64> = match raw.base.as_ref().and_then(|b| b.offset.as_ref()) {
+        Some(o) => dofs
+            .iter()
+            .map(|d| {
+                let v = match d {
+                    BaseDof::Bounce => o.bounce,
+                    BaseDof::Pitch => o.pitch,
+                    BaseDof::Roll => o.roll,
+                };
+                v.map_or(Ok(0.0), |v| {
+                    finite(ctx, &kp!["base", "offset", d.name()], v)
+                })
+            })
+            .collect::<R<Vec<f64>>>()?,
+        None => vec![0.0; dofs.len()],
+    };
+    for ((joint, d), offset) in joints.iter_mut().zip(&dofs).zip(offsets) {
+        joint.effects.offset += offset;
         let pos = BASE_DOFS.iter().position(|b| b == d).unwrap_or(0);
         let (stiffness, damping) = sd.get(pos).copied().unwrap_or((0.0, 0.0));
         if !(stiffness.is_finite() && damping.is_finite()) {
