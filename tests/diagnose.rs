@@ -387,3 +387,105 @@ fn applied_base_offset_resolves_to_the_fitted_machine() {
         }
     }
 }
+
+/// CSV text with the torque columns changed by `f(column name, t, value
+/// at each row's t)`: the recording's own sensor effects.
+fn edit_tau(csv: &str, f: impl Fn(&str, &[f64], &[f64]) -> Vec<f64>) -> String {
+    let mut lines = csv.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .filter(|l| !l.is_empty())
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let t: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    let mut cols: Vec<Vec<f64>> = (0..header.len())
+        .map(|c| rows.iter().map(|r| r[c]).collect())
+        .collect();
+    for (c, h) in header.iter().enumerate() {
+        if h.starts_with("tau.") {
+            cols[c] = f(h, &t, &cols[c]);
+        }
+    }
+    let mut out = header.join(",") + "\n";
+    for k in 0..t.len() {
+        let row: Vec<String> = cols.iter().map(|c| format!("{:.9e}", c[k])).collect();
+        out += &(row.join(",") + "\n");
+    }
+    out
+}
+
+fn diagnose_csv(nominal: &Machine, csv: &str, load: &sylva::data::LoadOptions) -> Report {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("data.csv");
+    std::fs::write(&path, csv).expect("write");
+    let model = sylva::InterpretedModel::from_machine(nominal.clone());
+    let data = sylva::data::load_csv(&path, &model, load).expect("loads");
+    let r = diagnose(nominal, &data, &DiagnoseOptions::default());
+    sylva::diagnose::print_table(&r);
+    r
+}
+
+/// A torque column reading 4 % high (a calibration error, not physics) is
+/// found as such at its coordinate, not spread over offset and armature;
+/// loading with the reported gain leaves nothing to find.
+#[test]
+fn torque_channel_gain_found_and_undone_by_loading_with_it() {
+    let m = feric();
+    let csv = record(&m, &Record::default());
+    let csv = edit_tau(&csv, |h, _, v| {
+        let g = if h == "tau.boom" { 1.04 } else { 1.0 };
+        v.iter().map(|x| g * x).collect()
+    });
+    let r = diagnose_csv(&m, &csv, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = &r.effects[0];
+    assert_eq!(
+        (e.kind.as_str(), e.coordinate.as_deref()),
+        ("tau_gain", Some("boom"))
+    );
+    let g = &e.parameters["gain"];
+    assert!(g.ci95[0] <= 1.04 && 1.04 <= g.ci95[1], "{g:?}");
+    assert!(e.toml.contains("--tau-gain boom="), "{}", e.toml);
+    let load = sylva::data::LoadOptions {
+        tau_gain: vec![("boom".into(), g.value)],
+        ..Default::default()
+    };
+    let again = diagnose_csv(&m, &csv, &load);
+    assert!(again.effects.is_empty(), "{:?}", again.effects);
+}
+
+/// Torque columns logged 8 ms late: one delay shared by the channels, found
+/// with the truth inside its interval; loading with it leaves nothing.
+#[test]
+fn torque_delay_found_and_undone_by_loading_with_it() {
+    let m = feric();
+    let csv = record(&m, &Record::default());
+    let delay = 0.008;
+    let csv = edit_tau(&csv, |_, t, v| {
+        // v(t − delay) by linear interpolation between the rows
+        let dt = t[1] - t[0];
+        (0..v.len())
+            .map(|k| {
+                let p = ((t[k] - delay - t[0]) / dt).max(0.0);
+                let i = (p.floor() as usize).min(v.len() - 2);
+                let w = p - i as f64;
+                v[i] * (1.0 - w) + v[i + 1] * w
+            })
+            .collect()
+    });
+    let r = diagnose_csv(&m, &csv, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = &r.effects[0];
+    assert_eq!(e.kind, "tau_delay");
+    let d = &e.parameters["delay"];
+    assert!(d.ci95[0] <= delay && delay <= d.ci95[1], "{d:?}");
+    for c in &r.coordinates {
+        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
+    }
+    let load = sylva::data::LoadOptions {
+        tau_delay: d.value,
+        ..Default::default()
+    };
+    let again = diagnose_csv(&m, &csv, &load);
+    assert!(again.effects.is_empty(), "{:?}", again.effects);
+}

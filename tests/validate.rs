@@ -671,3 +671,63 @@ fn cli_validate_reports_bad_data_with_the_line() {
         "{err}"
     );
 }
+
+/// `--tau-gain` and `--tau-delay` (validate and diagnose): a malformed
+/// flag is a usage error naming the item and the form; a coordinate the
+/// model does not have, or one without a torque column, names the file
+/// and what exists.
+#[test]
+fn cli_tau_corrections_reject_bad_flags_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d.csv");
+    let mut csv = String::from("t,q.shoulder,q.elbow,tau.shoulder\n");
+    for k in 0..200 {
+        let t = k as f64 * 0.01;
+        csv += &format!("{t},{},{},{}\n", (0.5 * t).sin(), 0.1 * t, 3.0 * t.cos());
+    }
+    std::fs::write(&data, csv).unwrap();
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/models/planar2.toml");
+    let run = |cmd: &str, extra: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_sylva"))
+            .args([cmd, model, data.to_str().unwrap(), "--out"])
+            .arg(dir.path().join("o"))
+            .args(if cmd == "validate" {
+                &["--no-history"][..]
+            } else {
+                &[][..]
+            })
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    for cmd in ["validate", "diagnose"] {
+        let (code, err) = run(cmd, &["--tau-gain", "shoulder"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(
+            err.contains("--tau-gain `shoulder`: expected COORD=GAIN"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--tau-gain", "shoulder=-1"]);
+        assert_eq!(code, Some(2), "{err}");
+        let (code, err) = run(cmd, &["--tau-gain", "wrist=1.1"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.contains("d.csv") && err.contains("`wrist`, which is not a coordinate"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--tau-gain", "elbow=1.1"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("no `tau.elbow` column"), "{err}");
+        let (code, err) = run(cmd, &["--tau-delay", "1.0"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.contains("shorter than a quarter of the recording"),
+            "{err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}

@@ -277,6 +277,16 @@ pub fn run(a: Args) -> CliResult {
     for n in &notes {
         let _ = writeln!(out, "{n}");
     }
+    for (id, what) in &edit.data_side {
+        let _ = writeln!(out, "{id}: {what}");
+    }
+    if edit.applied.is_empty() && edit.already.is_empty() {
+        let _ = writeln!(
+            out,
+            "nothing to write into {file}: only effects of the recording"
+        );
+        return print(&out);
+    }
     if edit.applied.is_empty() {
         let line = mine.first().map_or(0, |r| r.line);
         let _ = writeln!(

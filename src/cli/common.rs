@@ -315,3 +315,70 @@ pub fn write_atomic(path: &Path, content: &str) -> std::io::Result<()> {
     }
     result
 }
+
+/// How recordings are read: shared by `validate` and `diagnose`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LoadArgs {
+    /// Units of revolute position columns: auto (degrees detected), rad, deg.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "rad", "deg"])]
+    pub angles: String,
+    /// Longest gap of missing samples filled by interpolation.
+    #[arg(long, default_value_t = 10)]
+    pub max_gap: usize,
+    /// Gains of torque columns to divide out, `COORD=GAIN,…` (a column that
+    /// reads 1.05× the generalized force: `boom=1.05`; what `sylva diagnose`
+    /// reports as `tau_gain`).
+    #[arg(long, value_name = "COORD=GAIN,...")]
+    pub tau_gain: Option<String>,
+    /// Delay of the torque columns against the angles, s: they are read
+    /// this much later (`tau_delay` of `sylva diagnose`).
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        allow_hyphen_values = true,
+        value_name = "SECONDS"
+    )]
+    pub tau_delay: f64,
+}
+
+impl LoadArgs {
+    /// The loader options these flags ask for.
+    pub fn options(&self) -> Result<crate::data::LoadOptions, CliError> {
+        use crate::data::{AngleUnits, LoadOptions};
+        let mut tau_gain = Vec::new();
+        for item in self.tau_gain.iter().flat_map(|s| s.split(',')) {
+            let item = item.trim();
+            if item.is_empty() {
+                continue;
+            }
+            let parsed = item
+                .split_once('=')
+                .and_then(|(k, v)| Some((k.trim(), v.trim().parse::<f64>().ok()?)));
+            match parsed {
+                Some((k, v)) if !k.is_empty() && v.is_finite() && v > 0.0 => {
+                    tau_gain.push((k.to_string(), v))
+                }
+                _ => {
+                    return Err(CliError::usage(format!(
+                        "--tau-gain `{item}`: expected COORD=GAIN with a positive number, e.g. \
+                         boom=1.05"
+                    )));
+                }
+            }
+        }
+        if !self.tau_delay.is_finite() {
+            return Err(CliError::usage("--tau-delay: expected a number of seconds"));
+        }
+        Ok(LoadOptions {
+            max_gap: self.max_gap,
+            angle_units: match self.angles.as_str() {
+                "rad" => AngleUnits::Radians,
+                "deg" => AngleUnits::Degrees,
+                _ => AngleUnits::Auto,
+            },
+            tau_gain,
+            tau_delay: self.tau_delay,
+            ..LoadOptions::default()
+        })
+    }
+}

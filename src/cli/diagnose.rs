@@ -1,7 +1,7 @@
 //! `sylva diagnose MODEL DATA.csv`: where the model fails, which catalog
 //! effect is missing, the TOML to add; `--apply` writes it.
 
-use super::common::{CliError, CliResult, ModelSpec, load_machine, write_atomic};
+use super::common::{CliError, CliResult, LoadArgs, ModelSpec, load_machine, write_atomic};
 use crate::diagnose::{DiagnoseOptions, Report, diagnose, print_table, write_html};
 use crate::plot::{Chart, Series, render};
 use std::path::{Path, PathBuf};
@@ -11,8 +11,9 @@ use sylva_codegen::{Dynamics, Machine};
 ///
 /// Forms the inverse-dynamics residual on every coordinate with a known
 /// generalized force, tries every catalog effect (friction, armature,
-/// offsets, payloads and mass errors, terrain slope, base stiffness and
-/// damping, passive-joint damping, sensor offsets), keeps what survives
+/// offsets, payloads and mass errors, terrain slope, base stiffness,
+/// damping and offset, passive-joint damping, sensor offsets, and the
+/// recording's own torque gain and delay), keeps what survives
 /// blocked cross-validation and a Newey–West significance test, and reports
 /// the rest as unexplained.
 #[derive(Debug, clap::Args)]
@@ -33,13 +34,19 @@ pub struct Args {
     /// Print report.json to stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// How the recording is read.
+    #[command(flatten)]
+    pub load: LoadArgs,
 }
 
 /// Runs the diagnosis end to end; returns the report and the nominal machine.
-pub fn run_diagnosis(machine: &Machine, data_path: &Path) -> Result<Report, CliError> {
+pub fn run_diagnosis(
+    machine: &Machine,
+    data_path: &Path,
+    load: &crate::data::LoadOptions,
+) -> Result<Report, CliError> {
     let model = crate::InterpretedModel::from_machine(machine.clone());
-    let data =
-        crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
+    let data = crate::data::load_csv(data_path, &model, load).map_err(CliError::failure)?;
     Ok(diagnose(machine, &data, &DiagnoseOptions::default()))
 }
 
@@ -57,7 +64,8 @@ pub fn run(a: Args) -> CliResult {
             a.model
         )));
     }
-    let mut report = run_diagnosis(&machine, &a.data)?;
+    let load = a.load.options()?;
+    let mut report = run_diagnosis(&machine, &a.data, &load)?;
     if let Some(p) = &toml_path {
         // where the report came from, for `sylva apply`
         let abs = std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
@@ -72,7 +80,7 @@ pub fn run(a: Args) -> CliResult {
         .map_err(|e| CliError::failure(format!("cannot create {}: {e}", a.out.display())))?;
     write_atomic(&a.out.join("report.json"), &json)
         .map_err(|e| CliError::failure(format!("cannot write report.json: {e}")))?;
-    let plots = residual_plots(&machine, &a.data, &report)?;
+    let plots = residual_plots(&machine, &a.data, &load, &report)?;
     write_atomic(&a.out.join("report.html"), &write_html(&report, &plots))
         .map_err(|e| CliError::failure(format!("cannot write report.html: {e}")))?;
     if a.json {
@@ -108,6 +116,16 @@ pub fn apply_report(path: &Path, machine: &Machine, report: &Report) -> CliResul
         &all,
     )
     .map_err(CliError::failure)?;
+    for (id, what) in &edit.data_side {
+        println!("{id}: {what}");
+    }
+    if edit.applied.is_empty() && edit.already.is_empty() {
+        println!(
+            "nothing to write into {}: only effects of the recording",
+            path.display()
+        );
+        return Ok(());
+    }
     if edit.applied.is_empty() {
         println!(
             "nothing to apply: {} already applied to {}",
@@ -129,17 +147,24 @@ pub fn apply_report(path: &Path, machine: &Machine, report: &Report) -> CliResul
 fn residual_plots(
     machine: &Machine,
     data_path: &Path,
+    load: &crate::data::LoadOptions,
     report: &Report,
 ) -> Result<Vec<(String, String)>, CliError> {
     let model = crate::InterpretedModel::from_machine(machine.clone());
-    let data =
-        crate::data::load_csv(data_path, &model, &Default::default()).map_err(CliError::failure)?;
+    let data = crate::data::load_csv(data_path, &model, load).map_err(CliError::failure)?;
     let before = crate::diagnose::residuals(&Dynamics::new(machine.clone()), &data);
     let mut fitted = machine.clone();
     for e in &report.effects {
         crate::diagnose::apply_to_machine(&mut fitted, e.estimate());
     }
-    let after = crate::diagnose::residuals(&Dynamics::new(fitted), &data);
+    let estimates: Vec<_> = report
+        .effects
+        .iter()
+        .map(|e| e.estimate().clone())
+        .collect();
+    let corrected = crate::diagnose::undo_recording_effects(&data, &estimates);
+    let after =
+        crate::diagnose::residuals(&Dynamics::new(fitted), corrected.as_ref().unwrap_or(&data));
     let mut plots = Vec::new();
     for (c, s) in report.coordinates.iter().enumerate() {
         if !s.used {

@@ -1,7 +1,7 @@
 //! `sylva validate MODEL DATA.csv`: the model against a recording.
 
-use super::common::{CliError, CliResult, ModelSpec, load_model, print};
-use crate::data::{AngleUnits, LoadOptions, load_csv};
+use super::common::{CliError, CliResult, LoadArgs, ModelSpec, load_model, print};
+use crate::data::load_csv;
 use crate::validate::history::{HistoryEntry, append, default_path};
 use crate::validate::{ValidateOptions, validate_with, write_outputs};
 use std::path::PathBuf;
@@ -34,12 +34,9 @@ pub struct Args {
     /// Do not append to the history.
     #[arg(long)]
     pub no_history: bool,
-    /// Units of revolute position columns: auto (degrees detected), rad, deg.
-    #[arg(long, default_value = "auto", value_parser = ["auto", "rad", "deg"])]
-    pub angles: String,
-    /// Longest gap of missing samples filled by interpolation.
-    #[arg(long, default_value_t = 10)]
-    pub max_gap: usize,
+    /// How the recording is read.
+    #[command(flatten)]
+    pub load: LoadArgs,
     /// Simulation window, s (0: no simulation unless a coordinate is unmeasured).
     #[arg(long, default_value_t = 2.0)]
     pub sim_window: f64,
@@ -62,15 +59,7 @@ pub fn run(a: Args) -> CliResult {
         ModelSpec::File(p) => Some(p),
         ModelSpec::Builtin(_) => None,
     };
-    let opts = LoadOptions {
-        max_gap: a.max_gap,
-        angle_units: match a.angles.as_str() {
-            "rad" => AngleUnits::Radians,
-            "deg" => AngleUnits::Degrees,
-            _ => AngleUnits::Auto,
-        },
-        ..LoadOptions::default()
-    };
+    let opts = a.load.options()?;
     let spinner = indicatif::ProgressBar::new_spinner();
     spinner.set_message(format!("loading {}", a.data.display()));
     spinner.enable_steady_tick(std::time::Duration::from_millis(120));

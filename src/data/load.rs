@@ -525,6 +525,58 @@ pub fn load_csv_reader<R: Read>(
         }
     }
 
+    // Torque-channel corrections (gain, delay) asked for by the caller.
+    for (name, gain) in &opts.tau_gain {
+        let c = names.iter().position(|n| n == name).ok_or_else(|| {
+            err(
+                None,
+                None,
+                format!(
+                    "--tau-gain names `{name}`, which is not a coordinate of the model ({})",
+                    names.join(", ")
+                ),
+            )
+        })?;
+        if !(gain.is_finite() && *gain > 0.0) {
+            return Err(err(
+                None,
+                None,
+                format!("--tau-gain {name}={gain}: the gain must be a positive number"),
+            ));
+        }
+        let col = cols
+            .iter_mut()
+            .find(|x| x.coord == c && x.kind == Kind::Tau)
+            .ok_or_else(|| {
+                err(
+                    None,
+                    None,
+                    format!("--tau-gain {name}=…: the file has no `tau.{name}` column"),
+                )
+            })?;
+        col.values.iter_mut().for_each(|v| *v /= gain);
+        notes.push(format!("`tau.{name}` divided by its gain {gain}"));
+    }
+    if opts.tau_delay != 0.0 {
+        if !opts.tau_delay.is_finite() || opts.tau_delay.abs() > 0.25 * dt * n as f64 {
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--tau-delay {} s: must be finite and shorter than a quarter of the recording",
+                    opts.tau_delay
+                ),
+            ));
+        }
+        for col in cols.iter_mut().filter(|x| x.kind == Kind::Tau) {
+            col.values = super::correct::advance(&col.values, dt, opts.tau_delay);
+        }
+        notes.push(format!(
+            "torque columns read {} ms later (their delay against the angles)",
+            opts.tau_delay * 1e3
+        ));
+    }
+
     // Channels: noise, derivatives (each channel on its own, in parallel).
     let inputs: Vec<ChannelInput> = names
         .iter()

@@ -12,6 +12,7 @@
 //! minimises the estimated acceleration error. Everything it did is listed in
 //! [`Dataset::notes`].
 
+pub mod correct;
 pub mod filter;
 mod load;
 pub mod noise;
@@ -232,6 +233,13 @@ pub struct LoadOptions {
     pub sg_window: Option<usize>,
     /// Largest SG window considered, samples.
     pub max_window: usize,
+    /// Gain of torque channels by coordinate name: the column reads this
+    /// times the generalized force, and is divided by it on loading
+    /// (`--tau-gain`, from a `tau_gain` of `sylva diagnose`).
+    pub tau_gain: Vec<(String, f64)>,
+    /// Delay of every torque column against the angles, s: the columns
+    /// are read this much later on loading (`--tau-delay`).
+    pub tau_delay: f64,
 }
 
 impl Default for LoadOptions {
@@ -242,6 +250,8 @@ impl Default for LoadOptions {
             sg_order: None,
             sg_window: None,
             max_window: 401,
+            tau_gain: Vec::new(),
+            tau_delay: 0.0,
         }
     }
 }

@@ -249,6 +249,8 @@ pub fn apply_to_toml(
         let Some(kind) = e.kind else { continue };
         let v = &e.values;
         match kind {
+            // properties of the recording: corrected when it is loaded
+            EffectKind::TauGain | EffectKind::TauDelay => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -428,6 +430,20 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
     let v = &e.values;
     let link = |body: &str| format!("[[link]]  # name = \"{}\"\n{body}", e.target);
     match kind {
+        EffectKind::TauGain => format!(
+            "# not a model change: `tau.{}` reads {}x the generalized force (torque sensor, \
+             area or lever arm); fix the conversion, or load with --tau-gain {}={}",
+            e.target,
+            fmt(1.0 + v[0]),
+            e.target,
+            fmt(1.0 + v[0])
+        ),
+        EffectKind::TauDelay => format!(
+            "# not a model change: the torque columns lag the angles by {} ms; align the \
+             logger, or load with --tau-delay {}",
+            fmt(v[0] * 1e3),
+            fmt(v[0])
+        ),
         EffectKind::Viscous | EffectKind::PassiveDamping => {
             link(&format!("viscous = {}  # added", fmt(v[0])))
         }
@@ -607,6 +623,9 @@ pub struct ReportEdit {
     pub applied: Vec<String>,
     /// Selected effects skipped because an earlier run applied them.
     pub already: Vec<String>,
+    /// Selected effects of the recording itself (torque gain, delay): not
+    /// written into the model; each with what to do instead.
+    pub data_side: Vec<(String, String)>,
 }
 
 /// Writes the selected effects (indices into `report.effects`) of a report
@@ -627,13 +646,15 @@ pub fn apply_report_to_text(
         .filter(|r| r.report == fp)
         .flat_map(|r| r.effects)
         .collect();
-    let (mut todo, mut already) = (Vec::new(), Vec::new());
+    let (mut todo, mut already, mut data_side) = (Vec::new(), Vec::new(), Vec::new());
     for &i in selected {
         let Some(e) = report.effects.get(i) else {
             continue;
         };
         let id = effect_id(e);
-        if done.contains(&id) {
+        if e.estimate().kind.is_some_and(EffectKind::is_sensor) {
+            data_side.push((id, e.toml.trim_start_matches("# ").to_string()));
+        } else if done.contains(&id) {
             already.push(id);
         } else {
             todo.push((id, e.estimate().clone()));
@@ -644,6 +665,7 @@ pub fn apply_report_to_text(
             text: text.to_string(),
             applied: Vec::new(),
             already,
+            data_side,
         });
     }
     let estimates: Vec<Estimated> = todo.iter().map(|t| t.1.clone()).collect();
@@ -668,6 +690,7 @@ pub fn apply_report_to_text(
         text: new,
         applied,
         already,
+        data_side,
     })
 }
 

@@ -299,7 +299,28 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         smooth: &smooth,
         dt: data.dt,
     };
-    let cands = catalog(dynamics, &traj, &layout, &y, opts);
+    let mut cands = catalog(dynamics, &traj, &layout, &y, opts);
+    let m = dynamics.machine();
+    let names: Vec<String> = data.channels.iter().map(|c| c.name.clone()).collect();
+    let tau: Vec<Option<&[f64]>> = data.channels.iter().map(|c| c.tau.as_deref()).collect();
+    let tau_model: Vec<Vec<f64>> = resid_raw
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            r.iter()
+                .zip(&tau)
+                .map(|(r, t)| t.map_or(0.0, |t| t[k]) - r)
+                .collect()
+        })
+        .collect();
+    let actuated: Vec<bool> = dynamics
+        .free()
+        .iter()
+        .map(|&i| matches!(m.joints[i].role, Role::Actuated))
+        .collect();
+    cands.extend(regressors::sensor_candidates(
+        &layout, &names, &tau, &tau_model, &actuated, data.dt, opts,
+    ));
     Problem {
         layout,
         y,
@@ -369,6 +390,14 @@ fn plausible(
                 Ok(())
             }
         }
+        EffectKind::TauGain if values[0].abs() > 0.5 => Err(format!(
+            "a torque-channel gain of {:.3} is not a calibration error",
+            1.0 + values[0]
+        )),
+        EffectKind::TauDelay if values[0].abs() > 0.2 => Err(format!(
+            "a torque delay of {:.0} ms is not a logging lag",
+            values[0] * 1e3
+        )),
         EffectKind::Stribeck if values[0] < 0.0 => {
             Err("the break-away level would be below the Coulomb level".into())
         }
@@ -524,11 +553,19 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let mut noise_fit: Vec<f64> = if estimates.is_empty() {
         noise.to_vec()
     } else {
-        floor_of(&fitted, raw_data, data)
-            .iter()
-            .zip(noise)
-            .map(|(a, b)| a.max(*b))
-            .collect()
+        let (d, r) = (
+            undo_recording_effects(data, &estimates),
+            undo_recording_effects(raw_data, &estimates),
+        );
+        floor_of(
+            &fitted,
+            r.as_ref().unwrap_or(raw_data),
+            d.as_ref().unwrap_or(data),
+        )
+        .iter()
+        .zip(noise)
+        .map(|(a, b)| a.max(*b))
+        .collect()
     };
     // an effect that explains little and without which the residual is at
     // that floor everywhere is dropped (selection weighted by the nominal
@@ -542,7 +579,12 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         }
         let mut without = estimates.clone();
         without.remove(k);
-        let r = smoothed(data, residuals(&Dynamics::new(fit_with(&without)), data));
+        let d_without = undo_recording_effects(data, &without);
+        let d_without = d_without.as_ref().unwrap_or(data);
+        let r = smoothed(
+            d_without,
+            residuals(&Dynamics::new(fit_with(&without)), d_without),
+        );
         let ok = used_rows
             .iter()
             .all(|&c| rms(&r, c) <= opts.unexplained_ratio * noise_fit[c]);
@@ -563,15 +605,23 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         }
     }
     let fitted = fit_with(&estimates);
+    let (data_fit, raw_fit) = (
+        undo_recording_effects(data, &estimates),
+        undo_recording_effects(raw_data, &estimates),
+    );
+    let (data_fit, raw_fit) = (
+        data_fit.as_ref().unwrap_or(data),
+        raw_fit.as_ref().unwrap_or(raw_data),
+    );
     if !estimates.is_empty() {
-        noise_fit = floor_of(&fitted, raw_data, data)
+        noise_fit = floor_of(&fitted, raw_fit, data_fit)
             .iter()
             .zip(noise)
             .map(|(a, b)| a.max(*b))
             .collect();
     }
     let noise = noise_fit.as_slice();
-    let after = smoothed(data, residuals(&Dynamics::new(fitted), data));
+    let after = smoothed(data_fit, residuals(&Dynamics::new(fitted), data_fit));
     let before = smoothed(data, resid_nominal);
     let coordinates: Vec<CoordinateSummary> = (0..n)
         .map(|c| CoordinateSummary {
@@ -640,6 +690,36 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         variant: None,
         model_fingerprint: None,
     }
+}
+
+/// `data` with the torque-channel effects among `list` undone (what loading
+/// with `--tau-gain` / `--tau-delay` gives); `None` when there are none.
+pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Dataset> {
+    let sensor: Vec<&Estimated> = list
+        .iter()
+        .filter(|e| e.kind.is_some_and(EffectKind::is_sensor))
+        .collect();
+    if sensor.is_empty() {
+        return None;
+    }
+    let delay: f64 = sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::TauDelay))
+        .map(|e| e.values[0])
+        .sum();
+    let mut out = data.clone();
+    for ch in &mut out.channels {
+        let gain = 1.0
+            + sensor
+                .iter()
+                .filter(|e| e.kind == Some(EffectKind::TauGain) && e.target == ch.name)
+                .map(|e| e.values[0])
+                .sum::<f64>();
+        if let Some(t) = &mut ch.tau {
+            *t = crate::data::correct::undo(t, data.dt, gain, delay);
+        }
+    }
+    Some(out)
 }
 
 /// Outcome of one forward-stepwise pass.

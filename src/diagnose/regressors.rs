@@ -41,6 +41,13 @@ pub enum EffectKind {
     PassiveDamping,
     /// Angle/position sensor offset: q_measured = q_true + δ.
     SensorOffset,
+    /// Torque-channel gain: the `tau` column reads `gain` times the
+    /// generalized force (sensor calibration, cylinder area, lever arm).
+    /// A property of the data, not of the model.
+    TauGain,
+    /// Torque channels late by `delay` seconds against the angles (logger
+    /// or sensor-filter lag). A property of the data, not of the model.
+    TauDelay,
 }
 
 impl EffectKind {
@@ -59,7 +66,15 @@ impl EffectKind {
             EffectKind::BaseOffset => "base_offset",
             EffectKind::PassiveDamping => "passive_damping",
             EffectKind::SensorOffset => "sensor_offset",
+            EffectKind::TauGain => "tau_gain",
+            EffectKind::TauDelay => "tau_delay",
         }
+    }
+
+    /// Whether the effect is a property of the recording (corrected when
+    /// the data is loaded) rather than of the model.
+    pub fn is_sensor(self) -> bool {
+        matches!(self, EffectKind::TauGain | EffectKind::TauDelay)
     }
 }
 
@@ -367,6 +382,65 @@ fn body_regressor_into(
             k = parent;
         }
     }
+}
+
+/// Candidates of the torque channels themselves: a gain per measured
+/// actuated channel (Δτ = (gain − 1)·τ_model) and one delay shared by all
+/// of them (Δτ = −delay·dτ/dt, from the measured torque). `tau_model` is
+/// the model's generalized force per sample; `tau` the measured channels.
+pub fn sensor_candidates(
+    layout: &Layout,
+    names: &[String],
+    tau: &[Option<&[f64]>],
+    tau_model: &[Vec<f64>],
+    actuated: &[bool],
+    dt: f64,
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    let measured: Vec<usize> = (0..names.len())
+        .filter(|&c| actuated[c] && tau[c].is_some() && layout.row_of(c).is_some())
+        .collect();
+    for &c in &measured {
+        if !opts.wants(EffectKind::TauGain, &names[c]) {
+            continue;
+        }
+        if let Some(col) = layout.single(c, |k| tau_model[k][c]) {
+            out.push(Candidate {
+                kind: EffectKind::TauGain,
+                target: names[c].clone(),
+                params: vec!["gain_excess".into()],
+                cols: vec![col],
+                setting: None,
+                coords: vec![c],
+                extra: Vec::new(),
+            });
+        }
+    }
+    if !measured.is_empty() && opts.wants(EffectKind::TauDelay, "tau") && layout.samples > 2 {
+        let n = layout.samples;
+        let rate: Vec<Vec<f64>> = (0..n)
+            .map(|k| {
+                let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+                (0..names.len())
+                    .map(|c| match (measured.contains(&c), tau[c]) {
+                        (true, Some(t)) => -(t[b] - t[a]) / ((b - a) as f64 * dt),
+                        _ => 0.0,
+                    })
+                    .collect()
+            })
+            .collect();
+        out.push(Candidate {
+            kind: EffectKind::TauDelay,
+            target: "tau".into(),
+            params: vec!["delay".into()],
+            cols: vec![layout.stack(&rate)],
+            setting: None,
+            coords: measured,
+            extra: Vec::new(),
+        });
+    }
+    out
 }
 
 /// Parameters of a payload candidate: mass, first moments m·c and the

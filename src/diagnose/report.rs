@@ -122,6 +122,15 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 }
             }
         }
+        EffectKind::TauGain => {
+            coordinate = Some(e.target.clone());
+            parameters.insert("gain".into(), param(1.0 + v[0], var(0)));
+        }
+        EffectKind::TauDelay => {
+            for (name, scale) in [("delay", 1.0), ("delay_ms", 1e3)] {
+                parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
+            }
+        }
         EffectKind::BaseOffset => {
             link = Some("base".into());
             for (i, n) in e.names.iter().enumerate() {
@@ -273,7 +282,11 @@ pub fn print_table(r: &Report) {
             "\n rank  effect            where        parameters (95 % interval)                          explained"
         );
         for (i, e) in r.effects.iter().enumerate() {
-            let place = e.coordinate.as_deref().or(e.link.as_deref()).unwrap_or("-");
+            let place = e
+                .coordinate
+                .as_deref()
+                .or(e.link.as_deref())
+                .unwrap_or("all tau");
             let ps: Vec<String> = e
                 .parameters
                 .iter()
@@ -372,7 +385,11 @@ pub fn write_html(r: &Report, plots: &[(String, String)]) -> String {
             "<tr><td>{}</td><td class=l>{}</td><td class=l>{}</td><td class=l>{}</td><td>{:.1} %</td></tr>",
             i + 1,
             esc(&e.kind),
-            esc(e.coordinate.as_deref().or(e.link.as_deref()).unwrap_or("-")),
+            esc(e
+                .coordinate
+                .as_deref()
+                .or(e.link.as_deref())
+                .unwrap_or("all tau")),
             esc(&ps.join("<br>")).replace("&lt;br&gt;", "<br>"),
             100.0 * e.explained_fraction
         );

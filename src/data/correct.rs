@@ -1,0 +1,51 @@
+//! Corrections of the torque channels of a recording: a gain per channel
+//! and a delay against the angles (what `sylva diagnose` reports as
+//! `tau_gain` / `tau_delay`, and `--tau-gain` / `--tau-delay` undo).
+
+/// The series `x` (spacing `dt`) read `delay` seconds later: y(t) = x(t +
+/// delay), linearly interpolated, held at the ends.
+pub fn advance(x: &[f64], dt: f64, delay: f64) -> Vec<f64> {
+    let n = x.len();
+    if n == 0 || delay == 0.0 || dt <= 0.0 {
+        return x.to_vec();
+    }
+    let s = delay / dt;
+    (0..n)
+        .map(|k| {
+            let p = (k as f64 + s).clamp(0.0, (n - 1) as f64);
+            let i = (p.floor() as usize).min(n - 1);
+            let j = (i + 1).min(n - 1);
+            let w = p - i as f64;
+            x[i] * (1.0 - w) + x[j] * w
+        })
+        .collect()
+}
+
+/// Undoes a torque channel's gain and delay: τ(t) = x(t + delay) / gain.
+pub fn undo(x: &[f64], dt: f64, gain: f64, delay: f64) -> Vec<f64> {
+    let inv = if gain != 0.0 { 1.0 / gain } else { 1.0 };
+    advance(x, dt, delay).into_iter().map(|v| v * inv).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn advancing_a_delayed_ramp_and_sine_gives_them_back() {
+        let dt = 0.01;
+        let f = |t: f64| 3.0 * t + (2.0 * t).sin();
+        let delay = 0.037;
+        let late: Vec<f64> = (0..500).map(|k| f(k as f64 * dt - delay)).collect();
+        let back = undo(&late, dt, 2.0, delay);
+        for (k, v) in back.iter().enumerate().take(490).skip(5) {
+            let want = f(k as f64 * dt) / 2.0;
+            // linear interpolation: error ≤ dt²/8 · max|f''| / gain
+            assert!(
+                (v - want).abs() < dt * dt / 8.0 * 4.0 / 2.0 + 1e-12,
+                "{k}: {v} vs {want}"
+            );
+        }
+        assert_eq!(advance(&late, dt, 0.0), late);
+    }
+}
