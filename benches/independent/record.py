@@ -18,8 +18,9 @@ Effects (several allowed):
   offset_q:JOINT:RAD           angle sensor reads q + RAD
   scale_tau:JOINT:S            torque sensor reads S·tau
   delay_tau:SECONDS            torque channels delayed
-  backlash:JOINT:GAP           dead band of the actuator (torque passes only
-                               outside a gap of the angle to a stiff spring)
+  backlash:JOINT:GAP           the actuator drives a drive-side inertia (500
+                               kg m^2) that meets the joint through a stiff
+                               spring-damper with a dead band of width GAP rad
 The spring-dampers, friction and preload of the URDF comment are applied
 (F = k (q - rest) + b qd + preload on the left side of M qdd + ... = tau).
 """
@@ -162,17 +163,29 @@ def main():
             tau[i] = g[i] + kp[j] * (qr[i] - q[i]) + kd[j] * (qdr[i] - qd[i])
         return tau
 
-    # backlash: the actuator drives a motor angle m; the joint sees a stiff
-    # spring through a dead band (state carried per joint)
+    # backlash: the actuator torque drives a drive-side inertia JM; the joint
+    # feels a stiff spring-damper through a dead band of width GAP (drive
+    # angle and rate carried as extra states, one pair per such joint)
+    bl = [(idx[j], g) for j, g in backlash.items()]
+    JM, KB, CB = 500.0, 2e8, 2e5
+
     def rhs(t, x):
-        q, qd = x[:n], x[n:]
+        q, qd = x[:n], x[n:2 * n]
         tau_c = controller(t, q, qd)
         tau = tau_c - joint_force(q, qd)
+        extra = []
+        for k, (i, gap) in enumerate(bl):
+            m, md = x[2 * n + 2 * k], x[2 * n + 2 * k + 1]
+            d = m - q[i]
+            dz = d - gap / 2 if d > gap / 2 else (d + gap / 2 if d < -gap / 2 else 0.0)
+            f = KB * dz + (CB * (md - qd[i]) if dz != 0.0 else 0.0)
+            extra += [md, (tau_c[i] - f) / JM]
+            tau[i] = tau[i] - tau_c[i] + f
         qdd = pin.aba(truth, td, q, qd, tau)
-        return np.concatenate([qd, qdd]), tau_c
+        return np.concatenate([qd, qdd, extra]), tau_c
 
     q0 = np.zeros(n)
-    x = np.concatenate([q0, np.zeros(n)])
+    x = np.concatenate([q0, np.zeros(n), np.zeros(2 * len(bl))])
     h = a.step
     every = int(round(1.0 / (a.rate * h)))
     rows = []

@@ -1083,7 +1083,12 @@ fn estimate(
                 }
                 let c = &prob.cands[s];
                 let start = &theta[offsets[si]..offsets[si] + 4];
-                let fit = point_mass_fit(c, &y, start);
+                // the linear effects are projected out of the payload's
+                // problem (variable projection): its point mass is fitted
+                // with them at their best for every trial mass, not at
+                // values the first joint fit compromised
+                let lin_cols: Vec<&[f64]> = lin_idx.iter().map(|&i| cols[i]).collect();
+                let fit = point_mass_fit(c, &y, start, &lin_cols);
                 payload.insert(s, fit);
             }
             if lin_idx.is_empty() {
@@ -1269,43 +1274,96 @@ fn point_mass_jacobian(c: &Candidate, th: &[f64]) -> Vec<Vec<f64>> {
 
 /// Levenberg–Marquardt fit of a point mass to `y` through the ten inertial
 /// columns. `start` is the linear (m, m·c) estimate. Returns (δπ, (m, c)).
-fn point_mass_fit(c: &Candidate, y: &[f64], start: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let all: Vec<&Vec<f64>> = c.cols.iter().chain(&c.extra).collect();
-    let mut g = DMatrix::<f64>::zeros(10, 10);
-    let mut b = nalgebra::DVector::<f64>::zeros(10);
-    for a in 0..10 {
-        b[a] = all[a].iter().zip(y).map(|(x, v)| x * v).sum();
-        for k in a..10 {
+fn point_mass_fit(
+    c: &Candidate,
+    y: &[f64],
+    start: &[f64],
+    project: &[&[f64]],
+) -> (Vec<f64>, Vec<f64>) {
+    let all: Vec<&[f64]> = c
+        .cols
+        .iter()
+        .chain(&c.extra)
+        .map(|v| v.as_slice())
+        .chain(project.iter().copied())
+        .collect();
+    let nt = all.len();
+    let mut gf = DMatrix::<f64>::zeros(nt, nt);
+    let mut bf = nalgebra::DVector::<f64>::zeros(nt);
+    for a in 0..nt {
+        bf[a] = all[a].iter().zip(y).map(|(x, v)| x * v).sum();
+        for k in a..nt {
             let v: f64 = all[a].iter().zip(all[k].iter()).map(|(x, z)| x * z).sum();
-            g[(a, k)] = v;
-            g[(k, a)] = v;
+            gf[(a, k)] = v;
+            gf[(k, a)] = v;
         }
+    }
+    // reduced normal equations of the ten inertial parameters with the
+    // projected columns eliminated (Schur complement)
+    let (mut g, mut b) = (
+        gf.view((0, 0), (10, 10)).into_owned(),
+        bf.rows(0, 10).into_owned(),
+    );
+    if nt > 10 {
+        let gll = gf.view((10, 10), (nt - 10, nt - 10)).into_owned();
+        let glp = gf.view((10, 0), (nt - 10, 10)).into_owned();
+        let inv = select::pinv(&gll);
+        g -= glp.transpose() * &inv * &glp;
+        b -= glp.transpose() * &inv * bf.rows(10, nt - 10);
     }
     let cost = |th: &[f64]| {
         let pi = nalgebra::DVector::from_row_slice(&point_mass_pi(th));
         -2.0 * pi.dot(&b) + (pi.transpose() * &g * &pi)[(0, 0)]
     };
     // start from the unconstrained ten-parameter fit (exact for any rigid
-    // payload); fall back to the linearised screening estimate
+    // payload) and from the linearised screening estimate. The first moments
+    // m·c are the best-determined part; the mass alone can be confounded
+    // with the inertia columns (a spinning Hooke joint), and the cost has
+    // local minima in m: start at several masses with m·c kept.
     let free10 = select::solve(&g, &b);
-    let pick = |m: f64, h: [f64; 3]| {
-        if m.abs() > 1e-9 {
-            Some(vec![m, h[0] / m, h[1] / m, h[2] / m])
-        } else {
-            None
+    let mut starts = Vec::new();
+    for (m, h) in [
+        (free10[0], [free10[1], free10[2], free10[3]]),
+        (start[0], [start[1], start[2], start[3]]),
+    ] {
+        if !(m.abs() > 1e-9 && m.is_finite()) {
+            continue;
         }
-    };
-    let mut th = pick(free10[0], [free10[1], free10[2], free10[3]])
-        .or_else(|| pick(start[0], [start[1], start[2], start[3]]))
-        .unwrap_or_else(|| vec![start[0], 0.0, 0.0, 0.0]);
+        for scale in [1.0, 0.5, 1.5, 2.0, 3.0, 5.0] {
+            let ms = m * scale;
+            starts.push(vec![ms, h[0] / ms, h[1] / ms, h[2] / ms]);
+        }
+    }
+    if starts.is_empty() {
+        starts.push(vec![start[0], 0.0, 0.0, 0.0]);
+    }
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for s0 in starts {
+        let (fc, th) = levenberg_marquardt(&cost, &g, &b, s0);
+        if best.as_ref().is_none_or(|(f, _)| fc < *f) {
+            best = Some((fc, th));
+        }
+    }
+    let (_, th) = best.unwrap_or((f64::INFINITY, vec![0.0; 4]));
+    (point_mass_pi(&th).to_vec(), th)
+}
+
+/// Levenberg–Marquardt on the point mass (m, c) from `th`: returns the
+/// final cost and parameters.
+fn levenberg_marquardt(
+    cost: &dyn Fn(&[f64]) -> f64,
+    g: &DMatrix<f64>,
+    b: &nalgebra::DVector<f64>,
+    mut th: Vec<f64>,
+) -> (f64, Vec<f64>) {
     let mut lambda = 1e-3;
     let mut f = cost(&th);
     for _ in 0..60 {
         let d = point_mass_dpi(&th);
         let jd = DMatrix::from_fn(10, 4, |i, j| d[i][j]);
         let pi = nalgebra::DVector::from_row_slice(&point_mass_pi(&th));
-        let grad = jd.transpose() * (&b - &g * &pi);
-        let h = jd.transpose() * &g * &jd;
+        let grad = jd.transpose() * (b - g * &pi);
+        let h = jd.transpose() * g * &jd;
         let mut improved = false;
         for _ in 0..10 {
             let mut hd = h.clone();
@@ -1328,7 +1386,7 @@ fn point_mass_fit(c: &Candidate, y: &[f64], start: &[f64]) -> (Vec<f64>, Vec<f64
             break;
         }
     }
-    (point_mass_pi(&th).to_vec(), th)
+    (f, th)
 }
 
 /// Noise floor (RMS) of the inverse-dynamics residual per coordinate as

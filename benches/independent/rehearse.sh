@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Rehearses `sylva diagnose` on data from an independent engine (Pinocchio):
+# one recording per hidden effect, then the diagnosis of the nominal feric8
+# against it. Opt-in (needs a Python with pinocchio, e.g. the venv that
+# ../shared/pinocchio-bench/build.sh makes); the project's tests do not use it.
+#
+#   PYTHON=../pin-build/venv/bin/python benches/independent/rehearse.sh [OUT_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+PY=${PYTHON:-python3}
+OUT=${1:-target/independent}
+mkdir -p "$OUT"
+cargo build --release -q
+SYLVA=target/release/sylva
+"$SYLVA" export urdf feric8 --output "$OUT/feric8.urdf"
+cases=(
+  "nominal|"
+  "boom_friction|--effect coulomb:boom:3000 --effect viscous:boom:20000"
+  "head_payload|--effect payload:head:500:1.6,0.3,0"
+  "roll_10deg|--effect slope:10:0"
+  "swing_armature|--effect armature:swing:5000"
+  "base_stiffness|--effect stiffness:bounce:0.77 --effect stiffness:pitch:0.77 --effect stiffness:roll:0.77"
+  "boom_sensor_offset|--effect offset_q:boom:0.02"
+  "pin_damping|--effect viscous:pin:800 --trajectory-seed 3"
+  "boom_mass|--effect payload:boom:150:2.4,0.15,0 --trajectory-seed 4"
+  "three_at_once|--effect coulomb:stick:2000 --effect slope:0:3 --effect armature:boom:3000 --trajectory-seed 5"
+  "boom_tau_gain|--effect scale_tau:boom:1.05"
+  "tau_delay_5ms|--effect delay_tau:0.005"
+  "swing_backlash|--effect backlash:swing:0.01"
+)
+for c in "${cases[@]}"; do
+  name=${c%%|*}
+  args=${c#*|}
+  # shellcheck disable=SC2086
+  "$PY" benches/independent/record.py "$OUT/feric8.urdf" --out "$OUT/$name.csv" --duration 20 $args > /dev/null
+  echo "=== $name ($args)"
+  "$SYLVA" diagnose feric8 "$OUT/$name.csv" --out "$OUT/$name" | grep -v '^note' | sed -n '2,/^ coordinate/p' | sed '$d'
+done
