@@ -489,3 +489,61 @@ fn torque_delay_found_and_undone_by_loading_with_it() {
     let again = diagnose_csv(&m, &csv, &load);
     assert!(again.effects.is_empty(), "{:?}", again.effects);
 }
+
+/// Regression (another engine's data: Pinocchio, `benches/independent/
+/// record.py --effect payload:head:500:1.6,0.3,0 --trajectory-seed 22
+/// --seed 2`, decimated to 100 Hz; the tyre preload stays nominal and the
+/// Hooke joint swings through more than a turn): the selection was
+/// weighted by the nominal model's noise floor, whose filtering-bias part
+/// lacks the heavy payload's; the excess took a spurious payload on the
+/// pin, which pulled the head's to 360 kg and left every coordinate 6-40x
+/// its floor. The selection is now re-run weighted by the floor of the
+/// model with the effects found.
+#[test]
+fn heavy_payload_on_a_spinning_hooke_joint_found_alone() {
+    let nominal = feric();
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/independent/feric8_head_payload_hooke_spinning.csv"
+    );
+    let model = sylva::InterpretedModel::from_machine(nominal.clone());
+    let data = sylva::data::load_csv(path.as_ref(), &model, &Default::default()).expect("loads");
+    let go = |reweight: bool| {
+        let opts = DiagnoseOptions {
+            reweight,
+            ..Default::default()
+        };
+        let r = diagnose(&nominal, &data, &opts);
+        sylva::diagnose::print_table(&r);
+        r
+    };
+    let r = go(true);
+    let payloads: Vec<_> = r.effects.iter().filter(|e| e.kind == "payload").collect();
+    assert_eq!(payloads.len(), 1, "{:?}", r.effects);
+    let first = payloads[0];
+    assert_eq!(first.link.as_deref(), Some("head"));
+    let m = &first.parameters["mass"];
+    assert!(m.ci95[0] <= 500.0 && 500.0 <= m.ci95[1], "{m:?}");
+    for (axis, truth) in [("x", 1.6), ("y", 0.3), ("z", 0.0)] {
+        let c = &first.parameters[&format!("com_{axis}")];
+        assert!(
+            c.ci95[0] <= truth && truth <= c.ci95[1],
+            "com_{axis}: {c:?}"
+        );
+    }
+    for c in &r.coordinates {
+        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
+    }
+    // the recording still shows the bug without the re-weighting (if this
+    // fails, the data no longer exercises the fix: regenerate it)
+    let old = go(false);
+    assert!(
+        old.effects.iter().filter(|e| e.kind == "payload").count() > 1
+            || old
+                .coordinates
+                .iter()
+                .any(|c| c.rms_after > 1.5 * c.noise_floor),
+        "{:?}",
+        old.effects
+    );
+}

@@ -76,6 +76,10 @@ pub struct DiagnoseOptions {
     /// Consistent filtering of state and residuals ([`crate::data::filter`]);
     /// `None` fits the data as loaded.
     pub filter: Option<crate::data::filter::FilterOptions>,
+    /// Run the selection again weighted by the noise floor of the model
+    /// with the effects found, when that floor is more than 1.2× the
+    /// nominal one somewhere.
+    pub reweight: bool,
 }
 
 impl Default for DiagnoseOptions {
@@ -89,6 +93,7 @@ impl Default for DiagnoseOptions {
             min_excess_share: 0.02,
             unexplained_ratio: 1.5,
             filter: Some(Default::default()),
+            reweight: true,
         }
     }
 }
@@ -405,34 +410,20 @@ fn plausible(
     }
 }
 
-/// Runs the diagnosis. `machine` is the nominal model (variant applied),
-/// `data` a recording loaded for it. Unless `opts.filter` is `None`, the data
-/// is consistently filtered first; the noise floor per coordinate is then
-/// estimated from it ([`noise_floor`]).
-pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Report {
-    let copts = CatalogOptions::default();
-    let nominal = Dynamics::new(machine.clone());
-    let prepared = prepare(machine, data, opts.filter.as_ref());
-    let raw_data = data;
-    let data = &prepared;
-    let noise_v = floor_of(machine, raw_data, data);
-    let noise = noise_v.as_slice();
-    let n = nominal.dof();
-    let mut notes = data.notes.clone();
-    let prob = build(&nominal, data, noise, &copts);
-    let prob_rows = prob.layout.rows.len();
-    let resid_nominal = prob.resid_raw.clone();
-    let used_rows = prob.layout.rows.clone();
-    if prob.layout.rows.len() < n {
-        let missing: Vec<String> = (0..n)
-            .filter(|c| !prob.layout.rows.contains(c))
-            .map(|c| data.channels[c].name.clone())
-            .collect();
-        notes.push(format!(
-            "no inverse-dynamics residual for {} (no torque column or position not measured)",
-            missing.join(", ")
-        ));
-    }
+/// Selection rounds on `data` with rows weighted by `noise`: the accepted
+/// estimates with their gains, ranked, and the rejected candidates.
+/// A nonlinear effect (terrain slope, sensor offset) found in a round is
+/// refined and built into the model the next round is linearised around,
+/// so its linearisation error cannot pose as other effects.
+fn rounds(
+    machine: &Machine,
+    data: &Dataset,
+    noise: &[f64],
+    opts: &DiagnoseOptions,
+    copts: &CatalogOptions,
+    built: Option<Problem>,
+) -> (Vec<(Estimated, f64)>, Vec<Rejected>) {
+    let prob = built.unwrap_or_else(|| build(&Dynamics::new(machine.clone()), data, noise, copts));
     let bandwidth = bandwidth_of(data, &prob.layout);
     let total0 = prob.y.iter().map(|v| v * v).sum::<f64>().max(1e-300);
     // Rounds: a nonlinear effect (terrain slope, sensor offset) found in a
@@ -481,12 +472,87 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         apply_to_machine(&mut base, &e);
         merge_estimate(&mut carried, e, gain);
         let dyn_base = Dynamics::new(base.clone());
-        round_prob = build(&dyn_base, data, noise, &copts);
+        round_prob = build(&dyn_base, data, noise, copts);
         rejected.clear();
     }
     for (e, gain) in last {
         merge_estimate(&mut carried, e, gain);
     }
+    // ranked by the share they explain
+    carried.sort_by(|a, b| b.1.total_cmp(&a.1));
+    (carried, rejected)
+}
+
+/// Runs the diagnosis. `machine` is the nominal model (variant applied),
+/// `data` a recording loaded for it. Unless `opts.filter` is `None`, the data
+/// is consistently filtered first; the noise floor per coordinate is then
+/// estimated from it ([`noise_floor`]).
+pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Report {
+    let copts = CatalogOptions::default();
+    let nominal = Dynamics::new(machine.clone());
+    let prepared = prepare(machine, data, opts.filter.as_ref());
+    let raw_data = data;
+    let data = &prepared;
+    let noise_v = floor_of(machine, raw_data, data);
+    let noise = noise_v.as_slice();
+    let n = nominal.dof();
+    let mut notes = data.notes.clone();
+    let prob = build(&nominal, data, noise, &copts);
+    let prob_rows = prob.layout.rows.len();
+    let resid_nominal = prob.resid_raw.clone();
+    let used_rows = prob.layout.rows.clone();
+    if prob.layout.rows.len() < n {
+        let missing: Vec<String> = (0..n)
+            .filter(|c| !prob.layout.rows.contains(c))
+            .map(|c| data.channels[c].name.clone())
+            .collect();
+        notes.push(format!(
+            "no inverse-dynamics residual for {} (no torque column or position not measured)",
+            missing.join(", ")
+        ));
+    }
+    let (mut carried, mut rejected) = rounds(machine, data, noise, opts, &copts, Some(prob));
+    // The selection is weighted by the nominal model's floor, whose
+    // filtering-bias part lacks the missing effect's (a heavy payload on a
+    // spinning Hooke joint): when the floor of the model with the effects
+    // found is clearly higher, the selection is run again weighted by it,
+    // so that it stops where that model would.
+    let mut noise_v = noise_v;
+    if opts.reweight && !carried.is_empty() {
+        let mut m = machine.clone();
+        for (e, _) in &carried {
+            apply_to_machine(&mut m, e);
+        }
+        let list: Vec<Estimated> = carried.iter().map(|x| x.0.clone()).collect();
+        let (d, r) = (
+            undo_recording_effects(data, &list),
+            undo_recording_effects(raw_data, &list),
+        );
+        let fitted_floor = floor_of(
+            &m,
+            r.as_ref().unwrap_or(raw_data),
+            d.as_ref().unwrap_or(data),
+        );
+        if fitted_floor.iter().zip(&noise_v).any(|(a, b)| *a > 1.2 * b) {
+            let w: Vec<f64> = fitted_floor
+                .iter()
+                .zip(&noise_v)
+                .map(|(a, b)| a.max(*b))
+                .collect();
+            notes.push(format!(
+                "selection re-run weighted by the noise floor of the model with the effects found \
+                 (up to {:.2}× the nominal model's)",
+                fitted_floor
+                    .iter()
+                    .zip(&noise_v)
+                    .map(|(a, b)| a / b.max(1e-300))
+                    .fold(0.0, f64::max)
+            ));
+            (carried, rejected) = rounds(machine, data, &w, opts, &copts, None);
+            noise_v = w;
+        }
+    }
+    let noise = noise_v.as_slice();
     // ranked by the share they explain
     carried.sort_by(|a, b| b.1.total_cmp(&a.1));
     let gains: Vec<f64> = carried.iter().map(|x| x.1).collect();
