@@ -547,3 +547,38 @@ fn heavy_payload_on_a_spinning_hooke_joint_found_alone() {
         old.effects
     );
 }
+
+/// Regression (another engine's data: nearly hard-sign friction): with the
+/// model's Coulomb smoothing (0.01 rad/s) against a truth of 0.001 the fit
+/// traded Coulomb for viscous friction and the viscous interval missed
+/// the truth (19 365 [18 733, 19 997] for 20 000). The smoothing of a new
+/// Coulomb friction is now estimated with it; the TOML gets it.
+#[test]
+fn sharp_coulomb_friction_found_with_its_smoothing() {
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    let j = joint_mut(&mut truth, "boom");
+    j.effects.coulomb = 3000.0;
+    j.effects.coulomb_smoothing = 0.001;
+    j.effects.viscous = 20000.0;
+    let r = run(&truth, &nominal, &Record::default());
+    let c = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "coulomb" && e.coordinate.as_deref() == Some("boom"))
+        .expect("coulomb");
+    let p = &c.parameters["coulomb"];
+    assert!(p.ci95[0] <= 3000.0 && 3000.0 <= p.ci95[1], "{p:?}");
+    assert_eq!(c.settings.get("coulomb_smoothing"), Some(&0.001), "{c:?}");
+    assert!(c.toml.contains("coulomb_smoothing = 0.001"), "{}", c.toml);
+    let v = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "viscous" && e.coordinate.as_deref() == Some("boom"))
+        .expect("viscous");
+    let p = &v.parameters["viscous"];
+    assert!(p.ci95[0] <= 20000.0 && 20000.0 <= p.ci95[1], "{p:?}");
+    for c in &r.coordinates {
+        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
+    }
+}

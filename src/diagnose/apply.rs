@@ -164,7 +164,9 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
     match kind {
         EffectKind::Viscous | EffectKind::PassiveDamping => fx.viscous += v[0],
         EffectKind::Coulomb => {
-            if fx.coulomb_smoothing <= 0.0 {
+            // a joint without Coulomb friction takes the smoothing the fit
+            // used (the TOML edit does the same)
+            if fx.coulomb == 0.0 || fx.coulomb_smoothing <= 0.0 {
                 fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
             }
             fx.coulomb += v[0];
@@ -256,8 +258,12 @@ pub fn apply_to_toml(
             }
             EffectKind::Coulomb => {
                 let t = link_table(&mut doc, &e.target)?;
+                let had = t
+                    .get("coulomb")
+                    .and_then(|i| i.as_float().or_else(|| i.as_integer().map(|v| v as f64)))
+                    .unwrap_or(0.0);
                 add_to(t, "coulomb", v[0]);
-                if t.get("coulomb_smoothing").is_none()
+                if (had == 0.0 || t.get("coulomb_smoothing").is_none())
                     && let Some((_, eps)) = &e.setting
                 {
                     t["coulomb_smoothing"] = value(fmt(*eps));

@@ -483,6 +483,124 @@ fn rounds(
     (carried, rejected)
 }
 
+/// The smoothing ε of Coulomb friction found at joints that had none is
+/// estimated with it: the joints' ε and 0.3, 0.1 and 0.03 of it are tried,
+/// every linear effect refitted jointly for each (nonlinear ones kept, built
+/// into the model), and the best weighted fit wins. Returns the machine
+/// with the chosen ε (the same dynamics: those joints have no Coulomb
+/// friction yet), the refitted estimates and a note, when it is not the
+/// joints' own.
+fn refine_smoothing(
+    machine: &Machine,
+    data: &Dataset,
+    noise: &[f64],
+    estimates: &[Estimated],
+    copts: &CatalogOptions,
+) -> Option<(Machine, Vec<Estimated>, String)> {
+    let fresh = |name: &str| {
+        machine
+            .joints
+            .iter()
+            .any(|j| j.name == name && j.effects.coulomb == 0.0)
+    };
+    let coulombs: Vec<String> = estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::Coulomb) && fresh(&e.target))
+        .map(|e| e.target.clone())
+        .collect();
+    if coulombs.is_empty() {
+        return None;
+    }
+    let nonlinear = |e: &Estimated| {
+        matches!(
+            e.kind,
+            Some(EffectKind::TerrainSlope | EffectKind::SensorOffset)
+        )
+    };
+    let mut base = machine.clone();
+    for e in estimates.iter().filter(|e| nonlinear(e)) {
+        apply_to_machine(&mut base, e);
+    }
+    let keys: Vec<(EffectKind, String)> = estimates
+        .iter()
+        .filter(|e| !nonlinear(e))
+        .filter_map(|e| e.kind.map(|k| (k, e.target.clone())))
+        .collect();
+    let only = CatalogOptions {
+        only: Some(keys.clone()),
+        ..copts.clone()
+    };
+    let scaled = |m: &Machine, factor: f64| {
+        let mut m = m.clone();
+        for j in m.joints.iter_mut().filter(|j| coulombs.contains(&j.name)) {
+            let eps = if j.effects.coulomb_smoothing > 0.0 {
+                j.effects.coulomb_smoothing
+            } else {
+                0.01
+            };
+            j.effects.coulomb_smoothing = eps * factor;
+        }
+        m
+    };
+    let mut best: Option<(f64, f64, Vec<Estimated>)> = None;
+    for factor in [1.0, 0.3, 0.1, 0.03] {
+        let p = build(&Dynamics::new(scaled(&base, factor)), data, noise, &only);
+        let (cols, groups) = flat_cols(&p.cands);
+        let sel: Vec<usize> = keys
+            .iter()
+            .filter_map(|(k, t)| p.cands.iter().position(|x| x.kind == *k && &x.target == t))
+            .collect();
+        if sel.len() != keys.len() {
+            continue;
+        }
+        let idx: Vec<usize> = sel.iter().flat_map(|&s| groups[s].clone()).collect();
+        let rows = p.layout.rows.len();
+        let g = grams(
+            &idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(),
+            &p.y,
+            rows,
+            1,
+        );
+        let (_, rss) = g.fit(&(0..idx.len()).collect::<Vec<_>>());
+        if best.as_ref().is_none_or(|b| rss < b.0 * (1.0 - 1e-4)) {
+            let bw = bandwidth_of(data, &p.layout);
+            let est = estimate(&p, &groups, &sel, &cols, rows, bw);
+            best = Some((rss, factor, est));
+        }
+    }
+    let (_, factor, refit) = best?;
+    if factor == 1.0 {
+        return None;
+    }
+    let out: Vec<Estimated> = estimates
+        .iter()
+        .map(|e| {
+            if nonlinear(e) {
+                return e.clone();
+            }
+            refit
+                .iter()
+                .find(|x| x.kind == e.kind && x.target == e.target)
+                .cloned()
+                .unwrap_or_else(|| e.clone())
+        })
+        .collect();
+    let m = scaled(machine, factor);
+    let eps: Vec<String> = m
+        .joints
+        .iter()
+        .filter(|j| coulombs.contains(&j.name))
+        .map(|j| format!("{} {} rad/s", j.name, j.effects.coulomb_smoothing))
+        .collect();
+    let note = format!(
+        "Coulomb smoothing estimated with the friction: {} ({}× the model's; the measured friction \
+         switches more sharply)",
+        eps.join(", "),
+        factor
+    );
+    Some((m, out, note))
+}
+
 /// Runs the diagnosis. `machine` is the nominal model (variant applied),
 /// `data` a recording loaded for it. Unless `opts.filter` is `None`, the data
 /// is consistently filtered first; the noise floor per coordinate is then
@@ -557,6 +675,19 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     carried.sort_by(|a, b| b.1.total_cmp(&a.1));
     let gains: Vec<f64> = carried.iter().map(|x| x.1).collect();
     let mut estimates: Vec<Estimated> = carried.into_iter().map(|x| x.0).collect();
+    // a Coulomb friction at a joint that had none: its smoothing is
+    // estimated too (another engine's friction may switch like a hard sign)
+    let with_eps;
+    let machine: &Machine = match refine_smoothing(machine, data, noise, &estimates, &copts) {
+        Some((m, e, note)) => {
+            estimates = e;
+            notes.push(note);
+            with_eps = m;
+            &with_eps
+        }
+        None => machine,
+    };
+    let nominal = Dynamics::new(machine.clone());
     let keys: Vec<(EffectKind, String)> = estimates
         .iter()
         .filter_map(|e| e.kind.map(|k| (k, e.target.clone())))
