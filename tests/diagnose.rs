@@ -7,15 +7,29 @@ use sylva::diagnose::{DiagnoseOptions, Report, diagnose};
 use sylva_codegen::Machine;
 
 fn run(truth: &Machine, nominal: &Machine, rec: &Record) -> Report {
-    let csv = record(truth, rec);
+    diagnose_csv(nominal, &record(truth, rec), &Default::default())
+}
+
+/// Loads a recording for `nominal` and diagnoses it (the table printed).
+fn diagnose_file(
+    nominal: &Machine,
+    path: &std::path::Path,
+    load: &sylva::data::LoadOptions,
+    opts: &DiagnoseOptions,
+) -> Report {
+    let model = sylva::InterpretedModel::from_machine(nominal.clone());
+    let data = sylva::data::load_csv(path, &model, load).expect("loads");
+    let r = diagnose(nominal, &data, opts);
+    sylva::diagnose::print_table(&r);
+    r
+}
+
+/// [`diagnose_file`] of CSV text, with default diagnosis options.
+fn diagnose_csv(nominal: &Machine, csv: &str, load: &sylva::data::LoadOptions) -> Report {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("data.csv");
     std::fs::write(&path, csv).expect("write");
-    let model = sylva::InterpretedModel::from_machine(nominal.clone());
-    let data = sylva::data::load_csv(&path, &model, &Default::default()).expect("loads");
-    let r = diagnose(nominal, &data, &DiagnoseOptions::default());
-    sylva::diagnose::print_table(&r);
-    r
+    diagnose_file(nominal, &path, load, &DiagnoseOptions::default())
 }
 
 fn joint_mut<'a>(m: &'a mut Machine, name: &str) -> &'a mut sylva_codegen::Joint {
@@ -414,17 +428,6 @@ fn edit_tau(csv: &str, f: impl Fn(&str, &[f64], &[f64]) -> Vec<f64>) -> String {
     out
 }
 
-fn diagnose_csv(nominal: &Machine, csv: &str, load: &sylva::data::LoadOptions) -> Report {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let path = dir.path().join("data.csv");
-    std::fs::write(&path, csv).expect("write");
-    let model = sylva::InterpretedModel::from_machine(nominal.clone());
-    let data = sylva::data::load_csv(&path, &model, load).expect("loads");
-    let r = diagnose(nominal, &data, &DiagnoseOptions::default());
-    sylva::diagnose::print_table(&r);
-    r
-}
-
 /// A torque column reading 4 % high (a calibration error, not physics) is
 /// found as such at its coordinate, not spread over offset and armature;
 /// loading with the reported gain leaves nothing to find.
@@ -506,31 +509,17 @@ fn heavy_payload_on_a_spinning_hooke_joint_found_alone() {
         env!("CARGO_MANIFEST_DIR"),
         "/tests/data/independent/feric8_head_payload_hooke_spinning.csv"
     );
-    let model = sylva::InterpretedModel::from_machine(nominal.clone());
-    let data = sylva::data::load_csv(path.as_ref(), &model, &Default::default()).expect("loads");
     let go = |reweight: bool| {
         let opts = DiagnoseOptions {
             reweight,
             ..Default::default()
         };
-        let r = diagnose(&nominal, &data, &opts);
-        sylva::diagnose::print_table(&r);
-        r
+        diagnose_file(&nominal, path.as_ref(), &Default::default(), &opts)
     };
     let r = go(true);
     let payloads: Vec<_> = r.effects.iter().filter(|e| e.kind == "payload").collect();
     assert_eq!(payloads.len(), 1, "{:?}", r.effects);
-    let first = payloads[0];
-    assert_eq!(first.link.as_deref(), Some("head"));
-    let m = &first.parameters["mass"];
-    assert!(m.ci95[0] <= 500.0 && 500.0 <= m.ci95[1], "{m:?}");
-    for (axis, truth) in [("x", 1.6), ("y", 0.3), ("z", 0.0)] {
-        let c = &first.parameters[&format!("com_{axis}")];
-        assert!(
-            c.ci95[0] <= truth && truth <= c.ci95[1],
-            "com_{axis}: {c:?}"
-        );
-    }
+    assert_head_payload(payloads[0], 500.0, [1.6, 0.3, 0.0]);
     for c in &r.coordinates {
         assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
     }
