@@ -636,7 +636,12 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // found is clearly higher, the selection is run again weighted by it,
     // so that it stops where that model would.
     let mut noise_v = noise_v;
+    // (estimates, floor of the model with them): reused below when the
+    // estimates are still these
+    let mut floor_cache: Option<(Vec<Vec<f64>>, Vec<f64>)> = None;
     if opts.reweight && !carried.is_empty() {
+        // in the final order (ranked), so that the cache matches
+        carried.sort_by(|a, b| b.1.total_cmp(&a.1));
         let mut m = machine.clone();
         for (e, _) in &carried {
             apply_to_machine(&mut m, e);
@@ -668,6 +673,11 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             ));
             (carried, rejected) = rounds(machine, data, &w, opts, &copts, None);
             noise_v = w;
+        } else {
+            floor_cache = Some((
+                list.iter().map(|e| e.values.clone()).collect(),
+                fitted_floor,
+            ));
         }
     }
     let noise = noise_v.as_slice();
@@ -747,6 +757,10 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // with; the fitted model's is the better estimate of what a right model
     // leaves (a heavy payload makes the head's nonlinear terms larger). The
     // larger of the two is reported.
+    let cached = floor_cache.and_then(|(values, floor)| {
+        let now: Vec<Vec<f64>> = estimates.iter().map(|e| e.values.clone()).collect();
+        (values == now).then_some(floor)
+    });
     let mut noise_fit: Vec<f64> = if estimates.is_empty() {
         noise.to_vec()
     } else {
@@ -754,21 +768,25 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             undo_recording_effects(data, &estimates),
             undo_recording_effects(raw_data, &estimates),
         );
-        floor_of(
-            &fitted,
-            r.as_ref().unwrap_or(raw_data),
-            d.as_ref().unwrap_or(data),
-        )
-        .iter()
-        .zip(noise)
-        .map(|(a, b)| a.max(*b))
-        .collect()
+        cached
+            .unwrap_or_else(|| {
+                floor_of(
+                    &fitted,
+                    r.as_ref().unwrap_or(raw_data),
+                    d.as_ref().unwrap_or(data),
+                )
+            })
+            .iter()
+            .zip(noise)
+            .map(|(a, b)| a.max(*b))
+            .collect()
     };
     // an effect that explains little and without which the residual is at
     // that floor everywhere is dropped (selection weighted by the nominal
     // floor can let a small one in to absorb the bias difference)
     let mut gains = gains;
     let mut k = 0;
+    let kept = estimates.len();
     while k < estimates.len() && estimates.len() > 1 {
         if gains[k] >= 0.02 {
             k += 1;
@@ -810,7 +828,8 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         data_fit.as_ref().unwrap_or(data),
         raw_fit.as_ref().unwrap_or(raw_data),
     );
-    if !estimates.is_empty() {
+    // (the floor of the same model was measured above unless one was dropped)
+    if !estimates.is_empty() && estimates.len() != kept {
         noise_fit = floor_of(&fitted, raw_fit, data_fit)
             .iter()
             .zip(noise)
