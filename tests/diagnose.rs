@@ -571,3 +571,41 @@ fn sharp_coulomb_friction_found_with_its_smoothing() {
         assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
     }
 }
+
+/// Regression: without the Hooke-joint angles (a machine that does not
+/// measure them) the zero-filled positions made every residual wrong and
+/// the fit claimed a 29 rad sensor offset on the pin, a torque gain of 1.9
+/// and a base stiffness change for plain boom friction. No effect may be
+/// claimed; the verdict names the missing coordinates and the ways out.
+#[test]
+fn missing_positions_give_no_effect_and_say_why() {
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    let j = joint_mut(&mut truth, "boom");
+    j.effects.coulomb = 3000.0;
+    j.effects.viscous = 20000.0;
+    let csv = record(&truth, &Record::default());
+    // drop the q.pin and q.head columns
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len())
+        .filter(|&i| header[i] != "q.pin" && header[i] != "q.head")
+        .collect();
+    let mut cut = keep
+        .iter()
+        .map(|&i| header[i])
+        .collect::<Vec<_>>()
+        .join(",")
+        + "\n";
+    for l in lines {
+        let v: Vec<&str> = l.split(',').collect();
+        cut += &(keep.iter().map(|&i| v[i]).collect::<Vec<_>>().join(",") + "\n");
+    }
+    let r = diagnose_csv(&nominal, &cut, &Default::default());
+    assert!(r.effects.is_empty(), "{:?}", r.effects);
+    assert!(
+        r.verdict.contains("no positions for pin, head") && r.verdict.contains("--variant"),
+        "{}",
+        r.verdict
+    );
+}

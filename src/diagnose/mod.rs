@@ -601,6 +601,55 @@ fn refine_smoothing(
     Some((m, out, note))
 }
 
+/// The report when positions are missing: the nominal residuals as they
+/// are, no effect, and a verdict that says why and what to do.
+fn not_diagnosed(
+    machine: &Machine,
+    data: &Dataset,
+    prob: &Problem,
+    noise: &[f64],
+    notes: Vec<String>,
+    unmeasured: &[String],
+) -> Report {
+    let before = smoothed(data, prob.resid_raw.clone());
+    let inner = data.interior();
+    let coordinates = data
+        .channels
+        .iter()
+        .enumerate()
+        .map(|(c, ch)| {
+            let r = &before[inner.clone()];
+            let rms = (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt();
+            CoordinateSummary {
+                name: ch.name.clone(),
+                rms_before: rms,
+                rms_after: rms,
+                noise_floor: noise[c],
+                used: prob.layout.rows.contains(&c),
+            }
+        })
+        .collect();
+    let list = unmeasured.join(", ");
+    Report {
+        model: machine.name.clone(),
+        data: data.source.clone(),
+        coordinates,
+        effects: Vec::new(),
+        unexplained: Vec::new(),
+        rejected: Vec::new(),
+        verdict: format!(
+            "not diagnosed: the recording has no positions for {list}; the inverse dynamics of \
+             every coordinate depends on them, so no effect can be fitted. Record them, lock them \
+             in a variant of the model if they do not move (`--variant`), or compare by \
+             simulation (`sylva validate`)"
+        ),
+        notes,
+        model_file: None,
+        variant: None,
+        model_fingerprint: None,
+    }
+}
+
 /// Runs the diagnosis. `machine` is the nominal model (variant applied),
 /// `data` a recording loaded for it. Unless `opts.filter` is `None`, the data
 /// is consistently filtered first; the noise floor per coordinate is then
@@ -616,6 +665,18 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let n = nominal.dof();
     let mut notes = data.notes.clone();
     let prob = build(&nominal, data, noise, &copts);
+    // Without a coordinate's positions the inverse dynamics of every other
+    // one is wrong too (it moves them through M and V): nothing can be
+    // fitted honestly, and a fit would make up effects.
+    let unmeasured: Vec<String> = data
+        .channels
+        .iter()
+        .filter(|c| !c.measured)
+        .map(|c| c.name.clone())
+        .collect();
+    if !unmeasured.is_empty() {
+        return not_diagnosed(machine, data, &prob, noise, notes, &unmeasured);
+    }
     let prob_rows = prob.layout.rows.len();
     let resid_nominal = prob.resid_raw.clone();
     let used_rows = prob.layout.rows.clone();
