@@ -32,6 +32,48 @@ fn diagnose_csv(nominal: &Machine, csv: &str, load: &sylva::data::LoadOptions) -
     diagnose_file(nominal, &path, load, &DiagnoseOptions::default())
 }
 
+/// The nominal machine with boom friction: Coulomb 3000 N·m (smoothing
+/// `eps`, or the model's) and viscous 20 000 N·m·s/rad.
+fn with_boom_friction(nominal: &Machine, eps: Option<f64>) -> Machine {
+    let mut truth = nominal.clone();
+    let j = joint_mut(&mut truth, "boom");
+    j.effects.coulomb = 3000.0;
+    j.effects.viscous = 20000.0;
+    if let Some(e) = eps {
+        j.effects.coulomb_smoothing = e;
+    }
+    truth
+}
+
+/// The effect `kind` at coordinate `coord`, whose `param` interval must
+/// hold `truth`.
+fn effect_covering<'a>(
+    r: &'a Report,
+    kind: &str,
+    coord: &str,
+    param: &str,
+    truth: f64,
+) -> &'a sylva::diagnose::Effect {
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.kind == kind && e.coordinate.as_deref() == Some(coord))
+        .unwrap_or_else(|| panic!("no {kind} at {coord}: {:?}", r.effects));
+    let p = &e.parameters[param];
+    assert!(
+        p.ci95[0] <= truth && truth <= p.ci95[1],
+        "{kind} {param}: {p:?} vs {truth}"
+    );
+    e
+}
+
+/// Every coordinate within 1.5× its noise floor after the effects.
+fn assert_at_floor(r: &Report) {
+    for c in &r.coordinates {
+        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
+    }
+}
+
 fn joint_mut<'a>(m: &'a mut Machine, name: &str) -> &'a mut sylva_codegen::Joint {
     m.joints.iter_mut().find(|j| j.name == name).expect("joint")
 }
@@ -53,38 +95,19 @@ fn nominal_data_yields_no_effect() {
 #[test]
 fn boom_coulomb_and_viscous_friction_found() {
     let nominal = feric();
-    let mut truth = nominal.clone();
-    let j = joint_mut(&mut truth, "boom");
-    j.effects.coulomb = 3000.0;
-    j.effects.viscous = 20000.0;
+    let truth = with_boom_friction(&nominal, None);
     let r = run(&truth, &nominal, &Record::default());
     let first = &r.effects[0];
     assert_eq!(first.coordinate.as_deref(), Some("boom"), "{:?}", first);
-    let c = r
-        .effects
-        .iter()
-        .find(|e| e.kind == "coulomb" && e.coordinate.as_deref() == Some("boom"))
-        .expect("coulomb");
-    let p = &c.parameters["coulomb"];
-    assert!(p.ci95[0] <= 3000.0 && 3000.0 <= p.ci95[1], "{p:?}");
-    let v = r
-        .effects
-        .iter()
-        .find(|e| e.kind == "viscous" && e.coordinate.as_deref() == Some("boom"))
-        .expect("viscous");
-    let p = &v.parameters["viscous"];
-    assert!(p.ci95[0] <= 20000.0 && 20000.0 <= p.ci95[1], "{p:?}");
+    effect_covering(&r, "coulomb", "boom", "coulomb", 3000.0);
+    effect_covering(&r, "viscous", "boom", "viscous", 20000.0);
 }
 
 #[test]
 #[ignore]
 fn probe_low_noise_friction() {
     let nominal = feric();
-    let mut truth = nominal.clone();
-    let j = joint_mut(&mut truth, "boom");
-    j.effects.coulomb = 3000.0;
-    j.effects.viscous = 20000.0;
-    println!("eps {}", j.effects.coulomb_smoothing);
+    let truth = with_boom_friction(&nominal, None);
     for qn in [2e-6, 2e-5] {
         let r = run(
             &truth,
@@ -230,9 +253,7 @@ fn assert_base_offset_and_nothing_else(r: &Report, expected: &[(String, f64)]) {
         );
     }
     assert_eq!(r.effects.len(), 2, "only the effect and the offset");
-    for c in &r.coordinates {
-        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
-    }
+    assert_at_floor(r);
 }
 
 #[test]
@@ -482,9 +503,7 @@ fn torque_delay_found_and_undone_by_loading_with_it() {
     assert_eq!(e.kind, "tau_delay");
     let d = &e.parameters["delay"];
     assert!(d.ci95[0] <= delay && delay <= d.ci95[1], "{d:?}");
-    for c in &r.coordinates {
-        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
-    }
+    assert_at_floor(&r);
     let load = sylva::data::LoadOptions {
         tau_delay: d.value,
         ..Default::default()
@@ -520,9 +539,7 @@ fn heavy_payload_on_a_spinning_hooke_joint_found_alone() {
     let payloads: Vec<_> = r.effects.iter().filter(|e| e.kind == "payload").collect();
     assert_eq!(payloads.len(), 1, "{:?}", r.effects);
     assert_head_payload(payloads[0], 500.0, [1.6, 0.3, 0.0]);
-    for c in &r.coordinates {
-        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
-    }
+    assert_at_floor(&r);
     // the recording still shows the bug without the re-weighting (if this
     // fails, the data no longer exercises the fix: regenerate it)
     let old = go(false);
@@ -545,31 +562,13 @@ fn heavy_payload_on_a_spinning_hooke_joint_found_alone() {
 #[test]
 fn sharp_coulomb_friction_found_with_its_smoothing() {
     let nominal = feric();
-    let mut truth = nominal.clone();
-    let j = joint_mut(&mut truth, "boom");
-    j.effects.coulomb = 3000.0;
-    j.effects.coulomb_smoothing = 0.001;
-    j.effects.viscous = 20000.0;
+    let truth = with_boom_friction(&nominal, Some(0.001));
     let r = run(&truth, &nominal, &Record::default());
-    let c = r
-        .effects
-        .iter()
-        .find(|e| e.kind == "coulomb" && e.coordinate.as_deref() == Some("boom"))
-        .expect("coulomb");
-    let p = &c.parameters["coulomb"];
-    assert!(p.ci95[0] <= 3000.0 && 3000.0 <= p.ci95[1], "{p:?}");
+    let c = effect_covering(&r, "coulomb", "boom", "coulomb", 3000.0);
     assert_eq!(c.settings.get("coulomb_smoothing"), Some(&0.001), "{c:?}");
     assert!(c.toml.contains("coulomb_smoothing = 0.001"), "{}", c.toml);
-    let v = r
-        .effects
-        .iter()
-        .find(|e| e.kind == "viscous" && e.coordinate.as_deref() == Some("boom"))
-        .expect("viscous");
-    let p = &v.parameters["viscous"];
-    assert!(p.ci95[0] <= 20000.0 && 20000.0 <= p.ci95[1], "{p:?}");
-    for c in &r.coordinates {
-        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
-    }
+    effect_covering(&r, "viscous", "boom", "viscous", 20000.0);
+    assert_at_floor(&r);
 }
 
 /// Regression: without the Hooke-joint angles (a machine that does not
@@ -580,10 +579,7 @@ fn sharp_coulomb_friction_found_with_its_smoothing() {
 #[test]
 fn missing_positions_give_no_effect_and_say_why() {
     let nominal = feric();
-    let mut truth = nominal.clone();
-    let j = joint_mut(&mut truth, "boom");
-    j.effects.coulomb = 3000.0;
-    j.effects.viscous = 20000.0;
+    let truth = with_boom_friction(&nominal, None);
     let csv = record(&truth, &Record::default());
     // drop the q.pin and q.head columns
     let mut lines = csv.lines();
