@@ -33,7 +33,9 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 use sylva::data::{Dataset, DerivativeSource, filter::Kernels};
 use sylva::diagnose::regressors::{CatalogOptions, Layout, Trajectory, catalog};
-use sylva::diagnose::{DiagnoseOptions, diagnose, noise_floor, prepare, residuals, usable_rows};
+use sylva::diagnose::{
+    DiagnoseOptions, diagnose, noise_floor, prepare, residuals, trajectory, usable_rows,
+};
 use sylva_codegen::{Dynamics, Machine};
 
 struct Case {
@@ -103,12 +105,7 @@ fn build_catalog(m: &Machine, data: &Dataset, noise: &[f64]) -> usize {
         layout.stride = ((sigma / (2.0 * data.dt)).floor() as usize).max(1);
     }
     let y = layout.stack(&residuals(&dynamics, data));
-    let per = |f: fn(&sylva::data::Channel) -> &Vec<f64>| -> Vec<Vec<f64>> {
-        (0..data.len())
-            .map(|k| data.channels.iter().map(|c| f(c)[k]).collect())
-            .collect()
-    };
-    let (q, qd, qdd) = (per(|c| &c.q), per(|c| &c.qd), per(|c| &c.qdd));
+    let (q, qd, qdd) = trajectory(data);
     let smooth: Vec<DerivativeSource> =
         data.channels.iter().map(|c| c.qdd_source.clone()).collect();
     let traj = Trajectory {

@@ -660,15 +660,12 @@ fn units_by_dynamics(model: &dyn Model, cols: &[Column], c: usize, dt: f64) -> O
     let mut q = vec![vec![0.0; n]; dof];
     let mut qd = vec![vec![0.0; n]; dof];
     let mut qdd = vec![vec![0.0; n]; dof];
-    let mut own = None;
-    for x in cols.iter().filter(|x| x.kind == Kind::Q && x.coord < dof) {
-        let (a, b, cc) = fits(&x.values);
-        if x.coord == c {
-            own = Some((a.clone(), b.clone(), cc.clone()));
-        }
-        (q[x.coord], qd[x.coord], qdd[x.coord]) = (a, b, cc);
+    if !cols.iter().any(|x| x.kind == Kind::Q && x.coord == c) {
+        return None;
     }
-    let own = own?;
+    for x in cols.iter().filter(|x| x.kind == Kind::Q && x.coord < dof) {
+        (q[x.coord], qd[x.coord], qdd[x.coord]) = fits(&x.values);
+    }
     let points: Vec<usize> = {
         let (lo, hi) = (window, n - window);
         let step = ((hi - lo) / 400).max(1);
@@ -678,18 +675,16 @@ fn units_by_dynamics(model: &dyn Model, cols: &[Column], c: usize, dt: f64) -> O
     for (u, scale) in [1.0, core::f64::consts::PI / 180.0].into_iter().enumerate() {
         let (mut sum, mut count) = (0.0, 0usize);
         let mut tq = vec![0.0; dof];
-        let mut out = vec![0.0; dof];
         let (mut sq, mut sqd, mut sqdd) = (vec![0.0; dof], vec![0.0; dof], vec![0.0; dof]);
         for &k in &points {
             for i in 0..dof {
-                (sq[i], sqd[i], sqdd[i]) = (q[i][k], qd[i][k], qdd[i][k]);
+                let s = if i == c { scale } else { 1.0 };
+                (sq[i], sqd[i], sqdd[i]) = (q[i][k] * s, qd[i][k] * s, qdd[i][k] * s);
             }
-            (sq[c], sqd[c], sqdd[c]) = (own.0[k] * scale, own.1[k] * scale, own.2[k] * scale);
             if model.inverse_dynamics(&sq, &sqd, &sqdd, &mut tq).is_err() {
                 return None;
             }
-            out[c] = tau.map_or(0.0, |t| t.values[k]);
-            let r = out[c] - tq[c];
+            let r = tau.map_or(0.0, |t| t.values[k]) - tq[c];
             if r.is_finite() {
                 sum += r * r;
                 count += 1;

@@ -236,9 +236,10 @@ struct Problem {
 }
 
 /// Per-sample vectors (sample-major) of one quantity.
-type Samples = Vec<Vec<f64>>;
+pub type Samples = Vec<Vec<f64>>;
 
-fn trajectory(data: &Dataset) -> (Samples, Samples, Samples) {
+/// Positions, velocities and accelerations of a dataset, per sample.
+pub fn trajectory(data: &Dataset) -> (Samples, Samples, Samples) {
     let n = data.t.len();
     let col = |f: &dyn Fn(&crate::data::Channel) -> &Vec<f64>| -> Vec<Vec<f64>> {
         (0..n)
@@ -332,6 +333,14 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         cands,
         resid_raw,
     }
+}
+
+/// Indices of the candidates of the effects `keys` (kind and target), in
+/// that order; `None` unless every one is there.
+fn matching(cands: &[Candidate], keys: &[(EffectKind, String)]) -> Option<Vec<usize>> {
+    keys.iter()
+        .map(|(k, t)| cands.iter().position(|x| x.kind == *k && &x.target == t))
+        .collect()
 }
 
 fn flat_cols(cands: &[Candidate]) -> (Vec<&[f64]>, Vec<Vec<usize>>) {
@@ -546,13 +555,9 @@ fn refine_smoothing(
     for factor in [1.0, 0.3, 0.1, 0.03] {
         let p = build(&Dynamics::new(scaled(&base, factor)), data, noise, &only);
         let (cols, groups) = flat_cols(&p.cands);
-        let sel: Vec<usize> = keys
-            .iter()
-            .filter_map(|(k, t)| p.cands.iter().position(|x| x.kind == *k && &x.target == t))
-            .collect();
-        if sel.len() != keys.len() {
+        let Some(sel) = matching(&p.cands, &keys) else {
             continue;
-        }
+        };
         let idx: Vec<usize> = sel.iter().flat_map(|&s| groups[s].clone()).collect();
         let rows = p.layout.rows.len();
         let g = grams(
@@ -605,13 +610,14 @@ fn refine_smoothing(
 /// are, no effect, and a verdict that says why and what to do.
 fn not_diagnosed(
     machine: &Machine,
+    nominal: &Dynamics,
     data: &Dataset,
-    prob: &Problem,
     noise: &[f64],
     notes: Vec<String>,
     unmeasured: &[String],
 ) -> Report {
-    let before = smoothed(data, prob.resid_raw.clone());
+    let before = smoothed(data, residuals(nominal, data));
+    let rows = usable_rows(nominal, data);
     let inner = data.interior();
     let coordinates = data
         .channels
@@ -625,7 +631,7 @@ fn not_diagnosed(
                 rms_before: rms,
                 rms_after: rms,
                 noise_floor: noise[c],
-                used: prob.layout.rows.contains(&c),
+                used: rows.contains(&c),
             }
         })
         .collect();
@@ -664,7 +670,6 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let noise = noise_v.as_slice();
     let n = nominal.dof();
     let mut notes = data.notes.clone();
-    let prob = build(&nominal, data, noise, &copts);
     // Without a coordinate's positions the inverse dynamics of every other
     // one is wrong too (it moves them through M and V): nothing can be
     // fitted honestly, and a fit would make up effects.
@@ -675,8 +680,9 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         .map(|c| c.name.clone())
         .collect();
     if !unmeasured.is_empty() {
-        return not_diagnosed(machine, data, &prob, noise, notes, &unmeasured);
+        return not_diagnosed(machine, &nominal, data, noise, notes, &unmeasured);
     }
+    let prob = build(&nominal, data, noise, &copts);
     let prob_rows = prob.layout.rows.len();
     let resid_nominal = prob.resid_raw.clone();
     let used_rows = prob.layout.rows.clone();
@@ -786,11 +792,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             };
             let p2 = build(&nominal, &data2, &noise2, &only);
             let (c2, g2) = flat_cols(&p2.cands);
-            let sel2: Vec<usize> = keys
-                .iter()
-                .filter_map(|(k, t)| p2.cands.iter().position(|x| x.kind == *k && &x.target == t))
-                .collect();
-            if sel2.len() == keys.len() {
+            if let Some(sel2) = matching(&p2.cands, &keys) {
                 let b2 = bandwidth_of(&data2, &p2.layout);
                 let e2 = estimate(&p2, &g2, &sel2, &c2, rows, b2);
                 let e2 = refine(machine, &data2, &noise2, &keys, e2, opts, b2);
@@ -825,12 +827,12 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let mut noise_fit: Vec<f64> = if estimates.is_empty() {
         noise.to_vec()
     } else {
-        let (d, r) = (
-            undo_recording_effects(data, &estimates),
-            undo_recording_effects(raw_data, &estimates),
-        );
         cached
             .unwrap_or_else(|| {
+                let (d, r) = (
+                    undo_recording_effects(data, &estimates),
+                    undo_recording_effects(raw_data, &estimates),
+                );
                 floor_of(
                     &fitted,
                     r.as_ref().unwrap_or(raw_data),
@@ -1247,14 +1249,9 @@ fn refine(
         let p2 = build(&d2, data, noise, &copts);
         let rows = p2.layout.rows.len();
         let (c2, g2) = flat_cols(&p2.cands);
-        // the same effects, matched by kind and target
-        let sel2: Vec<usize> = keys
-            .iter()
-            .filter_map(|(k, t)| p2.cands.iter().position(|x| x.kind == *k && &x.target == t))
-            .collect();
-        if sel2.len() != keys.len() {
+        let Some(sel2) = matching(&p2.cands, keys) else {
             break;
-        }
+        };
         let delta = estimate(&p2, &g2, &sel2, &c2, rows, bandwidth);
         for (e, d) in estimates.iter_mut().zip(delta) {
             for (v, dv) in e.values.iter_mut().zip(&d.values) {
