@@ -20,6 +20,15 @@
 //!   since the position of its second stage does not wait for the first
 //!   stage's acceleration.
 //!
+//! - `batch-4-lanes`: [`sylva::sim::run_batch`] of four variants of the
+//!   scenario (set-points shifted), one SIMD group on one core: four
+//!   simulated seconds per iteration;
+//! - `batch-16-all-cores`: sixteen variants, four groups over all cores.
+//!
+//! For the batches the table gives the wall time per simulated second of
+//! all scenarios together (aggregate throughput; one scenario alone runs
+//! at the `sylva-simulate` speed).
+//!
 //! After criterion, a table gives ns per RK4 step, ns per forward-dynamics
 //! call and the real-time factor of each, as the median (and the best) of
 //! 31 timed runs, with the load average: on a shared machine the best run
@@ -42,6 +51,24 @@ fn setup() -> Setup {
         .unwrap_or_else(|e| panic!("{e}"));
     s.duration = 1.0;
     s
+}
+
+/// `n` variants of the scenario: the set-points of the actuated joints
+/// shifted by up to ±3°, so that every lane follows its own path.
+fn variants(setup: &Setup, n: usize) -> Vec<Setup> {
+    (0..n)
+        .map(|k| {
+            let mut s = setup.clone();
+            if let Some(pd) = &mut s.controller.pd {
+                for (i, sp) in pd.setpoint.iter_mut().enumerate() {
+                    if pd.kp[i] != 0.0 {
+                        *sp += 0.05 * ((k * 3 + i) as f64).sin();
+                    }
+                }
+            }
+            s
+        })
+        .collect()
 }
 
 /// 4000 dependent forward-dynamics calls over one simulated second.
@@ -69,6 +96,13 @@ fn bench(c: &mut Criterion) {
     let generic = || setup.run_generic(model, &mut |_| {}).expect("stable");
     assert!(fixed().fixed_size && !generic().fixed_size);
     assert_eq!(fixed().stats.accepted_steps, 1000);
+    let four = variants(&setup, 4);
+    let sixteen = variants(&setup, 16);
+    let batch = |s: &[Setup]| {
+        let out = sylva::sim::run_batch(model, s, &|_| {});
+        assert!(out.iter().all(Result::is_ok));
+        out
+    };
 
     let mut g = c.benchmark_group("simulate_feric8_rk4_1khz_per_simulated_second");
     g.sample_size(30).measurement_time(Duration::from_secs(8));
@@ -76,6 +110,10 @@ fn bench(c: &mut Criterion) {
     g.bench_function("generic-dyn-model", |b| b.iter(|| black_box(generic())));
     g.bench_function("forward-dynamics-x4000", |b| {
         b.iter(|| black_box(fd_chain(black_box(&setup))))
+    });
+    g.bench_function("batch-4-lanes", |b| b.iter(|| black_box(batch(&four))));
+    g.bench_function("batch-16-all-cores", |b| {
+        b.iter(|| black_box(batch(&sixteen)))
     });
     g.finish();
 
@@ -104,6 +142,18 @@ fn bench(c: &mut Criterion) {
             }),
         ),
     ];
+    let batches = [
+        (
+            "batch-4-lanes",
+            4.0,
+            timed(&mut || drop(black_box(batch(&four)))),
+        ),
+        (
+            "batch-16-all-cores",
+            16.0,
+            timed(&mut || drop(black_box(batch(&sixteen)))),
+        ),
+    ];
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     let load: Vec<&str> = load.split_whitespace().take(3).collect();
     println!(
@@ -118,6 +168,18 @@ fn bench(c: &mut Criterion) {
     for (name, (median, best)) in rows {
         println!(
             "{name:<24} {:>10.0} ({:>5.0}) {:>10.0} ({:>5.0}) {:>12.0}x ({:>5.0}x)",
+            median * 1e6,
+            best * 1e6,
+            median * 1e9 / 4000.0,
+            best * 1e9 / 4000.0,
+            1.0 / median,
+            1.0 / best
+        );
+    }
+    for (name, scenarios, (median, best)) in batches {
+        let (median, best) = (median / scenarios, best / scenarios);
+        println!(
+            "{name:<24} {:>10.0} ({:>5.0}) {:>10.0} ({:>5.0}) {:>12.0}x ({:>5.0}x)  aggregate of {scenarios} scenarios",
             median * 1e6,
             best * 1e6,
             median * 1e9 / 4000.0,

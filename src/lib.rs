@@ -31,10 +31,12 @@
 
 extern crate self as sylva;
 
+pub mod lanes;
 pub mod math;
 mod model;
 mod slices;
 
+pub use lanes::Lanes;
 pub use model::*;
 pub use slices::{as_array, as_array_mut, write_matrix};
 

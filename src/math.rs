@@ -168,7 +168,7 @@ static SIN_TABLE: [[u64; 2]; 128] = [
 /// table for kπ/64 and short Taylor polynomials for r (exact to 1e-20):
 /// sin x = S + (S_lo + S (cos r − 1) + C sin r), and likewise cos x.
 #[inline(always)]
-fn fast_sin_cos(x: f64) -> (f64, f64) {
+pub(crate) fn fast_sin_cos(x: f64) -> (f64, f64) {
     const S3: f64 = -1.0 / 6.0;
     const S5: f64 = 1.0 / 120.0;
     const S7: f64 = -1.0 / 5040.0;
@@ -192,7 +192,7 @@ fn fast_sin_cos(x: f64) -> (f64, f64) {
 
 /// Whether the fast reduction applies (false for NaN and ±∞).
 #[inline(always)]
-fn is_small(x: f64) -> bool {
+pub(crate) fn is_small(x: f64) -> bool {
     f64::from_bits(x.to_bits() & !(1 << 63)) < FAST_LIMIT
 }
 

@@ -1,5 +1,6 @@
 //! The runtime view of a model: coordinates, roles and the dynamics functions.
 
+use crate::Lanes;
 use core::fmt;
 
 /// Kind of motion of a coordinate.
@@ -176,6 +177,27 @@ pub trait FixedModel<const N: usize> {
     fn inverse_dynamics(&self, q: &[f64; N], qd: &[f64; N], qdd: &[f64; N]) -> [f64; N];
     /// Forward dynamics q̈ = M⁻¹ (τ − V − G − F).
     fn forward_dynamics(&self, q: &[f64; N], qd: &[f64; N], tau: &[f64; N]) -> [f64; N];
+    /// [`FixedModel::forward_dynamics`] of `L` states at once, one per lane
+    /// of [`Lanes`]: lane i of the result is bit for bit the forward
+    /// dynamics of lane i's inputs. Generated models run one body on all
+    /// lanes (SIMD); the default calls `forward_dynamics` lane by lane.
+    fn forward_dynamics_lanes<const L: usize>(
+        &self,
+        q: &[Lanes<L>; N],
+        qd: &[Lanes<L>; N],
+        tau: &[Lanes<L>; N],
+    ) -> [Lanes<L>; N] {
+        let mut out = [Lanes::splat(0.0); N];
+        for i in 0..L {
+            let a = self.forward_dynamics(
+                &Lanes::lane(q, i),
+                &Lanes::lane(qd, i),
+                &Lanes::lane(tau, i),
+            );
+            Lanes::set_lane(&mut out, i, &a);
+        }
+        out
+    }
     /// M⁻¹(q), i.e. ∂q̈/∂τ of forward dynamics. The default factors
     /// [`FixedModel::mass_matrix`] by LDLᵀ on the stack; generated models
     /// override it with unrolled code.

@@ -35,12 +35,16 @@ impl Output {
     }
 
     /// Return type and value.
-    fn tokens(&self, operand: &dyn Fn(Expr) -> TokenStream) -> (TokenStream, TokenStream) {
+    fn tokens(
+        &self,
+        elem: &TokenStream,
+        operand: &dyn Fn(Expr) -> TokenStream,
+    ) -> (TokenStream, TokenStream) {
         match self {
             Output::Vector(v) => {
                 let n = Literal::usize_unsuffixed(v.len());
                 let items = v.iter().map(|&e| operand(e));
-                (quote!([f64; #n]), quote!([#(#items),*]))
+                (quote!([#elem; #n]), quote!([#(#items),*]))
             }
             Output::Matrix(m) => {
                 let r = Literal::usize_unsuffixed(m.len());
@@ -49,16 +53,18 @@ impl Output {
                     let items = row.iter().map(|&e| operand(e));
                     quote!([#(#items),*])
                 });
-                (quote!([[f64; #c]; #r]), quote!([#(#rows),*]))
+                (quote!([[#elem; #c]; #r]), quote!([#(#rows),*]))
             }
             Output::Tuple(t) => {
-                let (tys, vals): (Vec<_>, Vec<_>) = t.iter().map(|o| o.tokens(operand)).unzip();
+                let (tys, vals): (Vec<_>, Vec<_>) =
+                    t.iter().map(|o| o.tokens(elem, operand)).unzip();
                 (quote!((#(#tys),*)), quote!((#(#vals),*)))
             }
             Output::Array(t) => {
                 let n = Literal::usize_unsuffixed(t.len());
-                let (tys, vals): (Vec<_>, Vec<_>) = t.iter().map(|o| o.tokens(operand)).unzip();
-                let ty = tys.into_iter().next().unwrap_or_else(|| quote!(f64));
+                let (tys, vals): (Vec<_>, Vec<_>) =
+                    t.iter().map(|o| o.tokens(elem, operand)).unzip();
+                let ty = tys.into_iter().next().unwrap_or_else(|| elem.clone());
                 (quote!([#ty; #n]), quote!([#(#vals),*]))
             }
         }
@@ -75,6 +81,9 @@ pub struct FnSpec<'a> {
     pub inputs: &'a [&'a str],
     /// Result expressions.
     pub output: Output,
+    /// Also emit `NAME_lanes`: the function on N states at once (vector
+    /// results only).
+    pub lanes: bool,
 }
 
 /// An f64 literal token (negatives as a unary minus).
@@ -173,212 +182,18 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
             }
         }
     }
-    // name of each emitted node
-    let mut names: HashMap<Expr, TokenStream> = HashMap::new();
-    let mut used: HashSet<String> = HashSet::new();
-    let mut counter = 0usize;
-    let mut fresh = |label: Option<String>, used: &mut HashSet<String>| -> String {
-        if let Some(l) = label {
-            let base = sanitize(&l);
-            let mut cand = base.clone();
-            let mut k = 1;
-            while used.contains(&cand) {
-                k += 1;
-                cand = format!("{base}_{k}");
-            }
-            used.insert(cand.clone());
-            cand
-        } else {
-            loop {
-                let cand = format!("t{counter}");
-                counter += 1;
-                if used.insert(cand.clone()) {
-                    return cand;
-                }
-            }
-        }
+    let scalar = Body {
+        spec,
+        n,
+        rt,
+        nodes: &nodes,
+        reach: &reach,
+        fused: &fused,
+        inlined: &inlined,
     };
-    let operand = |e: Expr, names: &HashMap<Expr, TokenStream>| -> TokenStream {
-        match expr::node(e) {
-            Node::Const(b) => lit(f64::from_bits(b)),
-            Node::Var(k) => var_tokens(&expr::var_name(k)),
-            _ => names.get(&e).cloned().unwrap_or_else(|| quote!(f64::NAN)),
-        }
-    };
-    let mut stmts: Vec<TokenStream> = Vec::new();
-    // every `let` opens a debug-info scope nested in the previous one, and
-    // LLVM recurses once per level: declare the names in groups up front and
-    // assign them below (deferred initialisation), so thousands of values
-    // nest only a few dozen scopes deep
-    let mut declared: Vec<proc_macro2::Ident> = Vec::new();
-    let mark = format_ident!("{}", SECTION_MARK);
-    // sin and cos of input variables, all in one call
-    let mut trig_args: Vec<Expr> = Vec::new();
-    let mut trig_of: HashMap<Expr, (Option<Expr>, Option<Expr>)> = HashMap::new();
-    for &e in &nodes {
-        let (a, is_sin) = match expr::node(e) {
-            Node::Sin(a) => (a, true),
-            Node::Cos(a) => (a, false),
-            _ => continue,
-        };
-        if !matches!(expr::node(a), Node::Var(_)) {
-            continue;
-        }
-        let slot = trig_of.entry(a).or_insert_with(|| {
-            trig_args.push(a);
-            (None, None)
-        });
-        if is_sin {
-            slot.0 = Some(e);
-        } else {
-            slot.1 = Some(e);
-        }
-    }
-    if !trig_args.is_empty() {
-        let mut sins = Vec::new();
-        let mut coss = Vec::new();
-        for a in &trig_args {
-            let (s, c) = trig_of[a];
-            for (node, list) in [(s, &mut sins), (c, &mut coss)] {
-                list.push(match node {
-                    Some(x) => {
-                        let id = format_ident!("{}", fresh(expr::label_of(x), &mut used));
-                        names.insert(x, quote!(#id));
-                        quote!(#id)
-                    }
-                    None => quote!(_),
-                });
-            }
-        }
-        let args = trig_args.iter().map(|&a| operand(a, &names));
-        stmts.push(quote!(#mark!(#TRIG_SECTION);));
-        stmts.push(quote!(let ([#(#sins),*], [#(#coss),*]) = #rt::math::sin_cos_n([#(#args),*]);));
-    }
-    let mut last_section = String::new();
-    let mut done_cos: HashSet<Expr> = HashSet::new();
-    // cos node of each trig argument, for sin_cos pairing
-    let mut cos_of: HashMap<Expr, Expr> = HashMap::new();
-    for &e in &nodes {
-        if let Node::Cos(a) = expr::node(e) {
-            cos_of.insert(a, e);
-        }
-    }
-    for &e in &nodes {
-        let nd = expr::node(e);
-        if matches!(nd, Node::Const(_) | Node::Var(_))
-            || done_cos.contains(&e)
-            || inlined.contains(&e)
-            || names.contains_key(&e)
-        {
-            continue;
-        }
-        let section = expr::section_of(e);
-        if section != last_section && !section.is_empty() {
-            stmts.push(quote!(#mark!(#section);));
-            last_section = section;
-        }
-        let name = fresh(expr::label_of(e), &mut used);
-        let id = format_ident!("{}", name);
-        let o = |x: Expr| operand(x, &names);
-        let pair_cos = match nd {
-            Node::Sin(a) => cos_of.get(&a).copied().filter(|c| reach.contains(c)),
-            _ => None,
-        };
-        if let (Node::Sin(a), Some(c)) = (nd, pair_cos) {
-            let arg = o(a);
-            let cname = fresh(expr::label_of(c), &mut used);
-            let cid = format_ident!("{}", cname);
-            names.insert(e, quote!(#id));
-            names.insert(c, quote!(#cid));
-            done_cos.insert(c);
-            stmts.push(quote!((#id, #cid) = #rt::math::sin_cos(#arg);));
-            declared.push(id);
-            declared.push(cid);
-            continue;
-        }
-        let rhs = if let Some(&(m, left)) = fused.get(&e) {
-            let Node::Mul(x, y) = expr::node(m) else {
-                unreachable!("fused node is a product")
-            };
-            let (x, y) = (o(x), o(y));
-            let other = match nd {
-                Node::Add(a, b) | Node::Sub(a, b) => o(if left { b } else { a }),
-                _ => unreachable!("fused into a sum"),
-            };
-            match (nd, left) {
-                // x y + c, c + x y
-                (Node::Add(..), _) => quote!(F::mul_add(#x, #y, #other)),
-                // x y − c
-                (Node::Sub(..), true) => quote!(F::mul_add(#x, #y, -#other)),
-                // c − x y
-                _ => quote!(F::mul_add(-#x, #y, #other)),
-            }
-        } else {
-            match nd {
-                Node::Add(a, b) => {
-                    let (a, b) = (o(a), o(b));
-                    quote!(#a + #b)
-                }
-                Node::Sub(a, b) => {
-                    let (a, b) = (o(a), o(b));
-                    quote!(#a - #b)
-                }
-                Node::Mul(a, b) => {
-                    let (a, b) = (o(a), o(b));
-                    quote!(#a * #b)
-                }
-                Node::Div(a, b) => {
-                    let (a, b) = (o(a), o(b));
-                    quote!(#a / #b)
-                }
-                Node::Neg(a) => {
-                    let a = o(a);
-                    quote!(-#a)
-                }
-                Node::Sin(a) => {
-                    let a = o(a);
-                    quote!(#rt::math::sin(#a))
-                }
-                Node::Cos(a) => {
-                    let a = o(a);
-                    quote!(#rt::math::cos(#a))
-                }
-                Node::Exp(a) => {
-                    let a = o(a);
-                    quote!(#rt::math::exp(#a))
-                }
-                Node::Tanh(a) => {
-                    let a = o(a);
-                    quote!(#rt::math::tanh(#a))
-                }
-                Node::Const(_) | Node::Var(_) => continue,
-            }
-        };
-        names.insert(e, quote!(#id));
-        stmts.push(quote!(#id = #rhs;));
-        declared.push(id);
-    }
-    let nlit = Literal::usize_unsuffixed(n);
+    let (stmts, ret_ty, ret, args) = scalar.render(false);
     let fname = format_ident!("{}", spec.name);
     let doc = &spec.doc;
-    let args: Vec<TokenStream> = spec
-        .inputs
-        .iter()
-        .map(|a| {
-            let id = format_ident!("{}", a);
-            quote!(#id: &[f64; #nlit])
-        })
-        .collect();
-    let decls = declared.chunks(DECLARATION_GROUP).map(|g| {
-        if g.len() == 1 {
-            let a = &g[0];
-            quote!(let #a;)
-        } else {
-            quote!(let (#(#g),*);)
-        }
-    });
-    let stmts: Vec<TokenStream> = decls.chain(stmts).collect();
-    let (ret_ty, ret) = spec.output.tokens(&|e| operand(e, &names));
     let generic = format_ident!("{}_with", spec.name);
     let fused = format_ident!("{}_fma", spec.name);
     let call: Vec<proc_macro2::Ident> =
@@ -424,7 +239,326 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
             #generic::<#rt::math::Unfused>(#(#call),*)
         }
     };
-    (body, ops)
+    if !spec.lanes {
+        return (body, ops);
+    }
+    let Output::Vector(v) = &spec.output else {
+        unreachable!("lane variants are generated for vector results only")
+    };
+    let (stmts, lane_ret_ty, ret, lane_args) = scalar.render(true);
+    let len = Literal::usize_unsuffixed(v.len());
+    let nlit = Literal::usize_unsuffixed(n);
+    let lanes = format_ident!("{}_lanes", spec.name);
+    let lanes_with = format_ident!("{}_lanes_with", spec.name);
+    let lanes_fma = format_ident!("{}_lanes_fma", spec.name);
+    let pub_args: Vec<TokenStream> = call
+        .iter()
+        .map(|a| quote!(#a: &[#rt::Lanes<N>; #nlit]))
+        .collect();
+    let lanes_doc = format!(
+        " [`{}`] of N states at once, one per lane of [`{}::Lanes`]: lane i is \
+         bit for bit [`{}`] of lane i's inputs.",
+        spec.name,
+        quote!(#rt).to_string().replace(' ', ""),
+        spec.name
+    );
+    let lanes_with_doc = format!(
+        " [`{}`] over any [`Real`]({}::lanes::Real) lane type (`f64` included).",
+        lanes,
+        quote!(#rt).to_string().replace(' ', "")
+    );
+    let lanes_fma_doc = format!(" [`{lanes}`] compiled for x86-64 CPUs with FMA and AVX2.");
+    let wrap = call
+        .iter()
+        .map(|a| quote!(let #a = #a.map(#rt::lanes::FusedLanes);));
+    let lane_body = quote! {
+        #[doc = #lanes_with_doc]
+        #[inline(always)]
+        #[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic)]
+        #[deny(clippy::panic, clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
+        pub fn #lanes_with<L: #rt::lanes::Real>(#(#lane_args),*) -> #lane_ret_ty {
+            #(#stmts)*
+            #ret
+        }
+
+        #[doc = #lanes_fma_doc]
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn #lanes_fma<const N: usize>(#(#pub_args),*) -> [#rt::Lanes<N>; #len] {
+            #(#wrap)*
+            #lanes_with::<#rt::lanes::FusedLanes<N>>(#(&#call),*).map(|x| x.0)
+        }
+
+        #[doc = #lanes_doc]
+        #[inline]
+        pub fn #lanes<const N: usize>(#(#pub_args),*) -> [#rt::Lanes<N>; #len] {
+            #[cfg(target_arch = "x86_64")]
+            if #rt::math::fma_detected() {
+                // SAFETY: the CPU has AVX2 and FMA (detected at run time)
+                return unsafe { #lanes_fma(#(#call),*) };
+            }
+            #lanes_with::<#rt::Lanes<N>>(#(#call),*)
+        }
+    };
+    (quote!(#body #lane_body), ops)
+}
+
+/// What [`emit_fn`] decided for a function: its nodes, names and fusions,
+/// rendered as f64 code or as code over a lane type.
+struct Body<'a, 'b> {
+    spec: &'a FnSpec<'b>,
+    n: usize,
+    rt: &'a syn::Path,
+    nodes: &'a [Expr],
+    reach: &'a HashSet<Expr>,
+    fused: &'a HashMap<Expr, (Expr, bool)>,
+    inlined: &'a HashSet<Expr>,
+}
+
+impl Body<'_, '_> {
+    /// Statements, return type, return value and arguments; with `lanes`
+    /// over the type parameter `L: Real` (constants splatted, elementary
+    /// functions of `L`), else over f64 with `F: MulAdd`.
+    fn render(
+        &self,
+        lanes: bool,
+    ) -> (Vec<TokenStream>, TokenStream, TokenStream, Vec<TokenStream>) {
+        let rt = self.rt;
+        // the lane type's functions, or the runtime's f64 ones
+        let (fma, trig_n, trig, sin, cos, exp, tanh, elem) = if lanes {
+            (
+                quote!(L::mul_add),
+                quote!(L::sin_cos_n),
+                quote!(L::sin_cos),
+                quote!(L::sin),
+                quote!(L::cos),
+                quote!(L::exp),
+                quote!(L::tanh),
+                quote!(L),
+            )
+        } else {
+            (
+                quote!(F::mul_add),
+                quote!(#rt::math::sin_cos_n),
+                quote!(#rt::math::sin_cos),
+                quote!(#rt::math::sin),
+                quote!(#rt::math::cos),
+                quote!(#rt::math::exp),
+                quote!(#rt::math::tanh),
+                quote!(f64),
+            )
+        };
+        // name of each emitted node
+        let mut names: HashMap<Expr, TokenStream> = HashMap::new();
+        let mut used: HashSet<String> = HashSet::new();
+        let mut counter = 0usize;
+        let mut fresh = |label: Option<String>, used: &mut HashSet<String>| -> String {
+            if let Some(l) = label {
+                let base = sanitize(&l);
+                let mut cand = base.clone();
+                let mut k = 1;
+                while used.contains(&cand) {
+                    k += 1;
+                    cand = format!("{base}_{k}");
+                }
+                used.insert(cand.clone());
+                cand
+            } else {
+                loop {
+                    let cand = format!("t{counter}");
+                    counter += 1;
+                    if used.insert(cand.clone()) {
+                        return cand;
+                    }
+                }
+            }
+        };
+        let operand = |e: Expr, names: &HashMap<Expr, TokenStream>| -> TokenStream {
+            match expr::node(e) {
+                Node::Const(b) if lanes => {
+                    let l = lit(f64::from_bits(b));
+                    quote!(L::splat(#l))
+                }
+                Node::Const(b) => lit(f64::from_bits(b)),
+                Node::Var(k) => var_tokens(&expr::var_name(k)),
+                _ => names.get(&e).cloned().unwrap_or_else(|| quote!(f64::NAN)),
+            }
+        };
+        let mut stmts: Vec<TokenStream> = Vec::new();
+        // every `let` opens a debug-info scope nested in the previous one, and
+        // LLVM recurses once per level: declare the names in groups up front and
+        // assign them below (deferred initialisation), so thousands of values
+        // nest only a few dozen scopes deep
+        let mut declared: Vec<proc_macro2::Ident> = Vec::new();
+        let mark = format_ident!("{}", SECTION_MARK);
+        // sin and cos of input variables, all in one call
+        let mut trig_args: Vec<Expr> = Vec::new();
+        let mut trig_of: HashMap<Expr, (Option<Expr>, Option<Expr>)> = HashMap::new();
+        for &e in self.nodes {
+            let (a, is_sin) = match expr::node(e) {
+                Node::Sin(a) => (a, true),
+                Node::Cos(a) => (a, false),
+                _ => continue,
+            };
+            if !matches!(expr::node(a), Node::Var(_)) {
+                continue;
+            }
+            let slot = trig_of.entry(a).or_insert_with(|| {
+                trig_args.push(a);
+                (None, None)
+            });
+            if is_sin {
+                slot.0 = Some(e);
+            } else {
+                slot.1 = Some(e);
+            }
+        }
+        if !trig_args.is_empty() {
+            let mut sins = Vec::new();
+            let mut coss = Vec::new();
+            for a in &trig_args {
+                let (s, c) = trig_of[a];
+                for (node, list) in [(s, &mut sins), (c, &mut coss)] {
+                    list.push(match node {
+                        Some(x) => {
+                            let id = format_ident!("{}", fresh(expr::label_of(x), &mut used));
+                            names.insert(x, quote!(#id));
+                            quote!(#id)
+                        }
+                        None => quote!(_),
+                    });
+                }
+            }
+            let args = trig_args.iter().map(|&a| operand(a, &names));
+            stmts.push(quote!(#mark!(#TRIG_SECTION);));
+            stmts.push(quote!(let ([#(#sins),*], [#(#coss),*]) = #trig_n([#(#args),*]);));
+        }
+        let mut last_section = String::new();
+        let mut done_cos: HashSet<Expr> = HashSet::new();
+        // cos node of each trig argument, for sin_cos pairing
+        let mut cos_of: HashMap<Expr, Expr> = HashMap::new();
+        for &e in self.nodes {
+            if let Node::Cos(a) = expr::node(e) {
+                cos_of.insert(a, e);
+            }
+        }
+        for &e in self.nodes {
+            let nd = expr::node(e);
+            if matches!(nd, Node::Const(_) | Node::Var(_))
+                || done_cos.contains(&e)
+                || self.inlined.contains(&e)
+                || names.contains_key(&e)
+            {
+                continue;
+            }
+            let section = expr::section_of(e);
+            if section != last_section && !section.is_empty() {
+                stmts.push(quote!(#mark!(#section);));
+                last_section = section;
+            }
+            let name = fresh(expr::label_of(e), &mut used);
+            let id = format_ident!("{}", name);
+            let o = |x: Expr| operand(x, &names);
+            let pair_cos = match nd {
+                Node::Sin(a) => cos_of.get(&a).copied().filter(|c| self.reach.contains(c)),
+                _ => None,
+            };
+            if let (Node::Sin(a), Some(c)) = (nd, pair_cos) {
+                let arg = o(a);
+                let cname = fresh(expr::label_of(c), &mut used);
+                let cid = format_ident!("{}", cname);
+                names.insert(e, quote!(#id));
+                names.insert(c, quote!(#cid));
+                done_cos.insert(c);
+                stmts.push(quote!((#id, #cid) = #trig(#arg);));
+                declared.push(id);
+                declared.push(cid);
+                continue;
+            }
+            let rhs = if let Some(&(m, left)) = self.fused.get(&e) {
+                let Node::Mul(x, y) = expr::node(m) else {
+                    unreachable!("fused node is a product")
+                };
+                let (x, y) = (o(x), o(y));
+                let other = match nd {
+                    Node::Add(a, b) | Node::Sub(a, b) => o(if left { b } else { a }),
+                    _ => unreachable!("fused into a sum"),
+                };
+                match (nd, left) {
+                    // x y + c, c + x y
+                    (Node::Add(..), _) => quote!(#fma(#x, #y, #other)),
+                    // x y − c
+                    (Node::Sub(..), true) => quote!(#fma(#x, #y, -#other)),
+                    // c − x y
+                    _ => quote!(#fma(-#x, #y, #other)),
+                }
+            } else {
+                match nd {
+                    Node::Add(a, b) => {
+                        let (a, b) = (o(a), o(b));
+                        quote!(#a + #b)
+                    }
+                    Node::Sub(a, b) => {
+                        let (a, b) = (o(a), o(b));
+                        quote!(#a - #b)
+                    }
+                    Node::Mul(a, b) => {
+                        let (a, b) = (o(a), o(b));
+                        quote!(#a * #b)
+                    }
+                    Node::Div(a, b) => {
+                        let (a, b) = (o(a), o(b));
+                        quote!(#a / #b)
+                    }
+                    Node::Neg(a) => {
+                        let a = o(a);
+                        quote!(-#a)
+                    }
+                    Node::Sin(a) => {
+                        let a = o(a);
+                        quote!(#sin(#a))
+                    }
+                    Node::Cos(a) => {
+                        let a = o(a);
+                        quote!(#cos(#a))
+                    }
+                    Node::Exp(a) => {
+                        let a = o(a);
+                        quote!(#exp(#a))
+                    }
+                    Node::Tanh(a) => {
+                        let a = o(a);
+                        quote!(#tanh(#a))
+                    }
+                    Node::Const(_) | Node::Var(_) => continue,
+                }
+            };
+            names.insert(e, quote!(#id));
+            stmts.push(quote!(#id = #rhs;));
+            declared.push(id);
+        }
+        let nlit = Literal::usize_unsuffixed(self.n);
+        let args: Vec<TokenStream> = self
+            .spec
+            .inputs
+            .iter()
+            .map(|a| {
+                let id = format_ident!("{}", a);
+                quote!(#id: &[#elem; #nlit])
+            })
+            .collect();
+        let decls = declared.chunks(DECLARATION_GROUP).map(|g| {
+            if g.len() == 1 {
+                let a = &g[0];
+                quote!(let #a;)
+            } else {
+                quote!(let (#(#g),*);)
+            }
+        });
+        let stmts: Vec<TokenStream> = decls.chain(stmts).collect();
+        let (ret_ty, ret) = self.spec.output.tokens(&elem, &|e| operand(e, &names));
+        (stmts, ret_ty, ret, args)
+    }
 }
 
 /// Operands of a node.

@@ -91,18 +91,21 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
             doc: " Mass matrix M(q), armature included (symmetric), by the composite-rigid-body algorithm.".into(),
             inputs: &["q"],
             output: Output::Matrix(fast.mass_matrix_crba(&q)),
+            lanes: false,
         },
         FnSpec {
             name: "coriolis",
             doc: " Coriolis and centrifugal terms V(q, q̇).".into(),
             inputs: &["q", "qd"],
             output: Output::Vector(fast.coriolis(&q, &qd)),
+            lanes: false,
         },
         FnSpec {
             name: "gravity",
             doc: " Gravity terms G(q), from composite first moments.".into(),
             inputs: &["q"],
             output: Output::Vector(fast.gravity_composite(&q)),
+            lanes: false,
         },
         FnSpec {
             name: "joint_forces",
@@ -110,18 +113,21 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
                 .into(),
             inputs: &["q", "qd"],
             output: Output::Vector(fast.joint_forces(&q, &qd)),
+            lanes: false,
         },
         FnSpec {
             name: "bias",
             doc: " V + G + F, i.e. τ at q̈ = 0.".into(),
             inputs: &["q", "qd"],
             output: Output::Vector(fast.bias(&q, &qd)),
+            lanes: false,
         },
         FnSpec {
             name: "inverse_dynamics",
             doc: " Inverse dynamics τ = M q̈ + V + G + F, fused in one recursion.".into(),
             inputs: &["q", "qd", "qdd"],
             output: Output::Vector(fast.inverse_dynamics(&q, &qd, &qdd)),
+            lanes: false,
         },
         FnSpec {
             name: "mass_matrix_inverse",
@@ -130,6 +136,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
                 .into(),
             inputs: &["q"],
             output: Output::Matrix(mass_matrix_inverse(&fast, &q)),
+            lanes: false,
         },
         FnSpec {
             name: "inverse_dynamics_derivatives",
@@ -145,6 +152,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
                 let dqd = expr::diff(&t, &qd);
                 Output::Tuple(vec![Output::Matrix(dq), Output::Matrix(dqd)])
             },
+            lanes: false,
         },
         FnSpec {
             name: "end_point",
@@ -152,6 +160,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
                   (for FERIC the Hooke point).".into(),
             inputs: &["q"],
             output: Output::Vector(end_point(&dynamics, &q).to_vec()),
+            lanes: false,
         },
         FnSpec {
             name: "end_point_jacobian",
@@ -162,6 +171,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
                 expr::begin_section("jacobian");
                 Output::Matrix(expr::diff(&p, &q))
             },
+            lanes: false,
         },
         FnSpec {
             name: "link_frames",
@@ -185,12 +195,14 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
                     })
                     .collect(),
             ),
+            lanes: false,
         },
         FnSpec {
             name: "forward_dynamics",
             doc: " Forward dynamics q̈ = M⁻¹ (τ − V − G − F), unrolled LDLᵀ on the stack.".into(),
             inputs: &["q", "qd", "tau"],
             output: Output::Vector(fd),
+            lanes: true,
         },
     ];
     let rt: syn::Path = syn::parse_str(&config.runtime_crate).map_err(|e| GenerateError {
@@ -393,6 +405,15 @@ fn items(
             #[inline]
             fn forward_dynamics(&self, q: &[f64; #nl], qd: &[f64; #nl], tau: &[f64; #nl]) -> [f64; #nl] {
                 forward_dynamics(q, qd, tau)
+            }
+            #[inline]
+            fn forward_dynamics_lanes<const L: usize>(
+                &self,
+                q: &[#rt::Lanes<L>; #nl],
+                qd: &[#rt::Lanes<L>; #nl],
+                tau: &[#rt::Lanes<L>; #nl],
+            ) -> [#rt::Lanes<L>; #nl] {
+                forward_dynamics_lanes(q, qd, tau)
             }
             #[inline]
             fn mass_matrix_inverse(&self, q: &[f64; #nl]) -> [[f64; #nl]; #nl] { mass_matrix_inverse(q) }

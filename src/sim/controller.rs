@@ -2,7 +2,8 @@
 //! (Eq. 37–38, Fig. 8) on set-points or on finite-Fourier-series reference
 //! trajectories, and open-loop torque inputs.
 
-use crate::{DimensionError, Model, Role};
+use super::system::LaneController;
+use crate::{DimensionError, Lanes, Model, Role};
 
 /// Computes the generalized force on every coordinate from time and state.
 ///
@@ -299,6 +300,58 @@ impl Controller for ScenarioController {
             None => tau_out.fill(0.0),
         }
         self.inputs.add_to(t, tau_out);
+    }
+}
+
+/// PD controllers with constant set-points and constant feed-forward, one
+/// per lane ([`PdGravity`] without reference trajectories, feed-forward
+/// path or inputs): τ = k_p (q_d − q) + k_v (0 − q̇) + τ_ff on all lanes at
+/// once, each lane bit for bit its `PdGravity`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LanePd<const N: usize, const L: usize> {
+    setpoint: [Lanes<L>; N],
+    kp: [Lanes<L>; N],
+    kv: [Lanes<L>; N],
+    feedforward: [Lanes<L>; N],
+}
+
+impl<const N: usize, const L: usize> LanePd<N, L> {
+    /// The lanes of `controllers` (lane l from `controllers[l]`), if each
+    /// is a set-point PD as above with `N` coordinates; `None` otherwise.
+    pub fn from_scenarios(controllers: &[ScenarioController; L]) -> Option<Self> {
+        let mut out = LanePd {
+            setpoint: [Lanes::splat(0.0); N],
+            kp: [Lanes::splat(0.0); N],
+            kv: [Lanes::splat(0.0); N],
+            feedforward: [Lanes::splat(0.0); N],
+        };
+        for (l, c) in controllers.iter().enumerate() {
+            let pd = c.pd.as_ref()?;
+            let simple = c.inputs.signals.iter().all(Option::is_none)
+                && pd.reference.iter().all(Option::is_none)
+                && pd.feedforward_path.is_empty();
+            let arr = |v: &[f64]| <[f64; N]>::try_from(v).ok();
+            if !simple {
+                return None;
+            }
+            Lanes::set_lane(&mut out.setpoint, l, &arr(&pd.setpoint)?);
+            Lanes::set_lane(&mut out.kp, l, &arr(&pd.kp)?);
+            Lanes::set_lane(&mut out.kv, l, &arr(&pd.kv)?);
+            Lanes::set_lane(&mut out.feedforward, l, &arr(&pd.feedforward)?);
+        }
+        Some(out)
+    }
+}
+
+impl<const N: usize, const L: usize> LaneController<N, L> for LanePd<N, L> {
+    #[inline]
+    fn torque(&mut self, _t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
+        let zero = Lanes::splat(0.0);
+        core::array::from_fn(|i| {
+            self.kp[i] * (self.setpoint[i] - q[i])
+                + self.kv[i] * (zero - qd[i])
+                + self.feedforward[i]
+        })
     }
 }
 

@@ -5,6 +5,8 @@
 
 use super::SimError;
 use super::system::OdeSystem;
+use crate::Lanes;
+use crate::lanes::Real;
 use serde::Serialize;
 
 /// Integration method and its parameters.
@@ -175,28 +177,40 @@ pub fn rk4_step_fixed<S: FixedOde<N> + ?Sized, const N: usize>(
     qd: &mut [f64; N],
     h: f64,
 ) -> Result<(), SimError> {
-    let at = |x: &[f64; N], h: f64, k: &[f64; N]| -> [f64; N] {
-        let mut out = [0.0; N];
-        for i in 0..N {
-            out[i] = x[i] + h * k[i];
-        }
-        out
+    rk4_stages(|t, q, qd| sys.acceleration(t, q, qd), t, q, qd, h)
+}
+
+/// The RK4 step of [`rk4_step_fixed`] over any [`Real`] (f64, or
+/// [`Lanes`](crate::Lanes) for several states at once, each lane with the
+/// arithmetic of f64): `acc(t, q, q̇)` gives q̈.
+#[inline(always)]
+pub(crate) fn rk4_stages<T: Real, const N: usize>(
+    mut acc: impl FnMut(f64, &[T; N], &[T; N]) -> Result<[T; N], SimError>,
+    t: f64,
+    q: &mut [T; N],
+    qd: &mut [T; N],
+    h: f64,
+) -> Result<(), SimError> {
+    let at = |x: &[T; N], h: f64, k: &[T; N]| -> [T; N] {
+        let h = T::splat(h);
+        core::array::from_fn(|i| x[i] + h * k[i])
     };
     let half = 0.5 * h;
     // k1 = (q̇, a1)
-    let a1 = sys.acceleration(t, q, qd)?;
+    let a1 = acc(t, q, qd)?;
     let (q2, v2) = (at(q, half, qd), at(qd, half, &a1));
-    let a2 = sys.acceleration(t + half, &q2, &v2)?;
+    let a2 = acc(t + half, &q2, &v2)?;
     let (q3, v3) = (at(q, half, &v2), at(qd, half, &a2));
-    let a3 = sys.acceleration(t + half, &q3, &v3)?;
+    let a3 = acc(t + half, &q3, &v3)?;
     let (q4, v4) = (at(q, h, &v3), at(qd, h, &a3));
-    let a4 = sys.acceleration(t + h, &q4, &v4)?;
-    let sixth = h / 6.0;
+    let a4 = acc(t + h, &q4, &v4)?;
+    let sixth = T::splat(h / 6.0);
+    let two = T::splat(2.0);
     for i in 0..N {
-        q[i] += sixth * (qd[i] + 2.0 * (v2[i] + v3[i]) + v4[i]);
+        q[i] = q[i] + sixth * (qd[i] + two * (v2[i] + v3[i]) + v4[i]);
     }
     for i in 0..N {
-        qd[i] += sixth * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i]);
+        qd[i] = qd[i] + sixth * (a1[i] + two * (a2[i] + a3[i]) + a4[i]);
     }
     Ok(())
 }
@@ -682,6 +696,7 @@ fn check_arguments(
 /// takes one and returns its derivative evaluations, `finite(ctx)` checks
 /// the new state, `observe(ctx, t)` records a sample.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn fixed_step_loop<C>(
     ctx: &mut C,
     clock: &mut SampleClock,
@@ -689,7 +704,7 @@ fn fixed_step_loop<C>(
     step: f64,
     stats: &mut Stats,
     mut advance: impl FnMut(&mut C, f64, f64) -> Result<u64, SimError>,
-    mut finite: impl FnMut(&C) -> bool,
+    mut finite: impl FnMut(&mut C) -> bool,
     mut observe: impl FnMut(&mut C, f64) -> Result<(), SimError>,
 ) -> Result<(), SimError> {
     while let Some(ts) = clock.peek() {
@@ -752,6 +767,108 @@ pub fn integrate_rk4_fixed<S: FixedOde<N> + ?Sized, const N: usize>(
         |(sys, q, qd), ts| observer(sys, ts, q, qd),
     )?;
     Ok(stats)
+}
+
+/// A second-order system evaluated for `L` states at once, one per lane
+/// (see [`Lanes`]).
+pub trait FixedOdeLanes<const N: usize, const L: usize> {
+    /// q̈ at (t, q, q̇), lane by lane.
+    fn acceleration(&mut self, t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N];
+}
+
+/// An output callback of [`integrate_rk4_lanes`]: `(system, t, q, q̇,
+/// live)`, where `live[l]` is false for lanes that have diverged.
+pub type LanesObserver<'o, S, const N: usize, const L: usize> =
+    dyn FnMut(&mut S, f64, &[Lanes<L>; N], &[Lanes<L>; N], &[bool; L]) -> Result<(), SimError> + 'o;
+
+/// [`integrate_rk4_fixed`] for `L` systems at once, one per lane: the same
+/// sample times, sub-steps and arithmetic, so every lane's samples are bit
+/// for bit those of `integrate_rk4_fixed` from that lane's initial state.
+/// Returns the statistics (the same for every lane) and, per lane, where
+/// it diverged: `Some(SimError::Diverged)` as the scalar run would have
+/// returned. A diverged lane is reset to its initial state (so that its
+/// NaN costs the others nothing) and no longer observed.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn integrate_rk4_lanes<S: FixedOdeLanes<N, L> + ?Sized, const N: usize, const L: usize>(
+    sys: &mut S,
+    step: f64,
+    t0: f64,
+    t_end: f64,
+    q: &mut [Lanes<L>; N],
+    qd: &mut [Lanes<L>; N],
+    sample_period: f64,
+    observer: &mut LanesObserver<'_, S, N, L>,
+) -> Result<(Stats, [Option<SimError>; L]), SimError> {
+    let method = Method::Rk4 { step };
+    for l in 0..L {
+        check_arguments(&method, t0, t_end, &Lanes::lane(q, l), sample_period)?;
+        check_arguments(&method, t0, t_end, &Lanes::lane(qd, l), sample_period)?;
+    }
+    let mut stats = Stats::new(method.name());
+    let mut clock = SampleClock::new(t0, t_end, sample_period);
+    let mut lanes = LaneHealth {
+        live: [true; L],
+        diverged: core::array::from_fn(|_| None),
+        last: (t0, step),
+        q0: *q,
+        qd0: *qd,
+    };
+    if let Some(ts) = clock.peek() {
+        observer(sys, ts, q, qd, &lanes.live)?;
+        clock.advance();
+    }
+    let mut ctx = (sys, q, qd, &mut lanes);
+    let run = fixed_step_loop(
+        &mut ctx,
+        &mut clock,
+        t0,
+        step,
+        &mut stats,
+        |(sys, q, qd, lanes), ti, h| {
+            lanes.last = (ti, h);
+            rk4_stages(|t, q, qd| Ok(sys.acceleration(t, q, qd)), ti, q, qd, h).map(|()| 4)
+        },
+        |(_, q, qd, lanes)| lanes.check(q, qd),
+        |(sys, q, qd, lanes), ts| observer(sys, ts, q, qd, &lanes.live),
+    );
+    match run {
+        // every lane diverged: each has its own error
+        Err(SimError::Diverged { .. }) if lanes.live.iter().all(|&x| !x) => {}
+        other => other?,
+    }
+    let diverged = lanes.diverged;
+    Ok((stats, diverged))
+}
+
+/// Which lanes of [`integrate_rk4_lanes`] are still finite.
+struct LaneHealth<const N: usize, const L: usize> {
+    live: [bool; L],
+    diverged: [Option<SimError>; L],
+    /// (t, h) of the step being checked.
+    last: (f64, f64),
+    q0: [Lanes<L>; N],
+    qd0: [Lanes<L>; N],
+}
+
+impl<const N: usize, const L: usize> LaneHealth<N, L> {
+    /// Marks the lanes that are no longer finite and resets them to their
+    /// initial state; false when no lane is left.
+    fn check(&mut self, q: &mut [Lanes<L>; N], qd: &mut [Lanes<L>; N]) -> bool {
+        for l in 0..L {
+            let finite = (0..N).all(|i| q[i].0[l].is_finite() && qd[i].0[l].is_finite());
+            if self.live[l] && !finite {
+                self.live[l] = false;
+                let (t, step) = self.last;
+                self.diverged[l] = Some(SimError::Diverged { t, step });
+            }
+            if !self.live[l] {
+                Lanes::set_lane(q, l, &Lanes::lane(&self.q0, l));
+                Lanes::set_lane(qd, l, &Lanes::lane(&self.qd0, l));
+            }
+        }
+        self.live.iter().any(|&x| x)
+    }
 }
 
 /// An output callback: `(system, t, x)`; returning an error stops the run.

@@ -41,6 +41,7 @@ mod error;
 mod fixed;
 
 pub mod analysis;
+pub mod batch;
 pub mod controller;
 pub mod integrate;
 pub mod modal;
@@ -50,9 +51,12 @@ pub mod scenario;
 pub mod system;
 
 pub use analysis::{Summary, summarize};
-pub use controller::{Controller, OpenLoop, PdGravity, ScenarioController, Signal};
+pub use batch::run_batch;
+pub use controller::{Controller, LanePd, OpenLoop, PdGravity, ScenarioController, Signal};
 pub use error::SimError;
-pub use integrate::{FixedOde, Method, Stats, integrate, integrate_rk4_fixed};
+pub use integrate::{
+    FixedOde, FixedOdeLanes, Method, Stats, integrate, integrate_rk4_fixed, integrate_rk4_lanes,
+};
 pub use run::{Outcome, Trajectory, simulate, simulate_generic};
 pub use scenario::{Scenario, ScenarioError, Setup};
-pub use system::{FixedSystem, MechanicalSystem, OdeSystem};
+pub use system::{FixedSystem, LaneController, LaneSystem, MechanicalSystem, OdeSystem};

@@ -43,7 +43,14 @@ impl Trajectory {
         }
     }
 
-    fn push(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &[f64]) {
+    /// Empty, with room for the samples of a run of `duration` every
+    /// `sample_period` (up to 2^20; beyond that the vectors grow).
+    pub(crate) fn for_run(model: &dyn Model, duration: f64, sample_period: f64) -> Self {
+        let capacity = sample_count(0.0, duration, sample_period).min(1 << 20);
+        Trajectory::new(model, capacity)
+    }
+
+    pub(crate) fn push(&mut self, t: f64, q: &[f64], qd: &[f64], tau: &[f64]) {
         self.t.push(t);
         for (i, ((q, qd), tau)) in q.iter().zip(qd).zip(tau).enumerate() {
             self.q[i].push(*q);
@@ -174,14 +181,16 @@ struct Run<'a, 'p> {
 }
 
 impl Run<'_, '_> {
-    /// Checks the initial state and preallocates the samples (up to 2^20;
-    /// beyond that the vectors grow).
+    /// Checks the initial state and preallocates the samples.
     fn trajectory(&self, model: &dyn Model) -> Result<Trajectory, SimError> {
         let n = model.dof();
         crate::check_len("q0", self.q0.len(), n)?;
         crate::check_len("qd0", self.qd0.len(), n)?;
-        let capacity = sample_count(0.0, self.duration, self.sample_period).min(1 << 20);
-        Ok(Trajectory::new(model, capacity))
+        Ok(Trajectory::for_run(
+            model,
+            self.duration,
+            self.sample_period,
+        ))
     }
 
     fn generic(

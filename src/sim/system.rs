@@ -3,8 +3,8 @@
 
 use super::SimError;
 use super::controller::Controller;
-use super::integrate::FixedOde;
-use crate::{FixedModel, Model};
+use super::integrate::{FixedOde, FixedOdeLanes};
+use crate::{FixedModel, Lanes, Model};
 
 /// A first-order system ẋ = f(t, x) that the integrators advance.
 pub trait OdeSystem {
@@ -121,5 +121,60 @@ impl<M: FixedModel<N>, C: Controller + ?Sized, const N: usize> OdeSystem
         dx[..N].copy_from_slice(qd);
         dx[N..].copy_from_slice(&qdd);
         Ok(())
+    }
+}
+
+/// [`FixedSystem`] for `L` states at once, one per lane, each under its own
+/// controller ([`LaneController`]); the forward dynamics runs once for all
+/// lanes ([`FixedModel::forward_dynamics_lanes`]).
+pub struct LaneSystem<'a, M: FixedModel<N>, C: LaneController<N, L>, const N: usize, const L: usize>
+{
+    model: &'a M,
+    controllers: &'a mut C,
+}
+
+impl<'a, M: FixedModel<N>, C: LaneController<N, L>, const N: usize, const L: usize>
+    LaneSystem<'a, M, C, N, L>
+{
+    /// Couples a generated model with the lanes' controllers.
+    pub fn new(model: &'a M, controllers: &'a mut C) -> Self {
+        LaneSystem { model, controllers }
+    }
+
+    /// Each lane's controller forces at (t, q, q̇) of its lane.
+    #[inline]
+    pub fn torque(&mut self, t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
+        self.controllers.torque(t, q, qd)
+    }
+}
+
+impl<M: FixedModel<N>, C: LaneController<N, L>, const N: usize, const L: usize> FixedOdeLanes<N, L>
+    for LaneSystem<'_, M, C, N, L>
+{
+    #[inline]
+    fn acceleration(&mut self, t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
+        let tau = self.torque(t, q, qd);
+        self.model.forward_dynamics_lanes(q, qd, &tau)
+    }
+}
+
+/// The controllers of `L` lanes: lane l's forces from lane l's state, bit
+/// for bit what that lane's [`Controller`] would give.
+pub trait LaneController<const N: usize, const L: usize> {
+    /// Forces at (t, q, q̇), lane by lane.
+    fn torque(&mut self, t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N];
+}
+
+/// Any controllers, one per lane, called lane by lane.
+impl<C: Controller, const N: usize, const L: usize> LaneController<N, L> for [C; L] {
+    #[inline]
+    fn torque(&mut self, t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
+        let mut tau = [Lanes::splat(0.0); N];
+        for (l, c) in self.iter_mut().enumerate() {
+            let mut lane = [0.0; N];
+            c.torque(t, &Lanes::lane(q, l), &Lanes::lane(qd, l), &mut lane);
+            Lanes::set_lane(&mut tau, l, &lane);
+        }
+        tau
     }
 }

@@ -1,0 +1,239 @@
+//! Several states at once, one per SIMD lane: [`Lanes`] holds one f64 per
+//! state, and generated `*_lanes` functions evaluate the same straight-line
+//! code on every lane, so N parameter sets, initial conditions or
+//! controllers cost about one evaluation's instructions, N times wider.
+//!
+//! Each lane is bit-identical to the scalar function of that lane's inputs
+//! (the same operations in the same order, the same [`math::sin_cos`]);
+//! only throughput changes.
+//!
+//! [`math::sin_cos`]: crate::math::sin_cos
+
+use crate::math::{self, MulAdd};
+use core::ops::{Add, Div, Mul, Neg, Sub};
+
+/// N values, one per lane (`N` = 4 fills an AVX2 register, 8 an AVX-512
+/// one). Arithmetic is lane by lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(transparent)]
+pub struct Lanes<const N: usize>(pub [f64; N]);
+
+impl<const N: usize> Lanes<N> {
+    /// Every lane `x`.
+    #[inline(always)]
+    pub const fn splat(x: f64) -> Self {
+        Lanes([x; N])
+    }
+
+    /// The lanes from a function of the lane index.
+    #[inline(always)]
+    pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
+        Lanes(core::array::from_fn(f))
+    }
+
+    /// Lane `i` of every element of `x`: the scalar arguments of lane `i`.
+    #[inline(always)]
+    pub fn lane<const K: usize>(x: &[Self; K], i: usize) -> [f64; K] {
+        core::array::from_fn(|k| x[k].0[i])
+    }
+
+    /// Sets lane `i` of every element of `x` from `v`.
+    #[inline(always)]
+    pub fn set_lane<const K: usize>(x: &mut [Self; K], i: usize, v: &[f64; K]) {
+        for k in 0..K {
+            x[k].0[i] = v[k];
+        }
+    }
+}
+
+/// [`Lanes`] whose fused products are rounded once (one FMA instruction):
+/// what the variant of a generated function compiled for FMA CPUs runs.
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(32))]
+pub struct FusedLanes<const N: usize>(pub Lanes<N>);
+
+/// The number type generated `*_lanes_with` bodies are written over: f64
+/// arithmetic, a fused product and the elementary functions, lane by lane.
+pub trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// Every lane `x`.
+    fn splat(x: f64) -> Self;
+    /// a·b + c.
+    fn mul_add(a: Self, b: Self, c: Self) -> Self;
+    /// (sin x, cos x).
+    fn sin_cos(x: Self) -> (Self, Self);
+    /// (sin, cos) of several angles.
+    #[inline(always)]
+    fn sin_cos_n<const K: usize>(x: [Self; K]) -> ([Self; K], [Self; K]) {
+        let mut s = [Self::splat(0.0); K];
+        let mut c = [Self::splat(0.0); K];
+        for k in 0..K {
+            (s[k], c[k]) = Self::sin_cos(x[k]);
+        }
+        (s, c)
+    }
+    /// sin x.
+    #[inline(always)]
+    fn sin(x: Self) -> Self {
+        Self::sin_cos(x).0
+    }
+    /// cos x.
+    #[inline(always)]
+    fn cos(x: Self) -> Self {
+        Self::sin_cos(x).1
+    }
+    /// eˣ.
+    fn exp(x: Self) -> Self;
+    /// tanh x.
+    fn tanh(x: Self) -> Self;
+}
+
+macro_rules! lanewise {
+    ($t:ident, $get:expr, $make:expr) => {
+        impl<const N: usize> Add for $t<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                let (a, b) = ($get(self), $get(o));
+                $make(core::array::from_fn(|i| a[i] + b[i]))
+            }
+        }
+        impl<const N: usize> Sub for $t<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn sub(self, o: Self) -> Self {
+                let (a, b) = ($get(self), $get(o));
+                $make(core::array::from_fn(|i| a[i] - b[i]))
+            }
+        }
+        impl<const N: usize> Mul for $t<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                let (a, b) = ($get(self), $get(o));
+                $make(core::array::from_fn(|i| a[i] * b[i]))
+            }
+        }
+        impl<const N: usize> Div for $t<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn div(self, o: Self) -> Self {
+                let (a, b) = ($get(self), $get(o));
+                $make(core::array::from_fn(|i| a[i] / b[i]))
+            }
+        }
+        impl<const N: usize> Neg for $t<N> {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                let a = $get(self);
+                $make(core::array::from_fn(|i| -a[i]))
+            }
+        }
+    };
+}
+
+lanewise!(Lanes, |x: Lanes<N>| x.0, Lanes);
+lanewise!(FusedLanes, |x: FusedLanes<N>| x.0.0, |a| FusedLanes(Lanes(
+    a
+)));
+
+/// (sin, cos) lane by lane: the fast path on every lane at once when all
+/// are in its range (one vectorised loop), else each lane alone.
+#[inline(always)]
+fn lanes_sin_cos<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    let mut small = true;
+    for v in x {
+        small &= math::is_small(v);
+    }
+    if !small {
+        return lanes_sin_cos_slow(x);
+    }
+    let mut s = [0.0; N];
+    let mut c = [0.0; N];
+    for i in 0..N {
+        (s[i], c[i]) = math::fast_sin_cos(x[i]);
+    }
+    (s, c)
+}
+
+#[cold]
+#[inline(never)]
+fn lanes_sin_cos_slow<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
+    let mut s = [0.0; N];
+    let mut c = [0.0; N];
+    for i in 0..N {
+        (s[i], c[i]) = math::sin_cos(x[i]);
+    }
+    (s, c)
+}
+
+macro_rules! real {
+    ($t:ident, $get:expr, $make:expr, $fma:ty) => {
+        impl<const N: usize> Real for $t<N> {
+            #[inline(always)]
+            fn splat(x: f64) -> Self {
+                $make([x; N])
+            }
+            #[inline(always)]
+            fn mul_add(a: Self, b: Self, c: Self) -> Self {
+                let (a, b, c) = ($get(a), $get(b), $get(c));
+                $make(core::array::from_fn(|i| <$fma>::mul_add(a[i], b[i], c[i])))
+            }
+            #[inline(always)]
+            fn sin_cos(x: Self) -> (Self, Self) {
+                let (s, c) = lanes_sin_cos($get(x));
+                ($make(s), $make(c))
+            }
+            #[inline(always)]
+            fn exp(x: Self) -> Self {
+                let a = $get(x);
+                $make(core::array::from_fn(|i| math::exp(a[i])))
+            }
+            #[inline(always)]
+            fn tanh(x: Self) -> Self {
+                let a = $get(x);
+                $make(core::array::from_fn(|i| math::tanh(a[i])))
+            }
+        }
+    };
+}
+
+real!(Lanes, |x: Lanes<N>| x.0, Lanes, math::Unfused);
+real!(
+    FusedLanes,
+    |x: FusedLanes<N>| x.0.0,
+    |a| FusedLanes(Lanes(a)),
+    math::Fused
+);
+
+/// Plain f64 as one lane (the scalar functions' arithmetic, unfused).
+impl Real for f64 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn mul_add(a: Self, b: Self, c: Self) -> Self {
+        math::Unfused::mul_add(a, b, c)
+    }
+    #[inline(always)]
+    fn sin_cos(x: Self) -> (Self, Self) {
+        math::sin_cos(x)
+    }
+    #[inline(always)]
+    fn exp(x: Self) -> Self {
+        math::exp(x)
+    }
+    #[inline(always)]
+    fn tanh(x: Self) -> Self {
+        math::tanh(x)
+    }
+}

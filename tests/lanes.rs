@@ -1,0 +1,328 @@
+//! Several states at once: the generated `forward_dynamics_lanes` against
+//! the scalar forward dynamics it must reproduce bit for bit (every lane,
+//! fast and slow trigonometry, a NaN lane beside finite ones), and
+//! `sim::run_batch` against each scenario run on its own.
+
+use sylva::sim::{Method, Scenario, Setup, SimError, run_batch};
+use sylva::{FixedModel, Lanes, Model};
+
+#[allow(dead_code)]
+mod test_models {
+    include!(concat!(env!("OUT_DIR"), "/sylva_test_models.rs"));
+}
+
+/// xorshift64 in [-1, 1).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+/// Equal bits, or both NaN.
+fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
+}
+
+type Scalar<const D: usize> = fn(&[f64; D], &[f64; D], &[f64; D]) -> [f64; D];
+type Wide<const D: usize, const L: usize> =
+    fn(&[Lanes<L>; D], &[Lanes<L>; D], &[Lanes<L>; D]) -> [Lanes<L>; D];
+
+/// `wide` on random lanes (one lane past the fast trigonometry's range when
+/// `odd`, one with a NaN force) equals `scalar` lane by lane.
+fn lanes_match<const D: usize, const L: usize>(
+    name: &str,
+    scalar: Scalar<D>,
+    wide: Wide<D, L>,
+    rng: &mut Rng,
+    odd: bool,
+) {
+    let mut q = [Lanes::<L>::splat(0.0); D];
+    let (mut qd, mut tau) = (q, q);
+    for l in 0..L {
+        let mut s: [[f64; D]; 3] = [[0.0; D]; 3];
+        for (k, scale) in [4.0, 3.0, 2e3].into_iter().enumerate() {
+            for v in &mut s[k] {
+                *v = scale * rng.next();
+            }
+        }
+        if odd && l == 1 {
+            s[0][D - 1] = 2.5e5;
+        }
+        if odd && l == L - 1 {
+            s[2][0] = f64::NAN;
+        }
+        Lanes::set_lane(&mut q, l, &s[0]);
+        Lanes::set_lane(&mut qd, l, &s[1]);
+        Lanes::set_lane(&mut tau, l, &s[2]);
+    }
+    let out = wide(&q, &qd, &tau);
+    for l in 0..L {
+        let want = scalar(
+            &Lanes::lane(&q, l),
+            &Lanes::lane(&qd, l),
+            &Lanes::lane(&tau, l),
+        );
+        let got = Lanes::lane(&out, l);
+        for i in 0..D {
+            assert!(
+                same(got[i], want[i]),
+                "{name}, {L} lanes, lane {l}, q̈[{i}]: {:e} vs scalar {:e}",
+                got[i],
+                want[i]
+            );
+        }
+        let nan_lane = odd && l == L - 1;
+        assert_eq!(
+            got.iter().any(|v| v.is_nan()),
+            nan_lane,
+            "{name}: lane {l} (NaN only in the lane that has one)"
+        );
+    }
+}
+
+macro_rules! check_models {
+    ($rng:expr, $($m:path),*) => {$({
+        use $m as m;
+        for odd in [false, true] {
+            lanes_match::<{ m::DOF }, 4>(m::NAME, m::forward_dynamics, m::forward_dynamics_lanes::<4>, $rng, odd);
+            lanes_match::<{ m::DOF }, 8>(m::NAME, m::forward_dynamics, m::forward_dynamics_lanes::<8>, $rng, odd);
+            lanes_match::<{ m::DOF }, 2>(m::NAME, m::forward_dynamics, m::forward_dynamics_lanes::<2>, $rng, odd);
+            // both variants, whatever this CPU dispatches to: unfused lanes
+            // are the unfused scalar body
+            lanes_match::<{ m::DOF }, 4>(
+                m::NAME,
+                m::forward_dynamics_with::<sylva::math::Unfused>,
+                m::forward_dynamics_lanes_with::<Lanes<4>>,
+                $rng,
+                odd,
+            );
+            // the lane body over plain f64 is the portable scalar body
+            lanes_match::<{ m::DOF }, 1>(
+                m::NAME,
+                m::forward_dynamics_with::<sylva::math::Unfused>,
+                |q, qd, tau| {
+                    let one = |x: &[Lanes<1>; { m::DOF }]| x.map(|v| v.0[0]);
+                    m::forward_dynamics_lanes_with::<f64>(&one(q), &one(qd), &one(tau))
+                        .map(|v| Lanes([v]))
+                },
+                $rng,
+                odd,
+            );
+        }
+    })*};
+}
+
+#[test]
+fn lanes_forward_dynamics_is_the_scalar_one_bit_for_bit_on_every_model() {
+    let mut rng = Rng(0x5eed_1a9e_5000_0001);
+    check_models!(
+        &mut rng,
+        sylva::models::feric8,
+        sylva::models::feric5,
+        sylva::models::feric3,
+        test_models::pendulum,
+        test_models::planar2,
+        test_models::slider,
+        test_models::hooke,
+        test_models::tree,
+        test_models::spring_arm,
+        test_models::spinner,
+        test_models::bouncer
+    );
+}
+
+/// feric8 through the trait's default `forward_dynamics_lanes` (lane by
+/// lane), not the generated one.
+struct Delegate;
+
+impl FixedModel<8> for Delegate {
+    const NAME: &'static str = "delegate";
+    const COORDINATES: [sylva::Coordinate<'static>; 8] = sylva::models::feric8::COORDINATES;
+    fn mass_matrix(&self, q: &[f64; 8]) -> [[f64; 8]; 8] {
+        sylva::models::feric8::mass_matrix(q)
+    }
+    fn coriolis(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::coriolis(q, qd)
+    }
+    fn gravity(&self, q: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::gravity(q)
+    }
+    fn joint_forces(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::joint_forces(q, qd)
+    }
+    fn bias(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::bias(q, qd)
+    }
+    fn inverse_dynamics(&self, q: &[f64; 8], qd: &[f64; 8], qdd: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::inverse_dynamics(q, qd, qdd)
+    }
+    fn forward_dynamics(&self, q: &[f64; 8], qd: &[f64; 8], tau: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::forward_dynamics(q, qd, tau)
+    }
+}
+
+#[test]
+fn the_generated_lanes_override_equals_the_traits_lane_by_lane_default() {
+    use sylva::models::feric8::Feric8;
+    let mut rng = Rng(77);
+    let mut q = [Lanes::<4>::splat(0.0); 8];
+    let (mut qd, mut tau) = (q, q);
+    for i in 0..8 {
+        q[i] = Lanes::from_fn(|_| 2.0 * rng.next());
+        qd[i] = Lanes::from_fn(|_| rng.next());
+        tau[i] = Lanes::from_fn(|_| 1e4 * rng.next());
+    }
+    let generated = Feric8.forward_dynamics_lanes(&q, &qd, &tau);
+    let default = Delegate.forward_dynamics_lanes(&q, &qd, &tau);
+    for i in 0..8 {
+        for l in 0..4 {
+            assert!(same(generated[i].0[l], default[i].0[l]), "q̈[{i}] lane {l}");
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// run_batch
+
+const TABLE2: &str = include_str!("../scenarios/paper-table2.toml");
+
+fn setup(model: &dyn Model, toml: &str, duration: f64) -> Setup {
+    let mut s = Scenario::parse(toml, "t.toml")
+        .and_then(|s| s.resolve(model))
+        .unwrap_or_else(|e| panic!("{e}"));
+    s.duration = duration;
+    s
+}
+
+/// Table II with the actuated set-points shifted by `k`-dependent amounts.
+fn shifted(base: &Setup, k: usize) -> Setup {
+    let mut s = base.clone();
+    let pd = s
+        .controller
+        .pd
+        .as_mut()
+        .expect("Table II has a PD controller");
+    for (i, sp) in pd.setpoint.iter_mut().enumerate() {
+        if pd.kp[i] != 0.0 {
+            *sp += 0.04 * ((3 * k + i) as f64).sin();
+        }
+    }
+    s
+}
+
+/// `batch` is `setup.run(model)` bit for bit, wall time aside.
+fn assert_same_run(
+    model: &dyn Model,
+    setups: &[Setup],
+    batch: &[Result<sylva::sim::Outcome, SimError>],
+) {
+    assert_eq!(batch.len(), setups.len());
+    for (k, (s, b)) in setups.iter().zip(batch).enumerate() {
+        let alone = s.run(model, &mut |_| {});
+        match (alone, b) {
+            (Ok(a), Ok(b)) => {
+                assert_eq!(a.stats, b.stats, "setup {k}");
+                assert_eq!(a.fixed_size, b.fixed_size, "setup {k}");
+                assert_eq!(a.duration, b.duration, "setup {k}");
+                let (a, b) = (&a.trajectory, &b.trajectory);
+                assert_eq!(a.t, b.t, "setup {k}");
+                assert!(!a.t.is_empty());
+                for (x, y, what) in [
+                    (&a.q, &b.q, "q"),
+                    (&a.qd, &b.qd, "qd"),
+                    (&a.tau, &b.tau, "tau"),
+                ] {
+                    for i in 0..x.len() {
+                        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(&x[i]), bits(&y[i]), "setup {k}: {what} {}", a.names[i]);
+                    }
+                }
+            }
+            (Err(a), Err(b)) => assert_eq!(&a, b, "setup {k}"),
+            (a, b) => panic!(
+                "setup {k}: alone {:?}, in the batch {:?}",
+                a.err(),
+                b.as_ref().err()
+            ),
+        }
+    }
+}
+
+#[test]
+fn run_batch_gives_every_scenario_its_own_run_bit_for_bit() {
+    let model = sylva::builtin("feric8").unwrap();
+    let base = setup(model, TABLE2, 0.4);
+    let mut setups: Vec<Setup> = (0..6).map(|k| shifted(&base, k)).collect();
+    // a reference trajectory: its group runs each lane's own controller
+    let fourier = TABLE2.replacen(
+        "[controller.joints.boom]\nsetpoint_deg = -10.0",
+        "[controller.joints.boom]\nfourier = { base_hz = 0.5, offset_deg = -10.0, a = [0.02, -0.02], b = [0.01, -0.005] }",
+        1,
+    );
+    assert_ne!(fourier, TABLE2, "the boom's set-point line moved");
+    setups.push(setup(model, &fourier, 0.4));
+    // another duration (alone), another integrator (alone), a moving start
+    setups.push(shifted(&setup(model, TABLE2, 0.25), 9));
+    let mut dopri = shifted(&base, 7);
+    dopri.method = Method::Dopri5 {
+        rtol: 1e-6,
+        atol: 1e-9,
+        initial_step: 1e-3,
+        max_step: 0.01,
+    };
+    setups.push(dopri);
+    let mut moving = shifted(&base, 8);
+    moving.qd0[3] = 0.2;
+    setups.push(moving);
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let batch = run_batch(model, &setups, &|n| {
+        finished.fetch_max(n, std::sync::atomic::Ordering::Relaxed);
+    });
+    assert_eq!(finished.into_inner(), setups.len());
+    assert_same_run(model, &setups, &batch);
+    // the lanes really differ from each other
+    let swing = |r: &Result<sylva::sim::Outcome, SimError>| {
+        let t = &r.as_ref().unwrap().trajectory;
+        *t.q[t.index("swing").unwrap()].last().unwrap()
+    };
+    assert_ne!(swing(&batch[0]).to_bits(), swing(&batch[1]).to_bits());
+}
+
+#[test]
+fn a_diverging_scenario_fails_alone_and_leaves_its_lane_mates_intact() {
+    let model = sylva::builtin("feric8").unwrap();
+    let base = setup(model, TABLE2, 0.3);
+    let mut setups: Vec<Setup> = (0..3).map(|k| shifted(&base, k)).collect();
+    // gains far beyond RK4's stability limit at h = 1 ms
+    let pd = setups[1].controller.pd.as_mut().unwrap();
+    for k in pd.kp.iter_mut().chain(pd.kv.iter_mut()) {
+        *k *= 1e6;
+    }
+    let batch = run_batch(model, &setups, &|_| {});
+    assert!(
+        matches!(batch[1], Err(SimError::Diverged { .. })),
+        "{:?}",
+        batch[1].as_ref().err()
+    );
+    assert_same_run(model, &setups, &batch);
+    // all lanes diverging is a result too, not a failure of the batch
+    let all: Vec<Setup> = (0..2).map(|_| setups[1].clone()).collect();
+    let batch = run_batch(model, &all, &|_| {});
+    assert_same_run(model, &all, &batch);
+}
+
+#[test]
+fn run_batch_on_an_interpreted_model_runs_each_scenario_alone() {
+    let toml = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("model/feric.toml");
+    let model = sylva::InterpretedModel::from_file(&toml, None).unwrap();
+    let base = setup(&model, TABLE2, 0.02);
+    let setups: Vec<Setup> = (0..3).map(|k| shifted(&base, k)).collect();
+    let batch = run_batch(&model, &setups, &|_| {});
+    assert!(batch.iter().all(|r| !r.as_ref().unwrap().fixed_size));
+    assert_same_run(&model, &setups, &batch);
+}
