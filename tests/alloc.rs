@@ -71,6 +71,10 @@ fn exercise<const N: usize, M: FixedModel<N> + Model>(model: &M) -> f64 {
         let t = FixedModel::inverse_dynamics(model, &q, &qd, &v);
         let a = FixedModel::forward_dynamics(model, &q, &qd, &t);
         sum += m[0][0] + v[0] + g[0] + f[0] + b[0] + t[0] + a[0];
+        // four states at once
+        let wide = |x: &[f64; N]| x.map(|v| sylva::Lanes::<4>([v, -v, 0.5 * v, 2.0 * v]));
+        let a4 = FixedModel::forward_dynamics_lanes(model, &wide(&q), &wide(&qd), &wide(&t));
+        sum += a4[0].0[3];
         // the slice API writes into caller buffers
         let mm = &mut flat[..N * N];
         Model::mass_matrix(model, &q, mm).unwrap();

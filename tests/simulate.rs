@@ -412,6 +412,27 @@ fn stepping_allocates_nothing_on_a_generated_model() {
     assert_eq!(allocations() - before, 0, "the per-step path allocated");
     assert!(x.iter().all(|v| v.is_finite()));
     assert_eq!(sys.dim(), 16);
+    // four scenarios in SIMD lanes, under per-lane and vectorised PD
+    use sylva::sim::{FixedOdeLanes, LanePd, LaneSystem};
+    let feric8 = sylva::models::feric8::Feric8;
+    let mut each: [_; 4] = std::array::from_fn(|_| setup.controller.clone());
+    let mut pd = LanePd::<8, 4>::from_scenarios(&each).expect("Table II is set-point PD");
+    let q: [f64; 8] = setup.q0.clone().try_into().unwrap();
+    let q = q.map(sylva::Lanes::<4>::splat);
+    let qd = [sylva::Lanes::<4>::splat(0.01); 8];
+    let before = allocations();
+    let mut sum = 0.0;
+    for k in 0..50 {
+        let t = k as f64 * 1e-3;
+        sum += LaneSystem::new(&feric8, &mut each).acceleration(t, &q, &qd)[3].0[1];
+        sum += LaneSystem::new(&feric8, &mut pd).acceleration(t, &q, &qd)[3].0[2];
+    }
+    assert_eq!(
+        allocations() - before,
+        0,
+        "the lanes' per-step path allocated"
+    );
+    assert!(sum.is_finite());
 }
 
 // ---------------------------------------------------------------------------
