@@ -20,10 +20,10 @@
 //!   since the position of its second stage does not wait for the first
 //!   stage's acceleration.
 //!
-//! - `batch-4-lanes`: [`sylva::sim::run_batch`] of four variants of the
-//!   scenario (set-points shifted), one SIMD group on one core: four
+//! - `batch-8-lanes`: [`sylva::sim::run_batch`] of eight variants of the
+//!   scenario (set-points shifted), one SIMD group on one core: eight
 //!   simulated seconds per iteration;
-//! - `batch-16-all-cores`: sixteen variants, four groups over all cores.
+//! - `batch-16-all-cores`: sixteen variants, two groups over all cores.
 //!
 //! For the batches the table gives the wall time per simulated second of
 //! all scenarios together (aggregate throughput; one scenario alone runs
@@ -96,7 +96,7 @@ fn bench(c: &mut Criterion) {
     let generic = || setup.run_generic(model, &mut |_| {}).expect("stable");
     assert!(fixed().fixed_size && !generic().fixed_size);
     assert_eq!(fixed().stats.accepted_steps, 1000);
-    let four = variants(&setup, 4);
+    let eight = variants(&setup, 8);
     let sixteen = variants(&setup, 16);
     let batch = |s: &[Setup]| {
         let out = sylva::sim::run_batch(model, s, &|_| {});
@@ -111,7 +111,7 @@ fn bench(c: &mut Criterion) {
     g.bench_function("forward-dynamics-x4000", |b| {
         b.iter(|| black_box(fd_chain(black_box(&setup))))
     });
-    g.bench_function("batch-4-lanes", |b| b.iter(|| black_box(batch(&four))));
+    g.bench_function("batch-8-lanes", |b| b.iter(|| black_box(batch(&eight))));
     g.bench_function("batch-16-all-cores", |b| {
         b.iter(|| black_box(batch(&sixteen)))
     });
@@ -144,9 +144,9 @@ fn bench(c: &mut Criterion) {
     ];
     let batches = [
         (
-            "batch-4-lanes",
-            4.0,
-            timed(&mut || drop(black_box(batch(&four)))),
+            "batch-8-lanes",
+            8.0,
+            timed(&mut || drop(black_box(batch(&eight)))),
         ),
         (
             "batch-16-all-cores",

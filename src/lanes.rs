@@ -34,7 +34,11 @@ impl<const N: usize> Lanes<N> {
     /// Lane `i` of every element of `x`: the scalar arguments of lane `i`.
     #[inline(always)]
     pub fn lane<const K: usize>(x: &[Self; K], i: usize) -> [f64; K] {
-        core::array::from_fn(|k| x[k].0[i])
+        let mut out = [0.0; K];
+        for k in 0..K {
+            out[k] = x[k].0[i];
+        }
+        out
     }
 
     /// Sets lane `i` of every element of `x` from `v`.
@@ -50,7 +54,7 @@ impl<const N: usize> Lanes<N> {
 /// what the variant of a generated function compiled for FMA CPUs runs.
 #[doc(hidden)]
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(32))]
+#[repr(C, align(64))]
 pub struct FusedLanes<const N: usize>(pub Lanes<N>);
 
 /// The number type generated `*_lanes_with` bodies are written over: f64
@@ -101,40 +105,55 @@ macro_rules! lanewise {
             type Output = Self;
             #[inline(always)]
             fn add(self, o: Self) -> Self {
-                let (a, b) = ($get(self), $get(o));
-                $make(core::array::from_fn(|i| a[i] + b[i]))
+                let (mut a, b) = ($get(self), $get(o));
+                for i in 0..N {
+                    a[i] += b[i];
+                }
+                $make(a)
             }
         }
         impl<const N: usize> Sub for $t<N> {
             type Output = Self;
             #[inline(always)]
             fn sub(self, o: Self) -> Self {
-                let (a, b) = ($get(self), $get(o));
-                $make(core::array::from_fn(|i| a[i] - b[i]))
+                let (mut a, b) = ($get(self), $get(o));
+                for i in 0..N {
+                    a[i] -= b[i];
+                }
+                $make(a)
             }
         }
         impl<const N: usize> Mul for $t<N> {
             type Output = Self;
             #[inline(always)]
             fn mul(self, o: Self) -> Self {
-                let (a, b) = ($get(self), $get(o));
-                $make(core::array::from_fn(|i| a[i] * b[i]))
+                let (mut a, b) = ($get(self), $get(o));
+                for i in 0..N {
+                    a[i] *= b[i];
+                }
+                $make(a)
             }
         }
         impl<const N: usize> Div for $t<N> {
             type Output = Self;
             #[inline(always)]
             fn div(self, o: Self) -> Self {
-                let (a, b) = ($get(self), $get(o));
-                $make(core::array::from_fn(|i| a[i] / b[i]))
+                let (mut a, b) = ($get(self), $get(o));
+                for i in 0..N {
+                    a[i] /= b[i];
+                }
+                $make(a)
             }
         }
         impl<const N: usize> Neg for $t<N> {
             type Output = Self;
             #[inline(always)]
             fn neg(self) -> Self {
-                let a = $get(self);
-                $make(core::array::from_fn(|i| -a[i]))
+                let mut a = $get(self);
+                for x in &mut a {
+                    *x = -*x;
+                }
+                $make(a)
             }
         }
     };
@@ -184,8 +203,11 @@ macro_rules! real {
             }
             #[inline(always)]
             fn mul_add(a: Self, b: Self, c: Self) -> Self {
-                let (a, b, c) = ($get(a), $get(b), $get(c));
-                $make(core::array::from_fn(|i| <$fma>::mul_add(a[i], b[i], c[i])))
+                let (a, b, mut c) = ($get(a), $get(b), $get(c));
+                for i in 0..N {
+                    c[i] = <$fma>::mul_add(a[i], b[i], c[i]);
+                }
+                $make(c)
             }
             #[inline(always)]
             fn sin_cos(x: Self) -> (Self, Self) {
@@ -194,13 +216,19 @@ macro_rules! real {
             }
             #[inline(always)]
             fn exp(x: Self) -> Self {
-                let a = $get(x);
-                $make(core::array::from_fn(|i| math::exp(a[i])))
+                let mut a = $get(x);
+                for x in &mut a {
+                    *x = math::exp(*x);
+                }
+                $make(a)
             }
             #[inline(always)]
             fn tanh(x: Self) -> Self {
-                let a = $get(x);
-                $make(core::array::from_fn(|i| math::tanh(a[i])))
+                let mut a = $get(x);
+                for x in &mut a {
+                    *x = math::tanh(*x);
+                }
+                $make(a)
             }
         }
     };

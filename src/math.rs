@@ -410,6 +410,36 @@ pub fn fma_detected() -> bool {
     }
 }
 
+/// Whether generated `*_lanes` functions of a multiple of 8 lanes run
+/// their variant compiled for AVX-512 (F and VL): [`fma_detected`] and the
+/// CPU has both, and the environment variable `SYLVA_AVX512` is not `0`.
+/// The results are those of the FMA variant bit for bit (the same
+/// operations, one 512-bit register per value). Detected once and cached.
+#[inline]
+pub fn avx512_detected() -> bool {
+    #[cfg(all(feature = "std", target_arch = "x86_64", not(target_feature = "fma")))]
+    {
+        use std::sync::atomic::{AtomicU8, Ordering};
+        // 0: not yet detected, 1: no, 2: yes
+        static STATE: AtomicU8 = AtomicU8::new(0);
+        match STATE.load(Ordering::Relaxed) {
+            0 => {
+                let yes = fma_detected()
+                    && std::is_x86_feature_detected!("avx512f")
+                    && std::is_x86_feature_detected!("avx512vl")
+                    && std::env::var_os("SYLVA_AVX512").is_none_or(|v| v != "0");
+                STATE.store(if yes { 2 } else { 1 }, Ordering::Relaxed);
+                yes
+            }
+            s => s == 2,
+        }
+    }
+    #[cfg(not(all(feature = "std", target_arch = "x86_64", not(target_feature = "fma"))))]
+    {
+        false
+    }
+}
+
 /// sin x alone (generated code pairs sin with cos whenever both are used).
 #[inline]
 pub fn sin(x: f64) -> f64 {

@@ -268,9 +268,15 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
         quote!(#rt).to_string().replace(' ', "")
     );
     let lanes_fma_doc = format!(" [`{lanes}`] compiled for x86-64 CPUs with FMA and AVX2.");
+    let lanes_avx512_doc = format!(
+        " [`{lanes}`] compiled for x86-64 CPUs with AVX-512 (F, VL), for multiples of 8 lanes \
+         (one 512-bit register per value; the same arithmetic as the FMA variant)."
+    );
+    let lanes_avx512 = format_ident!("{}_lanes_avx512", spec.name);
     let wrap = call
         .iter()
-        .map(|a| quote!(let #a = #a.map(#rt::lanes::FusedLanes);));
+        .map(|a| quote!(let #a = #a.map(#rt::lanes::FusedLanes);))
+        .collect::<Vec<_>>();
     let lane_body = quote! {
         #[doc = #lanes_with_doc]
         #[inline(always)]
@@ -289,13 +295,27 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
             #lanes_with::<#rt::lanes::FusedLanes<N>>(#(&#call),*).map(|x| x.0)
         }
 
+        #[doc = #lanes_avx512_doc]
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
+        fn #lanes_avx512<const N: usize>(#(#pub_args),*) -> [#rt::Lanes<N>; #len] {
+            #(#wrap)*
+            #lanes_with::<#rt::lanes::FusedLanes<N>>(#(&#call),*).map(|x| x.0)
+        }
+
         #[doc = #lanes_doc]
         #[inline]
         pub fn #lanes<const N: usize>(#(#pub_args),*) -> [#rt::Lanes<N>; #len] {
             #[cfg(target_arch = "x86_64")]
-            if #rt::math::fma_detected() {
-                // SAFETY: the CPU has AVX2 and FMA (detected at run time)
-                return unsafe { #lanes_fma(#(#call),*) };
+            {
+                if N % 8 == 0 && #rt::math::avx512_detected() {
+                    // SAFETY: the CPU has AVX-512 F and VL, AVX2 and FMA (detected at run time)
+                    return unsafe { #lanes_avx512(#(#call),*) };
+                }
+                if #rt::math::fma_detected() {
+                    // SAFETY: the CPU has AVX2 and FMA (detected at run time)
+                    return unsafe { #lanes_fma(#(#call),*) };
+                }
             }
             #lanes_with::<#rt::Lanes<N>>(#(#call),*)
         }

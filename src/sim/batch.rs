@@ -15,9 +15,11 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-/// Scenarios per SIMD group: four f64 fill an AVX2 register (eight, for
-/// AVX-512, measured no faster per scenario on feric8).
-pub const LANES: usize = 4;
+/// Scenarios per SIMD group: eight f64 fill an AVX-512 register (on CPUs
+/// without it, two AVX2 registers, about as fast per scenario as four
+/// lanes). feric8's forward dynamics measured 43 ns per scenario with eight
+/// lanes (AVX-512), 60 with four (AVX2), 185 alone.
+pub const LANES: usize = 8;
 
 /// Runs every setup on `model`, the way [`Setup::run`] runs one, and returns
 /// the outcomes in the order of `setups`: trajectories, statistics and
@@ -209,7 +211,9 @@ fn lanes_run<M: FixedModel<N> + Model, C: LaneController<N, LANES>, const N: usi
     lanes_loop(model, controllers, setups, step, q, qd)
 }
 
-/// [`lanes_loop`] compiled for x86-64 CPUs with AVX2 and FMA.
+/// [`lanes_loop`] compiled for x86-64 CPUs with AVX2 and FMA (with
+/// AVX-512 enabled too, the loop measured slower; the forward dynamics
+/// picks its AVX-512 variant by itself).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn lanes_run_avx2<M: FixedModel<N> + Model, C: LaneController<N, LANES>, const N: usize>(

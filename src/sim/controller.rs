@@ -344,14 +344,16 @@ impl<const N: usize, const L: usize> LanePd<N, L> {
 }
 
 impl<const N: usize, const L: usize> LaneController<N, L> for LanePd<N, L> {
-    #[inline]
+    #[inline(always)]
     fn torque(&mut self, _t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
         let zero = Lanes::splat(0.0);
-        core::array::from_fn(|i| {
-            self.kp[i] * (self.setpoint[i] - q[i])
+        let mut tau = self.feedforward;
+        for i in 0..N {
+            tau[i] = self.kp[i] * (self.setpoint[i] - q[i])
                 + self.kv[i] * (zero - qd[i])
-                + self.feedforward[i]
-        })
+                + self.feedforward[i];
+        }
+        tau
     }
 }
 

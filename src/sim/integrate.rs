@@ -193,7 +193,11 @@ pub(crate) fn rk4_stages<T: Real, const N: usize>(
 ) -> Result<(), SimError> {
     let at = |x: &[T; N], h: f64, k: &[T; N]| -> [T; N] {
         let h = T::splat(h);
-        core::array::from_fn(|i| x[i] + h * k[i])
+        let mut out = *x;
+        for i in 0..N {
+            out[i] = x[i] + h * k[i];
+        }
+        out
     };
     let half = 0.5 * h;
     // k1 = (q̇, a1)
@@ -825,10 +829,22 @@ pub fn integrate_rk4_lanes<S: FixedOdeLanes<N, L> + ?Sized, const N: usize, cons
         t0,
         step,
         &mut stats,
+        // inlined all the way down to the forward dynamics call, so that a
+        // caller compiled for AVX2 keeps the lanes in vector registers
+        #[inline(always)]
         |(sys, q, qd, lanes), ti, h| {
             lanes.last = (ti, h);
-            rk4_stages(|t, q, qd| Ok(sys.acceleration(t, q, qd)), ti, q, qd, h).map(|()| 4)
+            rk4_stages(
+                #[inline(always)]
+                |t, q, qd| Ok(sys.acceleration(t, q, qd)),
+                ti,
+                q,
+                qd,
+                h,
+            )
+            .map(|()| 4)
         },
+        #[inline(always)]
         |(_, q, qd, lanes)| lanes.check(q, qd),
         |(sys, q, qd, lanes), ts| observer(sys, ts, q, qd, &lanes.live),
     );
@@ -854,9 +870,15 @@ struct LaneHealth<const N: usize, const L: usize> {
 impl<const N: usize, const L: usize> LaneHealth<N, L> {
     /// Marks the lanes that are no longer finite and resets them to their
     /// initial state; false when no lane is left.
+    #[inline(always)]
     fn check(&mut self, q: &mut [Lanes<L>; N], qd: &mut [Lanes<L>; N]) -> bool {
+        // x − x is 0 for finite x and NaN for ±∞ and NaN: one vector sum
+        let mut nonfinite = Lanes::<L>::splat(0.0);
+        for i in 0..N {
+            nonfinite = nonfinite + (q[i] - q[i]) + (qd[i] - qd[i]);
+        }
         for l in 0..L {
-            let finite = (0..N).all(|i| q[i].0[l].is_finite() && qd[i].0[l].is_finite());
+            let finite = nonfinite.0[l] == 0.0;
             if self.live[l] && !finite {
                 self.live[l] = false;
                 let (t, step) = self.last;

@@ -142,7 +142,7 @@ impl<'a, M: FixedModel<N>, C: LaneController<N, L>, const N: usize, const L: usi
     }
 
     /// Each lane's controller forces at (t, q, q̇) of its lane.
-    #[inline]
+    #[inline(always)]
     pub fn torque(&mut self, t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
         self.controllers.torque(t, q, qd)
     }
@@ -151,7 +151,7 @@ impl<'a, M: FixedModel<N>, C: LaneController<N, L>, const N: usize, const L: usi
 impl<M: FixedModel<N>, C: LaneController<N, L>, const N: usize, const L: usize> FixedOdeLanes<N, L>
     for LaneSystem<'_, M, C, N, L>
 {
-    #[inline]
+    #[inline(always)]
     fn acceleration(&mut self, t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
         let tau = self.torque(t, q, qd);
         self.model.forward_dynamics_lanes(q, qd, &tau)
@@ -167,7 +167,7 @@ pub trait LaneController<const N: usize, const L: usize> {
 
 /// Any controllers, one per lane, called lane by lane.
 impl<C: Controller, const N: usize, const L: usize> LaneController<N, L> for [C; L] {
-    #[inline]
+    #[inline(always)]
     fn torque(&mut self, t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
         let mut tau = [Lanes::splat(0.0); N];
         for (l, c) in self.iter_mut().enumerate() {
