@@ -6,6 +6,9 @@
 //! Filter with criterion's usual argument, e.g.
 //! `cargo bench --bench generated -- generated_feric8/`.
 //!
+//! `generated_<model>_lanes` times `forward_dynamics_lanes` on 4 and 8
+//! states per call (criterion also prints states per second).
+//!
 //! Inputs cycle through 1024 states drawn like the Pinocchio benchmark's
 //! (uniform in [−1, 1] for q, q̇, q̈; τ = inverse dynamics of the state), so
 //! branch predictors and caches do not learn a single input. Medians are in
@@ -101,6 +104,37 @@ macro_rules! bench_module {
             &s.q
         )));
         run!("link_frames", |s| $m::link_frames(black_box(&s.q)));
+        g.finish();
+        // several states per call, one per SIMD lane: criterion reports
+        // the time per call and the states per second
+        let mut g = $c.benchmark_group(concat!("generated_", stringify!($m), "_lanes"));
+        macro_rules! lanes {
+            ($l:expr) => {{
+                let wide: Vec<[[sylva::Lanes<$l>; N]; 3]> = (0..STATES / $l)
+                    .map(|k| {
+                        let mut x = [[sylva::Lanes::<$l>::splat(0.0); N]; 3];
+                        for l in 0..$l {
+                            let s = &st[k * $l + l];
+                            for (x, v) in x.iter_mut().zip([&s.q, &s.qd, &s.tau]) {
+                                sylva::Lanes::set_lane(x, l, v);
+                            }
+                        }
+                        x
+                    })
+                    .collect();
+                g.throughput(criterion::Throughput::Elements($l));
+                g.bench_function(concat!("forward_dynamics_lanes_x", $l), |b| {
+                    let mut i = 0usize;
+                    b.iter(|| {
+                        let [q, qd, tau] = &wide[i % wide.len()];
+                        i = i.wrapping_add(1);
+                        $m::forward_dynamics_lanes(black_box(q), black_box(qd), black_box(tau))
+                    })
+                });
+            }};
+        }
+        lanes!(4);
+        lanes!(8);
         g.finish();
     }};
 }

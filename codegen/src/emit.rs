@@ -308,7 +308,7 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
         pub fn #lanes<const N: usize>(#(#pub_args),*) -> [#rt::Lanes<N>; #len] {
             #[cfg(target_arch = "x86_64")]
             {
-                if N % 8 == 0 && #rt::math::avx512_detected() {
+                if N.is_multiple_of(8) && #rt::math::avx512_detected() {
                     // SAFETY: the CPU has AVX-512 F and VL, AVX2 and FMA (detected at run time)
                     return unsafe { #lanes_avx512(#(#call),*) };
                 }

@@ -871,6 +871,7 @@ impl<const N: usize, const L: usize> LaneHealth<N, L> {
     /// Marks the lanes that are no longer finite and resets them to their
     /// initial state; false when no lane is left.
     #[inline(always)]
+    #[allow(clippy::eq_op)] // x − x on purpose: NaN exactly for non-finite x
     fn check(&mut self, q: &mut [Lanes<L>; N], qd: &mut [Lanes<L>; N]) -> bool {
         // x − x is 0 for finite x and NaN for ±∞ and NaN: one vector sum
         let mut nonfinite = Lanes::<L>::splat(0.0);
