@@ -7,6 +7,11 @@
 //! (the same operations in the same order, the same [`math::sin_cos`]);
 //! only throughput changes.
 //!
+//! The lane operations are inlined always in optimised builds (the FMA and
+//! AVX-512 variants compile them with their CPU features) and only hinted
+//! in debug builds, where inlining every operation of a large model would
+//! give the lane functions stack frames of megabytes.
+//!
 //! [`math::sin_cos`]: crate::math::sin_cos
 
 use crate::math::{self, MulAdd};
@@ -20,19 +25,19 @@ pub struct Lanes<const N: usize>(pub [f64; N]);
 
 impl<const N: usize> Lanes<N> {
     /// Every lane `x`.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     pub const fn splat(x: f64) -> Self {
         Lanes([x; N])
     }
 
     /// The lanes from a function of the lane index.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     pub fn from_fn(f: impl FnMut(usize) -> f64) -> Self {
         Lanes(core::array::from_fn(f))
     }
 
     /// Lane `i` of every element of `x`: the scalar arguments of lane `i`.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     pub fn lane<const K: usize>(x: &[Self; K], i: usize) -> [f64; K] {
         let mut out = [0.0; K];
         for k in 0..K {
@@ -42,7 +47,7 @@ impl<const N: usize> Lanes<N> {
     }
 
     /// Sets lane `i` of every element of `x` from `v`.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     pub fn set_lane<const K: usize>(x: &mut [Self; K], i: usize, v: &[f64; K]) {
         for k in 0..K {
             x[k].0[i] = v[k];
@@ -74,7 +79,7 @@ pub trait Real:
     /// (sin x, cos x).
     fn sin_cos(x: Self) -> (Self, Self);
     /// (sin, cos) of several angles.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn sin_cos_n<const K: usize>(x: [Self; K]) -> ([Self; K], [Self; K]) {
         let mut s = [Self::splat(0.0); K];
         let mut c = [Self::splat(0.0); K];
@@ -84,12 +89,12 @@ pub trait Real:
         (s, c)
     }
     /// sin x.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn sin(x: Self) -> Self {
         Self::sin_cos(x).0
     }
     /// cos x.
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn cos(x: Self) -> Self {
         Self::sin_cos(x).1
     }
@@ -103,7 +108,7 @@ macro_rules! lanewise {
     ($t:ident, $get:expr, $make:expr) => {
         impl<const N: usize> Add for $t<N> {
             type Output = Self;
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn add(self, o: Self) -> Self {
                 let (mut a, b) = ($get(self), $get(o));
                 for i in 0..N {
@@ -114,7 +119,7 @@ macro_rules! lanewise {
         }
         impl<const N: usize> Sub for $t<N> {
             type Output = Self;
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn sub(self, o: Self) -> Self {
                 let (mut a, b) = ($get(self), $get(o));
                 for i in 0..N {
@@ -125,7 +130,7 @@ macro_rules! lanewise {
         }
         impl<const N: usize> Mul for $t<N> {
             type Output = Self;
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn mul(self, o: Self) -> Self {
                 let (mut a, b) = ($get(self), $get(o));
                 for i in 0..N {
@@ -136,7 +141,7 @@ macro_rules! lanewise {
         }
         impl<const N: usize> Div for $t<N> {
             type Output = Self;
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn div(self, o: Self) -> Self {
                 let (mut a, b) = ($get(self), $get(o));
                 for i in 0..N {
@@ -147,7 +152,7 @@ macro_rules! lanewise {
         }
         impl<const N: usize> Neg for $t<N> {
             type Output = Self;
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn neg(self) -> Self {
                 let mut a = $get(self);
                 for x in &mut a {
@@ -166,7 +171,7 @@ lanewise!(FusedLanes, |x: FusedLanes<N>| x.0.0, |a| FusedLanes(Lanes(
 
 /// (sin, cos) lane by lane: the fast path on every lane at once when all
 /// are in its range (one vectorised loop), else each lane alone.
-#[inline(always)]
+#[cfg_attr(not(debug_assertions), inline(always))]
 fn lanes_sin_cos<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
     let mut small = true;
     for v in x {
@@ -197,11 +202,11 @@ fn lanes_sin_cos_slow<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
 macro_rules! real {
     ($t:ident, $get:expr, $make:expr, $fma:ty) => {
         impl<const N: usize> Real for $t<N> {
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn splat(x: f64) -> Self {
                 $make([x; N])
             }
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn mul_add(a: Self, b: Self, c: Self) -> Self {
                 let (a, b, mut c) = ($get(a), $get(b), $get(c));
                 for i in 0..N {
@@ -209,12 +214,12 @@ macro_rules! real {
                 }
                 $make(c)
             }
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn sin_cos(x: Self) -> (Self, Self) {
                 let (s, c) = lanes_sin_cos($get(x));
                 ($make(s), $make(c))
             }
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn exp(x: Self) -> Self {
                 let mut a = $get(x);
                 for x in &mut a {
@@ -222,7 +227,7 @@ macro_rules! real {
                 }
                 $make(a)
             }
-            #[inline(always)]
+            #[cfg_attr(not(debug_assertions), inline(always))]
             fn tanh(x: Self) -> Self {
                 let mut a = $get(x);
                 for x in &mut a {
@@ -244,23 +249,23 @@ real!(
 
 /// Plain f64 as one lane (the scalar functions' arithmetic, unfused).
 impl Real for f64 {
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn splat(x: f64) -> Self {
         x
     }
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn mul_add(a: Self, b: Self, c: Self) -> Self {
         math::Unfused::mul_add(a, b, c)
     }
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn sin_cos(x: Self) -> (Self, Self) {
         math::sin_cos(x)
     }
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn exp(x: Self) -> Self {
         math::exp(x)
     }
-    #[inline(always)]
+    #[cfg_attr(not(debug_assertions), inline(always))]
     fn tanh(x: Self) -> Self {
         math::tanh(x)
     }

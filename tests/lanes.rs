@@ -326,3 +326,21 @@ fn run_batch_on_an_interpreted_model_runs_each_scenario_alone() {
     assert!(batch.iter().all(|r| !r.as_ref().unwrap().fixed_size));
     assert_same_run(&model, &setups, &batch);
 }
+
+/// In debug builds, inlining every lane operation gave the lanes forward
+/// dynamics frames of over a megabyte, and `run_batch` overflowed the 2 MB
+/// stack of a test thread.
+#[test]
+fn run_batch_fits_a_one_megabyte_thread_stack_in_every_build() {
+    let model = sylva::builtin("feric8").unwrap();
+    let base = setup(model, TABLE2, 0.01);
+    let setups: Vec<Setup> = (0..8).map(|k| shifted(&base, k)).collect();
+    // the group runs on the pool's one thread
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .stack_size(1 << 20)
+        .build()
+        .unwrap();
+    let batch = pool.install(|| run_batch(model, &setups, &|_| {}));
+    assert!(batch.iter().all(Result::is_ok));
+}

@@ -279,7 +279,9 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
         .collect::<Vec<_>>();
     let lane_body = quote! {
         #[doc = #lanes_with_doc]
-        #[inline(always)]
+        // in debug builds, inlining it (and its lane operations) into each
+        // variant would give frames of megabytes
+        #[cfg_attr(not(debug_assertions), inline(always))]
         #[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic)]
         #[deny(clippy::panic, clippy::unwrap_used, clippy::expect_used, clippy::indexing_slicing)]
         pub fn #lanes_with<L: #rt::lanes::Real>(#(#lane_args),*) -> #lane_ret_ty {
