@@ -973,6 +973,141 @@ fn simulate_rejects_a_bad_scenario_without_writing() {
     assert!(!out.exists(), "output written for a bad scenario");
 }
 
+/// Column `name` of a CSV text, as numbers (NaN for empty cells).
+fn csv_column(text: &str, name: &str) -> Vec<f64> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let i = header
+        .iter()
+        .position(|h| *h == name)
+        .unwrap_or_else(|| panic!("no {name}: {header:?}"));
+    lines
+        .map(|l| l.split(',').nth(i).unwrap().parse().unwrap_or(f64::NAN))
+        .collect()
+}
+
+#[test]
+fn sweep_of_the_boom_damping_ratio_follows_second_order_overshoot() {
+    // feric3 (rigid base), boom PD at nu = 0.34 Hz with gravity feed-forward:
+    // nearly m q'' + kv q' + kp q = kp q_d, whose overshoot is
+    // exp(-pi zeta / sqrt(1 - zeta^2)): 16.3 % at 0.5, 4.6 % at 0.7, 0 at 1
+    // (the stick's coupling adds some)
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sw");
+    let r = sylva()
+        .args(["sweep", "feric3", "scenarios/paper-table2.toml"])
+        .args(["--set", "controller.joints.boom.zeta=0.5,0.7,1.0"])
+        .args(["--set", "simulation.duration=7:8:2"])
+        .arg("--out")
+        .arg(&out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        r.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert!(
+        text.contains("6 runs, 45.0 s simulated") && text.contains("SIMD groups"),
+        "{text}"
+    );
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 7, "{csv}");
+    assert_eq!(
+        csv_column(&csv, "controller.joints.boom.zeta"),
+        [0.5, 0.5, 0.7, 0.7, 1.0, 1.0]
+    );
+    assert_eq!(
+        csv_column(&csv, "simulation.duration"),
+        [7.0, 8.0, 7.0, 8.0, 7.0, 8.0]
+    );
+    let os = csv_column(&csv, "boom.overshoot_pct");
+    let analytic = |z: f64| 100.0 * (-std::f64::consts::PI * z / (1.0 - z * z).sqrt()).exp();
+    assert!(
+        os[0] > analytic(0.5) * 0.8 && os[0] < analytic(0.5) * 1.6,
+        "{os:?}"
+    );
+    assert!(
+        os[2] > analytic(0.7) * 0.8 && os[2] < analytic(0.7) * 2.5,
+        "{os:?}"
+    );
+    assert!(os[4] < 1.0, "{os:?}");
+    // the overshoot happens within 7 s: both durations agree
+    assert!(
+        (os[0] - os[1]).abs() < 1e-9 && (os[2] - os[3]).abs() < 1e-9,
+        "{os:?}"
+    );
+    for f in ["sweep_overshoot.svg", "sweep_ess.svg"] {
+        let svg = std::fs::read_to_string(out.join(f)).unwrap();
+        assert!(svg.contains("<svg") && svg.contains("boom"), "{f}");
+    }
+    // one row is the run `Setup::run` gives for the edited scenario
+    let model = sylva::builtin("feric3").unwrap();
+    let src = TABLE2
+        .replace("duration = 20.0 ", "duration = 8.0 ")
+        .replacen(
+            "zeta = 1.0\nfrequency_hz = 0.34",
+            "zeta = 0.7\nfrequency_hz = 0.34",
+            1,
+        );
+    let setup = Scenario::parse(&src, "t.toml")
+        .unwrap()
+        .resolve(model)
+        .unwrap();
+    let alone = setup.run(model, &mut |_| {}).unwrap();
+    let s = sylva::sim::summarize(model, &setup, &alone, None);
+    let boom = s.actuated.iter().find(|a| a.motion.name == "boom").unwrap();
+    let want = boom
+        .step_response
+        .as_ref()
+        .unwrap()
+        .overshoot_percent
+        .unwrap();
+    assert_eq!(
+        os[3], want,
+        "the sweep's row against the scenario run alone"
+    );
+}
+
+#[test]
+fn sweep_rejects_bad_keys_and_values_naming_them() {
+    for (set, needle) in [
+        (
+            "controller.joints.nosuch.zeta=1",
+            "controller.joints.nosuch",
+        ),
+        ("controller.joints.boom.zeta", "no `=`"),
+        ("controller.joints.boom.zeta=1:2", "three"),
+        ("controller.joints.boom.zeta=abc", "`abc`"),
+        ("controller.joints.boom.zeta=-1", "zeta"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("sw");
+        let r = sylva()
+            .args([
+                "sweep",
+                "feric3",
+                "scenarios/paper-table2.toml",
+                "--set",
+                set,
+            ])
+            .arg("--out")
+            .arg(&out)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{set}");
+        assert!(
+            err.contains(needle) && err.contains("help:"),
+            "{set}: {err}"
+        );
+        assert!(!out.exists(), "{set}: output written");
+    }
+}
+
 #[test]
 fn demo_runs_from_any_folder() {
     let dir = tempfile::tempdir().unwrap();

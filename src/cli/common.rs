@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use sylva_codegen::Machine;
 
 /// A command failure and the exit code it maps to.
+#[derive(Debug)]
 pub struct CliError {
     /// 2 for usage errors (bad flags or values), 1 for failures.
     pub code: u8,
@@ -101,6 +102,10 @@ pub enum LoadedModel {
 impl LoadedModel {
     /// The model.
     pub fn model(&self) -> &dyn Model {
+        self.shared()
+    }
+    /// The model, shareable across threads.
+    pub fn shared(&self) -> &(dyn Model + Sync) {
         match self {
             LoadedModel::Generated(m) => *m,
             LoadedModel::Interpreted(m) => m.as_ref(),

@@ -22,6 +22,7 @@ mod history;
 mod models;
 mod record;
 mod simulate;
+mod sweep;
 mod validate;
 mod valve_size;
 mod workspace;
@@ -66,6 +67,8 @@ pub enum Cli {
     History(history::Args),
     /// Simulate a model under a scenario file: trajectory CSV, Fig. 9/10 SVGs, summary.
     Simulate(simulate::Args),
+    /// Run a scenario for many values of its keys at once (SIMD groups, all cores): CSV + plots.
+    Sweep(sweep::Args),
     /// Simulate a scenario and write the recording as a data CSV, with sensor noise.
     Record(record::Args),
     /// Design an identification trajectory (Fourier series) and write it as a scenario.
@@ -91,6 +94,7 @@ impl Cli {
             Cli::Workspace(a) => workspace::run(a),
             Cli::History(a) => history::run(a),
             Cli::Simulate(a) => simulate::run(a),
+            Cli::Sweep(a) => sweep::run(a),
             Cli::Record(a) => record::run(a),
             Cli::Excite(a) => excite::run(a),
             Cli::Demo(a) => demo::run(a),
