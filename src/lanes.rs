@@ -5,7 +5,8 @@
 //!
 //! Each lane is bit-identical to the scalar function of that lane's inputs
 //! (the same operations in the same order, the same [`math::sin_cos`]);
-//! only throughput changes.
+//! only throughput changes. A NaN result is NaN in both, but its sign and
+//! payload are not specified (IEEE 754 leaves them open).
 //!
 //! The lane operations are inlined always in optimised builds (the FMA and
 //! AVX-512 variants compile them with their CPU features) and only hinted
@@ -169,36 +170,6 @@ lanewise!(FusedLanes, |x: FusedLanes<N>| x.0.0, |a| FusedLanes(Lanes(
     a
 )));
 
-/// (sin, cos) lane by lane: the fast path on every lane at once when all
-/// are in its range (one vectorised loop), else each lane alone.
-#[cfg_attr(not(debug_assertions), inline(always))]
-fn lanes_sin_cos<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
-    let mut small = true;
-    for v in x {
-        small &= math::is_small(v);
-    }
-    if !small {
-        return lanes_sin_cos_slow(x);
-    }
-    let mut s = [0.0; N];
-    let mut c = [0.0; N];
-    for i in 0..N {
-        (s[i], c[i]) = math::fast_sin_cos(x[i]);
-    }
-    (s, c)
-}
-
-#[cold]
-#[inline(never)]
-fn lanes_sin_cos_slow<const N: usize>(x: [f64; N]) -> ([f64; N], [f64; N]) {
-    let mut s = [0.0; N];
-    let mut c = [0.0; N];
-    for i in 0..N {
-        (s[i], c[i]) = math::sin_cos(x[i]);
-    }
-    (s, c)
-}
-
 macro_rules! real {
     ($t:ident, $get:expr, $make:expr, $fma:ty) => {
         impl<const N: usize> Real for $t<N> {
@@ -216,7 +187,7 @@ macro_rules! real {
             }
             #[cfg_attr(not(debug_assertions), inline(always))]
             fn sin_cos(x: Self) -> (Self, Self) {
-                let (s, c) = lanes_sin_cos($get(x));
+                let (s, c) = math::sin_cos_each($get(x));
                 ($make(s), $make(c))
             }
             #[cfg_attr(not(debug_assertions), inline(always))]

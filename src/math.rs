@@ -168,7 +168,7 @@ static SIN_TABLE: [[u64; 2]; 128] = [
 /// table for kπ/64 and short Taylor polynomials for r (exact to 1e-20):
 /// sin x = S + (S_lo + S (cos r − 1) + C sin r), and likewise cos x.
 #[inline(always)]
-pub(crate) fn fast_sin_cos(x: f64) -> (f64, f64) {
+fn fast_sin_cos(x: f64) -> (f64, f64) {
     const S3: f64 = -1.0 / 6.0;
     const S5: f64 = 1.0 / 120.0;
     const S7: f64 = -1.0 / 5040.0;
@@ -192,7 +192,7 @@ pub(crate) fn fast_sin_cos(x: f64) -> (f64, f64) {
 
 /// Whether the fast reduction applies (false for NaN and ±∞).
 #[inline(always)]
-pub(crate) fn is_small(x: f64) -> bool {
+fn is_small(x: f64) -> bool {
     f64::from_bits(x.to_bits() & !(1 << 63)) < FAST_LIMIT
 }
 
@@ -221,20 +221,28 @@ pub fn sin_cos_n<const K: usize>(x: [f64; K]) -> ([f64; K], [f64; K]) {
     }
     #[cfg(not(target_feature = "avx2"))]
     {
-        let mut small = true;
-        for v in x {
-            small &= is_small(v);
-        }
-        if !small {
-            return slow_sin_cos_n(x);
-        }
-        let mut sin = [0.0; K];
-        let mut cos = [0.0; K];
-        for i in 0..K {
-            (sin[i], cos[i]) = fast_sin_cos(x[i]);
-        }
-        (sin, cos)
+        sin_cos_each(x)
     }
+}
+
+/// [`sin_cos`] of every element: one range check for all, then the fast
+/// kernel on each in one loop (vectorisable), or the exact path for all.
+/// Also the trigonometry of [`Lanes`](crate::Lanes).
+#[cfg_attr(not(debug_assertions), inline(always))]
+pub(crate) fn sin_cos_each<const K: usize>(x: [f64; K]) -> ([f64; K], [f64; K]) {
+    let mut small = true;
+    for v in x {
+        small &= is_small(v);
+    }
+    if !small {
+        return slow_sin_cos_n(x);
+    }
+    let mut sin = [0.0; K];
+    let mut cos = [0.0; K];
+    for i in 0..K {
+        (sin[i], cos[i]) = fast_sin_cos(x[i]);
+    }
+    (sin, cos)
 }
 
 /// The lanes of [`sin_cos_n`] one by one; the range check inside the loop

@@ -179,7 +179,7 @@ pub trait FixedModel<const N: usize> {
     fn forward_dynamics(&self, q: &[f64; N], qd: &[f64; N], tau: &[f64; N]) -> [f64; N];
     /// [`FixedModel::forward_dynamics`] of `L` states at once, one per lane
     /// of [`Lanes`]: lane i of the result is bit for bit the forward
-    /// dynamics of lane i's inputs. Generated models run one body on all
+    /// dynamics of lane i's inputs (a NaN result is NaN in both). Generated models run one body on all
     /// lanes (SIMD); the default calls `forward_dynamics` lane by lane.
     fn forward_dynamics_lanes<const L: usize>(
         &self,

@@ -23,7 +23,8 @@ impl Rng {
     }
 }
 
-/// Equal bits, or both NaN.
+/// Equal bits, or both NaN (a NaN's sign and payload are not specified by
+/// IEEE 754 arithmetic, and differ between scalar and vector code).
 fn same(a: f64, b: f64) -> bool {
     a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan())
 }
@@ -98,6 +99,19 @@ macro_rules! check_models {
                 m::NAME,
                 m::forward_dynamics_with::<sylva::math::Unfused>,
                 m::forward_dynamics_lanes_with::<Lanes<4>>,
+                $rng,
+                odd,
+            );
+            // fused lanes are the fused scalar body on every CPU (a library
+            // FMA where the CPU has none)
+            lanes_match::<{ m::DOF }, 4>(
+                m::NAME,
+                m::forward_dynamics_with::<sylva::math::Fused>,
+                |q, qd, tau| {
+                    let f = |x: &[Lanes<4>; { m::DOF }]| x.map(sylva::lanes::FusedLanes);
+                    m::forward_dynamics_lanes_with::<sylva::lanes::FusedLanes<4>>(&f(q), &f(qd), &f(tau))
+                        .map(|x| x.0)
+                },
                 $rng,
                 odd,
             );
@@ -215,17 +229,21 @@ fn shifted(base: &Setup, k: usize) -> Setup {
     s
 }
 
-/// `batch` is `setup.run(model)` bit for bit, wall time aside.
+/// `batch` is `setup.run(model)` bit for bit, wall time aside, and setup
+/// k ran in a group of `lanes[k]` lanes (1: alone).
 fn assert_same_run(
     model: &dyn Model,
     setups: &[Setup],
     batch: &[Result<sylva::sim::Outcome, SimError>],
+    lanes: &[usize],
 ) {
     assert_eq!(batch.len(), setups.len());
     for (k, (s, b)) in setups.iter().zip(batch).enumerate() {
         let alone = s.run(model, &mut |_| {});
         match (alone, b) {
             (Ok(a), Ok(b)) => {
+                assert_eq!(b.lanes, lanes[k], "setup {k}: lanes of its group");
+                assert_eq!(a.lanes, 1);
                 assert_eq!(a.stats, b.stats, "setup {k}");
                 assert_eq!(a.fixed_size, b.fixed_size, "setup {k}");
                 assert_eq!(a.duration, b.duration, "setup {k}");
@@ -257,8 +275,10 @@ fn assert_same_run(
 fn run_batch_gives_every_scenario_its_own_run_bit_for_bit() {
     let model = sylva::builtin("feric8").unwrap();
     let base = setup(model, TABLE2, 0.4);
-    let mut setups: Vec<Setup> = (0..6).map(|k| shifted(&base, k)).collect();
-    // a reference trajectory: its group runs each lane's own controller
+    // eight set-point PD runs: one group, the PD vectorised
+    let mut setups: Vec<Setup> = (0..8).map(|k| shifted(&base, k)).collect();
+    // a reference trajectory and a moving start: a second group, padded,
+    // running each lane's own controller
     let fourier = TABLE2.replacen(
         "[controller.joints.boom]\nsetpoint_deg = -10.0",
         "[controller.joints.boom]\nfourier = { base_hz = 0.5, offset_deg = -10.0, a = [0.02, -0.02], b = [0.01, -0.005] }",
@@ -266,7 +286,10 @@ fn run_batch_gives_every_scenario_its_own_run_bit_for_bit() {
     );
     assert_ne!(fourier, TABLE2, "the boom's set-point line moved");
     setups.push(setup(model, &fourier, 0.4));
-    // another duration (alone), another integrator (alone), a moving start
+    let mut moving = shifted(&base, 8);
+    moving.qd0[3] = 0.2;
+    setups.push(moving);
+    // another duration and another integrator: each alone
     setups.push(shifted(&setup(model, TABLE2, 0.25), 9));
     let mut dopri = shifted(&base, 7);
     dopri.method = Method::Dopri5 {
@@ -276,15 +299,13 @@ fn run_batch_gives_every_scenario_its_own_run_bit_for_bit() {
         max_step: 0.01,
     };
     setups.push(dopri);
-    let mut moving = shifted(&base, 8);
-    moving.qd0[3] = 0.2;
-    setups.push(moving);
-    let finished = std::sync::atomic::AtomicUsize::new(0);
-    let batch = run_batch(model, &setups, &|n| {
-        finished.fetch_max(n, std::sync::atomic::Ordering::Relaxed);
-    });
-    assert_eq!(finished.into_inner(), setups.len());
-    assert_same_run(model, &setups, &batch);
+    let finished = std::sync::Mutex::new(Vec::new());
+    let batch = run_batch(model, &setups, &|n| finished.lock().unwrap().push(n));
+    let finished = finished.into_inner().unwrap();
+    assert!(finished.windows(2).all(|w| w[0] < w[1]), "{finished:?}");
+    assert_eq!(finished.last(), Some(&setups.len()));
+    let lanes = [8, 8, 8, 8, 8, 8, 8, 8, 8, 8, 1, 1];
+    assert_same_run(model, &setups, &batch, &lanes);
     // the lanes really differ from each other
     let swing = |r: &Result<sylva::sim::Outcome, SimError>| {
         let t = &r.as_ref().unwrap().trajectory;
@@ -309,11 +330,11 @@ fn a_diverging_scenario_fails_alone_and_leaves_its_lane_mates_intact() {
         "{:?}",
         batch[1].as_ref().err()
     );
-    assert_same_run(model, &setups, &batch);
+    assert_same_run(model, &setups, &batch, &[8; 3]);
     // all lanes diverging is a result too, not a failure of the batch
     let all: Vec<Setup> = (0..2).map(|_| setups[1].clone()).collect();
     let batch = run_batch(model, &all, &|_| {});
-    assert_same_run(model, &all, &batch);
+    assert_same_run(model, &all, &batch, &[8; 2]);
 }
 
 #[test]
@@ -324,7 +345,7 @@ fn run_batch_on_an_interpreted_model_runs_each_scenario_alone() {
     let setups: Vec<Setup> = (0..3).map(|k| shifted(&base, k)).collect();
     let batch = run_batch(&model, &setups, &|_| {});
     assert!(batch.iter().all(|r| !r.as_ref().unwrap().fixed_size));
-    assert_same_run(&model, &setups, &batch);
+    assert_same_run(&model, &setups, &batch, &[1; 3]);
 }
 
 /// In debug builds, inlining every lane operation gave the lanes forward

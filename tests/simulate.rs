@@ -1009,8 +1009,10 @@ fn sweep_of_the_boom_damping_ratio_follows_second_order_overshoot() {
         "{text}\n{}",
         String::from_utf8_lossy(&r.stderr)
     );
+    // two durations: two groups of three
     assert!(
-        text.contains("6 runs, 45.0 s simulated") && text.contains("SIMD groups"),
+        text.contains("6 runs (0 failed), 45.0 s simulated")
+            && text.contains("6 of them in SIMD groups of 8"),
         "{text}"
     );
     let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
@@ -1082,6 +1084,8 @@ fn sweep_rejects_bad_keys_and_values_naming_them() {
         ("controller.joints.boom.zeta=1:2", "three"),
         ("controller.joints.boom.zeta=abc", "`abc`"),
         ("controller.joints.boom.zeta=-1", "zeta"),
+        ("controller.joints.boom=1", "is a table"),
+        ("controller.joints.boom.zeta=0:1:100000000000", "from 1 to"),
     ] {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("sw");

@@ -255,28 +255,45 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
         .iter()
         .map(|a| quote!(#a: &[#rt::Lanes<N>; #nlit]))
         .collect();
+    let rt_path = quote!(#rt).to_string().replace(' ', "");
     let lanes_doc = format!(
-        " [`{}`] of N states at once, one per lane of [`{}::Lanes`]: lane i is \
-         bit for bit [`{}`] of lane i's inputs.",
-        spec.name,
-        quote!(#rt).to_string().replace(' ', ""),
-        spec.name
+        " [`{name}`] of N states at once, one per lane of [`{rt_path}::Lanes`]: lane i is \
+         bit for bit [`{name}`] of lane i's inputs (NaN results are NaN in both, their sign \
+         and payload unspecified).",
+        name = spec.name,
     );
     let lanes_with_doc = format!(
-        " [`{}`] over any [`Real`]({}::lanes::Real) lane type (`f64` included).",
-        lanes,
-        quote!(#rt).to_string().replace(' ', "")
-    );
-    let lanes_fma_doc = format!(" [`{lanes}`] compiled for x86-64 CPUs with FMA and AVX2.");
-    let lanes_avx512_doc = format!(
-        " [`{lanes}`] compiled for x86-64 CPUs with AVX-512 (F, VL), for multiples of 8 lanes \
-         (one 512-bit register per value; the same arithmetic as the FMA variant)."
+        " [`{lanes}`] over any [`Real`]({rt_path}::lanes::Real) lane type (`f64` included)."
     );
     let lanes_avx512 = format_ident!("{}_lanes_avx512", spec.name);
-    let wrap = call
-        .iter()
-        .map(|a| quote!(let #a = #a.map(#rt::lanes::FusedLanes);))
-        .collect::<Vec<_>>();
+    // the same fused body, compiled for two sets of CPU features
+    let variant = |name: &proc_macro2::Ident, features: &str, doc: String| {
+        let wrap = call
+            .iter()
+            .map(|a| quote!(let #a = #a.map(#rt::lanes::FusedLanes);));
+        quote! {
+            #[doc = #doc]
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = #features)]
+            fn #name<const N: usize>(#(#pub_args),*) -> [#rt::Lanes<N>; #len] {
+                #(#wrap)*
+                #lanes_with::<#rt::lanes::FusedLanes<N>>(#(&#call),*).map(|x| x.0)
+            }
+        }
+    };
+    let fma_variant = variant(
+        &lanes_fma,
+        "avx2,fma",
+        format!(" [`{lanes}`] compiled for x86-64 CPUs with FMA and AVX2."),
+    );
+    let avx512_variant = variant(
+        &lanes_avx512,
+        "avx2,fma,avx512f,avx512vl",
+        format!(
+            " [`{lanes}`] compiled for x86-64 CPUs with AVX-512 (F, VL), for multiples of 8 \
+             lanes (one 512-bit register per value; the same arithmetic as the FMA variant)."
+        ),
+    );
     let lane_body = quote! {
         #[doc = #lanes_with_doc]
         // in debug builds, inlining it (and its lane operations) into each
@@ -289,21 +306,8 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
             #ret
         }
 
-        #[doc = #lanes_fma_doc]
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
-        fn #lanes_fma<const N: usize>(#(#pub_args),*) -> [#rt::Lanes<N>; #len] {
-            #(#wrap)*
-            #lanes_with::<#rt::lanes::FusedLanes<N>>(#(&#call),*).map(|x| x.0)
-        }
-
-        #[doc = #lanes_avx512_doc]
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
-        fn #lanes_avx512<const N: usize>(#(#pub_args),*) -> [#rt::Lanes<N>; #len] {
-            #(#wrap)*
-            #lanes_with::<#rt::lanes::FusedLanes<N>>(#(&#call),*).map(|x| x.0)
-        }
+        #fma_variant
+        #avx512_variant
 
         #[doc = #lanes_doc]
         #[inline]
@@ -403,7 +407,13 @@ impl Body<'_, '_> {
                 }
                 Node::Const(b) => lit(f64::from_bits(b)),
                 Node::Var(k) => var_tokens(&expr::var_name(k)),
-                _ => names.get(&e).cloned().unwrap_or_else(|| quote!(f64::NAN)),
+                _ => names.get(&e).cloned().unwrap_or_else(|| {
+                    if lanes {
+                        quote!(L::splat(f64::NAN))
+                    } else {
+                        quote!(f64::NAN)
+                    }
+                }),
             }
         };
         let mut stmts: Vec<TokenStream> = Vec::new();

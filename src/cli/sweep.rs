@@ -44,6 +44,12 @@ pub struct Args {
     variant: Option<String>,
 }
 
+/// Most runs of one sweep.
+const MAX_RUNS: usize = 100_000;
+
+/// Runs given to `run_batch` at a time.
+const CHUNK: usize = 256;
+
 /// One swept key and its values.
 #[derive(Debug, Clone, PartialEq)]
 struct Axis {
@@ -82,10 +88,10 @@ fn parse_axis(text: &str) -> Result<Axis, CliError> {
         };
         let (a, b) = (number(start)?, number(stop)?);
         let n: usize = match count.trim().parse() {
-            Ok(n) if n >= 1 => n,
+            Ok(n) if (1..=MAX_RUNS).contains(&n) => n,
             _ => {
                 return Err(bad(format!(
-                    "the count `{}` is not a whole number ≥ 1",
+                    "the count `{}` is not a whole number from 1 to {MAX_RUNS}",
                     count.trim()
                 )));
             }
@@ -96,12 +102,10 @@ fn parse_axis(text: &str) -> Result<Axis, CliError> {
             ));
         }
         (0..n)
-            .map(|i| {
-                if n == 1 {
-                    a
-                } else {
-                    a + (b - a) * i as f64 / (n - 1) as f64
-                }
+            .map(|i| match i {
+                0 => a,
+                i if i == n - 1 => b,
+                i => a + (b - a) * i as f64 / (n - 1) as f64,
             })
             .collect()
     } else {
@@ -161,6 +165,16 @@ fn with_value(doc: &mut toml_edit::DocumentMut, key: &str, value: f64, file: &Pa
                 ))
             })?;
     }
+    if let Some(t) = table.get(last).and_then(toml_edit::Item::as_table_like) {
+        let keys = t.iter().map(|(k, _)| k.to_string()).collect::<Vec<_>>();
+        return Err(CliError::usage(format!(
+            "--set {key}: `{key}` is a table in {}, not a value; it has: {}\n  help: sweep one \
+             of its keys, e.g. --set {key}.{}=…",
+            file.display(),
+            keys.join(", "),
+            keys.first().map_or("KEY", String::as_str)
+        )));
+    }
     let v = if value.fract() == 0.0 && value.abs() < 1e15 && is_integer_key(table.get(last)) {
         toml_edit::value(value as i64)
     } else {
@@ -198,28 +212,42 @@ pub fn run(args: Args) -> CliResult {
     let doc: toml_edit::DocumentMut = src.parse().map_err(|e: toml_edit::TomlError| {
         CliError::failure(format!("{}: {e}", args.scenario.display()))
     })?;
+    let total = axes
+        .iter()
+        .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
+        .filter(|&n| n <= MAX_RUNS);
+    if total.is_none() {
+        return Err(CliError::usage(format!(
+            "--set: {} combinations are more than {MAX_RUNS} runs\n  help: fewer values per \
+             --set, or several sweeps",
+            axes.iter()
+                .map(|a| a.values.len().to_string())
+                .collect::<Vec<_>>()
+                .join(" x ")
+        )));
+    }
     let runs = combinations(&axes);
-    let mut setups: Vec<Setup> = Vec::with_capacity(runs.len());
-    for values in &runs {
+    // the setups of one chunk at a time: memory stays bounded by the chunk
+    // (trajectories are summarised and dropped), not by the sweep
+    let setup_of = |values: &[f64]| -> Result<Setup, CliError> {
         let mut d = doc.clone();
         let mut label = String::new();
         for (a, &v) in axes.iter().zip(values) {
             with_value(&mut d, &a.key, v, &args.scenario)?;
-            let _ = write!(
-                label,
-                "{}{}={v}",
-                if label.is_empty() { "" } else { ", " },
-                a.key
-            );
+            let sep = if label.is_empty() { "" } else { ", " };
+            let _ = write!(label, "{sep}{}={v}", a.key);
         }
         let file = format!("{} [{label}]", args.scenario.display());
-        let setup = Scenario::parse(&d.to_string(), &file).and_then(|s| s.resolve(model))?;
-        setups.push(setup);
+        Ok(Scenario::parse(&d.to_string(), &file).and_then(|s| s.resolve(model))?)
+    };
+    // every scenario is checked before anything runs or is written
+    for values in &runs {
+        setup_of(values)?;
     }
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::failure(format!("cannot create {}: {e}", args.out.display())))?;
     let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(setups.len() as u64), ProgressDrawTarget::stderr())
+        ProgressBar::with_draw_target(Some(runs.len() as u64), ProgressDrawTarget::stderr())
     } else {
         ProgressBar::hidden()
     };
@@ -229,32 +257,37 @@ pub fn run(args: Args) -> CliResult {
             .progress_chars("=> "),
     );
     let start = Instant::now();
-    let outcomes = run_batch(model, &setups, &|n| bar.set_position(n as u64));
+    let mut table = Table::new(&axes);
+    for (c, chunk) in runs.chunks(CHUNK).enumerate() {
+        let setups = chunk
+            .iter()
+            .map(|v| setup_of(v))
+            .collect::<Result<Vec<_>, _>>()?;
+        let before = c * CHUNK;
+        let outcomes = run_batch(model, &setups, &|n| bar.set_position((before + n) as u64));
+        for ((values, setup), outcome) in chunk.iter().zip(&setups).zip(&outcomes) {
+            table.add(model, values, setup, outcome);
+        }
+    }
     let wall = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    let table = Table::new(model, &axes, &runs, &setups, &outcomes);
     let mut written = Vec::new();
     for (name, content) in table.files()? {
         let path = args.out.join(name);
         write_output(&path, &content)?;
         written.push(path);
     }
-    let simulated: f64 = setups.iter().map(|s| s.duration).sum();
     let mut text = table.text();
+    let failed = table.rows.iter().filter(|r| r.1 != "ok").count();
     let _ = writeln!(
         text,
-        "{} runs, {simulated:.1} s simulated in {wall:.2} s: {:.0}x real time in aggregate \
-         ({})",
-        setups.len(),
-        simulated / wall.max(1e-9),
-        if outcomes
-            .iter()
-            .any(|o| o.as_ref().is_ok_and(|o| o.fixed_size))
-        {
-            "generated model, RK4 runs in SIMD groups of eight"
-        } else {
-            "runs one by one"
-        }
+        "{} runs ({failed} failed), {:.1} s simulated in {wall:.2} s: {:.0}x real time in \
+         aggregate; {} of them in SIMD groups of {}",
+        runs.len(),
+        table.simulated,
+        table.simulated / wall.max(1e-9),
+        table.grouped,
+        crate::sim::batch::LANES,
     );
     let _ = writeln!(text, "wrote:");
     for p in written {
@@ -272,86 +305,92 @@ struct Table {
     rows: Vec<(Vec<f64>, String, Vec<f64>)>,
     /// Actuated joints with their display unit.
     actuated: Vec<(String, &'static str)>,
+    /// Runs that shared a SIMD group.
+    grouped: usize,
+    /// Simulated seconds of the runs that finished.
+    simulated: f64,
 }
 
 impl Table {
-    fn new(
-        model: &dyn crate::Model,
-        axes: &[Axis],
-        runs: &[Vec<f64>],
-        setups: &[Setup],
-        outcomes: &[Result<Outcome, SimError>],
-    ) -> Self {
-        let mut columns = Vec::new();
-        let mut actuated = Vec::new();
-        let mut rows = Vec::new();
-        for ((values, setup), outcome) in runs.iter().zip(setups).zip(outcomes) {
-            let (status, cells) = match outcome {
-                Ok(o) => {
-                    let s = summarize(model, setup, o, None);
-                    let mut names = Vec::new();
-                    let mut cells = Vec::new();
-                    let unit = |u: &str| {
-                        if u == "m" {
-                            ("mm", 1e3)
-                        } else {
-                            ("deg", 180.0 / std::f64::consts::PI)
-                        }
-                    };
-                    for a in &s.actuated {
-                        let (u, k) = unit(a.motion.unit);
-                        let j = &a.motion.name;
-                        let i = o.trajectory.index(j);
-                        let peak = i.map_or(f64::NAN, |i| {
-                            o.trajectory.tau[i]
-                                .iter()
-                                .fold(0.0f64, |m, v| m.max(v.abs()))
-                        });
-                        let r = a.step_response.as_ref();
-                        names.extend([
-                            format!("{j}.overshoot_pct"),
-                            format!("{j}.settling_s"),
-                            format!("{j}.ess_{u}"),
-                            format!("{j}.peak_tau"),
-                        ]);
-                        cells.extend([
-                            r.and_then(|r| r.overshoot_percent).unwrap_or(f64::NAN),
-                            r.and_then(|r| r.settling_time_s).unwrap_or(f64::NAN),
-                            r.map_or(f64::NAN, |r| r.steady_state_error * k),
-                            peak,
-                        ]);
-                        if actuated.len() < s.actuated.len() {
-                            actuated.push((j.clone(), u));
-                        }
-                    }
-                    for m in s
-                        .spring_damper
-                        .iter()
-                        .chain(s.passive.iter().map(|p| &p.motion))
-                    {
-                        let (u, k) = unit(m.unit);
-                        names.push(format!("{}.peak_dev_{u}", m.name));
-                        cells.push(m.peak_deviation * k);
-                    }
-                    if columns.is_empty() {
-                        columns = names;
-                    }
-                    ("ok".to_string(), cells)
-                }
-                Err(e) => {
-                    let first = e.to_string();
-                    let first = first.lines().next().unwrap_or("failed").replace(',', ";");
-                    (first, Vec::new())
-                }
-            };
-            rows.push((values.clone(), status, cells));
-        }
+    fn new(axes: &[Axis]) -> Self {
         Table {
             keys: axes.iter().map(|a| a.key.clone()).collect(),
-            columns,
-            rows,
-            actuated,
+            columns: Vec::new(),
+            rows: Vec::new(),
+            actuated: Vec::new(),
+            grouped: 0,
+            simulated: 0.0,
         }
+    }
+
+    /// The row of one run.
+    fn add(
+        &mut self,
+        model: &dyn crate::Model,
+        values: &[f64],
+        setup: &Setup,
+        outcome: &Result<Outcome, SimError>,
+    ) {
+        let (status, cells) = match outcome {
+            Ok(o) => {
+                self.simulated += o.duration;
+                self.grouped += usize::from(o.lanes > 1);
+                let s = summarize(model, setup, o, None);
+                let mut names = Vec::new();
+                let mut cells = Vec::new();
+                let unit = |u: &str| {
+                    if u == "m" {
+                        ("mm", 1e3)
+                    } else {
+                        ("deg", 180.0 / std::f64::consts::PI)
+                    }
+                };
+                for a in &s.actuated {
+                    let (u, k) = unit(a.motion.unit);
+                    let j = &a.motion.name;
+                    let peak = o.trajectory.index(j).map_or(f64::NAN, |i| {
+                        o.trajectory.tau[i]
+                            .iter()
+                            .fold(0.0f64, |m, v| m.max(v.abs()))
+                    });
+                    let r = a.step_response.as_ref();
+                    names.extend([
+                        format!("{j}.overshoot_pct"),
+                        format!("{j}.settling_s"),
+                        format!("{j}.ess_{u}"),
+                        format!("{j}.peak_tau"),
+                    ]);
+                    cells.extend([
+                        r.and_then(|r| r.overshoot_percent).unwrap_or(f64::NAN),
+                        r.and_then(|r| r.settling_time_s).unwrap_or(f64::NAN),
+                        r.map_or(f64::NAN, |r| r.steady_state_error * k),
+                        peak,
+                    ]);
+                    if self.actuated.len() < s.actuated.len() {
+                        self.actuated.push((j.clone(), u));
+                    }
+                }
+                for m in s
+                    .spring_damper
+                    .iter()
+                    .chain(s.passive.iter().map(|p| &p.motion))
+                {
+                    let (u, k) = unit(m.unit);
+                    names.push(format!("{}.peak_dev_{u}", m.name));
+                    cells.push(m.peak_deviation * k);
+                }
+                if self.columns.is_empty() {
+                    self.columns = names;
+                }
+                ("ok".to_string(), cells)
+            }
+            Err(e) => {
+                let first = e.to_string();
+                let first = first.lines().next().unwrap_or("failed").replace(',', ";");
+                (first, Vec::new())
+            }
+        };
+        self.rows.push((values.to_vec(), status, cells));
     }
 
     /// sweep.csv and the two plots.
@@ -490,8 +529,22 @@ mod tests {
             vec![1.0, 2.0, -0.3]
         );
         assert_eq!(parse_axis("a=4:4:1").unwrap().values, vec![4.0]);
+        // both ends exactly
+        let r = parse_axis("a=-2.0:-0.9:2").unwrap().values;
+        assert_eq!(r, vec![-2.0, -0.9]);
+        let r = parse_axis("a=0.1:0.7:7").unwrap().values;
+        assert_eq!((r[0], r[6]), (0.1, 0.7));
         for bad in [
-            "a.b", "=1", "a..b=1", "a=1:2", "a=1:2:0", "a=1:2:x", "a=x", "a=1:2:1", "a=inf",
+            "a.b",
+            "=1",
+            "a..b=1",
+            "a=1:2",
+            "a=1:2:0",
+            "a=1:2:x",
+            "a=x",
+            "a=1:2:1",
+            "a=inf",
+            "a=0:1:100000000000",
         ] {
             let e = format!("{:#}", parse_axis(bad).unwrap_err().error);
             assert!(e.contains("--set") && e.contains("help:"), "{bad}: {e}");
@@ -527,6 +580,13 @@ mod tests {
             "{s}"
         );
         assert!(s.contains("# note"), "comments are kept: {s}");
+        let e = format!(
+            "{:#}",
+            with_value(&mut d, "controller.joints.boom", 1.0, f)
+                .unwrap_err()
+                .error
+        );
+        assert!(e.contains("is a table") && e.contains("zeta"), "{e}");
         let e = format!(
             "{:#}",
             with_value(&mut d, "controller.joints.nosuch.zeta", 1.0, f)

@@ -12,13 +12,14 @@ use super::system::{LaneController, LaneSystem};
 use super::{LanePd, ScenarioController, SimError};
 use crate::{FixedModel, Lanes, Model};
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Scenarios per SIMD group: eight f64 fill an AVX-512 register (on CPUs
 /// without it, two AVX2 registers, about as fast per scenario as four
-/// lanes). feric8's forward dynamics measured 43 ns per scenario with eight
-/// lanes (AVX-512), 60 with four (AVX2), 185 alone.
+/// lanes). feric8's forward dynamics measured 45 ns per scenario with eight
+/// lanes (AVX-512), 64 with four (AVX2), 177 alone (`cargo bench --bench
+/// generated -- feric8`).
 pub const LANES: usize = 8;
 
 /// Runs every setup on `model`, the way [`Setup::run`] runs one, and returns
@@ -30,14 +31,15 @@ pub const LANES: usize = 8;
 /// period (and the model's number of coordinates) run [`LANES`] at a time,
 /// one per SIMD lane; everything else runs one by one. Groups and single
 /// runs are spread over the cores (rayon). `done` is called with the number
-/// of setups finished so far, from any thread.
+/// of setups finished so far (increasing), from any thread.
 pub fn run_batch(
     model: &(dyn Model + Sync),
     setups: &[Setup],
     done: &(dyn Fn(usize) + Sync),
 ) -> Vec<Result<Outcome, SimError>> {
     let jobs = plan(model, setups);
-    let finished = AtomicUsize::new(0);
+    // counted and reported under one lock, so that the count never goes back
+    let finished = Mutex::new(0usize);
     let results: Vec<Vec<(usize, Result<Outcome, SimError>)>> = jobs
         .par_iter()
         .map(|job| {
@@ -45,7 +47,10 @@ pub fn run_batch(
                 Job::Single(i) => vec![(*i, setups[*i].run(model, &mut |_| {}))],
                 Job::Lanes(ix) => run_group(model, setups, ix),
             };
-            done(finished.fetch_add(out.len(), Ordering::Relaxed) + out.len());
+            if let Ok(mut n) = finished.lock() {
+                *n += out.len();
+                done(*n);
+            }
             out
         })
         .collect();
@@ -181,6 +186,7 @@ impl WithFixed for Group<'_> {
                     wall_time_s: wall,
                     duration: first.duration,
                     fixed_size: true,
+                    lanes: LANES,
                 }),
             })
             .collect())

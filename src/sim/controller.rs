@@ -347,7 +347,7 @@ impl<const N: usize, const L: usize> LaneController<N, L> for LanePd<N, L> {
     #[inline(always)]
     fn torque(&mut self, _t: f64, q: &[Lanes<L>; N], qd: &[Lanes<L>; N]) -> [Lanes<L>; N] {
         let zero = Lanes::splat(0.0);
-        let mut tau = self.feedforward;
+        let mut tau = [zero; N];
         for i in 0..N {
             tau[i] = self.kp[i] * (self.setpoint[i] - q[i])
                 + self.kv[i] * (zero - qd[i])

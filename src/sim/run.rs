@@ -89,6 +89,10 @@ pub struct Outcome {
     /// True if the run took the fixed-size path of a built-in model (RK4
     /// on stack arrays, see [`simulate`]), false for the `dyn Model` path.
     pub fixed_size: bool,
+    /// Scenarios that shared its SIMD group in
+    /// [`run_batch`](super::run_batch) (padding included): 1 for a run on
+    /// its own.
+    pub lanes: usize,
 }
 
 impl Outcome {
@@ -226,6 +230,7 @@ impl Run<'_, '_> {
             wall_time_s: start.elapsed().as_secs_f64(),
             duration: self.duration,
             fixed_size: false,
+            lanes: 1,
         })
     }
 }
@@ -275,6 +280,7 @@ impl<C: Controller> WithFixed for FixedRun<'_, '_, '_, C> {
             wall_time_s: start.elapsed().as_secs_f64(),
             duration: run.duration,
             fixed_size: true,
+            lanes: 1,
         })
     }
 }
