@@ -165,27 +165,23 @@ fn bench(c: &mut Criterion) {
         "{:<24} {:>18} {:>18} {:>22}",
         "path", "ns / RK4 step", "ns / FD call", "real-time factor"
     );
-    for (name, (median, best)) in rows {
-        println!(
-            "{name:<24} {:>10.0} ({:>5.0}) {:>10.0} ({:>5.0}) {:>12.0}x ({:>5.0}x)",
-            median * 1e6,
-            best * 1e6,
-            median * 1e9 / 4000.0,
-            best * 1e9 / 4000.0,
-            1.0 / median,
-            1.0 / best
-        );
-    }
-    for (name, scenarios, (median, best)) in batches {
+    let singles = rows.into_iter().map(|(name, t)| (name, 1.0, t));
+    for (name, scenarios, (median, best)) in singles.chain(batches) {
+        // per scenario: the batches' wall time is shared by all of them
         let (median, best) = (median / scenarios, best / scenarios);
         println!(
-            "{name:<24} {:>10.0} ({:>5.0}) {:>10.0} ({:>5.0}) {:>12.0}x ({:>5.0}x)  aggregate of {scenarios} scenarios",
+            "{name:<24} {:>10.0} ({:>5.0}) {:>10.0} ({:>5.0}) {:>12.0}x ({:>5.0}x){}",
             median * 1e6,
             best * 1e6,
             median * 1e9 / 4000.0,
             best * 1e9 / 4000.0,
             1.0 / median,
-            1.0 / best
+            1.0 / best,
+            if scenarios > 1.0 {
+                format!("  aggregate of {scenarios} scenarios")
+            } else {
+                String::new()
+            }
         );
     }
 }

@@ -6,6 +6,8 @@
 use sylva::sim::{Method, Scenario, Setup, SimError, run_batch};
 use sylva::{FixedModel, Lanes, Model};
 
+mod common;
+
 #[allow(dead_code)]
 mod test_models {
     include!(concat!(env!("OUT_DIR"), "/sylva_test_models.rs"));
@@ -150,36 +152,6 @@ fn lanes_forward_dynamics_is_the_scalar_one_bit_for_bit_on_every_model() {
     );
 }
 
-/// feric8 through the trait's default `forward_dynamics_lanes` (lane by
-/// lane), not the generated one.
-struct Delegate;
-
-impl FixedModel<8> for Delegate {
-    const NAME: &'static str = "delegate";
-    const COORDINATES: [sylva::Coordinate<'static>; 8] = sylva::models::feric8::COORDINATES;
-    fn mass_matrix(&self, q: &[f64; 8]) -> [[f64; 8]; 8] {
-        sylva::models::feric8::mass_matrix(q)
-    }
-    fn coriolis(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
-        sylva::models::feric8::coriolis(q, qd)
-    }
-    fn gravity(&self, q: &[f64; 8]) -> [f64; 8] {
-        sylva::models::feric8::gravity(q)
-    }
-    fn joint_forces(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
-        sylva::models::feric8::joint_forces(q, qd)
-    }
-    fn bias(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
-        sylva::models::feric8::bias(q, qd)
-    }
-    fn inverse_dynamics(&self, q: &[f64; 8], qd: &[f64; 8], qdd: &[f64; 8]) -> [f64; 8] {
-        sylva::models::feric8::inverse_dynamics(q, qd, qdd)
-    }
-    fn forward_dynamics(&self, q: &[f64; 8], qd: &[f64; 8], tau: &[f64; 8]) -> [f64; 8] {
-        sylva::models::feric8::forward_dynamics(q, qd, tau)
-    }
-}
-
 #[test]
 fn the_generated_lanes_override_equals_the_traits_lane_by_lane_default() {
     use sylva::models::feric8::Feric8;
@@ -192,7 +164,8 @@ fn the_generated_lanes_override_equals_the_traits_lane_by_lane_default() {
         tau[i] = Lanes::from_fn(|_| 1e4 * rng.next());
     }
     let generated = Feric8.forward_dynamics_lanes(&q, &qd, &tau);
-    let default = Delegate.forward_dynamics_lanes(&q, &qd, &tau);
+    // feric8 through the trait's default (lane by lane), not the generated one
+    let default = common::Defaults.forward_dynamics_lanes(&q, &qd, &tau);
     for i in 0..8 {
         for l in 0..4 {
             assert!(same(generated[i].0[l], default[i].0[l]), "q̈[{i}] lane {l}");

@@ -387,3 +387,22 @@ impl LoadArgs {
         })
     }
 }
+
+/// A progress bar on stderr when it is a terminal (hidden otherwise, so
+/// that logs and pipes stay clean): `len` steps, `template` in indicatif's
+/// syntax, e.g. `"{spinner} sweeping [{bar:40}] {pos}/{len} runs"`.
+pub fn progress_bar(len: u64, template: &str) -> indicatif::ProgressBar {
+    use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+    use std::io::IsTerminal;
+    let bar = if std::io::stderr().is_terminal() {
+        ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}

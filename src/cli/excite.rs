@@ -7,9 +7,7 @@ use crate::excite::{Design, ExciteOptions, ScenarioSettings, design, scenario_to
 use crate::sim::Scenario;
 use crate::sim::scenario::passive_equilibrium;
 use crate::{Model, Role};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use sylva_codegen::{JointKind, Machine};
 
@@ -332,15 +330,9 @@ pub fn run(a: Args) -> CliResult {
         max_acceleration_m: Some(a.max_acceleration_m),
         evaluations: a.evaluations,
     };
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(opts.evaluations as u64), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} designing [{bar:40}] {pos}/{len} evaluations")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+    let bar = super::common::progress_bar(
+        opts.evaluations as u64,
+        "{spinner} designing [{bar:40}] {pos}/{len} evaluations",
     );
     let d = design(&machine, &opts, &mut |i, _| bar.set_position(i as u64));
     bar.finish_and_clear();

@@ -6,9 +6,7 @@ use crate::Model;
 use crate::sim::analysis::{Summary, summarize};
 use crate::sim::modal::{self, Stability};
 use crate::sim::{Method, Scenario, Setup, report};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 /// Simulates a model under a scenario file (integrator, initial state,
@@ -258,17 +256,9 @@ pub(super) fn run_with_progress(
     verb: &str,
 ) -> Result<crate::sim::Outcome, CliError> {
     let ms = (setup.duration * 1000.0).round() as u64;
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(ms), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template(&format!(
-            "{{spinner}} {verb} [{{bar:40}}] {{pos}}/{{len}} ms ({{eta}} left)"
-        ))
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
+    let bar = super::common::progress_bar(
+        ms,
+        &format!("{{spinner}} {verb} [{{bar:40}}] {{pos}}/{{len}} ms ({{eta}} left)"),
     );
     let outcome = setup.run(model, &mut |t| bar.set_position((t * 1000.0) as u64));
     bar.finish_and_clear();

@@ -7,9 +7,7 @@ use super::common::{CliError, CliResult, load_model, print, write_output};
 use crate::plot::{Chart, Series, render};
 use crate::sim::analysis::summarize;
 use crate::sim::{Outcome, Scenario, Setup, SimError, run_batch};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -246,15 +244,9 @@ pub fn run(args: Args) -> CliResult {
     }
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError::failure(format!("cannot create {}: {e}", args.out.display())))?;
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(runs.len() as u64), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} sweeping [{bar:40}] {pos}/{len} runs ({eta} left)")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+    let bar = super::common::progress_bar(
+        runs.len() as u64,
+        "{spinner} sweeping [{bar:40}] {pos}/{len} runs ({eta} left)",
     );
     let start = Instant::now();
     let mut table = Table::new(&axes);

@@ -3,9 +3,7 @@
 
 use super::common::{CliError, CliResult, load_machine, print};
 use crate::valve::{self, Task, report};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::fmt::Write as _;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// Checks valves along end-point trajectories: inverse kinematics, 3-DOF
@@ -44,15 +42,9 @@ pub fn run(args: Args) -> CliResult {
                 .len()
         })
         .sum();
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr())
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} inverse dynamics [{bar:40}] {pos}/{len} samples")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+    let bar = super::common::progress_bar(
+        total as u64,
+        "{spinner} inverse dynamics [{bar:40}] {pos}/{len} samples",
     );
     let results = valve::run(&setup, &mut |k, _| bar.set_position(k as u64));
     bar.finish_and_clear();

@@ -296,3 +296,32 @@ pub fn mean_period(t: &[f64], x: &[f64]) -> f64 {
     assert!(c.len() >= 2, "fewer than two upward zero crossings: {c:?}");
     (c[c.len() - 1] - c[0]) / (c.len() - 1) as f64
 }
+
+/// Feric8 through the required `FixedModel` methods only, so the defaults run.
+pub struct Defaults;
+
+impl sylva::FixedModel<8> for Defaults {
+    const NAME: &'static str = "feric8-defaults";
+    const COORDINATES: [sylva::Coordinate<'static>; 8] = sylva::models::feric8::COORDINATES;
+    fn mass_matrix(&self, q: &[f64; 8]) -> [[f64; 8]; 8] {
+        sylva::models::feric8::mass_matrix(q)
+    }
+    fn coriolis(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::coriolis(q, qd)
+    }
+    fn gravity(&self, q: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::gravity(q)
+    }
+    fn joint_forces(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::joint_forces(q, qd)
+    }
+    fn bias(&self, q: &[f64; 8], qd: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::bias(q, qd)
+    }
+    fn inverse_dynamics(&self, q: &[f64; 8], qd: &[f64; 8], qdd: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::inverse_dynamics(q, qd, qdd)
+    }
+    fn forward_dynamics(&self, q: &[f64; 8], qd: &[f64; 8], tau: &[f64; 8]) -> [f64; 8] {
+        sylva::models::feric8::forward_dynamics(q, qd, tau)
+    }
+}
