@@ -137,7 +137,17 @@ import json, os, sys
 out, native, models = sys.argv[1], sys.argv[2] == "1", sys.argv[3:]
 
 def crit(label, model, fn, stat):
-    d = os.path.join(out, f"criterion-{label}", f"generated_{model}", fn, "new")
+    # "NAME/k": criterion's generated_<model>_lanes/NAME, k states per call
+    per = 1
+    group = f"generated_{model}"
+    if "/" in fn:
+        fn, k = fn.split("/")
+        per, group = int(k), f"generated_{model}_lanes"
+    v = crit_call(label, group, fn, stat)
+    return None if v is None else v / per
+
+def crit_call(label, group, fn, stat):
+    d = os.path.join(out, f"criterion-{label}", group, fn, "new")
     try:
         if stat == "median":
             return json.load(open(os.path.join(d, "estimates.json")))["median"]["point_estimate"]
@@ -170,6 +180,9 @@ rows = [
     ("forward dynamics", "forward_dynamics",
      ["aba LOCAL", "aba WORLD", "FD = crba + nle + cholesky"]),
     ("dtau/dq, dtau/dqd", "inverse_dynamics_derivatives", ["computeRNEADerivatives"]),
+    # many states: sylva's time per state with 8 per call (SIMD lanes)
+    ("FD, 8 states per call", "forward_dynamics_lanes_x8/8",
+     ["aba LOCAL", "aba WORLD", "FD = crba + nle + cholesky"]),
 ]
 labels = ["portable"] + (["native"] if native else [])
 for stat, title in [
@@ -196,7 +209,7 @@ for stat, title in [
                     line += f" {'-':>16} {'-':>6} {'-':>8}"
                     continue
                 line += f" {s:>16.1f} {s / pv:>6.3f} {pv / s:>7.1f}x"
-                if m == "feric8" and fn != "inverse_dynamics_derivatives":
+                if m == "feric8" and fn in ("inverse_dynamics", "mass_matrix", "gravity", "bias", "forward_dynamics"):
                     worst[l] = min(worst[l], pv / s)
             print(line)
         if not ok:
