@@ -6,7 +6,8 @@
 //! Filter with criterion's usual argument, e.g.
 //! `cargo bench --bench generated -- generated_feric8/`.
 //!
-//! `generated_<model>_lanes` times `forward_dynamics_lanes` on 4 and 8
+//! `generated_<model>_lanes` times `forward_dynamics_lanes` and
+//! `inverse_dynamics_lanes` on 4 and 8
 //! states per call (criterion also prints states per second).
 //!
 //! Inputs cycle through 1024 states drawn like the Pinocchio benchmark's
@@ -129,6 +130,15 @@ macro_rules! bench_module {
                         let [q, qd, tau] = &wide[i % wide.len()];
                         i = i.wrapping_add(1);
                         $m::forward_dynamics_lanes(black_box(q), black_box(qd), black_box(tau))
+                    })
+                });
+                // the third input as q̈ (any values do)
+                g.bench_function(concat!("inverse_dynamics_lanes_x", $l), |b| {
+                    let mut i = 0usize;
+                    b.iter(|| {
+                        let [q, qd, qdd] = &wide[i % wide.len()];
+                        i = i.wrapping_add(1);
+                        $m::inverse_dynamics_lanes(black_box(q), black_box(qd), black_box(qdd))
                     })
                 });
             }};

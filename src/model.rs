@@ -177,6 +177,28 @@ pub trait FixedModel<const N: usize> {
     fn inverse_dynamics(&self, q: &[f64; N], qd: &[f64; N], qdd: &[f64; N]) -> [f64; N];
     /// Forward dynamics q̈ = M⁻¹ (τ − V − G − F).
     fn forward_dynamics(&self, q: &[f64; N], qd: &[f64; N], tau: &[f64; N]) -> [f64; N];
+    /// [`FixedModel::inverse_dynamics`] of `L` states at once, one per lane
+    /// of [`Lanes`] (e.g. the residuals of many samples): lane i is bit for
+    /// bit the inverse dynamics of lane i's inputs (a NaN result is NaN in
+    /// both). Generated models run one body on all lanes; the default calls
+    /// `inverse_dynamics` lane by lane.
+    fn inverse_dynamics_lanes<const L: usize>(
+        &self,
+        q: &[Lanes<L>; N],
+        qd: &[Lanes<L>; N],
+        qdd: &[Lanes<L>; N],
+    ) -> [Lanes<L>; N] {
+        let mut out = [Lanes::splat(0.0); N];
+        for i in 0..L {
+            let t = self.inverse_dynamics(
+                &Lanes::lane(q, i),
+                &Lanes::lane(qd, i),
+                &Lanes::lane(qdd, i),
+            );
+            Lanes::set_lane(&mut out, i, &t);
+        }
+        out
+    }
     /// [`FixedModel::forward_dynamics`] of `L` states at once, one per lane
     /// of [`Lanes`]: lane i of the result is bit for bit the forward
     /// dynamics of lane i's inputs (a NaN result is NaN in both). Generated models run one body on all

@@ -1,5 +1,6 @@
-//! Several states at once: the generated `forward_dynamics_lanes` against
-//! the scalar forward dynamics it must reproduce bit for bit (every lane,
+//! Several states at once: the generated `forward_dynamics_lanes` and
+//! `inverse_dynamics_lanes` against the scalar functions they must
+//! reproduce bit for bit (every lane,
 //! fast and slow trigonometry, a NaN lane beside finite ones), and
 //! `sim::run_batch` against each scenario run on its own.
 
@@ -89,18 +90,18 @@ fn lanes_match<const D: usize, const L: usize>(
 }
 
 macro_rules! check_models {
-    ($rng:expr, $($m:path),*) => {$({
+    ($rng:expr, $scalar:ident, $with:ident, $lanes:ident, $lanes_with:ident; $($m:path),*) => {$({
         use $m as m;
         for odd in [false, true] {
-            lanes_match::<{ m::DOF }, 4>(m::NAME, m::forward_dynamics, m::forward_dynamics_lanes::<4>, $rng, odd);
-            lanes_match::<{ m::DOF }, 8>(m::NAME, m::forward_dynamics, m::forward_dynamics_lanes::<8>, $rng, odd);
-            lanes_match::<{ m::DOF }, 2>(m::NAME, m::forward_dynamics, m::forward_dynamics_lanes::<2>, $rng, odd);
+            lanes_match::<{ m::DOF }, 4>(m::NAME, m::$scalar, m::$lanes::<4>, $rng, odd);
+            lanes_match::<{ m::DOF }, 8>(m::NAME, m::$scalar, m::$lanes::<8>, $rng, odd);
+            lanes_match::<{ m::DOF }, 2>(m::NAME, m::$scalar, m::$lanes::<2>, $rng, odd);
             // both variants, whatever this CPU dispatches to: unfused lanes
             // are the unfused scalar body
             lanes_match::<{ m::DOF }, 4>(
                 m::NAME,
-                m::forward_dynamics_with::<sylva::math::Unfused>,
-                m::forward_dynamics_lanes_with::<Lanes<4>>,
+                m::$with::<sylva::math::Unfused>,
+                m::$lanes_with::<Lanes<4>>,
                 $rng,
                 odd,
             );
@@ -108,10 +109,10 @@ macro_rules! check_models {
             // FMA where the CPU has none)
             lanes_match::<{ m::DOF }, 4>(
                 m::NAME,
-                m::forward_dynamics_with::<sylva::math::Fused>,
+                m::$with::<sylva::math::Fused>,
                 |q, qd, tau| {
                     let f = |x: &[Lanes<4>; { m::DOF }]| x.map(sylva::lanes::FusedLanes);
-                    m::forward_dynamics_lanes_with::<sylva::lanes::FusedLanes<4>>(&f(q), &f(qd), &f(tau))
+                    m::$lanes_with::<sylva::lanes::FusedLanes<4>>(&f(q), &f(qd), &f(tau))
                         .map(|x| x.0)
                 },
                 $rng,
@@ -120,10 +121,10 @@ macro_rules! check_models {
             // the lane body over plain f64 is the portable scalar body
             lanes_match::<{ m::DOF }, 1>(
                 m::NAME,
-                m::forward_dynamics_with::<sylva::math::Unfused>,
+                m::$with::<sylva::math::Unfused>,
                 |q, qd, tau| {
                     let one = |x: &[Lanes<1>; { m::DOF }]| x.map(|v| v.0[0]);
-                    m::forward_dynamics_lanes_with::<f64>(&one(q), &one(qd), &one(tau))
+                    m::$lanes_with::<f64>(&one(q), &one(qd), &one(tau))
                         .map(|v| Lanes([v]))
                 },
                 $rng,
@@ -138,6 +139,10 @@ fn lanes_forward_dynamics_is_the_scalar_one_bit_for_bit_on_every_model() {
     let mut rng = Rng(0x5eed_1a9e_5000_0001);
     check_models!(
         &mut rng,
+        forward_dynamics,
+        forward_dynamics_with,
+        forward_dynamics_lanes,
+        forward_dynamics_lanes_with;
         sylva::models::feric8,
         sylva::models::feric5,
         sylva::models::feric3,
@@ -153,7 +158,30 @@ fn lanes_forward_dynamics_is_the_scalar_one_bit_for_bit_on_every_model() {
 }
 
 #[test]
-fn the_generated_lanes_override_equals_the_traits_lane_by_lane_default() {
+fn lanes_inverse_dynamics_is_the_scalar_one_bit_for_bit_on_every_model() {
+    let mut rng = Rng(0x5eed_1a9e_5000_0002);
+    check_models!(
+        &mut rng,
+        inverse_dynamics,
+        inverse_dynamics_with,
+        inverse_dynamics_lanes,
+        inverse_dynamics_lanes_with;
+        sylva::models::feric8,
+        sylva::models::feric5,
+        sylva::models::feric3,
+        test_models::pendulum,
+        test_models::planar2,
+        test_models::slider,
+        test_models::hooke,
+        test_models::tree,
+        test_models::spring_arm,
+        test_models::spinner,
+        test_models::bouncer
+    );
+}
+
+#[test]
+fn the_generated_lanes_overrides_equal_the_traits_lane_by_lane_defaults() {
     use sylva::models::feric8::Feric8;
     let mut rng = Rng(77);
     let mut q = [Lanes::<4>::splat(0.0); 8];
@@ -164,11 +192,17 @@ fn the_generated_lanes_override_equals_the_traits_lane_by_lane_default() {
         tau[i] = Lanes::from_fn(|_| 1e4 * rng.next());
     }
     let generated = Feric8.forward_dynamics_lanes(&q, &qd, &tau);
+    let generated_id = Feric8.inverse_dynamics_lanes(&q, &qd, &tau);
+    let default_id = common::Defaults.inverse_dynamics_lanes(&q, &qd, &tau);
     // feric8 through the trait's default (lane by lane), not the generated one
     let default = common::Defaults.forward_dynamics_lanes(&q, &qd, &tau);
     for i in 0..8 {
         for l in 0..4 {
             assert!(same(generated[i].0[l], default[i].0[l]), "q̈[{i}] lane {l}");
+            assert!(
+                same(generated_id[i].0[l], default_id[i].0[l]),
+                "τ[{i}] lane {l}"
+            );
         }
     }
 }

@@ -127,7 +127,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
             doc: " Inverse dynamics τ = M q̈ + V + G + F, fused in one recursion.".into(),
             inputs: &["q", "qd", "qdd"],
             output: Output::Vector(fast.inverse_dynamics(&q, &qd, &qdd)),
-            lanes: false,
+            lanes: true,
         },
         FnSpec {
             name: "mass_matrix_inverse",
@@ -405,6 +405,15 @@ fn items(
             #[inline]
             fn forward_dynamics(&self, q: &[f64; #nl], qd: &[f64; #nl], tau: &[f64; #nl]) -> [f64; #nl] {
                 forward_dynamics(q, qd, tau)
+            }
+            #[inline]
+            fn inverse_dynamics_lanes<const L: usize>(
+                &self,
+                q: &[#rt::Lanes<L>; #nl],
+                qd: &[#rt::Lanes<L>; #nl],
+                qdd: &[#rt::Lanes<L>; #nl],
+            ) -> [#rt::Lanes<L>; #nl] {
+                inverse_dynamics_lanes(q, qd, qdd)
             }
             #[inline]
             fn forward_dynamics_lanes<const L: usize>(
