@@ -145,7 +145,7 @@ fn convolve(x: &[f64], k: &[f64]) -> Vec<f64> {
 /// samples 0, `stride`, 2·`stride`, …: y_i = Σ_j k_j x_{i+j−h} / Σ_j k_j,
 /// both sums over the taps inside the record, in tap order (the kernel is
 /// renormalised at the ends; an input sample is kept where no weight
-/// covers it). Interior samples go through [`correlate`].
+/// covers it). Interior samples go through `correlate`.
 pub fn smooth_renormalised(x: &[f64], k: &[f64], stride: usize) -> Vec<f64> {
     let stride = stride.max(1);
     let n = x.len();

@@ -113,7 +113,7 @@ impl Outcome {
 ///
 /// With [`Method::Rk4`] on a built-in (generated) model, the run takes the
 /// fixed-size path: [`FixedSystem`] and
-/// [`integrate_rk4_fixed`](super::integrate::integrate_rk4_fixed), stack
+/// [`integrate_rk4_fixed`], stack
 /// arrays and no dynamic dispatch per step, with results identical bit for
 /// bit to [`simulate_generic`]. Everything else (interpreted models, other
 /// integrators) runs through [`simulate_generic`].

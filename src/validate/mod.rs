@@ -9,7 +9,7 @@
 //! differentiation and the model (using the actual SG weights and the model's
 //! sensitivities along the trajectory), and the estimated differentiation
 //! bias. A Ljung–Box test checks whether the residual is white; a replay of
-//! the model in short windows gives the simulation error (see [`replay`]).
+//! the model in short windows gives the simulation error (see `replay`).
 //!
 //! Statistics use the samples of [`Dataset::interior`], where every
 //! derivative comes from a centred fit.
