@@ -47,6 +47,22 @@ impl<const N: usize> Lanes<N> {
         out
     }
 
+    /// `f` of each lane's three arguments, lane by lane: what a function of
+    /// one state gives for every lane.
+    pub fn per_lane<const K: usize>(
+        a: &[Self; K],
+        b: &[Self; K],
+        c: &[Self; K],
+        mut f: impl FnMut(&[f64; K], &[f64; K], &[f64; K]) -> [f64; K],
+    ) -> [Self; K] {
+        let mut out = [Self::splat(0.0); K];
+        for i in 0..N {
+            let r = f(&Self::lane(a, i), &Self::lane(b, i), &Self::lane(c, i));
+            Self::set_lane(&mut out, i, &r);
+        }
+        out
+    }
+
     /// Sets lane `i` of every element of `x` from `v`.
     #[cfg_attr(not(debug_assertions), inline(always))]
     pub fn set_lane<const K: usize>(x: &mut [Self; K], i: usize, v: &[f64; K]) {

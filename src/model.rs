@@ -188,37 +188,20 @@ pub trait FixedModel<const N: usize> {
         qd: &[Lanes<L>; N],
         qdd: &[Lanes<L>; N],
     ) -> [Lanes<L>; N] {
-        let mut out = [Lanes::splat(0.0); N];
-        for i in 0..L {
-            let t = self.inverse_dynamics(
-                &Lanes::lane(q, i),
-                &Lanes::lane(qd, i),
-                &Lanes::lane(qdd, i),
-            );
-            Lanes::set_lane(&mut out, i, &t);
-        }
-        out
+        Lanes::per_lane(q, qd, qdd, |q, qd, qdd| self.inverse_dynamics(q, qd, qdd))
     }
     /// [`FixedModel::forward_dynamics`] of `L` states at once, one per lane
     /// of [`Lanes`]: lane i of the result is bit for bit the forward
-    /// dynamics of lane i's inputs (a NaN result is NaN in both). Generated models run one body on all
-    /// lanes (SIMD); the default calls `forward_dynamics` lane by lane.
+    /// dynamics of lane i's inputs (a NaN result is NaN in both). Generated
+    /// models run one body on all lanes (SIMD); the default calls
+    /// `forward_dynamics` lane by lane.
     fn forward_dynamics_lanes<const L: usize>(
         &self,
         q: &[Lanes<L>; N],
         qd: &[Lanes<L>; N],
         tau: &[Lanes<L>; N],
     ) -> [Lanes<L>; N] {
-        let mut out = [Lanes::splat(0.0); N];
-        for i in 0..L {
-            let a = self.forward_dynamics(
-                &Lanes::lane(q, i),
-                &Lanes::lane(qd, i),
-                &Lanes::lane(tau, i),
-            );
-            Lanes::set_lane(&mut out, i, &a);
-        }
-        out
+        Lanes::per_lane(q, qd, tau, |q, qd, tau| self.forward_dynamics(q, qd, tau))
     }
     /// M⁻¹(q), i.e. ∂q̈/∂τ of forward dynamics. The default factors
     /// [`FixedModel::mass_matrix`] by LDLᵀ on the stack; generated models

@@ -134,49 +134,48 @@ macro_rules! check_models {
     })*};
 }
 
+/// [`check_models!`] of one function on the three FERIC models and every
+/// test model.
+macro_rules! on_every_model {
+    ($rng:expr, $($f:ident),*) => {
+        check_models!(
+            $rng, $($f),*;
+            sylva::models::feric8,
+            sylva::models::feric5,
+            sylva::models::feric3,
+            test_models::pendulum,
+            test_models::planar2,
+            test_models::slider,
+            test_models::hooke,
+            test_models::tree,
+            test_models::spring_arm,
+            test_models::spinner,
+            test_models::bouncer
+        )
+    };
+}
+
 #[test]
 fn lanes_forward_dynamics_is_the_scalar_one_bit_for_bit_on_every_model() {
     let mut rng = Rng(0x5eed_1a9e_5000_0001);
-    check_models!(
+    on_every_model!(
         &mut rng,
         forward_dynamics,
         forward_dynamics_with,
         forward_dynamics_lanes,
-        forward_dynamics_lanes_with;
-        sylva::models::feric8,
-        sylva::models::feric5,
-        sylva::models::feric3,
-        test_models::pendulum,
-        test_models::planar2,
-        test_models::slider,
-        test_models::hooke,
-        test_models::tree,
-        test_models::spring_arm,
-        test_models::spinner,
-        test_models::bouncer
+        forward_dynamics_lanes_with
     );
 }
 
 #[test]
 fn lanes_inverse_dynamics_is_the_scalar_one_bit_for_bit_on_every_model() {
     let mut rng = Rng(0x5eed_1a9e_5000_0002);
-    check_models!(
+    on_every_model!(
         &mut rng,
         inverse_dynamics,
         inverse_dynamics_with,
         inverse_dynamics_lanes,
-        inverse_dynamics_lanes_with;
-        sylva::models::feric8,
-        sylva::models::feric5,
-        sylva::models::feric3,
-        test_models::pendulum,
-        test_models::planar2,
-        test_models::slider,
-        test_models::hooke,
-        test_models::tree,
-        test_models::spring_arm,
-        test_models::spinner,
-        test_models::bouncer
+        inverse_dynamics_lanes_with
     );
 }
 
