@@ -224,14 +224,15 @@ fn header_comment(m: &Machine, source: &str) -> String {
             stiffness,
             damping,
             rest,
+            stiffness_cubic,
             ..
         } = j.role
         {
-            let (kk, bb) = match j.kind {
-                JointKind::Revolute => ("N m/rad", "N m s/rad"),
-                JointKind::Prismatic => ("N/m", "N s/m"),
+            let (kk, bb, k3) = match j.kind {
+                JointKind::Revolute => ("N m/rad", "N m s/rad", "N m/rad^3"),
+                JointKind::Prismatic => ("N/m", "N s/m", "N/m^3"),
             };
-            springs.push(format!(
+            let mut s = format!(
                 "    {}: k = {} {kk}, b = {} {bb}, rest = {} {}, preload = {} {f}",
                 j.name,
                 num(stiffness),
@@ -239,11 +240,29 @@ fn header_comment(m: &Machine, source: &str) -> String {
                 num(rest),
                 unit(j.kind),
                 num(d.preload()[k])
-            ));
+            );
+            if stiffness_cubic != 0.0 {
+                s += &format!(
+                    ", cubic k3 = {} {k3} (F += k3 (q - rest)^3)",
+                    num(stiffness_cubic)
+                );
+            }
+            springs.push(s);
         }
         let fx = &j.effects;
-        if fx.viscous != 0.0 || fx.coulomb != 0.0 || fx.stribeck.is_some() {
+        if fx.viscous != 0.0
+            || fx.quadratic_damping != 0.0
+            || fx.coulomb != 0.0
+            || fx.stribeck.is_some()
+        {
             let mut s = format!("    {}: viscous = {} {f} s/{v}", j.name, num(fx.viscous));
+            if fx.quadratic_damping != 0.0 {
+                s += &format!(
+                    ", quadratic = {} {f} s^2/{v}^2 (qd^2 tanh(qd/{}))",
+                    num(fx.quadratic_damping),
+                    num(fx.coulomb_smoothing)
+                );
+            }
             if fx.coulomb != 0.0 || fx.stribeck.is_some() {
                 s += &format!(
                     ", coulomb = {} {f} (smooth sign tanh(qd/{}))",

@@ -289,6 +289,61 @@ fn base_stiffness_too_high_found() {
 }
 
 #[test]
+fn boom_quadratic_damping_found() {
+    // hydraulic orifice losses: F = c q̇ |q̇|, outside what viscous or
+    // Coulomb friction can take
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    joint_mut(&mut truth, "boom").effects.quadratic_damping = 4e5;
+    let r = run(&truth, &nominal, &Record::default());
+    let first = &r.effects[0];
+    assert_eq!(
+        (first.kind.as_str(), first.coordinate.as_deref()),
+        ("quadratic_damping", Some("boom")),
+        "{first:?}"
+    );
+    effect_covering(&r, "quadratic_damping", "boom", "quadratic_damping", 4e5);
+    assert_at_floor(&r);
+}
+
+/// Largest |q| of a column of a recording.
+fn column_peak(csv: &str, column: &str) -> f64 {
+    let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let i = header.iter().position(|h| *h == column).expect("column");
+    lines
+        .filter_map(|l| l.split(',').nth(i)?.trim().parse::<f64>().ok())
+        .fold(0.0, |m, v| m.max(v.abs()))
+}
+
+#[test]
+fn progressive_tyre_stiffness_found() {
+    // tyres that stiffen with deflection: k₃ q³ adds 40 % to the pitch
+    // spring force at the largest pitch of the nominal motion
+    let nominal = feric();
+    let rec = Record::default();
+    let peak = column_peak(&record(&nominal, &rec), "q.pitch");
+    let mut truth = nominal.clone();
+    let mut k3 = 0.0;
+    if let sylva_codegen::Role::SpringDamper {
+        stiffness,
+        stiffness_cubic,
+        ..
+    } = &mut joint_mut(&mut truth, "pitch").role
+    {
+        k3 = 0.4 * *stiffness / (peak * peak);
+        *stiffness_cubic = k3;
+    }
+    assert!(k3 > 0.0);
+    let r = run(&truth, &nominal, &rec);
+    let first = &r.effects[0];
+    assert_eq!(first.kind, "base_cubic_stiffness", "{first:?}");
+    let p = &first.parameters["stiffness_cubic_pitch"];
+    assert!(p.ci95[0] <= k3 && k3 <= p.ci95[1], "{p:?} vs {k3}");
+    assert_at_floor(&r);
+}
+
+#[test]
 fn swing_armature_found() {
     let nominal = feric();
     let mut truth = nominal.clone();
@@ -356,11 +411,25 @@ fn effect_outside_the_catalog_is_reported_unexplained_at_its_coordinate() {
         ..Record::default()
     };
     let r = run(&nominal, &nominal, &rec);
-    assert!(
-        r.unexplained.iter().any(|u| u.coordinate == "stick"),
-        "{:?}",
-        r.unexplained
-    );
+    let stick = r
+        .unexplained
+        .iter()
+        .find(|u| u.coordinate == "stick")
+        .unwrap_or_else(|| panic!("{:?}", r.unexplained));
+    // named by its shape: periodic in the stick angle, with its period
+    let hint = stick
+        .hints
+        .iter()
+        .find(|h| h.contains("periodic in q of stick"))
+        .unwrap_or_else(|| panic!("{:?}", stick.hints));
+    let period: f64 = hint
+        .split("period of ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("{hint}"));
+    let truth = 5f64.to_radians();
+    assert!((period / truth - 1.0).abs() < 0.06, "{period} vs {truth}");
     // not forced onto the nearest effect: nothing claims a real share
     for e in &r.effects {
         assert!(
@@ -371,6 +440,36 @@ fn effect_outside_the_catalog_is_reported_unexplained_at_its_coordinate() {
             100.0 * e.explained_fraction
         );
     }
+}
+
+/// Boom friction whose Coulomb level falls along the stroke: 3 kN·m at
+/// q = 0, 1.5 kN·m less per 0.1 rad (no TOML key holds it).
+fn boom_stroke_friction(q: &[f64], qd: &[f64]) -> Vec<f64> {
+    let mut f = vec![0.0; q.len()];
+    f[4] = (3000.0 - 15000.0 * q[4]).max(0.0) * (qd[4] / 1e-3).tanh();
+    f
+}
+
+#[test]
+fn position_dependent_friction_is_named_in_the_hints() {
+    let nominal = feric();
+    let rec = Record {
+        disturbance: Some(boom_stroke_friction),
+        ..Record::default()
+    };
+    let r = run(&nominal, &nominal, &rec);
+    let boom = r
+        .unexplained
+        .iter()
+        .find(|u| u.coordinate == "boom")
+        .unwrap_or_else(|| panic!("{:?}", r.unexplained));
+    assert!(
+        boom.hints
+            .first()
+            .is_some_and(|h| h.contains("changes along the stroke of boom")),
+        "{:?}",
+        boom.hints
+    );
 }
 
 /// The TOML `diagnose --apply` writes for a base offset resolves to the

@@ -35,12 +35,13 @@ impl Dynamics {
             if let Role::SpringDamper {
                 stiffness,
                 rest,
+                stiffness_cubic,
                 preload_equilibrium: true,
                 ..
             } = d.machine.joints[i].role
             {
-                // G + k (0 − rest) + p = 0 at home
-                d.preload[k] = -g_home[k] + stiffness * rest;
+                // G + k (0 − rest) + k₃ (0 − rest)³ + p = 0 at home
+                d.preload[k] = -g_home[k] + stiffness * rest + stiffness_cubic * rest.powi(3);
             }
         }
         d
@@ -161,13 +162,23 @@ impl Dynamics {
                     stiffness,
                     damping,
                     rest,
+                    stiffness_cubic,
                     ..
                 } = j.role
                 {
-                    f = f + c(stiffness) * (q[k] - c(rest)) + c(damping) * qd[k];
+                    let dx = q[k] - c(rest);
+                    f = f + c(stiffness) * dx + c(damping) * qd[k];
+                    if stiffness_cubic != 0.0 {
+                        f = f + c(stiffness_cubic) * dx * dx * dx;
+                    }
                 }
                 let fx = &j.effects;
                 f = f + c(fx.viscous) * qd[k];
+                if fx.quadratic_damping != 0.0 {
+                    // c q̇ |q̇| with the smooth sign of the Coulomb term
+                    let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();
+                    f = f + c(fx.quadratic_damping) * qd[k] * qd[k] * sign;
+                }
                 if fx.coulomb != 0.0 || fx.stribeck.is_some() {
                     let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();
                     let mut level = c(fx.coulomb);

@@ -268,7 +268,7 @@ impl Dynamics {
         gravity_potential(self.machine(), &self.joint_positions(q))
     }
 
-    /// Joint potential U_j = Σ ½ k (q − rest)² over spring–damper coordinates
+    /// Joint potential U_j = Σ ½ k (q − rest)² + ¼ k₃ (q − rest)⁴ over spring–damper coordinates
     /// plus Σ (offset + preload) q over all free coordinates (constant
     /// generalized forces are conservative); ∂U_j/∂q = F(q, 0).
     pub fn joint_potential_energy<S: Scalar>(&self, q: &[S]) -> S {
@@ -277,11 +277,17 @@ impl Dynamics {
         for (k, (&i, &x)) in self.free().iter().zip(q).enumerate() {
             let j = &self.machine().joints[i];
             if let Role::SpringDamper {
-                stiffness, rest, ..
+                stiffness,
+                rest,
+                stiffness_cubic,
+                ..
             } = j.role
             {
                 let d = x - c(rest);
                 u = u + c(0.5 * stiffness) * d * d;
+                if stiffness_cubic != 0.0 {
+                    u = u + c(0.25 * stiffness_cubic) * d * d * d * d;
+                }
             }
             let p = j.effects.offset + self.preload()[k];
             if p != 0.0 {

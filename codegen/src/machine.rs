@@ -37,6 +37,9 @@ pub enum Role {
         damping: f64,
         /// Position at which the spring is relaxed, before preload.
         rest: f64,
+        /// Cubic stiffness k₃ of a progressive (k₃ > 0) or softening spring:
+        /// F += k₃ (q − rest)³, N/m³ or N·m/rad³.
+        stiffness_cubic: f64,
         /// When true, a constant preload makes the home pose an equilibrium.
         preload_equilibrium: bool,
     },
@@ -56,6 +59,10 @@ pub struct Stribeck {
 pub struct JointEffects {
     /// Viscous friction coefficient b: F += b q̇.
     pub viscous: f64,
+    /// Quadratic (velocity-squared) damping c: F += c q̇ |q̇| (orifice
+    /// losses, drag), with |q̇| smoothed like the Coulomb sign:
+    /// c q̇² tanh(q̇ / ε).
+    pub quadratic_damping: f64,
     /// Coulomb friction level Fc: F += Fc tanh(q̇ / ε) (smooth).
     pub coulomb: f64,
     /// Regularisation velocity ε of the smooth sign, m/s or rad/s.

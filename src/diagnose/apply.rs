@@ -140,18 +140,24 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         return;
     }
-    if kind == EffectKind::BaseStiffness || kind == EffectKind::BaseDamping {
+    if matches!(
+        kind,
+        EffectKind::BaseStiffness | EffectKind::BaseDamping | EffectKind::BaseCubicStiffness
+    ) {
         for (name, dv) in e.names.iter().zip(v) {
-            let coord = name.split_once('_').map_or("", |x| x.1);
+            let coord = spring_coordinate(name);
             if let Some(j) = m.joints.iter_mut().find(|j| j.name == coord)
                 && let Role::SpringDamper {
-                    stiffness, damping, ..
+                    stiffness,
+                    damping,
+                    stiffness_cubic,
+                    ..
                 } = &mut j.role
             {
-                if kind == EffectKind::BaseStiffness {
-                    *stiffness += dv;
-                } else {
-                    *damping += dv;
+                match kind {
+                    EffectKind::BaseStiffness => *stiffness += dv,
+                    EffectKind::BaseDamping => *damping += dv,
+                    _ => *stiffness_cubic += dv,
                 }
             }
         }
@@ -163,6 +169,7 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
     let fx = &mut j.effects;
     match kind {
         EffectKind::Viscous | EffectKind::PassiveDamping => fx.viscous += v[0],
+        EffectKind::QuadraticDamping => fx.quadratic_damping += v[0],
         EffectKind::Coulomb => {
             // a joint without Coulomb friction takes the smoothing the fit
             // used (the TOML edit does the same)
@@ -187,6 +194,15 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         _ => {}
     }
+}
+
+/// The coordinate of a per-coordinate parameter name (`stiffness_pitch`,
+/// `stiffness_cubic_pitch` → `pitch`).
+fn spring_coordinate(name: &str) -> &str {
+    ["stiffness_cubic_", "stiffness_", "damping_", "offset_"]
+        .iter()
+        .find_map(|p| name.strip_prefix(p))
+        .unwrap_or("")
 }
 
 fn fmt(x: f64) -> f64 {
@@ -255,6 +271,31 @@ pub fn apply_to_toml(
             EffectKind::TauGain | EffectKind::TauDelay => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
+            }
+            EffectKind::QuadraticDamping => {
+                add_to(link_table(&mut doc, &e.target)?, "quadratic_damping", v[0])
+            }
+            EffectKind::BaseCubicStiffness => {
+                for (name, dv) in e.names.iter().zip(v) {
+                    let coord = spring_coordinate(name).to_string();
+                    // a spring-damper [[link]] has its own key; base dofs share a table
+                    if let Ok(t) = link_table(&mut doc, &coord) {
+                        add_to(t, "stiffness_cubic", *dv);
+                        continue;
+                    }
+                    let base = doc
+                        .get_mut("base")
+                        .and_then(|i| i.as_table_mut())
+                        .ok_or_else(|| ApplyError("the model has no [base] table".into()))?;
+                    let entry = base
+                        .entry("stiffness_cubic")
+                        .or_insert(value(toml_edit::InlineTable::new()));
+                    let tbl = entry.as_table_like_mut().ok_or_else(|| {
+                        ApplyError("`base.stiffness_cubic` is not a table".into())
+                    })?;
+                    let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(0.0);
+                    tbl.insert(&coord, value(fmt(old + dv)));
+                }
             }
             EffectKind::Coulomb => {
                 let t = link_table(&mut doc, &e.target)?;
@@ -452,6 +493,22 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         ),
         EffectKind::Viscous | EffectKind::PassiveDamping => {
             link(&format!("viscous = {}  # added", fmt(v[0])))
+        }
+        EffectKind::QuadraticDamping => {
+            link(&format!("quadratic_damping = {}  # added", fmt(v[0])))
+        }
+        EffectKind::BaseCubicStiffness => {
+            let parts: Vec<String> = e
+                .names
+                .iter()
+                .zip(v)
+                .map(|(n, d)| format!("{} = {}", spring_coordinate(n), fmt(*d)))
+                .collect();
+            format!(
+                "[base]\nstiffness_cubic = {{ {} }}  # added to any present; a spring-damper \
+                 [[link]] takes `stiffness_cubic` in its own table",
+                parts.join(", ")
+            )
         }
         EffectKind::Coulomb => link(&format!(
             "coulomb = {}  # added\ncoulomb_smoothing = {}",

@@ -373,6 +373,7 @@ fn plausible(
             neg("viscous friction")
         }
         EffectKind::Coulomb if values[0] < 0.0 => neg("Coulomb friction"),
+        EffectKind::QuadraticDamping if values[0] < 0.0 => neg("quadratic damping"),
         EffectKind::Armature if values[0] < 0.0 => neg("armature"),
         EffectKind::Payload => {
             let j = machine.joints.iter().find(|j| j.name == target);

@@ -17,6 +17,9 @@ use sylva_codegen::{Dynamics, JointKind, Machine, Role, rnea_terms};
 pub enum EffectKind {
     /// Viscous friction b·q̇ on an actuated joint.
     Viscous,
+    /// Quadratic (velocity-squared) damping c·q̇·|q̇| on a joint: orifice
+    /// losses of a hydraulic drive, drag.
+    QuadraticDamping,
     /// Smooth Coulomb friction Fc·tanh(q̇/ε).
     Coulomb,
     /// Stribeck bump (Fs − Fc)·exp(−(q̇/vs)²)·tanh(q̇/ε).
@@ -33,6 +36,9 @@ pub enum EffectKind {
     BaseStiffness,
     /// Base damping error on the spring–damper coordinates.
     BaseDamping,
+    /// Progressive (or softening) springs on the spring–damper coordinates:
+    /// a cubic term k₃·(q − rest)³ (tyres stiffen as they deflect).
+    BaseCubicStiffness,
     /// Constant force on the spring–damper coordinates: the home pose is
     /// not an equilibrium (the preload does not follow a payload or the
     /// terrain, a shifted rest position).
@@ -55,6 +61,7 @@ impl EffectKind {
     pub fn as_str(self) -> &'static str {
         match self {
             EffectKind::Viscous => "viscous",
+            EffectKind::QuadraticDamping => "quadratic_damping",
             EffectKind::Coulomb => "coulomb",
             EffectKind::Stribeck => "stribeck",
             EffectKind::Armature => "armature",
@@ -63,6 +70,7 @@ impl EffectKind {
             EffectKind::TerrainSlope => "terrain_slope",
             EffectKind::BaseStiffness => "base_stiffness",
             EffectKind::BaseDamping => "base_damping",
+            EffectKind::BaseCubicStiffness => "base_cubic_stiffness",
             EffectKind::BaseOffset => "base_offset",
             EffectKind::PassiveDamping => "passive_damping",
             EffectKind::SensorOffset => "sensor_offset",
@@ -530,6 +538,19 @@ pub fn catalog(
                 } else {
                     0.01
                 };
+                // q̇|q̇| with the joint's smooth sign, as the model computes it
+                let quad = signal(&|k| qd(k) * qd(k) * (qd(k) / eps).tanh());
+                if let Some(col) = layout.single(c, |k| quad[k]) {
+                    out.push(Candidate {
+                        kind: EffectKind::QuadraticDamping,
+                        target: name.clone(),
+                        params: vec!["quadratic_damping".into()],
+                        cols: vec![col],
+                        setting: None,
+                        coords: vec![c],
+                        extra: Vec::new(),
+                    });
+                }
                 let coul = signal(&|k| (qd(k) / eps).tanh());
                 if let Some(col) = layout.single(c, |k| coul[k]) {
                     out.push(Candidate {
@@ -608,6 +629,7 @@ pub fn catalog(
         .collect();
     if !springs.is_empty() {
         let mut kc = Vec::new();
+        let mut k3c = Vec::new();
         let mut bc = Vec::new();
         let mut oc = Vec::new();
         for &c in &springs {
@@ -616,6 +638,7 @@ pub fn catalog(
                 _ => 0.0,
             };
             kc.extend(layout.single(c, |k| traj.q[k][c] - rest));
+            k3c.extend(layout.single(c, |k| (traj.q[k][c] - rest).powi(3)));
             bc.extend(layout.single(c, |k| traj.qd[k][c]));
             oc.extend(layout.single(c, |_| 1.0));
         }
@@ -630,6 +653,15 @@ pub fn catalog(
             target: "base".into(),
             params: names("stiffness"),
             cols: kc,
+            setting: None,
+            coords: springs.clone(),
+            extra: Vec::new(),
+        });
+        out.push(Candidate {
+            kind: EffectKind::BaseCubicStiffness,
+            target: "base".into(),
+            params: names("stiffness_cubic"),
+            cols: k3c,
             setting: None,
             coords: springs.clone(),
             extra: Vec::new(),

@@ -131,7 +131,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
-        EffectKind::BaseOffset => {
+        EffectKind::BaseOffset | EffectKind::BaseCubicStiffness => {
             link = Some("base".into());
             for (i, n) in e.names.iter().enumerate() {
                 parameters.insert(n.clone(), param(v[i], var(i)));
@@ -187,6 +187,122 @@ fn corr(a: &[f64], b: &[f64]) -> f64 {
     }
 }
 
+/// Share of the energy of `r` (mean removed) that a least-squares fit on
+/// the columns `x` (means removed) explains: R² of the regression.
+fn explained_share(r: &[f64], x: &[Vec<f64>]) -> f64 {
+    let n = r.len();
+    if n < 3 || x.is_empty() || x.iter().any(|c| c.len() != n) {
+        return 0.0;
+    }
+    let centred = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / n as f64;
+        v.iter().map(|a| a - m).collect::<Vec<f64>>()
+    };
+    let y = centred(r);
+    let cols: Vec<Vec<f64>> = x.iter().map(|c| centred(c)).collect();
+    let k = cols.len();
+    let a = nalgebra::DMatrix::from_fn(k, k, |i, j| {
+        cols[i]
+            .iter()
+            .zip(&cols[j])
+            .map(|(p, q)| p * q)
+            .sum::<f64>()
+    });
+    let b = nalgebra::DVector::from_fn(k, |i, _| cols[i].iter().zip(&y).map(|(p, q)| p * q).sum());
+    let yy: f64 = y.iter().map(|v| v * v).sum();
+    if yy <= 0.0 {
+        return 0.0;
+    }
+    // a tiny ridge keeps a degenerate column (a constant) harmless
+    let tr = (0..k).map(|i| a[(i, i)]).sum::<f64>().max(1e-300);
+    let a = a + nalgebra::DMatrix::identity(k, k) * (1e-12 * tr);
+    match a.cholesky() {
+        Some(ch) => (ch.solve(&b).dot(&b) / yy).clamp(0.0, 1.0),
+        None => 0.0,
+    }
+}
+
+/// Shapes of effects the catalog does not fit (or fits only in part),
+/// tested on the residual `r` of coordinate `ch`: (share of the residual
+/// energy explained, hint). The strongest few go into the report.
+fn shape_hints(r: &[f64], ch: &crate::data::Channel) -> Vec<(f64, String)> {
+    let n = r.len().min(ch.q.len()).min(ch.qd.len());
+    if n < 10 {
+        return Vec::new();
+    }
+    let name = &ch.name;
+    let sign: Vec<f64> = ch.qd[..n].iter().map(|v| v.signum()).collect();
+    let qm = ch.q[..n].iter().sum::<f64>() / n as f64;
+    let dq: Vec<f64> = ch.q[..n].iter().map(|q| q - qm).collect();
+    let mut out = Vec::new();
+    let mut test = |cols: Vec<Vec<f64>>, hint: String| {
+        let share = explained_share(&r[..n], &cols);
+        out.push((share, hint));
+    };
+    test(
+        vec![
+            sign.clone(),
+            sign.iter().zip(&dq).map(|(s, q)| s * q).collect(),
+        ],
+        format!(
+            "friction that changes along the stroke of {name} (a Coulomb level linear in q: \
+             sign(q̇)·(a + b·q)); not in the catalog: split the record by position, or model it \
+             by hand"
+        ),
+    );
+    if let Some(tau) = &ch.tau {
+        test(
+            vec![
+                sign.clone(),
+                sign.iter().zip(tau).map(|(s, t)| s * t.abs()).collect(),
+            ],
+            format!(
+                "friction that grows with the load on {name} (sign(q̇)·(a + μ·|τ|), seals pressed \
+                 by the cylinder pressure); not in the catalog"
+            ),
+        );
+    }
+    test(
+        vec![ch.qd[..n].iter().map(|v| v * v.abs()).collect()],
+        format!("velocity-squared damping on {name} (`quadratic_damping` in its [[link]])"),
+    );
+    test(
+        vec![dq.iter().map(|q| q * q * q).collect()],
+        format!("a spring on {name} that stiffens or softens with deflection (`stiffness_cubic`)"),
+    );
+    // periodic in the position: cogging, a bent shaft, a cam
+    let span = dq.iter().fold(0.0f64, |m, q| m.max(q.abs())) * 2.0;
+    if span > 0.0 {
+        let mut best = (0.0, 0.0);
+        let mut period = span;
+        while period > span / 200.0 {
+            let w = std::f64::consts::TAU / period;
+            let share = explained_share(
+                &r[..n],
+                &[
+                    ch.q[..n].iter().map(|q| (w * q).sin()).collect(),
+                    ch.q[..n].iter().map(|q| (w * q).cos()).collect(),
+                ],
+            );
+            if share > best.0 {
+                best = (share, period);
+            }
+            period *= 0.9;
+        }
+        if best.1 < span / 2.0 {
+            out.push((
+                best.0,
+                format!(
+                    "periodic in q of {name} with a period of {:.4} (cogging, an eccentric or bent \
+                     part?); not in the catalog",
+                    G(best.1)
+                ),
+            ));
+        }
+    }
+    out
+}
+
 /// Coordinates whose residual stays above the noise band after the fit.
 pub(super) fn unexplained(
     data: &Dataset,
@@ -217,6 +333,15 @@ pub(super) fn unexplained(
         let k1 = (k0 + w).min(n) - 1;
         let mut hints = Vec::new();
         let ch = &data.channels;
+        if let Some(own) = ch.get(c).filter(|x| x.measured) {
+            let mut shapes = shape_hints(&r, own);
+            shapes.sort_by(|a, b| b.0.total_cmp(&a.0));
+            for (share, hint) in shapes.into_iter().take(2) {
+                if share >= 0.2 {
+                    hints.push(format!("{hint}: explains {:.0} % of it", 100.0 * share));
+                }
+            }
+        }
         for (j, other) in ch.iter().enumerate() {
             if !other.measured {
                 continue;
@@ -279,7 +404,10 @@ pub fn print_table(r: &Report) {
     println!("{}", r.verdict);
     if !r.effects.is_empty() {
         println!(
-            "\n rank  effect            where        parameters (95 % interval)                          explained"
+            "\n rank  effect \
+             where \
+             parameters (95 % interval) \
+             explained"
         );
         for (i, e) in r.effects.iter().enumerate() {
             let place = e

@@ -73,6 +73,9 @@ pub(crate) struct RawBase {
     /// (written by `sylva diagnose --apply` for tyre-derived bases).
     pub stiffness_scale: Option<RawBaseSd>,
     pub damping_scale: Option<RawBaseSd>,
+    /// Cubic stiffness per dof (progressive tyres): F += k₃ q³, N/m³ or
+    /// N·m/rad³.
+    pub stiffness_cubic: Option<RawBaseSd>,
     /// Constant generalized force per dof added to the spring–damper force
     /// (N, N·m): the home pose then is not an equilibrium by this much
     /// (written by `sylva diagnose --apply`).
@@ -136,12 +139,14 @@ pub(crate) struct RawLink {
     pub limits_deg: Option<[f64; 2]>,
     // Spring–damper role.
     pub stiffness: Option<f64>,
+    pub stiffness_cubic: Option<f64>,
     pub damping: Option<f64>,
     pub rest: Option<f64>,
     pub rest_deg: Option<f64>,
     pub preload_equilibrium: Option<bool>,
     // Joint effects.
     pub viscous: Option<f64>,
+    pub quadratic_damping: Option<f64>,
     pub coulomb: Option<f64>,
     pub coulomb_smoothing: Option<f64>,
     pub stribeck_static: Option<f64>,

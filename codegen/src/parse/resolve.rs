@@ -748,10 +748,15 @@ fn role(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink, what: &str) -> R<Role> {
         return Err(deg_not_prismatic(ctx, &join(t, "rest_deg"), "rest", what));
     }
     let rest = angle_pair(ctx, t, "rest", l.rest, "rest_deg", l.rest_deg)?.unwrap_or(0.0);
+    let stiffness_cubic = match l.stiffness_cubic {
+        Some(v) => finite(ctx, &join(t, "stiffness_cubic"), v)?,
+        None => 0.0,
+    };
     Ok(Role::SpringDamper {
         stiffness,
         damping,
         rest,
+        stiffness_cubic,
         preload_equilibrium: l.preload_equilibrium.unwrap_or(false),
     })
 }
@@ -766,6 +771,11 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         None => Ok(0.0),
     };
     let viscous = opt_nonneg("viscous", l.viscous, bu)?;
+    let qu = match l.joint {
+        RawKind::Revolute => "N·m·s²/rad²",
+        RawKind::Prismatic => "N·s²/m²",
+    };
+    let quadratic_damping = opt_nonneg("quadratic_damping", l.quadratic_damping, qu)?;
     let coulomb = opt_nonneg("coulomb", l.coulomb, fu)?;
     let coulomb_smoothing = match l.coulomb_smoothing {
         Some(v) => positive(ctx, &join(t, "coulomb_smoothing"), v, vu)?,
@@ -815,6 +825,7 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
     };
     Ok(JointEffects {
         viscous,
+        quadratic_damping,
         coulomb,
         coulomb_smoothing,
         stribeck,
@@ -1108,7 +1119,23 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
             .collect::<R<Vec<f64>>>()?,
         None => vec![0.0; dofs.len()],
     };
-    for ((joint, d), offset) in joints.iter_mut().zip(&dofs).zip(offsets) {
+    let cubics: Vec<f64> = match raw.base.as_ref().and_then(|b| b.stiffness_cubic.as_ref()) {
+        Some(o) => dofs
+            .iter()
+            .map(|d| {
+                let v = match d {
+                    BaseDof::Bounce => o.bounce,
+                    BaseDof::Pitch => o.pitch,
+                    BaseDof::Roll => o.roll,
+                };
+                v.map_or(Ok(0.0), |v| {
+                    finite(ctx, &kp!["base", "stiffness_cubic", d.name()], v)
+                })
+            })
+            .collect::<R<Vec<f64>>>()?,
+        None => vec![0.0; dofs.len()],
+    };
+    for (((joint, d), offset), cubic) in joints.iter_mut().zip(&dofs).zip(offsets).zip(cubics) {
         joint.effects.offset += offset;
         let pos = BASE_DOFS.iter().position(|b| b == d).unwrap_or(0);
         let (stiffness, damping) = sd.get(pos).copied().unwrap_or((0.0, 0.0));
@@ -1123,6 +1150,7 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
             stiffness,
             damping,
             rest: 0.0,
+            stiffness_cubic: cubic,
             preload_equilibrium: true,
         };
     }
