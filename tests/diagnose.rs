@@ -522,6 +522,68 @@ fn applied_base_offset_resolves_to_the_fitted_machine() {
     }
 }
 
+/// The TOML `--apply` writes for quadratic damping and cubic base
+/// stiffness resolves to the machine the diagnosis refits with, and the
+/// joint forces change by c q̇|q̇| and k₃ q³ (checked at a state with
+/// deflected springs and a fast boom).
+#[test]
+fn applied_quadratic_damping_and_cubic_stiffness_resolve_to_the_fitted_machine() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml");
+    let nominal = feric();
+    let quad = Estimated {
+        kind: Some(EffectKind::QuadraticDamping),
+        target: "boom".into(),
+        names: vec!["quadratic_damping".into()],
+        values: vec![2.5e5],
+        cov: vec![vec![0.0]],
+        setting: None,
+    };
+    let cubic = Estimated {
+        kind: Some(EffectKind::BaseCubicStiffness),
+        target: "base".into(),
+        names: vec!["stiffness_cubic_bounce".into(), "stiffness_cubic_pitch".into()],
+        values: vec![4.0e9, 6.0e8],
+        cov: vec![vec![0.0; 2]; 2],
+        setting: None,
+    };
+    let effects = [quad.clone(), cubic.clone()];
+    let edited = apply_to_toml(&text, &nominal, &effects).expect("applies");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, &edited).expect("write");
+    let from_toml = sylva_codegen::load_machine(&p).expect("edited TOML parses");
+    let mut fitted = nominal.clone();
+    apply_to_machine(&mut fitted, &quad);
+    apply_to_machine(&mut fitted, &cubic);
+    let names: Vec<&str> = nominal.joints.iter().map(|j| j.name.as_str()).collect();
+    let at = |n: &str| names.iter().position(|x| *x == n).expect("coordinate");
+    let mut q = vec![0.0; names.len()];
+    let mut qd = vec![0.0; names.len()];
+    q[at("bounce")] = 0.02;
+    q[at("pitch")] = -0.01;
+    qd[at("boom")] = -0.3;
+    let f0 = sylva_codegen::Dynamics::new(nominal.clone()).joint_forces(&q, &qd);
+    for m in [from_toml, fitted] {
+        let f = sylva_codegen::Dynamics::new(m).joint_forces(&q, &qd);
+        let want = |n: &str| match n {
+            "bounce" => 4.0e9 * 0.02f64.powi(3),
+            "pitch" => 6.0e8 * (-0.01f64).powi(3),
+            "boom" => 2.5e5 * -0.3 * 0.3,
+            _ => 0.0,
+        };
+        for (c, n) in names.iter().enumerate() {
+            let w = want(n);
+            assert!(
+                (f[c] - f0[c] - w).abs() <= 1e-6 * w.abs().max(1.0),
+                "{n}: {} vs {w}",
+                f[c] - f0[c]
+            );
+        }
+    }
+}
+
 /// CSV text with the torque columns changed by `f(column name, t, value
 /// at each row's t)`: the recording's own sensor effects.
 fn edit_tau(csv: &str, f: impl Fn(&str, &[f64], &[f64]) -> Vec<f64>) -> String {

@@ -90,6 +90,46 @@ fn one_link(extra: &str) -> String {
     )
 }
 
+#[test]
+fn quadratic_damping_and_cubic_stiffness_reach_the_machine() {
+    let src = one_link("quadratic_damping = 7.5");
+    let m = parse_machine(&src, "test.toml").expect("parses");
+    assert_eq!(m.joints[0].effects.quadratic_damping, 7.5);
+    let src = with_base(
+        "dofs = [\"bounce\", \"pitch\"]\nstiffness = { bounce = 1.0e5, pitch = 2.0e5 }\n\
+         damping = { bounce = 1.0, pitch = 1.0 }\nstiffness_cubic = { pitch = 3.0e7 }",
+    );
+    let m = parse_machine(&src, "test.toml").expect("parses");
+    let cubic = |name: &str| match m.joints.iter().find(|j| j.name == name).map(|j| j.role) {
+        Some(Role::SpringDamper {
+            stiffness_cubic, ..
+        }) => stiffness_cubic,
+        other => panic!("{name}: {other:?}"),
+    };
+    assert_eq!((cubic("bounce"), cubic("pitch")), (0.0, 3.0e7));
+    // an entry for a dof the base does not have is an error, not ignored
+    let src = with_base(
+        "dofs = [\"pitch\"]\nstiffness = { pitch = 2.0e5 }\ndamping = { pitch = 1.0 }\n\
+         stiffness_cubic = { roll = 3.0e7 }",
+    );
+    expect_err(&src, "stiffness_cubic", "not among the base `dofs`", "add \"roll\" to `dofs`");
+    let src = with_base(
+        "dofs = [\"pitch\"]\nstiffness = { pitch = 2.0e5 }\ndamping = { pitch = 1.0 }\n\
+         stiffness_cubic = { yaw = 3.0e7 }",
+    );
+    assert!(parse_machine(&src, "test.toml").is_err());
+    let spring = "role = \"spring-damper\"\nstiffness = 10.0\ndamping = 1.0\nstiffness_cubic = 4.0";
+    let src = one_link(spring).replace("role = \"actuated\"\n", "");
+    let m = parse_machine(&src, "test.toml").expect("parses");
+    assert!(matches!(
+        m.joints[0].role,
+        Role::SpringDamper {
+            stiffness_cubic: 4.0,
+            ..
+        }
+    ));
+}
+
 /// A machine with a compliant base described by `base` lines and one link.
 fn with_base(base: &str) -> String {
     format!(
@@ -369,6 +409,7 @@ fn tree_parents_and_rigid_base() {
             stiffness: 10.0,
             damping: 1.0,
             rest: 0.1,
+            stiffness_cubic: 0.0,
             preload_equilibrium: false
         }
     );
@@ -695,6 +736,10 @@ fn stribeck_below_coulomb() {
 fn negative_effects() {
     let src = one_link("viscous = -1.0");
     expect_err(&src, "viscous", "must not be negative", "N·m·s/rad");
+    let src = one_link("quadratic_damping = -2.0");
+    expect_err(&src, "quadratic_damping", "must not be negative", "N·m·s²/rad²");
+    let src = one_link("quadratic_damping = -2.0").replace("\"revolute\"", "\"prismatic\"");
+    expect_err(&src, "quadratic_damping", "must not be negative", "N·s²/m²");
     let src = one_link("armature = -1.0").replace("\"revolute\"", "\"prismatic\"");
     expect_err(&src, "armature", "must not be negative", "kg");
 }
@@ -953,6 +998,7 @@ fn docs_complete_example_parses() {
             stiffness: 1.93e6,
             damping: 1.2e4,
             rest: 0.0,
+            stiffness_cubic: 0.0,
             preload_equilibrium: true
         }
     );

@@ -1119,6 +1119,24 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
             .collect::<R<Vec<f64>>>()?,
         None => vec![0.0; dofs.len()],
     };
+    if let Some(o) = raw.base.as_ref().and_then(|b| b.stiffness_cubic.as_ref()) {
+        for (d, v) in [
+            (BaseDof::Bounce, o.bounce),
+            (BaseDof::Pitch, o.pitch),
+            (BaseDof::Roll, o.roll),
+        ] {
+            if v.is_some() && !dofs.contains(&d) {
+                return Err(ctx.err(
+                    &kp!["base", "stiffness_cubic", d.name()],
+                    format!(
+                        "base `stiffness_cubic` has an entry for `{}`, which is not among the base `dofs`",
+                        d.name()
+                    ),
+                    format!("remove it, or add \"{}\" to `dofs`", d.name()),
+                ));
+            }
+        }
+    }
     let cubics: Vec<f64> = match raw.base.as_ref().and_then(|b| b.stiffness_cubic.as_ref()) {
         Some(o) => dofs
             .iter()
