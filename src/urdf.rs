@@ -306,6 +306,25 @@ fn header_comment(m: &Machine, source: &str) -> String {
         "joint friction (viscous and Coulomb levels are also in <dynamics damping friction>)",
         friction,
     );
+    if !m.couplings.is_empty() {
+        let items = m
+            .couplings
+            .iter()
+            .map(|cp| {
+                format!(
+                    "    {}-{}: k = {}, b = {}",
+                    cp.a,
+                    cp.b,
+                    num(cp.stiffness),
+                    num(cp.damping)
+                )
+            })
+            .collect();
+        section(
+            "spring couplings F_a += k (q_b - rest_b) + b qd_b and F_b += k (q_a - rest_a) + b qd_a (tyres not symmetric about the base centre of mass; SI units of the coordinates)",
+            items,
+        );
+    }
     section("armature (reflected rotor inertia added to M_ii)", armature);
     section("constant joint force offsets", offsets);
     let mut s = String::from("<!--\n");

@@ -580,6 +580,8 @@ fn machine_from_urdf(text: &str) -> (Machine, Vec<String>) {
         gravity: [0.0, 0.0, -G0],
         joints,
         variants: Vec::new(),
+        couplings: Vec::new(),
+        tyres: Vec::new(),
     };
     (m, movable)
 }

@@ -543,7 +543,10 @@ fn applied_quadratic_damping_and_cubic_stiffness_resolve_to_the_fitted_machine()
     let cubic = Estimated {
         kind: Some(EffectKind::BaseCubicStiffness),
         target: "base".into(),
-        names: vec!["stiffness_cubic_bounce".into(), "stiffness_cubic_pitch".into()],
+        names: vec![
+            "stiffness_cubic_bounce".into(),
+            "stiffness_cubic_pitch".into(),
+        ],
         values: vec![4.0e9, 6.0e8],
         cov: vec![vec![0.0; 2]; 2],
         setting: None,

@@ -21,6 +21,21 @@ Effects (several allowed):
   backlash:JOINT:GAP           the actuator drives a drive-side inertia (500
                                kg m^2) that meets the joint through a stiff
                                spring-damper with a dead band of width GAP rad
+More kinds (added for the blind rehearsal of session 5):
+  stribeck:JOINT:FC:FS:VS[:EPS]  (FC + (FS-FC) exp(-(qd/VS)^2)) tanh(qd/EPS)
+  posfric:JOINT:FC0:FC1[:EPS]  Coulomb level depends on the angle:
+                               max(0, FC0 + FC1 q) tanh(qd/EPS)
+  quad:JOINT:C                 velocity-squared damping C qd |qd|
+  progstiff:COORD:A            progressive base spring k dx (1 + A dx^2)
+                               (dx = q - rest; A in 1/m^2 or 1/rad^2)
+  basedamp:COORD:SCALE         damping b of a base spring-damper scaled
+  linkmass:LINK:MS:DX,DY,DZ[:IS]  mass of the body of joint LINK times MS,
+                               its centre of mass moved by (DX,DY,DZ) m in
+                               the joint frame, rotational inertia about the
+                               COM times IS (default MS)
+  tau_offset:JOINT:B           torque channel reads tau + B (constant bias)
+  gravity:SCALE                gravity magnitude of the truth times SCALE
+  delay_q:SECONDS              angle channels delayed (read q(t - SECONDS))
 The spring-dampers, friction and preload of the URDF comment are applied
 (F = k (q - rest) + b qd + preload on the left side of M qdd + ... = tau).
 """
@@ -57,6 +72,9 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--effect", action="append", default=[])
     ap.add_argument("--trajectory-seed", type=int, default=7)
+    ap.add_argument("--header", default=None,
+                    help="first line of the CSV (default: names the engine and the effects; "
+                         "give a neutral one for a blind rehearsal)")
     a = ap.parse_args()
 
     text = open(a.urdf).read()
@@ -74,6 +92,14 @@ def main():
     tau_scale = {}
     delay = 0.0
     backlash = {}
+    stribeck = {}  # joint -> (fc, fs, vs, eps)
+    posfric = {}  # joint -> (fc0, fc1, eps)
+    quad = {}
+    progstiff = {}
+    damp_scale = {}
+    tau_offset = {}
+    gscale = 1.0
+    qdelay = 0.0
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -102,8 +128,38 @@ def main():
             delay = float(p[1])
         elif kind == "backlash":
             backlash[p[1]] = float(p[2])
+        elif kind == "stribeck":
+            stribeck[p[1]] = (float(p[2]), float(p[3]), float(p[4]), float(p[5]) if len(p) > 5 else 1e-3)
+        elif kind == "posfric":
+            posfric[p[1]] = (float(p[2]), float(p[3]), float(p[4]) if len(p) > 4 else 1e-3)
+        elif kind == "quad":
+            quad[p[1]] = float(p[2])
+        elif kind == "progstiff":
+            progstiff[p[1]] = float(p[2])
+        elif kind == "basedamp":
+            damp_scale[p[1]] = float(p[2])
+        elif kind == "linkmass":
+            jid = truth.getJointId(p[1])
+            I0 = truth.inertias[jid]
+            ms = float(p[2])
+            d = np.array([float(x) for x in p[3].split(",")])
+            is_ = float(p[4]) if len(p) > 4 else ms
+            truth.inertias[jid] = pin.Inertia(I0.mass * ms, I0.lever + d, I0.inertia * is_)
+        elif kind == "tau_offset":
+            tau_offset[p[1]] = float(p[2])
+        elif kind == "gravity":
+            gscale = float(p[1])
+        elif kind == "delay_q":
+            qdelay = float(p[1])
         else:
             sys.exit(f"unknown effect {e}")
+    for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
+        if name not in springs:
+            sys.exit(f"{name} is not a spring-damper coordinate of this model")
+    for name in list(fric) + list(extra_visc) + list(stribeck) + list(posfric) + list(quad) + list(backlash):
+        if name not in idx:
+            sys.exit(f"{name} is not a coordinate of this model")
+    truth.gravity.linear = gscale * truth.gravity.linear
     td, nd = truth.createData(), nominal.createData()
     n = len(names)
     actuated = [j for j in ("swing", "boom", "stick") if j in idx]
@@ -145,13 +201,33 @@ def main():
         f = np.zeros(n)
         for name, (k, b, rest, pre) in springs.items():
             i = idx[name]
-            f[i] = k * stiff_scale.get(name, 1.0) * (q[i] - rest) + b * qd[i] + pre
+            dx = q[i] - rest
+            f[i] = k * stiff_scale.get(name, 1.0) * dx * (1.0 + progstiff.get(name, 0.0) * dx * dx) \
+                + b * damp_scale.get(name, 1.0) * qd[i] + pre
         for name, b in visc.items():
             f[idx[name]] += b * qd[idx[name]]
         for name, b in extra_visc.items():
             f[idx[name]] += b * qd[idx[name]]
         for name, (fc, eps) in fric.items():
             f[idx[name]] += fc * math.tanh(qd[idx[name]] / eps)
+        for name, (fc, fs, vs, eps) in stribeck.items():
+            v = qd[idx[name]]
+            f[idx[name]] += (fc + (fs - fc) * math.exp(-(v / vs) ** 2)) * math.tanh(v / eps)
+        for name, (fc0, fc1, eps) in posfric.items():
+            i = idx[name]
+            f[i] += max(0.0, fc0 + fc1 * q[i]) * math.tanh(qd[i] / eps)
+        for name, c in quad.items():
+            v = qd[idx[name]]
+            f[idx[name]] += c * v * abs(v)
+        return f
+
+    def nominal_joint_force(q, qd):
+        f = np.zeros(n)
+        for name, (k, b, rest, pre) in springs.items():
+            i = idx[name]
+            f[i] = k * (q[i] - rest) + b * qd[i] + pre
+        for name, b in visc.items():
+            f[idx[name]] += b * qd[idx[name]]
         return f
 
     def controller(t, q, qd):
@@ -186,15 +262,16 @@ def main():
 
     q0 = np.zeros(n)
     x = np.concatenate([q0, np.zeros(n), np.zeros(2 * len(bl))])
-    h = a.step
-    every = int(round(1.0 / (a.rate * h)))
+    every = int(math.ceil(1.0 / (a.rate * a.step) - 1e-9))
+    h = 1.0 / (a.rate * every)  # an integer number of steps per sample
     rows = []
     steps = int(round(T / h))
     for k in range(steps + 1):
         t = k * h
         if k % every == 0:
             _, tau_c = rhs(t, x)
-            rows.append((t, x[:n].copy(), tau_c.copy()))
+            rows.append((t, x[:n].copy(), tau_c.copy(),
+                         joint_force(x[:n], x[n:2 * n]) - nominal_joint_force(x[:n], x[n:2 * n])))
         k1, _ = rhs(t, x)
         k2, _ = rhs(t + h / 2, x + h / 2 * k1)
         k3, _ = rhs(t + h / 2, x + h / 2 * k2)
@@ -203,24 +280,41 @@ def main():
         if not np.all(np.isfinite(x)):
             sys.exit(f"diverged at t = {t}")
     ts = np.array([r[0] for r in rows])
-    Q = np.array([r[1] for r in rows]) + q_offset
+    Q = np.array([r[1] for r in rows])
+    if qdelay > 0:
+        for i in range(n):
+            Q[:, i] = np.interp(ts - qdelay, ts, Q[:, i])
+    Q = Q + q_offset
     TAU = np.array([r[2] for r in rows])
     if delay > 0:
         for i in act:
             TAU[:, i] = np.interp(ts - delay, ts, TAU[:, i])
     for j, s in tau_scale.items():
         TAU[:, idx[j]] *= s
+    for j, b in tau_offset.items():
+        TAU[:, idx[j]] += b
     nr = np.random.default_rng(a.seed)
     Q = Q + nr.normal(0, a.noise_q, Q.shape)
     for i in act:
         rms = math.sqrt(float(np.mean(TAU[:, i] ** 2)))
         TAU[:, i] += nr.normal(0, a.noise_tau * rms, len(ts))
     with open(a.out, "w") as f:
-        f.write(f"# recorded by Pinocchio {pin.__version__} (benches/independent/record.py), effects: {a.effect}\n")
+        header = a.header or f"# recorded by Pinocchio {pin.__version__} (benches/independent/record.py), effects: {a.effect}"
+        f.write(header.rstrip("\n") + "\n")
         f.write(",".join(["t"] + [f"q.{c}" for c in names] + [f"tau.{c}" for c in actuated]) + "\n")
         for r in range(len(ts)):
             f.write(",".join([f"{ts[r]:.6f}"] + [f"{v:.9g}" for v in Q[r]] + [f"{TAU[r, i]:.9g}" for i in act]) + "\n")
+    rmsq = np.sqrt(np.mean((Q - Q.mean(0)) ** 2, 0))
     print(f"wrote {a.out}: {len(ts)} rows, {T} s at {a.rate} Hz")
+    print("q std:", {c: float(f"{v:.3g}") for c, v in zip(names, rmsq)})
+    print("q range:", {c: (float(f"{Q[:, i].min():.3g}"), float(f"{Q[:, i].max():.3g}")) for i, c in enumerate(names)})
+    print("tau rms:", {c: float(f"{math.sqrt(float(np.mean(TAU[:, idx[c]] ** 2))):.4g}") for c in actuated})
+    print("tau std:", {c: float(f"{float(np.std(TAU[:, idx[c]])):.4g}") for c in actuated})
+    V = np.gradient(Q, ts, axis=0)
+    EF = np.array([r[3] for r in rows])
+    print("rms of the joint-force change (truth - nominal springs/dampers/friction):",
+          {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean(EF ** 2, 0))) if v > 0})
+    print("qd rms:", {c: float(f"{v:.3g}") for c, v in zip(names, np.sqrt(np.mean(V ** 2, 0)))})
 
 
 if __name__ == "__main__":

@@ -27,6 +27,12 @@ cases=(
   "boom_tau_gain|--effect scale_tau:boom:1.05"
   "tau_delay_5ms|--effect delay_tau:0.005"
   "swing_backlash|--effect backlash:swing:0.01"
+  "boom_quadratic_damping|--effect quad:boom:2.3e5 --trajectory-seed 9"
+  "progressive_pitch|--effect progstiff:pitch:100 --trajectory-seed 6"
+  "stick_stribeck|--effect stribeck:stick:2300:4348:0.013"
+  "base_damping|--effect basedamp:bounce:1.46 --effect basedamp:pitch:1.46 --effect basedamp:roll:1.46"
+  "boom_stroke_friction|--effect posfric:boom:5510:-1.12e4"
+  "stick_link_heavier|--effect linkmass:stick:1.15:0.12,0.02,0"
 )
 for c in "${cases[@]}"; do
   name=${c%%|*}

@@ -150,7 +150,8 @@ impl Dynamics {
 
     /// Joint forces F(q, q̇): springs, dampers (with preload), friction, offsets.
     pub fn joint_forces<S: Scalar>(&self, q: &[S], qd: &[S]) -> Vec<S> {
-        self.free
+        let mut out: Vec<S> = self
+            .free
             .iter()
             .enumerate()
             .map(|(k, &i)| {
@@ -190,7 +191,43 @@ impl Dynamics {
                 }
                 f + c(fx.offset + self.preload[k])
             })
-            .collect()
+            .collect();
+        // couplings of spring–damper coordinates (an asymmetric tyre layout)
+        for cp in &self.machine.couplings {
+            let (Some(a), Some(b)) = (self.spring(&cp.a), self.spring(&cp.b)) else {
+                continue;
+            };
+            S::section_with(|| format!("coupling {}–{}", cp.a, cp.b));
+            let c = S::from_f64;
+            // (position, velocity) of a coordinate: free, or locked in place
+            let state = |s: (Option<usize>, f64, f64)| match s.0 {
+                Some(k) => (q[k] - c(s.2), qd[k]),
+                None => (c(s.1 - s.2), S::zero()),
+            };
+            let ((xa, va), (xb, vb)) = (state(a), state(b));
+            for (target, x, v) in [(a.0, xb, vb), (b.0, xa, va)] {
+                if let Some(k) = target {
+                    out[k] = out[k] + c(cp.stiffness) * x + c(cp.damping) * v;
+                }
+            }
+        }
+        out
+    }
+
+    /// A spring–damper coordinate by name: (free index, or `None` when
+    /// locked; its locked value; its rest position).
+    pub(crate) fn spring(&self, name: &str) -> Option<(Option<usize>, f64, f64)> {
+        let i = self.machine.joints.iter().position(|j| j.name == name)?;
+        let j = &self.machine.joints[i];
+        let rest = match j.role {
+            Role::SpringDamper { rest, .. } => rest,
+            _ => 0.0,
+        };
+        Some((
+            self.free.iter().position(|&f| f == i),
+            j.locked.unwrap_or(0.0),
+            rest,
+        ))
     }
 
     /// Everything but inertia: V + G + F = τ(q, q̇, q̈ = 0).

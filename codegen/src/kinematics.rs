@@ -268,7 +268,8 @@ impl Dynamics {
         gravity_potential(self.machine(), &self.joint_positions(q))
     }
 
-    /// Joint potential U_j = Σ ½ k (q − rest)² + ¼ k₃ (q − rest)⁴ over spring–damper coordinates
+    /// Joint potential U_j = Σ ½ k (q − rest)² + ¼ k₃ (q − rest)⁴ over spring–damper coordinates,
+    /// Σ k_ab (q_a − rest_a)(q_b − rest_b) over their couplings,
     /// plus Σ (offset + preload) q over all free coordinates (constant
     /// generalized forces are conservative); ∂U_j/∂q = F(q, 0).
     pub fn joint_potential_energy<S: Scalar>(&self, q: &[S]) -> S {
@@ -292,6 +293,19 @@ impl Dynamics {
             let p = j.effects.offset + self.preload()[k];
             if p != 0.0 {
                 u = u + c(p) * x;
+            }
+        }
+        // couplings: k x_a x_b (a locked partner: a constant force)
+        for cp in &self.machine().couplings {
+            let (Some(a), Some(b)) = (self.spring(&cp.a), self.spring(&cp.b)) else {
+                continue;
+            };
+            let x = |s: (Option<usize>, f64, f64)| match s.0 {
+                Some(k) => q[k] - c(s.2),
+                None => c(s.1 - s.2),
+            };
+            if a.0.is_some() || b.0.is_some() {
+                u = u + c(cp.stiffness) * x(a) * x(b);
             }
         }
         u

@@ -150,6 +150,48 @@ pub struct Variant {
     pub locks: Vec<(usize, f64)>,
 }
 
+/// Stiffness and damping between two spring–damper coordinates: a base on
+/// tyres that are not symmetric about its centre of mass couples bounce,
+/// roll and pitch. F_a += k (q_b − rest_b) + b q̇_b and F_b += k (q_a −
+/// rest_a) + b q̇_a (a symmetric stiffness matrix).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpringCoupling {
+    /// First coordinate (joint name).
+    pub a: String,
+    /// Second coordinate (joint name).
+    pub b: String,
+    /// Off-diagonal stiffness, N/rad, N·m/m or N·m/rad.
+    pub stiffness: f64,
+    /// Off-diagonal damping.
+    pub damping: f64,
+}
+
+/// One tyre of a compliant base as resolved (its stiffness scale applied):
+/// a vertical spring–damper at (x, y) of the base frame, whose deflection is
+/// bounce + y·roll − x·pitch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TyreSpring {
+    /// Name (`tyre #N` when the file gives none).
+    pub name: String,
+    /// Position in the base frame, m.
+    pub position: [f64; 2],
+    /// Vertical stiffness, N/m.
+    pub stiffness: f64,
+    /// Vertical damping, N·s/m.
+    pub damping: f64,
+}
+
+impl TyreSpring {
+    /// ∂(deflection)/∂(bounce, roll, pitch).
+    pub fn lever(&self) -> [(&'static str, f64); 3] {
+        [
+            ("bounce", 1.0),
+            ("roll", self.position[1]),
+            ("pitch", -self.position[0]),
+        ]
+    }
+}
+
 /// The whole machine.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Machine {
@@ -163,6 +205,10 @@ pub struct Machine {
     pub joints: Vec<Joint>,
     /// Named variants defined in the file.
     pub variants: Vec<Variant>,
+    /// Couplings between spring–damper coordinates (off-diagonal terms).
+    pub couplings: Vec<SpringCoupling>,
+    /// The tyres a compliant base was resolved from (empty for totals).
+    pub tyres: Vec<TyreSpring>,
 }
 
 impl Machine {

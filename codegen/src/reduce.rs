@@ -150,6 +150,28 @@ pub fn without_locked_joints(machine: &Machine) -> Machine {
             }
         }
     }
+    // a coupling to a locked coordinate is a constant force on the other
+    let full = crate::Dynamics::new(machine.clone());
+    out.couplings.retain(|cp| {
+        let (Some(a), Some(b)) = (full.spring(&cp.a), full.spring(&cp.b)) else {
+            return false;
+        };
+        match (a.0, b.0) {
+            (Some(_), Some(_)) => true,
+            (None, None) => false,
+            (Some(_), None) | (None, Some(_)) => {
+                let (free, locked) = if a.0.is_some() {
+                    (&cp.a, b)
+                } else {
+                    (&cp.b, a)
+                };
+                if let Some(j) = out.joints.iter_mut().find(|j| &j.name == free) {
+                    j.effects.offset += cp.stiffness * (locked.1 - locked.2);
+                }
+                false
+            }
+        }
+    });
     out
 }
 

@@ -112,7 +112,12 @@ fn quadratic_damping_and_cubic_stiffness_reach_the_machine() {
         "dofs = [\"pitch\"]\nstiffness = { pitch = 2.0e5 }\ndamping = { pitch = 1.0 }\n\
          stiffness_cubic = { roll = 3.0e7 }",
     );
-    expect_err(&src, "stiffness_cubic", "not among the base `dofs`", "add \"roll\" to `dofs`");
+    expect_err(
+        &src,
+        "stiffness_cubic",
+        "not among the base `dofs`",
+        "add \"roll\" to `dofs`",
+    );
     let src = with_base(
         "dofs = [\"pitch\"]\nstiffness = { pitch = 2.0e5 }\ndamping = { pitch = 1.0 }\n\
          stiffness_cubic = { yaw = 3.0e7 }",
@@ -649,6 +654,59 @@ fn both_units_of_a_pair() {
     expect_err(&src, "limits_deg", "both", "either");
 }
 
+/// Tyres not symmetric about the centre of mass couple bounce, roll and
+/// pitch: the joint forces equal those of the vertical tyre springs,
+/// Σ k_t dz_t ∂dz_t/∂q with dz = bounce + y·roll − x·pitch, and a tyre's
+/// `stiffness_scale` scales its stiffness alone (not its damping).
+#[test]
+fn asymmetric_tyres_couple_the_base_dofs() {
+    let tyres = [
+        ("a", 1.6, 1.0, 3.0e5, 2.0e3, 1.0),
+        ("b", 1.9, -1.2, 2.0e5, 1.0e3, 0.6),
+        ("c", -1.5, 0.9, 2.5e5, 3.0e3, 1.0),
+        ("d", -1.1, -1.3, 4.0e5, 1.5e3, 1.3),
+    ];
+    let mut base = String::from("dofs = [\"bounce\", \"roll\", \"pitch\"]\n");
+    for (n, x, y, k, b, sc) in tyres {
+        base += &format!(
+            "\n[[base.tyre]]\nname = \"{n}\"\nposition = [{x}, {y}]\nstiffness = {k}\n\
+             damping = {b}\nstiffness_scale = {sc}\n"
+        );
+    }
+    let src = format!(
+        "{HEADER}\n[[link]]\nname = \"a\"\njoint = \"revolute\"\nrole = \"actuated\"\nmass = 1.0\n\n\
+         [base]\nmass = 1000.0\ninertia = {{ ixx = 1.0, iyy = 1.0, izz = 1.0 }}\n{base}"
+    );
+    let m = parse_machine(&src, "test.toml").unwrap_or_else(|e| panic!("{e}\n{src}"));
+    assert_eq!(m.couplings.len(), 3, "{:?}", m.couplings);
+    assert_eq!(m.tyres.len(), 4);
+    let d = sylva_codegen::Dynamics::new(m.clone());
+    let names: Vec<String> = d.free().iter().map(|&i| m.joints[i].name.clone()).collect();
+    let q = [0.012, -0.02, 0.015, 0.3];
+    let qd = [0.1, 0.05, -0.07, 0.0];
+    let at = |v: &[f64; 4], n: &str| names.iter().position(|x| x == n).map_or(0.0, |i| v[i]);
+    let f0 = d.joint_forces(&[0.0; 4], &[0.0; 4]);
+    let f = d.joint_forces(&q, &qd);
+    let mut want = [0.0; 3];
+    for (_, x, y, k, b, sc) in tyres {
+        let lever = [1.0, y, -x];
+        let dz = at(&q, "bounce") + y * at(&q, "roll") - x * at(&q, "pitch");
+        let vz = at(&qd, "bounce") + y * at(&qd, "roll") - x * at(&qd, "pitch");
+        for (w, l) in want.iter_mut().zip(lever) {
+            *w += (k * sc * dz + b * vz) * l;
+        }
+    }
+    for (c, n) in ["bounce", "roll", "pitch"].iter().enumerate() {
+        let i = names.iter().position(|x| x == n).unwrap();
+        let got = f[i] - f0[i];
+        assert!(
+            (got - want[c]).abs() <= 1e-9 * want[c].abs().max(1.0),
+            "{n}: {got} vs {}",
+            want[c]
+        );
+    }
+}
+
 #[test]
 fn tyre_stiffness_neither_or_both() {
     let tyre = "dofs = [\"bounce\"]\n\n[[base.tyre]]\nposition = [1.0, 1.0]\ndamping_ratio = 0.03";
@@ -737,7 +795,12 @@ fn negative_effects() {
     let src = one_link("viscous = -1.0");
     expect_err(&src, "viscous", "must not be negative", "N·m·s/rad");
     let src = one_link("quadratic_damping = -2.0");
-    expect_err(&src, "quadratic_damping", "must not be negative", "N·m·s²/rad²");
+    expect_err(
+        &src,
+        "quadratic_damping",
+        "must not be negative",
+        "N·m·s²/rad²",
+    );
     let src = one_link("quadratic_damping = -2.0").replace("\"revolute\"", "\"prismatic\"");
     expect_err(&src, "quadratic_damping", "must not be negative", "N·s²/m²");
     let src = one_link("armature = -1.0").replace("\"revolute\"", "\"prismatic\"");

@@ -12,12 +12,15 @@ use toml_edit::{DocumentMut, Item, Table, value};
 pub enum MassChange {
     /// Add `[[payload]]` with this body (link frame).
     Payload(Body),
-    /// Replace the link's mass and COM.
+    /// Replace the link's mass and COM (and its inertia about the COM,
+    /// when the estimate holds one).
     Link {
         /// New mass.
         mass: f64,
         /// New COM.
         com: [f64; 3],
+        /// New inertia about the new COM (link axes), if fitted.
+        inertia: Option<Mat3>,
     },
 }
 
@@ -33,7 +36,7 @@ fn point_inertia(m: f64, r: [f64; 3]) -> Mat3 {
 }
 
 /// Inertia tensor is physically consistent (PSD with the triangle inequality).
-fn consistent(i: &Mat3) -> bool {
+pub(crate) fn consistent(i: &Mat3) -> bool {
     let tr = i[0][0] + i[1][1] + i[2][2];
     let s: Mat3 = std::array::from_fn(|a| {
         std::array::from_fn(|b| if a == b { tr / 2.0 } else { 0.0 } - i[a][b])
@@ -47,40 +50,51 @@ fn consistent(i: &Mat3) -> bool {
     m1 >= -tol && m2 >= -tol * tr && det >= -tol * tr * tr && s[1][1] >= -tol && s[2][2] >= -tol
 }
 
-/// The mass change a ten-parameter payload estimate stands for.
+/// The mass change a ten-parameter payload estimate stands for: a body
+/// added to the link when it is one (positive mass, physical inertia about
+/// its COM), else a change of the link's own mass, COM and (when the
+/// estimate holds it: six inertia variances) inertia.
 pub fn mass_change(machine: &Machine, e: &Estimated) -> Option<MassChange> {
     let j = machine.joints.iter().find(|j| j.name == e.target)?;
     let v = &e.values;
     let dm = v[0];
-    if dm > 0.0 {
-        let com = [v[1] / dm, v[2] / dm, v[3] / dm];
-        // inertia change about the link origin → about the payload's own COM
-        let io: Mat3 = [[v[4], v[7], v[9]], [v[7], v[5], v[8]], [v[9], v[8], v[6]]];
-        let p = point_inertia(dm, com);
-        let ic: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| io[a][b] - p[a][b]));
+    if dm == 0.0 || v.len() < 10 {
+        return None;
+    }
+    let com = [v[1] / dm, v[2] / dm, v[3] / dm];
+    // inertia change about the link origin → about the estimate's own COM
+    let io: Mat3 = [[v[4], v[7], v[9]], [v[7], v[5], v[8]], [v[9], v[8], v[6]]];
+    let p = point_inertia(dm, com);
+    let ic: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| io[a][b] - p[a][b]));
+    let fitted = e.cov.len() == 10;
+    if dm > 0.0 && (consistent(&ic) || !fitted) {
         let inertia = if consistent(&ic) { ic } else { [[0.0; 3]; 3] };
-        Some(MassChange::Payload(Body {
+        return Some(MassChange::Payload(Body {
             mass: dm,
             com,
             inertia,
-        }))
-    } else {
-        let m0 = j.body.mass;
-        let mass = m0 + dm;
-        if mass <= 0.0 {
-            return None;
-        }
-        let c0 = j.body.com;
-        let com = [
-            (m0 * c0[0] + v[1]) / mass,
-            (m0 * c0[1] + v[2]) / mass,
-            (m0 * c0[2] + v[3]) / mass,
-        ];
-        Some(MassChange::Link { mass, com })
+        }));
     }
+    let merged = merge(
+        &j.body,
+        &Body {
+            mass: dm,
+            com,
+            inertia: if fitted { ic } else { [[0.0; 3]; 3] },
+        },
+    );
+    if merged.mass <= 0.0 {
+        return None;
+    }
+    Some(MassChange::Link {
+        mass: merged.mass,
+        com: merged.com,
+        inertia: (fitted && consistent(&merged.inertia)).then_some(merged.inertia),
+    })
 }
 
-fn merge(a: &Body, b: &Body) -> Body {
+/// Two rigid bodies as one (a body of negative mass removes mass).
+pub(crate) fn merge(a: &Body, b: &Body) -> Body {
     let mass = a.mass + b.mass;
     let com: [f64; 3] = std::array::from_fn(|k| (a.mass * a.com[k] + b.mass * b.com[k]) / mass);
     let ra: [f64; 3] = std::array::from_fn(|k| a.com[k] - com[k]);
@@ -107,11 +121,39 @@ fn matmul(a: &Mat3, b: &Mat3) -> Mat3 {
     std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
+/// The deltas an effect writes: for the per-coordinate groups (base
+/// stiffness, damping, cubic stiffness, offset) a member whose 95 %
+/// interval holds zero is left out, so that noise is not written into the
+/// model as a change (the report still shows every member's estimate).
+fn applied_values(e: &Estimated) -> Vec<f64> {
+    let group = matches!(
+        e.kind,
+        Some(
+            EffectKind::BaseStiffness
+                | EffectKind::BaseDamping
+                | EffectKind::BaseCubicStiffness
+                | EffectKind::BaseOffset
+        )
+    );
+    e.values
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let var = e.cov.get(i).and_then(|r| r.get(i)).copied().unwrap_or(0.0);
+            if group && v.abs() < 1.959964 * var.max(0.0).sqrt() {
+                0.0
+            } else {
+                v
+            }
+        })
+        .collect()
+}
+
 /// Applies an estimated effect to a machine in memory, exactly as the TOML
 /// written by [`apply_to_toml`] will resolve.
 pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
     let Some(kind) = e.kind else { return };
-    let v = &e.values;
+    let v = &applied_values(e);
     if kind == EffectKind::TerrainSlope {
         let g = tilted(&tilted(m, 0, v[0]), 1, v[1]).gravity;
         m.gravity = g;
@@ -122,9 +164,12 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         if let Some(j) = m.joints.iter_mut().find(|j| j.name == e.target) {
             match change {
                 Some(MassChange::Payload(b)) => j.body = merge(&j.body, &b),
-                Some(MassChange::Link { mass, com }) => {
+                Some(MassChange::Link { mass, com, inertia }) => {
                     j.body.mass = mass;
                     j.body.com = com;
+                    if let Some(i) = inertia {
+                        j.body.inertia = i;
+                    }
                 }
                 None => {}
             }
@@ -132,7 +177,7 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         return;
     }
     if kind == EffectKind::BaseOffset {
-        for (name, dv) in e.names.iter().zip(v) {
+        for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
             let coord = name.split_once('_').map_or("", |x| x.1);
             if let Some(j) = m.joints.iter_mut().find(|j| j.name == coord) {
                 j.effects.offset += dv;
@@ -144,7 +189,7 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         kind,
         EffectKind::BaseStiffness | EffectKind::BaseDamping | EffectKind::BaseCubicStiffness
     ) {
-        for (name, dv) in e.names.iter().zip(v) {
+        for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
             let coord = spring_coordinate(name);
             if let Some(j) = m.joints.iter_mut().find(|j| j.name == coord)
                 && let Role::SpringDamper {
@@ -245,6 +290,23 @@ fn add_to(t: &mut Table, key: &str, delta: f64) {
     t[key] = value(fmt(old + delta));
 }
 
+/// An inertia tensor as the TOML table (`ixy` = −I_xy, the products of
+/// inertia with the opposite sign of the tensor entries).
+fn inertia_table(i: &Mat3) -> toml_edit::InlineTable {
+    let mut it = toml_edit::InlineTable::new();
+    for (k, x) in [
+        ("ixx", i[0][0]),
+        ("iyy", i[1][1]),
+        ("izz", i[2][2]),
+        ("ixy", -i[0][1]),
+        ("iyz", -i[1][2]),
+        ("izx", -i[0][2]),
+    ] {
+        it.insert(k, fmt(x).into());
+    }
+    it
+}
+
 fn set_vec(t: &mut Table, key: &str, v: [f64; 3]) {
     let mut a = toml_edit::Array::new();
     for x in v {
@@ -265,7 +327,7 @@ pub fn apply_to_toml(
         .map_err(|e| ApplyError(format!("the model TOML does not parse: {e}")))?;
     for e in effects {
         let Some(kind) = e.kind else { continue };
-        let v = &e.values;
+        let v = &applied_values(e);
         match kind {
             // properties of the recording: corrected when it is loaded
             EffectKind::TauGain | EffectKind::TauDelay => {}
@@ -276,7 +338,7 @@ pub fn apply_to_toml(
                 add_to(link_table(&mut doc, &e.target)?, "quadratic_damping", v[0])
             }
             EffectKind::BaseCubicStiffness => {
-                for (name, dv) in e.names.iter().zip(v) {
+                for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
                     let coord = spring_coordinate(name).to_string();
                     // a spring-damper [[link]] has its own key; base dofs share a table
                     if let Ok(t) = link_table(&mut doc, &coord) {
@@ -342,19 +404,7 @@ pub fn apply_to_toml(
                     t["mass"] = value(fmt(b.mass));
                     set_vec(&mut t, "com", b.com);
                     if b.inertia.iter().flatten().any(|x| *x != 0.0) {
-                        let i = &b.inertia;
-                        let mut it = toml_edit::InlineTable::new();
-                        for (k, x) in [
-                            ("ixx", i[0][0]),
-                            ("iyy", i[1][1]),
-                            ("izz", i[2][2]),
-                            ("ixy", -i[0][1]),
-                            ("iyz", -i[1][2]),
-                            ("izx", -i[0][2]),
-                        ] {
-                            it.insert(k, fmt(x).into());
-                        }
-                        t["inertia"] = value(it);
+                        t["inertia"] = value(inertia_table(&b.inertia));
                     }
                     t.decor_mut()
                         .set_prefix("\n# added by `sylva diagnose --apply`\n");
@@ -370,10 +420,13 @@ pub fn apply_to_toml(
                         }
                     }
                 }
-                Some(MassChange::Link { mass, com }) => {
+                Some(MassChange::Link { mass, com, inertia }) => {
                     let t = link_table(&mut doc, &e.target)?;
                     t["mass"] = value(fmt(mass));
                     set_vec(t, "com", com);
+                    if let Some(i) = inertia {
+                        t["inertia"] = value(inertia_table(&i));
+                    }
                 }
                 None => {}
             },
@@ -401,7 +454,7 @@ pub fn apply_to_toml(
                 let tbl = entry
                     .as_table_like_mut()
                     .ok_or_else(|| ApplyError("`base.offset` is not a table".into()))?;
-                for (name, dv) in e.names.iter().zip(v) {
+                for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
                     let coord = name.split_once('_').map_or("", |x| x.1).to_string();
                     let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(0.0);
                     tbl.insert(&coord, value(fmt(old + dv)));
@@ -420,7 +473,7 @@ pub fn apply_to_toml(
                 let totals = base
                     .get(key)
                     .is_some_and(|i| i.is_inline_table() || i.is_table());
-                for (name, dv) in e.names.iter().zip(v) {
+                for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
                     let coord = name.split_once('_').map_or("", |x| x.1).to_string();
                     let current = machine
                         .joints
@@ -474,7 +527,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
     let Some(kind) = e.kind else {
         return String::new();
     };
-    let v = &e.values;
+    let v = &applied_values(e);
     let link = |body: &str| format!("[[link]]  # name = \"{}\"\n{body}", e.target);
     match kind {
         EffectKind::TauGain => format!(
@@ -502,6 +555,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 .names
                 .iter()
                 .zip(v)
+                .filter(|(_, d)| **d != 0.0)
                 .map(|(n, d)| format!("{} = {}", spring_coordinate(n), fmt(*d)))
                 .collect();
             format!(
@@ -533,19 +587,28 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         ),
         EffectKind::Payload => match mass_change(machine, e) {
             Some(MassChange::Payload(b)) => format!(
-                "[[payload]]\nlink = \"{}\"\nmass = {}\ncom = [{}, {}, {}]",
+                "[[payload]]\nlink = \"{}\"\nmass = {}\ncom = [{}, {}, {}]{}",
                 e.target,
                 fmt(b.mass),
                 fmt(b.com[0]),
                 fmt(b.com[1]),
-                fmt(b.com[2])
+                fmt(b.com[2]),
+                if b.inertia.iter().flatten().any(|x| *x != 0.0) {
+                    format!("\ninertia = {}", inertia_table(&b.inertia))
+                } else {
+                    String::new()
+                }
             ),
-            Some(MassChange::Link { mass, com }) => link(&format!(
-                "mass = {}\ncom = [{}, {}, {}]",
+            Some(MassChange::Link { mass, com, inertia }) => link(&format!(
+                "mass = {}\ncom = [{}, {}, {}]{}",
                 fmt(mass),
                 fmt(com[0]),
                 fmt(com[1]),
-                fmt(com[2])
+                fmt(com[2]),
+                inertia.map_or(String::new(), |i| format!(
+                    "\ninertia = {}",
+                    inertia_table(&i)
+                ))
             )),
             None => String::new(),
         },
@@ -562,19 +625,43 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             )
         }
         EffectKind::BaseStiffness | EffectKind::BaseDamping => {
-            let what = if kind == EffectKind::BaseStiffness {
-                "stiffness"
+            let (what, key) = if kind == EffectKind::BaseStiffness {
+                ("stiffness", "stiffness_scale")
             } else {
-                "damping"
+                ("damping", "damping_scale")
             };
             let parts: Vec<String> = e
                 .names
                 .iter()
                 .zip(v)
-                .map(|(n, d)| format!("{} {:+}", n.split_once('_').map_or("", |x| x.1), fmt(*d)))
+                .filter(|(_, d)| **d != 0.0)
+                .map(|(n, d)| {
+                    let coord = spring_coordinate(n);
+                    let current = machine
+                        .joints
+                        .iter()
+                        .find(|j| j.name == coord)
+                        .and_then(|j| match j.role {
+                            Role::SpringDamper {
+                                stiffness, damping, ..
+                            } => Some(if kind == EffectKind::BaseStiffness {
+                                stiffness
+                            } else {
+                                damping
+                            }),
+                            _ => None,
+                        })
+                        .unwrap_or(0.0);
+                    let scale = if current != 0.0 {
+                        (current + d) / current
+                    } else {
+                        1.0
+                    };
+                    format!("{coord} = {}", fmt(scale))
+                })
                 .collect();
             format!(
-                "[base]  # {what} change per coordinate: {}",
+                "[base]\n{key} = {{ {} }}  # {what} times this (multiply into any present)",
                 parts.join(", ")
             )
         }

@@ -233,6 +233,8 @@ struct Problem {
     y: Vec<f64>,
     cands: Vec<Candidate>,
     resid_raw: Vec<Vec<f64>>,
+    /// Each joint's body in the model the problem is linearised around.
+    bodies: Vec<(String, sylva_codegen::Body)>,
 }
 
 /// Per-sample vectors (sample-major) of one quantity.
@@ -332,6 +334,12 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         y,
         cands,
         resid_raw,
+        bodies: dynamics
+            .machine()
+            .joints
+            .iter()
+            .map(|j| (j.name.clone(), j.body.clone()))
+            .collect(),
     }
 }
 
@@ -1363,7 +1371,12 @@ fn estimate(
                 // with them at their best for every trial mass, not at
                 // values the first joint fit compromised
                 let lin_cols: Vec<&[f64]> = lin_idx.iter().map(|&i| cols[i]).collect();
-                let fit = point_mass_fit(c, &y, start, &lin_cols);
+                let body = prob
+                    .bodies
+                    .iter()
+                    .find(|(n, _)| *n == c.target)
+                    .map(|b| &b.1);
+                let fit = point_mass_fit(c, &y, start, &lin_cols, body);
                 payload.insert(s, fit);
             }
             if lin_idx.is_empty() {
@@ -1400,43 +1413,81 @@ fn estimate(
         }
     }
     // covariance: every effect's (linearised) columns and the final residual
-    let mut jcols: Vec<Vec<f64>> = Vec::new();
-    for &s in selected {
-        let c = &prob.cands[s];
-        if let Some((pi, theta_mc)) = payload.get(&s) {
-            let _ = pi;
-            jcols.extend(point_mass_jacobian(c, theta_mc));
-        } else {
-            jcols.extend(groups[s].iter().map(|&i| cols[i].to_vec()));
+    let covariance = |payload: &std::collections::BTreeMap<usize, (Vec<f64>, Vec<f64>)>| {
+        let mut jcols: Vec<Vec<f64>> = Vec::new();
+        for &s in selected {
+            let c = &prob.cands[s];
+            if let Some((_, theta_mc)) = payload.get(&s) {
+                jcols.extend(point_mass_jacobian(c, theta_mc));
+            } else {
+                jcols.extend(groups[s].iter().map(|&i| cols[i].to_vec()));
+            }
         }
+        let mut resid = prob.y.clone();
+        for (si, &s) in selected.iter().enumerate() {
+            subtract(
+                &mut resid,
+                &prob.cands[s],
+                &groups[s],
+                cols,
+                &theta[offsets[si]..offsets[si] + groups[s].len()],
+                payload.get(&s),
+            );
+        }
+        let jrefs: Vec<&[f64]> = jcols.iter().map(|c| c.as_slice()).collect();
+        let cov: DMatrix<f64> = hac_covariance(&jrefs, &resid, rows, bandwidth);
+        // a HAC covariance from n samples correlated over `bandwidth` is as
+        // good as ~n/bandwidth independent ones: the ±1.96σ interval becomes a
+        // Student-t one with that many degrees of freedom
+        let samples = resid.len().checked_div(rows).unwrap_or(0);
+        let dof = (samples as f64 / bandwidth.max(1) as f64 - jrefs.len() as f64).max(2.0);
+        let t = student_t_975(dof) / 1.959964;
+        cov * (t * t)
+    };
+    let width =
+        |s: usize, payload: &std::collections::BTreeMap<usize, (Vec<f64>, Vec<f64>)>| match payload
+            .get(&s)
+        {
+            Some((_, th)) => th.len(),
+            None => groups[s].len(),
+        };
+    let mut cov = covariance(&payload);
+    // a payload's own inertia stays only when it is significant: one
+    // principal-axis entry at 5 standard errors, or the six together at
+    // the same level (Wald); otherwise a point mass
+    let mut dropped = false;
+    let mut off = 0;
+    for &s in selected {
+        let k = width(s, &payload);
+        if let Some((pi, th)) = payload.get_mut(&s)
+            && th.len() == 10
+        {
+            let z = (4..7)
+                .map(|i| th[i].abs() / cov[(off + i, off + i)].max(1e-300).sqrt())
+                .fold(0.0f64, f64::max);
+            let c6 = cov.view((off + 4, off + 4), (6, 6)).into_owned();
+            let d6 = nalgebra::DVector::from_row_slice(&th[4..10]);
+            let wald = d6.dot(&(select::pinv(&c6) * &d6));
+            // 40.9: the χ² (6 dof) quantile of a two-sided 5σ test
+            if z < 5.0 && wald < 40.9 {
+                th.truncate(4);
+                *pi = point_mass_pi(th).to_vec();
+                dropped = true;
+            }
+        }
+        off += k;
     }
-    let mut resid = prob.y.clone();
-    for (si, &s) in selected.iter().enumerate() {
-        subtract(
-            &mut resid,
-            &prob.cands[s],
-            &groups[s],
-            cols,
-            &theta[offsets[si]..offsets[si] + groups[s].len()],
-            payload.get(&s),
-        );
+    if dropped {
+        cov = covariance(&payload);
     }
-    let jrefs: Vec<&[f64]> = jcols.iter().map(|c| c.as_slice()).collect();
-    let cov: DMatrix<f64> = hac_covariance(&jrefs, &resid, rows, bandwidth);
-    // a HAC covariance from n samples correlated over `bandwidth` is as
-    // good as ~n/bandwidth independent ones: the ±1.96σ interval becomes a
-    // Student-t one with that many degrees of freedom
-    let samples = resid.len().checked_div(rows).unwrap_or(0);
-    let dof = (samples as f64 / bandwidth.max(1) as f64 - jrefs.len() as f64).max(2.0);
-    let t = student_t_975(dof) / 1.959964;
-    let cov = cov * (t * t);
     let mut out = Vec::new();
     let mut off = 0;
     for (si, &s) in selected.iter().enumerate() {
         let c = &prob.cands[s];
         let k = groups[s].len();
-        // payload covariance is over the point-mass parameters (m, cx, cy, cz)
-        let kc = if payload.contains_key(&s) { 4 } else { k };
+        // payload covariance is over the point-mass parameters (m, cx, cy,
+        // cz) and, when fitted, its six inertia entries about its COM
+        let kc = width(s, &payload);
         let (names, values) = match payload.get(&s) {
             Some((pi, _)) => (c.params.clone(), pi.clone()),
             None => (
@@ -1529,7 +1580,19 @@ fn point_mass_dpi(th: &[f64]) -> [[f64; 4]; 10] {
     ]
 }
 
+/// Columns of the payload's parameters: ∂(prediction)/∂(m, c) of the point
+/// mass and, when its own inertia was fitted (`th` holds six more values),
+/// the six inertia columns.
 fn point_mass_jacobian(c: &Candidate, th: &[f64]) -> Vec<Vec<f64>> {
+    let mut out = point_mass_columns(c, th);
+    if th.len() == 10 {
+        // the six inertia columns of the ten inertial ones
+        out.extend(c.cols.iter().chain(&c.extra).skip(4).take(6).cloned());
+    }
+    out
+}
+
+fn point_mass_columns(c: &Candidate, th: &[f64]) -> Vec<Vec<f64>> {
     let d = point_mass_dpi(th);
     let all: Vec<&Vec<f64>> = c.cols.iter().chain(&c.extra).collect();
     (0..4)
@@ -1554,6 +1617,7 @@ fn point_mass_fit(
     y: &[f64],
     start: &[f64],
     project: &[&[f64]],
+    link: Option<&sylva_codegen::Body>,
 ) -> (Vec<f64>, Vec<f64>) {
     let all: Vec<&[f64]> = c
         .cols
@@ -1619,8 +1683,36 @@ fn point_mass_fit(
             best = Some((fc, th));
         }
     }
-    let (_, th) = best.unwrap_or((f64::INFINITY, vec![0.0; 4]));
-    (point_mass_pi(&th).to_vec(), th)
+    let (_, mut th) = best.unwrap_or((f64::INFINITY, vec![0.0; 4]));
+    let mut pi = point_mass_pi(&th).to_vec();
+    // the payload's own rotational inertia (a log bundle, a grapple: not a
+    // point), or a change of the link's own inertia: with m and c fixed the
+    // six tensor entries about the COM are linear; kept when they make a
+    // physical body, alone or merged into the link (tested for
+    // significance with the covariance, see `estimate`)
+    if th[0] != 0.0 {
+        let p0 = nalgebra::DVector::from_row_slice(&pi);
+        let r = &b - &g * &p0;
+        let g6 = g.view((4, 4), (6, 6)).into_owned();
+        let d = select::solve(&g6, &r.rows(4, 6).into_owned());
+        let ic: sylva_codegen::Mat3 = [[d[0], d[3], d[5]], [d[3], d[1], d[4]], [d[5], d[4], d[2]]];
+        let body = |m: f64| sylva_codegen::Body {
+            mass: m,
+            com: [th[1], th[2], th[3]],
+            inertia: ic,
+        };
+        let physical = (th[0] > 0.0 && apply::consistent(&ic))
+            || link.is_some_and(|l| {
+                l.mass + th[0] > 0.0 && apply::consistent(&apply::merge(l, &body(th[0])).inertia)
+            });
+        if d.iter().all(|x| x.is_finite()) && physical {
+            for k in 0..6 {
+                pi[4 + k] += d[k];
+                th.push(d[k]);
+            }
+        }
+    }
+    (pi, th)
 }
 
 /// Levenberg–Marquardt on the point mass (m, c) from `th`: returns the

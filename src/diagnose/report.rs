@@ -60,6 +60,24 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
         settings.insert(k.clone(), *s);
     }
     let (mut coordinate, mut link) = (None, None);
+    // inertia about the COM, when fitted (the TOML keys: products of
+    // inertia with the opposite sign of the tensor entries); the variances
+    // are those of the six fitted entries
+    let inertia_params = |parameters: &mut BTreeMap<String, Param>, i: &sylva_codegen::Mat3| {
+        for (k, (name, x)) in [
+            ("ixx", i[0][0]),
+            ("iyy", i[1][1]),
+            ("izz", i[2][2]),
+            ("ixy", -i[0][1]),
+            ("iyz", -i[1][2]),
+            ("izx", -i[0][2]),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            parameters.insert(name.into(), param(x, var(4 + k)));
+        }
+    };
     let mut kind_name = kind.as_str().to_string();
     match kind {
         EffectKind::Payload => {
@@ -72,13 +90,19 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                     for (a, axis) in ["x", "y", "z"].iter().enumerate() {
                         parameters.insert(format!("com_{axis}"), param(b.com[a], var(1 + a)));
                     }
+                    if e.cov.len() == 10 {
+                        inertia_params(&mut parameters, &b.inertia);
+                    }
                 }
-                Some(MassChange::Link { mass, com }) => {
+                Some(MassChange::Link { mass, com, inertia }) => {
                     kind_name = "link_mass".into();
                     parameters.insert("mass".into(), param(mass, var(0)));
                     for (a, axis) in ["x", "y", "z"].iter().enumerate() {
                         let w = m / mass;
                         parameters.insert(format!("com_{axis}"), param(com[a], w * w * var(1 + a)));
+                    }
+                    if let Some(i) = inertia {
+                        inertia_params(&mut parameters, &i);
                     }
                 }
                 None => {
@@ -404,10 +428,8 @@ pub fn print_table(r: &Report) {
     println!("{}", r.verdict);
     if !r.effects.is_empty() {
         println!(
-            "\n rank  effect \
-             where \
-             parameters (95 % interval) \
-             explained"
+            "\n rank  {:<20}  {:<11}  {:<52}  explained",
+            "effect", "where", "parameters (95 % interval)"
         );
         for (i, e) in r.effects.iter().enumerate() {
             let place = e
@@ -430,7 +452,7 @@ pub fn print_table(r: &Report) {
                 })
                 .collect();
             println!(
-                " {:>4}  {:<16}  {:<11}  {:<52}  {:>6.1} %",
+                " {:>4}  {:<20}  {:<11}  {:<52}  {:>6.1} %",
                 i + 1,
                 e.kind,
                 place,

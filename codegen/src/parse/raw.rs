@@ -94,6 +94,8 @@ pub(crate) struct RawTyre {
     pub damping: Option<f64>,
     pub damping_ratio: Option<f64>,
     pub supported_mass: Option<f64>,
+    /// Factor on this tyre's stiffness (written by `sylva diagnose --apply`).
+    pub stiffness_scale: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]

@@ -8,7 +8,8 @@ use super::raw::{
     RawVariant,
 };
 use crate::machine::{
-    Body, Joint, JointEffects, JointKind, Machine, Mat3, Role, Stribeck, Transform, Variant, Vec3,
+    Body, Joint, JointEffects, JointKind, Machine, Mat3, Role, SpringCoupling, Stribeck, Transform,
+    TyreSpring, Variant, Vec3,
 };
 
 type R<T> = Result<T, ModelError>;
@@ -325,9 +326,12 @@ fn gravity(ctx: &Ctx<'_>, raw: Option<&RawGravity>) -> R<Vec3> {
 
 /// Validated tyre data (damping resolved once the total mass is known).
 struct Tyre {
+    name: String,
     x: f64,
     y: f64,
     k: f64,
+    /// Factor on `k` (the damping stays that of `k`).
+    scale: f64,
     damping: TyreDamping,
 }
 
@@ -424,7 +428,19 @@ fn tyre(ctx: &Ctx<'_>, i: usize, t: &RawTyre) -> R<Tyre> {
             ));
         }
     };
-    Ok(Tyre { x, y, k, damping })
+    let scale = match t.stiffness_scale {
+        Some(s) => non_negative(ctx, &join(&p, "stiffness_scale"), s, "(a factor)")?,
+        None => 1.0,
+    };
+    let name = t.name.clone().unwrap_or_else(|| format!("tyre #{}", i + 1));
+    Ok(Tyre {
+        name,
+        x,
+        y,
+        k,
+        scale,
+        damping,
+    })
 }
 
 fn compliance(ctx: &Ctx<'_>, base: &RawBase, dofs: &[BaseDof]) -> R<Compliance> {
@@ -497,28 +513,77 @@ fn compliance(ctx: &Ctx<'_>, base: &RawBase, dofs: &[BaseDof]) -> R<Compliance> 
 }
 
 /// (stiffness, damping) of each base dof, in [`BASE_DOFS`] order.
-fn base_sd(compliance: &Compliance, total_mass: f64) -> [(f64, f64); 3] {
+/// The tyres with their damping resolved (`damping_ratio` needs the mass
+/// each carries).
+fn tyre_springs(compliance: &Compliance, total_mass: f64) -> Vec<TyreSpring> {
+    let Compliance::Tyres(tyres) = compliance else {
+        return Vec::new();
+    };
+    let share = total_mass / tyres.len().max(1) as f64;
+    tyres
+        .iter()
+        .map(|t| TyreSpring {
+            name: t.name.clone(),
+            position: [t.x, t.y],
+            stiffness: t.k * t.scale,
+            damping: match t.damping {
+                TyreDamping::Coefficient(b) => b,
+                TyreDamping::Ratio(z, m) => 2.0 * z * (t.k * m.unwrap_or(share)).sqrt(),
+            },
+        })
+        .collect()
+}
+
+fn base_sd(compliance: &Compliance, tyres: &[TyreSpring]) -> [(f64, f64); 3] {
     match compliance {
         Compliance::None => [(0.0, 0.0); 3],
         Compliance::Totals(t) => *t,
-        Compliance::Tyres(tyres) => {
-            let share = total_mass / tyres.len().max(1) as f64;
+        Compliance::Tyres(_) => {
             let mut kb = [(0.0, 0.0); 3];
             for t in tyres {
-                let b = match t.damping {
-                    TyreDamping::Coefficient(b) => b,
-                    TyreDamping::Ratio(z, m) => 2.0 * z * (t.k * m.unwrap_or(share)).sqrt(),
-                };
                 // bounce: Σk; pitch (about y): Σk x²; roll (about x): Σk y².
-                let lever = [1.0, t.x * t.x, t.y * t.y];
+                let [x, y] = t.position;
+                let lever = [1.0, x * x, y * y];
                 for (slot, l) in kb.iter_mut().zip(lever) {
-                    slot.0 += t.k * l;
-                    slot.1 += b * l;
+                    slot.0 += t.stiffness * l;
+                    slot.1 += t.damping * l;
                 }
             }
             kb
         }
     }
+}
+
+/// Off-diagonal terms of the tyres' stiffness and damping between the base
+/// dofs present: Σ k ∂z/∂q_a ∂z/∂q_b (zero for a layout symmetric about
+/// the centre of mass, which then has none).
+fn tyre_couplings(tyres: &[TyreSpring], dofs: &[BaseDof]) -> Vec<SpringCoupling> {
+    let present = |n: &str| dofs.iter().any(|d| d.name() == n);
+    let mut out = Vec::new();
+    for (a, b) in [("bounce", "roll"), ("bounce", "pitch"), ("roll", "pitch")] {
+        if !(present(a) && present(b)) {
+            continue;
+        }
+        let lever =
+            |t: &TyreSpring, n: &str| t.lever().iter().find(|(m, _)| *m == n).map_or(0.0, |x| x.1);
+        let (mut k, mut c, mut scale) = (0.0, 0.0, 0.0f64);
+        for t in tyres {
+            let (la, lb) = (lever(t, a), lever(t, b));
+            k += t.stiffness * la * lb;
+            c += t.damping * la * lb;
+            scale = scale.max(t.stiffness * (la * la + lb * lb));
+        }
+        // rounding of a symmetric layout is no coupling
+        if k.abs() > 1e-12 * scale || c.abs() > 1e-12 * scale {
+            out.push(SpringCoupling {
+                a: a.into(),
+                b: b.into(),
+                stiffness: k,
+                damping: c,
+            });
+        }
+    }
+    out
 }
 
 // ---------------------------------------------------------------------------
@@ -1079,7 +1144,9 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
         0.0
     };
     let total_mass = joints.iter().map(|j| j.body.mass).sum::<f64>() + rigid_base_mass;
-    let mut sd = base_sd(&compliance, total_mass);
+    let tyres = tyre_springs(&compliance, total_mass);
+    let couplings = tyre_couplings(&tyres, &dofs);
+    let mut sd = base_sd(&compliance, &tyres);
     if let Some(raw_base) = &raw.base {
         for (key, scale, slot) in [
             ("stiffness_scale", &raw_base.stiffness_scale, 0usize),
@@ -1203,5 +1270,7 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
         gravity,
         joints,
         variants,
+        couplings,
+        tyres,
     })
 }
