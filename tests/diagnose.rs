@@ -166,6 +166,69 @@ fn assert_head_payload(first: &sylva::diagnose::Effect, mp: f64, cp: [f64; 3]) {
 }
 
 #[test]
+fn log_bundle_on_head_found_with_its_own_inertia() {
+    // a 600 kg bundle of logs 4 m long, held across the head: a rigid body
+    // with a large inertia of its own (m L²/12 = 800 kg·m² about its COM),
+    // not a point
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    let (mp, cp) = (600.0, [0.0, 0.0, -0.6]);
+    let il = mp * 16.0 / 12.0;
+    let own = [[30.0, 0.0, 0.0], [0.0, il, 0.0], [0.0, 0.0, il]];
+    {
+        let j = joint_mut(&mut truth, "head");
+        let (m0, c0) = (j.body.mass, j.body.com);
+        let mt = m0 + mp;
+        let com: [f64; 3] = std::array::from_fn(|a| (m0 * c0[a] + mp * cp[a]) / mt);
+        let mut inertia = j.body.inertia;
+        for a in 0..3 {
+            for b in 0..3 {
+                inertia[a][b] += own[a][b];
+            }
+        }
+        for (body_m, body_c) in [(m0, c0), (mp, cp)] {
+            let r: [f64; 3] = std::array::from_fn(|a| body_c[a] - com[a]);
+            let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            for a in 0..3 {
+                for b in 0..3 {
+                    inertia[a][b] += body_m * (if a == b { r2 } else { 0.0 } - r[a] * r[b]);
+                }
+            }
+        }
+        j.body = sylva_codegen::Body {
+            mass: mt,
+            com,
+            inertia,
+        };
+    }
+    let r = run(&truth, &nominal, &Record::default());
+    let first = &r.effects[0];
+    // an added body, or the head's own body with the bundle (when only the
+    // two together make a physical inertia): the mass either way
+    let m0 = joint_mut(&mut nominal.clone(), "head").body.mass;
+    let added = match (first.kind.as_str(), first.link.as_deref()) {
+        ("payload", Some("head")) => 0.0,
+        ("link_mass", Some("head")) => m0,
+        other => panic!("{other:?}: {first:?}"),
+    };
+    let m = &first.parameters["mass"];
+    assert!(
+        m.ci95[0] <= added + mp && added + mp <= m.ci95[1],
+        "{m:?} vs {}",
+        added + mp
+    );
+    // a body, not a point: it comes with an inertia of its own. How much
+    // of the moment sits in the inertia and how much in a COM farther down
+    // the hanging head, this motion does not tell apart (both move the
+    // head alike), so only the mass is checked against the truth
+    assert!(first.parameters.contains_key("iyy"), "{first:?}");
+    assert!(first.toml.contains("inertia = {"), "{}", first.toml);
+    let _ = (cp, il);
+    // what it leaves is a known limit (docs/diagnose.md): residuals of
+    // 17-38x the floor on the base rows, as before payload inertias were fitted
+}
+
+#[test]
 fn payload_on_head_found_with_its_com() {
     let nominal = feric();
     let (truth, mp, cp) = with_head_payload(&nominal);
@@ -341,6 +404,75 @@ fn progressive_tyre_stiffness_found() {
     let p = &first.parameters["stiffness_cubic_pitch"];
     assert!(p.ci95[0] <= k3 && k3 <= p.ci95[1], "{p:?} vs {k3}");
     assert_at_floor(&r);
+}
+
+/// feric.toml with one tyre's `stiffness_scale` set (the text, and the
+/// machine it resolves to).
+fn feric_with_tyre_scale(tyre: &str, scale: f64) -> (String, Machine) {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml");
+    let needle = format!("name = \"{tyre}\"\n");
+    assert!(text.contains(&needle), "no tyre {tyre}");
+    let text = text.replacen(&needle, &format!("{needle}stiffness_scale = {scale}\n"), 1);
+    let m = sylva_codegen::parse_machine(&text, "feric.toml").expect("parses");
+    (text, m)
+}
+
+#[test]
+fn soft_tyre_found_with_its_scale() {
+    // one tyre 30 % softer (low pressure): the base springs are no longer
+    // symmetric about the centre of mass and couple bounce, roll and pitch,
+    // which no per-coordinate stiffness change can represent
+    let nominal = feric();
+    let (_, truth) = feric_with_tyre_scale("rear_left", 0.7);
+    assert_eq!(truth.couplings.len(), 3, "{:?}", truth.couplings);
+    let r = run(&truth, &nominal, &Record::default());
+    let first = &r.effects[0];
+    assert_eq!(
+        (first.kind.as_str(), first.link.as_deref()),
+        ("tyre_stiffness", Some("rear_left")),
+        "{first:?}"
+    );
+    let p = &first.parameters["scale"];
+    assert!(p.ci95[0] <= 0.7 && 0.7 <= p.ci95[1], "{p:?}");
+    assert_at_floor(&r);
+}
+
+/// The TOML `--apply` writes for a tyre's stiffness resolves to the machine
+/// the diagnosis refits with in memory: the same joint forces at a
+/// deflected base, couplings included, over a `stiffness_scale` already
+/// present.
+#[test]
+fn applied_tyre_stiffness_resolves_to_the_fitted_machine() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
+    let (text, nominal) = feric_with_tyre_scale("front_left", 0.9);
+    let e = Estimated {
+        kind: Some(EffectKind::TyreStiffness),
+        target: "front_left".into(),
+        names: vec!["stiffness_scale".into()],
+        values: vec![-0.25],
+        cov: vec![vec![0.0]],
+        setting: None,
+    };
+    let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
+    assert!(edited.contains("stiffness_scale = 0.675"), "{edited}");
+    let from_toml = sylva_codegen::parse_machine(&edited, "m.toml").expect("edited TOML parses");
+    let mut fitted = nominal.clone();
+    apply_to_machine(&mut fitted, &e);
+    let q = [0.03, -0.02, 0.015, 0.0, 0.0, 0.0, 0.0, 0.0];
+    let qd = [0.0; 8];
+    let a = sylva_codegen::Dynamics::new(from_toml).joint_forces(&q, &qd);
+    let b = sylva_codegen::Dynamics::new(fitted).joint_forces(&q, &qd);
+    let c = sylva_codegen::Dynamics::new(nominal).joint_forces(&q, &qd);
+    for i in 0..3 {
+        assert!(
+            (a[i] - b[i]).abs() <= 1e-9 * a[i].abs().max(1.0),
+            "{i}: {} vs {}",
+            a[i],
+            b[i]
+        );
+        assert!((a[i] - c[i]).abs() > 1.0, "{i}: the change is visible");
+    }
 }
 
 #[test]

@@ -185,6 +185,10 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         return;
     }
+    if kind == EffectKind::TyreStiffness {
+        change_tyre(m, &e.target, v[0]);
+        return;
+    }
     if matches!(
         kind,
         EffectKind::BaseStiffness | EffectKind::BaseDamping | EffectKind::BaseCubicStiffness
@@ -239,6 +243,67 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         _ => {}
     }
+}
+
+/// Scales tyre `name`'s stiffness by 1 + `share` in a resolved machine:
+/// its Δk (∂z/∂q)(∂z/∂q)ᵀ goes to the base stiffness (times the base's own
+/// per-dof scale, as the TOML resolves) and to the couplings.
+fn change_tyre(m: &mut Machine, name: &str, share: f64) {
+    let Some(t) = m.tyres.iter().position(|t| t.name == name) else {
+        return;
+    };
+    let dk = share * m.tyres[t].stiffness;
+    let lever = m.tyres[t].lever();
+    // the base's per-dof `stiffness_scale`: resolved diagonal over Σ k l²
+    let scale = |m: &Machine, dof: &str, l: usize| {
+        let sum: f64 = m
+            .tyres
+            .iter()
+            .map(|t| t.stiffness * t.lever()[l].1.powi(2))
+            .sum();
+        let k = m
+            .joints
+            .iter()
+            .find(|j| j.name == dof)
+            .and_then(|j| match j.role {
+                Role::SpringDamper { stiffness, .. } => Some(stiffness),
+                _ => None,
+            });
+        match k {
+            Some(k) if sum > 0.0 => k / sum,
+            _ => 1.0,
+        }
+    };
+    let scales: Vec<f64> = (0..3).map(|l| scale(m, lever[l].0, l)).collect();
+    for (l, &(dof, a)) in lever.iter().enumerate() {
+        if let Some(j) = m.joints.iter_mut().find(|j| j.name == dof)
+            && let Role::SpringDamper { stiffness, .. } = &mut j.role
+        {
+            *stiffness += scales[l] * dk * a * a;
+        }
+    }
+    let present = |m: &Machine, d: &str| {
+        m.joints
+            .iter()
+            .any(|j| j.name == d && matches!(j.role, Role::SpringDamper { .. }))
+    };
+    for (i, &(a, la)) in lever.iter().enumerate() {
+        for &(b, lb) in &lever[i + 1..] {
+            if !(present(m, a) && present(m, b)) || la * lb == 0.0 {
+                continue;
+            }
+            match m.couplings.iter_mut().find(|c| c.a == a && c.b == b) {
+                Some(c) => c.stiffness += dk * la * lb,
+                None => m.couplings.push(sylva_codegen::SpringCoupling {
+                    a: a.into(),
+                    b: b.into(),
+                    stiffness: dk * la * lb,
+                    damping: 0.0,
+                }),
+            }
+        }
+    }
+    m.tyres[t].stiffness += dk;
 }
 
 /// The coordinate of a per-coordinate parameter name (`stiffness_pitch`,
@@ -333,6 +398,28 @@ pub fn apply_to_toml(
             EffectKind::TauGain | EffectKind::TauDelay => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
+            }
+            EffectKind::TyreStiffness => {
+                let arr = doc
+                    .get_mut("base")
+                    .and_then(|b| b.get_mut("tyre"))
+                    .and_then(|i| i.as_array_of_tables_mut())
+                    .ok_or_else(|| ApplyError("the model has no [[base.tyre]] tables".into()))?;
+                let index = machine.tyres.iter().position(|t| t.name == e.target);
+                let t = arr
+                    .iter_mut()
+                    .enumerate()
+                    .find(|(i, t)| {
+                        t.get("name").and_then(|n| n.as_str()) == Some(e.target.as_str())
+                            || (t.get("name").is_none() && Some(*i) == index)
+                    })
+                    .map(|x| x.1)
+                    .ok_or_else(|| ApplyError(format!("no [[base.tyre]] `{}`", e.target)))?;
+                let old = t
+                    .get("stiffness_scale")
+                    .and_then(|i| i.as_float().or_else(|| i.as_integer().map(|x| x as f64)))
+                    .unwrap_or(1.0);
+                t["stiffness_scale"] = value(fmt(old * (1.0 + v[0])));
             }
             EffectKind::QuadraticDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "quadratic_damping", v[0])
@@ -547,6 +634,11 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         EffectKind::Viscous | EffectKind::PassiveDamping => {
             link(&format!("viscous = {}  # added", fmt(v[0])))
         }
+        EffectKind::TyreStiffness => format!(
+            "[[base.tyre]]  # name = \"{}\"\nstiffness_scale = {}  # times any present",
+            e.target,
+            fmt(1.0 + v[0])
+        ),
         EffectKind::QuadraticDamping => {
             link(&format!("quadratic_damping = {}  # added", fmt(v[0])))
         }
@@ -617,7 +709,8 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 .names
                 .iter()
                 .zip(v)
-                .map(|(n, d)| format!("{} = {}", n.split_once('_').map_or("", |x| x.1), fmt(*d)))
+                .filter(|(_, d)| **d != 0.0)
+                .map(|(n, d)| format!("{} = {}", spring_coordinate(n), fmt(*d)))
                 .collect();
             format!(
                 "[base]\noffset = {{ {} }}  # constant force: home is not an equilibrium",

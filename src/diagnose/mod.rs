@@ -382,6 +382,9 @@ fn plausible(
         }
         EffectKind::Coulomb if values[0] < 0.0 => neg("Coulomb friction"),
         EffectKind::QuadraticDamping if values[0] < 0.0 => neg("quadratic damping"),
+        EffectKind::TyreStiffness if values[0] <= -1.0 => {
+            Err("the tyre would have no stiffness left".into())
+        }
         EffectKind::Armature if values[0] < 0.0 => neg("armature"),
         EffectKind::Payload => {
             let j = machine.joints.iter().find(|j| j.name == target);
@@ -1413,16 +1416,8 @@ fn estimate(
         }
     }
     // covariance: every effect's (linearised) columns and the final residual
-    let covariance = |payload: &std::collections::BTreeMap<usize, (Vec<f64>, Vec<f64>)>| {
-        let mut jcols: Vec<Vec<f64>> = Vec::new();
-        for &s in selected {
-            let c = &prob.cands[s];
-            if let Some((_, theta_mc)) = payload.get(&s) {
-                jcols.extend(point_mass_jacobian(c, theta_mc));
-            } else {
-                jcols.extend(groups[s].iter().map(|&i| cols[i].to_vec()));
-            }
-        }
+    type Payloads = std::collections::BTreeMap<usize, (Vec<f64>, Vec<f64>)>;
+    let residual = |payload: &Payloads| {
         let mut resid = prob.y.clone();
         for (si, &s) in selected.iter().enumerate() {
             subtract(
@@ -1434,6 +1429,19 @@ fn estimate(
                 payload.get(&s),
             );
         }
+        resid
+    };
+    let covariance = |payload: &Payloads| {
+        let mut jcols: Vec<Vec<f64>> = Vec::new();
+        for &s in selected {
+            let c = &prob.cands[s];
+            if let Some((_, theta_mc)) = payload.get(&s) {
+                jcols.extend(point_mass_jacobian(c, theta_mc));
+            } else {
+                jcols.extend(groups[s].iter().map(|&i| cols[i].to_vec()));
+            }
+        }
+        let resid = residual(payload);
         let jrefs: Vec<&[f64]> = jcols.iter().map(|c| c.as_slice()).collect();
         let cov: DMatrix<f64> = hac_covariance(&jrefs, &resid, rows, bandwidth);
         // a HAC covariance from n samples correlated over `bandwidth` is as
@@ -1459,21 +1467,34 @@ fn estimate(
     let mut off = 0;
     for &s in selected {
         let k = width(s, &payload);
-        if let Some((pi, th)) = payload.get_mut(&s)
-            && th.len() == 10
-        {
-            let z = (4..7)
-                .map(|i| th[i].abs() / cov[(off + i, off + i)].max(1e-300).sqrt())
-                .fold(0.0f64, f64::max);
-            let c6 = cov.view((off + 4, off + 4), (6, 6)).into_owned();
-            let d6 = nalgebra::DVector::from_row_slice(&th[4..10]);
-            let wald = d6.dot(&(select::pinv(&c6) * &d6));
-            // 40.9: the χ² (6 dof) quantile of a two-sided 5σ test
-            if z < 5.0 && wald < 40.9 {
-                th.truncate(4);
-                *pi = point_mass_pi(th).to_vec();
-                dropped = true;
+        let keep = match payload.get(&s) {
+            Some((_, th)) if th.len() == 10 => {
+                let z = (4..7)
+                    .map(|i| th[i].abs() / cov[(off + i, off + i)].max(1e-300).sqrt())
+                    .fold(0.0f64, f64::max);
+                let c6 = cov.view((off + 4, off + 4), (6, 6)).into_owned();
+                let d6 = nalgebra::DVector::from_row_slice(&th[4..10]);
+                let wald = d6.dot(&(select::pinv(&c6) * &d6));
+                // and when it matters: 2 % less residual energy than the
+                // point mass (a filtering bias of a few kg·m² is significant
+                // on a long record, and would turn a point payload into a
+                // link change)
+                let energy = |p: &Payloads| residual(p).iter().map(|v| v * v).sum::<f64>();
+                let mut point = payload.clone();
+                if let Some((ppi, pth)) = point.get_mut(&s) {
+                    pth.truncate(4);
+                    *ppi = point_mass_pi(pth).to_vec();
+                }
+                let (with, without) = (energy(&payload), energy(&point));
+                // 40.9: the χ² (6 dof) quantile of a two-sided 5σ test
+                (z >= 5.0 || wald >= 40.9) && without - with >= 0.02 * without
             }
+            _ => true,
+        };
+        if !keep && let Some((pi, th)) = payload.get_mut(&s) {
+            th.truncate(4);
+            *pi = point_mass_pi(th).to_vec();
+            dropped = true;
         }
         off += k;
     }
@@ -1694,8 +1715,28 @@ fn point_mass_fit(
         let p0 = nalgebra::DVector::from_row_slice(&pi);
         let r = &b - &g * &p0;
         let g6 = g.view((4, 4), (6, 6)).into_owned();
-        let d = select::solve(&g6, &r.rows(4, 6).into_owned());
-        let ic: sylva_codegen::Mat3 = [[d[0], d[3], d[5]], [d[3], d[1], d[4]], [d[5], d[4], d[2]]];
+        let mut d = select::solve(&g6, &r.rows(4, 6).into_owned());
+        let mut ic: sylva_codegen::Mat3 =
+            [[d[0], d[3], d[5]], [d[3], d[1], d[4]], [d[5], d[4], d[2]]];
+        // neither a body of its own nor one with the link: the nearest
+        // physical inertia of an added body (a poorly seen moment estimated
+        // slightly negative is zero)
+        let with_link = |ic: sylva_codegen::Mat3| {
+            link.is_some_and(|l| {
+                let b = sylva_codegen::Body {
+                    mass: th[0],
+                    com: [th[1], th[2], th[3]],
+                    inertia: ic,
+                };
+                l.mass + th[0] > 0.0 && apply::consistent(&apply::merge(l, &b).inertia)
+            })
+        };
+        if th[0] > 0.0 && !apply::consistent(&ic) && !with_link(ic) {
+            ic = physical_inertia(&ic);
+            d = nalgebra::DVector::from_row_slice(&[
+                ic[0][0], ic[1][1], ic[2][2], ic[0][1], ic[1][2], ic[0][2],
+            ]);
+        }
         let body = |m: f64| sylva_codegen::Body {
             mass: m,
             com: [th[1], th[2], th[3]],
@@ -1713,6 +1754,30 @@ fn point_mass_fit(
         }
     }
     (pi, th)
+}
+
+/// The inertia tensor nearest to `i` (principal axes kept) with moments
+/// that make a rigid body: none negative, none larger than the other two
+/// together.
+fn physical_inertia(i: &sylva_codegen::Mat3) -> sylva_codegen::Mat3 {
+    let m = nalgebra::Matrix3::from_fn(|r, c| i[r][c]);
+    let e = nalgebra::SymmetricEigen::new(m);
+    let mut l: Vec<f64> = e.eigenvalues.iter().map(|x| x.max(0.0)).collect();
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| l[a].total_cmp(&l[b]));
+    let (a, b, c) = (order[0], order[1], order[2]);
+    if l[c] > l[a] + l[b] {
+        // split the excess: the largest down, the two others up
+        let excess = (l[c] - l[a] - l[b]) / 3.0;
+        l[c] -= excess;
+        l[a] += excess;
+        l[b] += excess;
+    }
+    let v = e.eigenvectors;
+    let out = v
+        * nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(l[0], l[1], l[2]))
+        * v.transpose();
+    std::array::from_fn(|r| std::array::from_fn(|c| out[(r, c)]))
 }
 
 /// Levenberg–Marquardt on the point mass (m, c) from `th`: returns the

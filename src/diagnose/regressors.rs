@@ -39,6 +39,10 @@ pub enum EffectKind {
     /// Progressive (or softening) springs on the spring–damper coordinates:
     /// a cubic term k₃·(q − rest)³ (tyres stiffen as they deflect).
     BaseCubicStiffness,
+    /// Stiffness of one tyre of a base on `[[base.tyre]]` (a soft or
+    /// under-inflated tyre): changes the base stiffness and couples bounce,
+    /// roll and pitch.
+    TyreStiffness,
     /// Constant force on the spring–damper coordinates: the home pose is
     /// not an equilibrium (the preload does not follow a payload or the
     /// terrain, a shifted rest position).
@@ -71,6 +75,7 @@ impl EffectKind {
             EffectKind::BaseStiffness => "base_stiffness",
             EffectKind::BaseDamping => "base_damping",
             EffectKind::BaseCubicStiffness => "base_cubic_stiffness",
+            EffectKind::TyreStiffness => "tyre_stiffness",
             EffectKind::BaseOffset => "base_offset",
             EffectKind::PassiveDamping => "passive_damping",
             EffectKind::SensorOffset => "sensor_offset",
@@ -657,6 +662,51 @@ pub fn catalog(
             coords: springs.clone(),
             extra: Vec::new(),
         });
+        // one tyre's stiffness: Δk (∂z/∂q)(∂z/∂q)ᵀ q, as a share of its k
+        for t in &m.tyres {
+            let lever: Vec<(usize, f64)> = t
+                .lever()
+                .iter()
+                .filter_map(|(name, l)| {
+                    springs
+                        .iter()
+                        .find(|&&c| joint(c).name == *name)
+                        .map(|&c| (c, *l))
+                })
+                .collect();
+            if lever.is_empty() || t.stiffness <= 0.0 {
+                continue;
+            }
+            let rest = |c: usize| match joint(c).role {
+                Role::SpringDamper { rest, .. } => rest,
+                _ => 0.0,
+            };
+            let dz = |k: usize| {
+                lever
+                    .iter()
+                    .map(|&(c, l)| l * (traj.q[k][c] - rest(c)))
+                    .sum::<f64>()
+            };
+            let per: Vec<Vec<f64>> = (0..layout.samples)
+                .map(|k| {
+                    let z = dz(k);
+                    let mut v = vec![0.0; n];
+                    for &(c, l) in &lever {
+                        v[c] = t.stiffness * z * l;
+                    }
+                    v
+                })
+                .collect();
+            out.push(Candidate {
+                kind: EffectKind::TyreStiffness,
+                target: t.name.clone(),
+                params: vec!["stiffness_scale".into()],
+                cols: vec![layout.stack(&per)],
+                setting: None,
+                coords: lever.iter().map(|x| x.0).collect(),
+                extra: Vec::new(),
+            });
+        }
         out.push(Candidate {
             kind: EffectKind::BaseCubicStiffness,
             target: "base".into(),

@@ -155,6 +155,16 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::TyreStiffness => {
+            link = Some(e.target.clone());
+            let k = machine
+                .tyres
+                .iter()
+                .find(|t| t.name == e.target)
+                .map_or(0.0, |t| t.stiffness);
+            parameters.insert("scale".into(), param(1.0 + v[0], var(0)));
+            parameters.insert("stiffness".into(), param(k * (1.0 + v[0]), k * k * var(0)));
+        }
         EffectKind::BaseOffset | EffectKind::BaseCubicStiffness => {
             link = Some("base".into());
             for (i, n) in e.names.iter().enumerate() {
