@@ -123,14 +123,18 @@ fn probe_low_noise_friction() {
 
 /// The nominal machine with a 500 kg point mass on the head, 0.4 m along
 /// its axis and 0.3 m to the side: (truth, mass, COM in the head frame).
-fn with_head_payload(nominal: &Machine) -> (Machine, f64, [f64; 3]) {
-    let mut truth = nominal.clone();
-    let j = joint_mut(&mut truth, "head");
+/// Merges a rigid body (mass `mp` at `cp`, inertia `own` about its COM,
+/// link frame) into a link's body.
+fn add_body(j: &mut sylva_codegen::Joint, mp: f64, cp: [f64; 3], own: sylva_codegen::Mat3) {
     let (m0, c0) = (j.body.mass, j.body.com);
-    let (mp, cp) = (500.0, [c0[0] + 0.4, 0.3, 0.0]);
     let mt = m0 + mp;
     let com: [f64; 3] = std::array::from_fn(|a| (m0 * c0[a] + mp * cp[a]) / mt);
     let mut inertia = j.body.inertia;
+    for a in 0..3 {
+        for b in 0..3 {
+            inertia[a][b] += own[a][b];
+        }
+    }
     for (body_m, body_c) in [(m0, c0), (mp, cp)] {
         let r: [f64; 3] = std::array::from_fn(|a| body_c[a] - com[a]);
         let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
@@ -145,6 +149,13 @@ fn with_head_payload(nominal: &Machine) -> (Machine, f64, [f64; 3]) {
         com,
         inertia,
     };
+}
+
+fn with_head_payload(nominal: &Machine) -> (Machine, f64, [f64; 3]) {
+    let mut truth = nominal.clone();
+    let j = joint_mut(&mut truth, "head");
+    let (mp, cp) = (500.0, [j.body.com[0] + 0.4, 0.3, 0.0]);
+    add_body(j, mp, cp, [[0.0; 3]; 3]);
     (truth, mp, cp)
 }
 
@@ -175,32 +186,7 @@ fn log_bundle_on_head_found_with_its_own_inertia() {
     let (mp, cp) = (600.0, [0.0, 0.0, -0.6]);
     let il = mp * 16.0 / 12.0;
     let own = [[30.0, 0.0, 0.0], [0.0, il, 0.0], [0.0, 0.0, il]];
-    {
-        let j = joint_mut(&mut truth, "head");
-        let (m0, c0) = (j.body.mass, j.body.com);
-        let mt = m0 + mp;
-        let com: [f64; 3] = std::array::from_fn(|a| (m0 * c0[a] + mp * cp[a]) / mt);
-        let mut inertia = j.body.inertia;
-        for a in 0..3 {
-            for b in 0..3 {
-                inertia[a][b] += own[a][b];
-            }
-        }
-        for (body_m, body_c) in [(m0, c0), (mp, cp)] {
-            let r: [f64; 3] = std::array::from_fn(|a| body_c[a] - com[a]);
-            let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-            for a in 0..3 {
-                for b in 0..3 {
-                    inertia[a][b] += body_m * (if a == b { r2 } else { 0.0 } - r[a] * r[b]);
-                }
-            }
-        }
-        j.body = sylva_codegen::Body {
-            mass: mt,
-            com,
-            inertia,
-        };
-    }
+    add_body(joint_mut(&mut truth, "head"), mp, cp, own);
     let r = run(&truth, &nominal, &Record::default());
     let first = &r.effects[0];
     // an added body, or the head's own body with the bundle (when only the

@@ -306,6 +306,33 @@ fn change_tyre(m: &mut Machine, name: &str, share: f64) {
     m.tyres[t].stiffness += dk;
 }
 
+/// The stiffness (or damping) of a spring–damper coordinate, 0 for others.
+pub(crate) fn spring_value(machine: &Machine, coord: &str, stiffness: bool) -> f64 {
+    machine
+        .joints
+        .iter()
+        .find(|j| j.name == coord)
+        .and_then(|j| match j.role {
+            Role::SpringDamper {
+                stiffness: k,
+                damping: b,
+                ..
+            } => Some(if stiffness { k } else { b }),
+            _ => None,
+        })
+        .unwrap_or(0.0)
+}
+
+/// `coord = value` of each applied (non-zero) member of a group effect.
+fn coordinate_values(e: &Estimated, v: &[f64]) -> Vec<String> {
+    e.names
+        .iter()
+        .zip(v)
+        .filter(|(_, d)| **d != 0.0)
+        .map(|(n, d)| format!("{} = {}", spring_coordinate(n), fmt(*d)))
+        .collect()
+}
+
 /// The coordinate of a per-coordinate parameter name (`stiffness_pitch`,
 /// `stiffness_cubic_pitch` → `pitch`).
 fn spring_coordinate(name: &str) -> &str {
@@ -355,18 +382,24 @@ fn add_to(t: &mut Table, key: &str, delta: f64) {
     t[key] = value(fmt(old + delta));
 }
 
-/// An inertia tensor as the TOML table (`ixy` = −I_xy, the products of
-/// inertia with the opposite sign of the tensor entries).
-fn inertia_table(i: &Mat3) -> toml_edit::InlineTable {
-    let mut it = toml_edit::InlineTable::new();
-    for (k, x) in [
+/// An inertia tensor by its TOML keys (xx, yy, zz, xy, yz, xz order):
+/// products of inertia with the opposite sign of the tensor entries.
+pub(crate) fn inertia_keys(i: &Mat3) -> [(&'static str, f64); 6] {
+    [
         ("ixx", i[0][0]),
         ("iyy", i[1][1]),
         ("izz", i[2][2]),
         ("ixy", -i[0][1]),
         ("iyz", -i[1][2]),
         ("izx", -i[0][2]),
-    ] {
+    ]
+}
+
+/// An inertia tensor as the TOML table (`ixy` = −I_xy, the products of
+/// inertia with the opposite sign of the tensor entries).
+fn inertia_table(i: &Mat3) -> toml_edit::InlineTable {
+    let mut it = toml_edit::InlineTable::new();
+    for (k, x) in inertia_keys(i) {
         it.insert(k, fmt(x).into());
     }
     it
@@ -562,21 +595,7 @@ pub fn apply_to_toml(
                     .is_some_and(|i| i.is_inline_table() || i.is_table());
                 for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
                     let coord = name.split_once('_').map_or("", |x| x.1).to_string();
-                    let current = machine
-                        .joints
-                        .iter()
-                        .find(|j| j.name == coord)
-                        .and_then(|j| match j.role {
-                            Role::SpringDamper {
-                                stiffness, damping, ..
-                            } => Some(if kind == EffectKind::BaseStiffness {
-                                stiffness
-                            } else {
-                                damping
-                            }),
-                            _ => None,
-                        })
-                        .unwrap_or(0.0);
+                    let current = spring_value(machine, &coord, kind == EffectKind::BaseStiffness);
                     if totals {
                         let tbl = base.get_mut(key).and_then(|i| i.as_table_like_mut());
                         if let Some(tbl) = tbl {
@@ -643,13 +662,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             link(&format!("quadratic_damping = {}  # added", fmt(v[0])))
         }
         EffectKind::BaseCubicStiffness => {
-            let parts: Vec<String> = e
-                .names
-                .iter()
-                .zip(v)
-                .filter(|(_, d)| **d != 0.0)
-                .map(|(n, d)| format!("{} = {}", spring_coordinate(n), fmt(*d)))
-                .collect();
+            let parts = coordinate_values(e, v);
             format!(
                 "[base]\nstiffness_cubic = {{ {} }}  # added to any present; a spring-damper \
                  [[link]] takes `stiffness_cubic` in its own table",
@@ -705,13 +718,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             None => String::new(),
         },
         EffectKind::BaseOffset => {
-            let parts: Vec<String> = e
-                .names
-                .iter()
-                .zip(v)
-                .filter(|(_, d)| **d != 0.0)
-                .map(|(n, d)| format!("{} = {}", spring_coordinate(n), fmt(*d)))
-                .collect();
+            let parts = coordinate_values(e, v);
             format!(
                 "[base]\noffset = {{ {} }}  # constant force: home is not an equilibrium",
                 parts.join(", ")
@@ -730,21 +737,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 .filter(|(_, d)| **d != 0.0)
                 .map(|(n, d)| {
                     let coord = spring_coordinate(n);
-                    let current = machine
-                        .joints
-                        .iter()
-                        .find(|j| j.name == coord)
-                        .and_then(|j| match j.role {
-                            Role::SpringDamper {
-                                stiffness, damping, ..
-                            } => Some(if kind == EffectKind::BaseStiffness {
-                                stiffness
-                            } else {
-                                damping
-                            }),
-                            _ => None,
-                        })
-                        .unwrap_or(0.0);
+                    let current = spring_value(machine, coord, kind == EffectKind::BaseStiffness);
                     let scale = if current != 0.0 {
                         (current + d) / current
                     } else {

@@ -6,7 +6,7 @@ use super::regressors::EffectKind;
 use super::{CoordinateSummary, Effect, Estimated, Param, Report, Unexplained};
 use crate::data::Dataset;
 use std::collections::BTreeMap;
-use sylva_codegen::{Machine, Role};
+use sylva_codegen::Machine;
 
 const Z95: f64 = 1.959964;
 
@@ -64,17 +64,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
     // inertia with the opposite sign of the tensor entries); the variances
     // are those of the six fitted entries
     let inertia_params = |parameters: &mut BTreeMap<String, Param>, i: &sylva_codegen::Mat3| {
-        for (k, (name, x)) in [
-            ("ixx", i[0][0]),
-            ("iyy", i[1][1]),
-            ("izz", i[2][2]),
-            ("ixy", -i[0][1]),
-            ("iyz", -i[1][2]),
-            ("izx", -i[0][2]),
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        for (k, (name, x)) in super::apply::inertia_keys(i).into_iter().enumerate() {
             parameters.insert(name.into(), param(x, var(4 + k)));
         }
     };
@@ -126,17 +116,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             let stiff = kind == EffectKind::BaseStiffness;
             for (i, n) in e.names.iter().enumerate() {
                 let coord = n.split_once('_').map_or("", |x| x.1);
-                let nominal = machine
-                    .joints
-                    .iter()
-                    .find(|j| j.name == coord)
-                    .and_then(|j| match j.role {
-                        Role::SpringDamper {
-                            stiffness, damping, ..
-                        } => Some(if stiff { stiffness } else { damping }),
-                        _ => None,
-                    })
-                    .unwrap_or(0.0);
+                let nominal = super::apply::spring_value(machine, coord, stiff);
                 parameters.insert(n.clone(), param(nominal + v[i], var(i)));
                 if nominal != 0.0 {
                     parameters.insert(

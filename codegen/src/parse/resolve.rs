@@ -1170,22 +1170,20 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
             }
         }
     }
-    let offsets: Vec<f64> = match raw.base.as_ref().and_then(|b| b.offset.as_ref()) {
-        Some(o) => dofs
-            .iter()
+    // a per-dof table of [base]: the value of each dof present (0 if none)
+    let per_dof = |key: &str, table: Option<&super::raw::RawBaseSd>| -> R<Vec<f64>> {
+        dofs.iter()
             .map(|d| {
-                let v = match d {
+                let v = table.and_then(|o| match d {
                     BaseDof::Bounce => o.bounce,
                     BaseDof::Pitch => o.pitch,
                     BaseDof::Roll => o.roll,
-                };
-                v.map_or(Ok(0.0), |v| {
-                    finite(ctx, &kp!["base", "offset", d.name()], v)
-                })
+                });
+                v.map_or(Ok(0.0), |v| finite(ctx, &kp!["base", key, d.name()], v))
             })
-            .collect::<R<Vec<f64>>>()?,
-        None => vec![0.0; dofs.len()],
+            .collect()
     };
+    let offsets = per_dof("offset", raw.base.as_ref().and_then(|b| b.offset.as_ref()))?;
     if let Some(o) = raw.base.as_ref().and_then(|b| b.stiffness_cubic.as_ref()) {
         for (d, v) in [
             (BaseDof::Bounce, o.bounce),
@@ -1204,22 +1202,10 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
             }
         }
     }
-    let cubics: Vec<f64> = match raw.base.as_ref().and_then(|b| b.stiffness_cubic.as_ref()) {
-        Some(o) => dofs
-            .iter()
-            .map(|d| {
-                let v = match d {
-                    BaseDof::Bounce => o.bounce,
-                    BaseDof::Pitch => o.pitch,
-                    BaseDof::Roll => o.roll,
-                };
-                v.map_or(Ok(0.0), |v| {
-                    finite(ctx, &kp!["base", "stiffness_cubic", d.name()], v)
-                })
-            })
-            .collect::<R<Vec<f64>>>()?,
-        None => vec![0.0; dofs.len()],
-    };
+    let cubics = per_dof(
+        "stiffness_cubic",
+        raw.base.as_ref().and_then(|b| b.stiffness_cubic.as_ref()),
+    )?;
     for (((joint, d), offset), cubic) in joints.iter_mut().zip(&dofs).zip(offsets).zip(cubics) {
         joint.effects.offset += offset;
         let pos = BASE_DOFS.iter().position(|b| b == d).unwrap_or(0);
