@@ -203,15 +203,23 @@ fn log_bundle_on_head_found_with_its_own_inertia() {
         "{m:?} vs {}",
         added + mp
     );
-    // a body, not a point: it comes with an inertia of its own. How much
-    // of the moment sits in the inertia and how much in a COM farther down
-    // the hanging head, this motion does not tell apart (both move the
-    // head alike), so only the mass is checked against the truth
-    assert!(first.parameters.contains_key("iyy"), "{first:?}");
+    // a body, not a point: its COM and its own inertia (the two large
+    // moments within 5 %), and nothing left above the noise floor
+    if added == 0.0 {
+        for (axis, truth) in [("x", cp[0]), ("y", cp[1]), ("z", cp[2])] {
+            let c = &first.parameters[&format!("com_{axis}")];
+            assert!(
+                (c.value - truth).abs() < 0.02,
+                "com_{axis}: {c:?} vs {truth}"
+            );
+        }
+        for key in ["iyy", "izz"] {
+            let p = &first.parameters[key];
+            assert!((p.value / il - 1.0).abs() < 0.05, "{key}: {p:?} vs {il}");
+        }
+    }
     assert!(first.toml.contains("inertia = {"), "{}", first.toml);
-    let _ = (cp, il);
-    // what it leaves is a known limit (docs/diagnose.md): residuals of
-    // 17-38x the floor on the base rows, as before payload inertias were fitted
+    assert_at_floor(&r);
 }
 
 #[test]

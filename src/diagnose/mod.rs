@@ -1752,6 +1752,36 @@ fn point_mass_fit(
                 th.push(d[k]);
             }
         }
+        // the ten parameters free (the exact optimum of this linear
+        // problem): better when the point mass had to move its COM to stand
+        // in for an inertia, and taken when it is a physical body (alone or
+        // with the link) that fits better
+        let m = free10[0];
+        if th.len() == 10 && m.abs() > 1e-9 && free10.iter().all(|x| x.is_finite()) {
+            let c = [free10[1] / m, free10[2] / m, free10[3] / m];
+            let point = point_mass_pi(&[m, c[0], c[1], c[2]]);
+            let d: Vec<f64> = (0..6).map(|k| free10[4 + k] - point[4 + k]).collect();
+            let ic: sylva_codegen::Mat3 =
+                [[d[0], d[3], d[5]], [d[3], d[1], d[4]], [d[5], d[4], d[2]]];
+            let body = sylva_codegen::Body {
+                mass: m,
+                com: c,
+                inertia: ic,
+            };
+            let physical = (m > 0.0 && apply::consistent(&ic))
+                || link.is_some_and(|l| {
+                    l.mass + m > 0.0 && apply::consistent(&apply::merge(l, &body).inertia)
+                });
+            let cost_of = |p: &[f64]| {
+                let p = nalgebra::DVector::from_row_slice(p);
+                -2.0 * p.dot(&b) + (p.transpose() * &g * &p)[(0, 0)]
+            };
+            if physical && cost_of(free10.as_slice()) < cost_of(&pi) {
+                pi = free10.as_slice().to_vec();
+                th = vec![m, c[0], c[1], c[2]];
+                th.extend(d);
+            }
+        }
     }
     (pi, th)
 }
