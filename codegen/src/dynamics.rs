@@ -199,10 +199,9 @@ impl Dynamics {
             };
             S::section_with(|| format!("coupling {}–{}", cp.a, cp.b));
             let c = S::from_f64;
-            // (position, velocity) of a coordinate: free, or locked in place
-            let state = |s: (Option<usize>, f64, f64)| match s.0 {
-                Some(k) => (q[k] - c(s.2), qd[k]),
-                None => (c(s.1 - s.2), S::zero()),
+            // (deflection, velocity) of a coordinate: free, or locked in place
+            let state = |s: (Option<usize>, f64, f64)| {
+                (Self::deflection(s, q), s.0.map_or(S::zero(), |k| qd[k]))
             };
             let ((xa, va), (xb, vb)) = (state(a), state(b));
             for (target, x, v) in [(a.0, xb, vb), (b.0, xa, va)] {
@@ -214,19 +213,24 @@ impl Dynamics {
         out
     }
 
+    /// q − rest of a coordinate from [`Dynamics::spring`] (its locked
+    /// value when it is locked).
+    pub(crate) fn deflection<S: Scalar>(s: (Option<usize>, f64, f64), q: &[S]) -> S {
+        match s.0 {
+            Some(k) => q[k] - S::from_f64(s.2),
+            None => S::from_f64(s.1 - s.2),
+        }
+    }
+
     /// A spring–damper coordinate by name: (free index, or `None` when
     /// locked; its locked value; its rest position).
     pub(crate) fn spring(&self, name: &str) -> Option<(Option<usize>, f64, f64)> {
         let i = self.machine.joints.iter().position(|j| j.name == name)?;
         let j = &self.machine.joints[i];
-        let rest = match j.role {
-            Role::SpringDamper { rest, .. } => rest,
-            _ => 0.0,
-        };
         Some((
             self.free.iter().position(|&f| f == i),
             j.locked.unwrap_or(0.0),
-            rest,
+            j.role.rest(),
         ))
     }
 

@@ -300,12 +300,8 @@ impl Dynamics {
             let (Some(a), Some(b)) = (self.spring(&cp.a), self.spring(&cp.b)) else {
                 continue;
             };
-            let x = |s: (Option<usize>, f64, f64)| match s.0 {
-                Some(k) => q[k] - c(s.2),
-                None => c(s.1 - s.2),
-            };
             if a.0.is_some() || b.0.is_some() {
-                u = u + c(cp.stiffness) * x(a) * x(b);
+                u = u + c(cp.stiffness) * Dynamics::deflection(a, q) * Dynamics::deflection(b, q);
             }
         }
         u

@@ -45,6 +45,16 @@ pub enum Role {
     },
 }
 
+impl Role {
+    /// Rest position of a spring–damper (0 for the other roles).
+    pub fn rest(&self) -> f64 {
+        match self {
+            Role::SpringDamper { rest, .. } => *rest,
+            _ => 0.0,
+        }
+    }
+}
+
 /// Stribeck extension of Coulomb friction.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stribeck {

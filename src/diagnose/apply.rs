@@ -35,6 +35,25 @@ fn point_inertia(m: f64, r: [f64; 3]) -> Mat3 {
     out
 }
 
+/// The inertia tensor of six entries in the order of the inertial
+/// parameters (xx, yy, zz, xy, yz, xz).
+pub(crate) fn tensor(e: &[f64]) -> Mat3 {
+    [[e[0], e[3], e[5]], [e[3], e[1], e[4]], [e[5], e[4], e[2]]]
+}
+
+/// The six entries of an inertia tensor, in the order of [`tensor`].
+pub(crate) fn entries(i: &Mat3) -> [f64; 6] {
+    [i[0][0], i[1][1], i[2][2], i[0][1], i[1][2], i[0][2]]
+}
+
+/// Whether `body` (a mass change in a link's frame) is physical: a body of
+/// its own (positive mass, consistent inertia about its COM), or one that
+/// the link's own body `link` absorbs into a consistent one.
+pub(crate) fn physical(link: Option<&Body>, body: &Body) -> bool {
+    (body.mass > 0.0 && consistent(&body.inertia))
+        || link.is_some_and(|l| l.mass + body.mass > 0.0 && consistent(&merge(l, body).inertia))
+}
+
 /// Inertia tensor is physically consistent (PSD with the triangle inequality).
 pub(crate) fn consistent(i: &Mat3) -> bool {
     let tr = i[0][0] + i[1][1] + i[2][2];
@@ -63,7 +82,7 @@ pub fn mass_change(machine: &Machine, e: &Estimated) -> Option<MassChange> {
     }
     let com = [v[1] / dm, v[2] / dm, v[3] / dm];
     // inertia change about the link origin → about the estimate's own COM
-    let io: Mat3 = [[v[4], v[7], v[9]], [v[7], v[5], v[8]], [v[9], v[8], v[6]]];
+    let io = tensor(&v[4..10]);
     let p = point_inertia(dm, com);
     let ic: Mat3 = std::array::from_fn(|a| std::array::from_fn(|b| io[a][b] - p[a][b]));
     let fitted = e.cov.len() == 10;
@@ -178,7 +197,7 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
     }
     if kind == EffectKind::BaseOffset {
         for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
-            let coord = name.split_once('_').map_or("", |x| x.1);
+            let coord = spring_coordinate(name);
             if let Some(j) = m.joints.iter_mut().find(|j| j.name == coord) {
                 j.effects.offset += dv;
             }
@@ -261,17 +280,10 @@ fn change_tyre(m: &mut Machine, name: &str, share: f64) {
             .iter()
             .map(|t| t.stiffness * t.lever()[l].1.powi(2))
             .sum();
-        let k = m
-            .joints
-            .iter()
-            .find(|j| j.name == dof)
-            .and_then(|j| match j.role {
-                Role::SpringDamper { stiffness, .. } => Some(stiffness),
-                _ => None,
-            });
-        match k {
-            Some(k) if sum > 0.0 => k / sum,
-            _ => 1.0,
+        if sum > 0.0 {
+            spring_value(m, dof, true) / sum
+        } else {
+            1.0
         }
     };
     let scales: Vec<f64> = (0..3).map(|l| scale(m, lever[l].0, l)).collect();
@@ -335,7 +347,7 @@ fn coordinate_values(e: &Estimated, v: &[f64]) -> Vec<String> {
 
 /// The coordinate of a per-coordinate parameter name (`stiffness_pitch`,
 /// `stiffness_cubic_pitch` → `pitch`).
-fn spring_coordinate(name: &str) -> &str {
+pub(crate) fn spring_coordinate(name: &str) -> &str {
     ["stiffness_cubic_", "stiffness_", "damping_", "offset_"]
         .iter()
         .find_map(|p| name.strip_prefix(p))
@@ -374,11 +386,13 @@ fn link_table<'a>(doc: &'a mut DocumentMut, name: &str) -> Result<&'a mut Table,
         .ok_or_else(|| ApplyError(format!("no [[link]] named `{name}` in the model")))
 }
 
+/// A TOML number, float or integer.
+fn number(i: &Item) -> Option<f64> {
+    i.as_float().or_else(|| i.as_integer().map(|x| x as f64))
+}
+
 fn add_to(t: &mut Table, key: &str, delta: f64) {
-    let old = t
-        .get(key)
-        .and_then(|i| i.as_float().or_else(|| i.as_integer().map(|x| x as f64)))
-        .unwrap_or(0.0);
+    let old = t.get(key).and_then(number).unwrap_or(0.0);
     t[key] = value(fmt(old + delta));
 }
 
@@ -448,10 +462,7 @@ pub fn apply_to_toml(
                     })
                     .map(|x| x.1)
                     .ok_or_else(|| ApplyError(format!("no [[base.tyre]] `{}`", e.target)))?;
-                let old = t
-                    .get("stiffness_scale")
-                    .and_then(|i| i.as_float().or_else(|| i.as_integer().map(|x| x as f64)))
-                    .unwrap_or(1.0);
+                let old = t.get("stiffness_scale").and_then(number).unwrap_or(1.0);
                 t["stiffness_scale"] = value(fmt(old * (1.0 + v[0])));
             }
             EffectKind::QuadraticDamping => {
@@ -481,10 +492,7 @@ pub fn apply_to_toml(
             }
             EffectKind::Coulomb => {
                 let t = link_table(&mut doc, &e.target)?;
-                let had = t
-                    .get("coulomb")
-                    .and_then(|i| i.as_float().or_else(|| i.as_integer().map(|v| v as f64)))
-                    .unwrap_or(0.0);
+                let had = t.get("coulomb").and_then(number).unwrap_or(0.0);
                 add_to(t, "coulomb", v[0]);
                 if (had == 0.0 || t.get("coulomb_smoothing").is_none())
                     && let Some((_, eps)) = &e.setting
@@ -575,7 +583,7 @@ pub fn apply_to_toml(
                     .as_table_like_mut()
                     .ok_or_else(|| ApplyError("`base.offset` is not a table".into()))?;
                 for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
-                    let coord = name.split_once('_').map_or("", |x| x.1).to_string();
+                    let coord = spring_coordinate(name).to_string();
                     let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(0.0);
                     tbl.insert(&coord, value(fmt(old + dv)));
                 }
@@ -594,7 +602,7 @@ pub fn apply_to_toml(
                     .get(key)
                     .is_some_and(|i| i.is_inline_table() || i.is_table());
                 for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
-                    let coord = name.split_once('_').map_or("", |x| x.1).to_string();
+                    let coord = spring_coordinate(name).to_string();
                     let current = spring_value(machine, &coord, kind == EffectKind::BaseStiffness);
                     if totals {
                         let tbl = base.get_mut(key).and_then(|i| i.as_table_like_mut());

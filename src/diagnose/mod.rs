@@ -1452,13 +1452,10 @@ fn estimate(
         let t = student_t_975(dof) / 1.959964;
         cov * (t * t)
     };
-    let width =
-        |s: usize, payload: &std::collections::BTreeMap<usize, (Vec<f64>, Vec<f64>)>| match payload
-            .get(&s)
-        {
-            Some((_, th)) => th.len(),
-            None => groups[s].len(),
-        };
+    let width = |s: usize, payload: &Payloads| match payload.get(&s) {
+        Some((_, th)) => th.len(),
+        None => groups[s].len(),
+    };
     let mut cov = covariance(&payload);
     // a payload's own inertia stays only when it is significant: one
     // principal-axis entry at 5 standard errors, or the six together at
@@ -1715,38 +1712,20 @@ fn point_mass_fit(
         let p0 = nalgebra::DVector::from_row_slice(&pi);
         let r = &b - &g * &p0;
         let g6 = g.view((4, 4), (6, 6)).into_owned();
-        let mut d = select::solve(&g6, &r.rows(4, 6).into_owned());
-        let mut ic: sylva_codegen::Mat3 =
-            [[d[0], d[3], d[5]], [d[3], d[1], d[4]], [d[5], d[4], d[2]]];
+        let d = select::solve(&g6, &r.rows(4, 6).into_owned());
+        let mut body = sylva_codegen::Body {
+            mass: th[0],
+            com: [th[1], th[2], th[3]],
+            inertia: apply::tensor(d.as_slice()),
+        };
         // neither a body of its own nor one with the link: the nearest
         // physical inertia of an added body (a poorly seen moment estimated
         // slightly negative is zero)
-        let with_link = |ic: sylva_codegen::Mat3| {
-            link.is_some_and(|l| {
-                let b = sylva_codegen::Body {
-                    mass: th[0],
-                    com: [th[1], th[2], th[3]],
-                    inertia: ic,
-                };
-                l.mass + th[0] > 0.0 && apply::consistent(&apply::merge(l, &b).inertia)
-            })
-        };
-        if th[0] > 0.0 && !apply::consistent(&ic) && !with_link(ic) {
-            ic = physical_inertia(&ic);
-            d = nalgebra::DVector::from_row_slice(&[
-                ic[0][0], ic[1][1], ic[2][2], ic[0][1], ic[1][2], ic[0][2],
-            ]);
+        if body.mass > 0.0 && !apply::physical(link, &body) {
+            body.inertia = physical_inertia(&body.inertia);
         }
-        let body = |m: f64| sylva_codegen::Body {
-            mass: m,
-            com: [th[1], th[2], th[3]],
-            inertia: ic,
-        };
-        let physical = (th[0] > 0.0 && apply::consistent(&ic))
-            || link.is_some_and(|l| {
-                l.mass + th[0] > 0.0 && apply::consistent(&apply::merge(l, &body(th[0])).inertia)
-            });
-        if d.iter().all(|x| x.is_finite()) && physical {
+        let d = apply::entries(&body.inertia);
+        if d.iter().all(|x| x.is_finite()) && apply::physical(link, &body) {
             for k in 0..6 {
                 pi[4 + k] += d[k];
                 th.push(d[k]);
@@ -1761,22 +1740,16 @@ fn point_mass_fit(
             let c = [free10[1] / m, free10[2] / m, free10[3] / m];
             let point = point_mass_pi(&[m, c[0], c[1], c[2]]);
             let d: Vec<f64> = (0..6).map(|k| free10[4 + k] - point[4 + k]).collect();
-            let ic: sylva_codegen::Mat3 =
-                [[d[0], d[3], d[5]], [d[3], d[1], d[4]], [d[5], d[4], d[2]]];
             let body = sylva_codegen::Body {
                 mass: m,
                 com: c,
-                inertia: ic,
+                inertia: apply::tensor(&d),
             };
-            let physical = (m > 0.0 && apply::consistent(&ic))
-                || link.is_some_and(|l| {
-                    l.mass + m > 0.0 && apply::consistent(&apply::merge(l, &body).inertia)
-                });
             let cost_of = |p: &[f64]| {
                 let p = nalgebra::DVector::from_row_slice(p);
                 -2.0 * p.dot(&b) + (p.transpose() * &g * &p)[(0, 0)]
             };
-            if physical && cost_of(free10.as_slice()) < cost_of(&pi) {
+            if apply::physical(link, &body) && cost_of(free10.as_slice()) < cost_of(&pi) {
                 pi = free10.as_slice().to_vec();
                 th = vec![m, c[0], c[1], c[2]];
                 th.extend(d);

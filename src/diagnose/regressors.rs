@@ -638,10 +638,7 @@ pub fn catalog(
         let mut bc = Vec::new();
         let mut oc = Vec::new();
         for &c in &springs {
-            let rest = match joint(c).role {
-                Role::SpringDamper { rest, .. } => rest,
-                _ => 0.0,
-            };
+            let rest = joint(c).role.rest();
             kc.extend(layout.single(c, |k| traj.q[k][c] - rest));
             k3c.extend(layout.single(c, |k| (traj.q[k][c] - rest).powi(3)));
             bc.extend(layout.single(c, |k| traj.qd[k][c]));
@@ -677,10 +674,7 @@ pub fn catalog(
             if lever.is_empty() || t.stiffness <= 0.0 {
                 continue;
             }
-            let rest = |c: usize| match joint(c).role {
-                Role::SpringDamper { rest, .. } => rest,
-                _ => 0.0,
-            };
+            let rest = |c: usize| joint(c).role.rest();
             let dz = |k: usize| {
                 lever
                     .iter()

@@ -115,7 +115,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             link = Some("base".into());
             let stiff = kind == EffectKind::BaseStiffness;
             for (i, n) in e.names.iter().enumerate() {
-                let coord = n.split_once('_').map_or("", |x| x.1);
+                let coord = super::apply::spring_coordinate(n);
                 let nominal = super::apply::spring_value(machine, coord, stiff);
                 parameters.insert(n.clone(), param(nominal + v[i], var(i)));
                 if nominal != 0.0 {
