@@ -895,3 +895,44 @@ fn missing_positions_give_no_effect_and_say_why() {
         r.verdict
     );
 }
+
+/// Regression: `--apply` read an existing `[base]` per-coordinate entry as a
+/// float only, so an integer the user wrote (`offset = { pitch = 5 }`) was
+/// taken as 0 and replaced by the fitted delta alone. The edited model must
+/// hold the user's 5 N·m plus the delta (checked on the joint forces).
+#[test]
+fn apply_adds_to_an_integer_base_entry_the_user_wrote() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_toml};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml").replacen(
+        "[base]\n",
+        "[base]\noffset = { pitch = 5 }\n",
+        1,
+    );
+    let nominal = feric();
+    let e = Estimated {
+        kind: Some(EffectKind::BaseOffset),
+        target: "base".into(),
+        names: vec!["offset_pitch".into()],
+        values: vec![-1000.0],
+        cov: vec![vec![0.0]],
+        setting: None,
+    };
+    let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, &edited).expect("write");
+    let d = sylva_codegen::Dynamics::new(sylva_codegen::load_machine(&p).expect("parses"));
+    let pitch = nominal
+        .joints
+        .iter()
+        .position(|j| j.name == "pitch")
+        .expect("pitch");
+    let d0 = sylva_codegen::Dynamics::new(nominal);
+    let z = vec![0.0; d.dof()];
+    let df = d.joint_forces(&z, &z)[pitch] - d0.joint_forces(&z, &z)[pitch];
+    assert!(
+        (df - (5.0 - 1000.0)).abs() < 1e-6,
+        "pitch offset {df}\n{edited}"
+    );
+}

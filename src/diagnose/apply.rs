@@ -486,7 +486,7 @@ pub fn apply_to_toml(
                     let tbl = entry.as_table_like_mut().ok_or_else(|| {
                         ApplyError("`base.stiffness_cubic` is not a table".into())
                     })?;
-                    let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(0.0);
+                    let old = tbl.get(&coord).and_then(number).unwrap_or(0.0);
                     tbl.insert(&coord, value(fmt(old + dv)));
                 }
             }
@@ -502,11 +502,8 @@ pub fn apply_to_toml(
             }
             EffectKind::Stribeck => {
                 let t = link_table(&mut doc, &e.target)?;
-                let coulomb = t.get("coulomb").and_then(|i| i.as_float()).unwrap_or(0.0);
-                let old = t
-                    .get("stribeck_static")
-                    .and_then(|i| i.as_float())
-                    .unwrap_or(coulomb);
+                let coulomb = t.get("coulomb").and_then(number).unwrap_or(0.0);
+                let old = t.get("stribeck_static").and_then(number).unwrap_or(coulomb);
                 t["stribeck_static"] = value(fmt(old + v[0]));
                 t["stribeck_velocity"] = value(fmt(e.setting.as_ref().map_or(0.05, |s| s.1)));
             }
@@ -584,7 +581,7 @@ pub fn apply_to_toml(
                     .ok_or_else(|| ApplyError("`base.offset` is not a table".into()))?;
                 for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
                     let coord = spring_coordinate(name).to_string();
-                    let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(0.0);
+                    let old = tbl.get(&coord).and_then(number).unwrap_or(0.0);
                     tbl.insert(&coord, value(fmt(old + dv)));
                 }
             }
@@ -607,10 +604,7 @@ pub fn apply_to_toml(
                     if totals {
                         let tbl = base.get_mut(key).and_then(|i| i.as_table_like_mut());
                         if let Some(tbl) = tbl {
-                            let old = tbl
-                                .get(&coord)
-                                .and_then(|i| i.as_float())
-                                .unwrap_or(current);
+                            let old = tbl.get(&coord).and_then(number).unwrap_or(current);
                             tbl.insert(&coord, value(fmt(old + dv)));
                         }
                     } else {
@@ -619,7 +613,7 @@ pub fn apply_to_toml(
                             .entry(scale_key)
                             .or_insert(value(toml_edit::InlineTable::new()));
                         if let Some(tbl) = entry.as_table_like_mut() {
-                            let old = tbl.get(&coord).and_then(|i| i.as_float()).unwrap_or(1.0);
+                            let old = tbl.get(&coord).and_then(number).unwrap_or(1.0);
                             let nominal = if old != 0.0 { current / old } else { current };
                             let new = if nominal != 0.0 {
                                 (current + dv) / nominal
