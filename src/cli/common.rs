@@ -344,33 +344,58 @@ pub struct LoadArgs {
         value_name = "SECONDS"
     )]
     pub tau_delay: f64,
+    /// Compliance of drives whose angle column reads the drive side,
+    /// `COORD=RAD_PER_NM,…`: the link angle is taken as q − compliance · τ
+    /// (what `sylva diagnose` reports as `drive_compliance`).
+    #[arg(long, value_name = "COORD=COMPLIANCE,...")]
+    pub joint_compliance: Option<String>,
+}
+
+/// A flag's `NAME=NUMBER,…` list, each number passing `ok`; the error
+/// names the flag, the item and what was `expected`.
+fn named_values(
+    flag: &str,
+    list: Option<&str>,
+    expected: &str,
+    ok: impl Fn(f64) -> bool,
+) -> Result<Vec<(String, f64)>, CliError> {
+    let mut out = Vec::new();
+    for item in list.into_iter().flat_map(|s| s.split(',')) {
+        let item = item.trim();
+        if item.is_empty() {
+            continue;
+        }
+        let parsed = item
+            .split_once('=')
+            .and_then(|(k, v)| Some((k.trim(), v.trim().parse::<f64>().ok()?)));
+        match parsed {
+            Some((k, v)) if !k.is_empty() && v.is_finite() && ok(v) => out.push((k.to_string(), v)),
+            _ => {
+                return Err(CliError::usage(format!(
+                    "{flag} `{item}`: expected {expected}"
+                )));
+            }
+        }
+    }
+    Ok(out)
 }
 
 impl LoadArgs {
     /// The loader options these flags ask for.
     pub fn options(&self) -> Result<crate::data::LoadOptions, CliError> {
         use crate::data::{AngleUnits, LoadOptions};
-        let mut tau_gain = Vec::new();
-        for item in self.tau_gain.iter().flat_map(|s| s.split(',')) {
-            let item = item.trim();
-            if item.is_empty() {
-                continue;
-            }
-            let parsed = item
-                .split_once('=')
-                .and_then(|(k, v)| Some((k.trim(), v.trim().parse::<f64>().ok()?)));
-            match parsed {
-                Some((k, v)) if !k.is_empty() && v.is_finite() && v > 0.0 => {
-                    tau_gain.push((k.to_string(), v))
-                }
-                _ => {
-                    return Err(CliError::usage(format!(
-                        "--tau-gain `{item}`: expected COORD=GAIN with a positive number, e.g. \
-                         boom=1.05"
-                    )));
-                }
-            }
-        }
+        let tau_gain = named_values(
+            "--tau-gain",
+            self.tau_gain.as_deref(),
+            "COORD=GAIN with a positive number, e.g. boom=1.05",
+            |v| v > 0.0,
+        )?;
+        let joint_compliance = named_values(
+            "--joint-compliance",
+            self.joint_compliance.as_deref(),
+            "COORD=COMPLIANCE with a number ≥ 0 in rad per N·m, e.g. swing=3.7e-8",
+            |v| v >= 0.0,
+        )?;
         if !self.tau_delay.is_finite() {
             return Err(CliError::usage("--tau-delay: expected a number of seconds"));
         }
@@ -383,6 +408,7 @@ impl LoadArgs {
             },
             tau_gain,
             tau_delay: self.tau_delay,
+            joint_compliance,
             ..LoadOptions::default()
         })
     }

@@ -1,6 +1,8 @@
-//! Corrections of the torque channels of a recording: a gain per channel
-//! and a delay against the angles (what `sylva diagnose` reports as
-//! `tau_gain` / `tau_delay`, and `--tau-gain` / `--tau-delay` undo).
+//! Corrections of a recording: a gain per torque channel, a delay of the
+//! torque channels against the angles, and the twist of a compliant drive
+//! between its encoder and the link (what `sylva diagnose` reports as
+//! `tau_gain` / `tau_delay` / `drive_compliance`, and `--tau-gain` /
+//! `--tau-delay` / `--joint-compliance` undo).
 
 /// The series `x` (spacing `dt`) read `delay` seconds later: y(t) = x(t +
 /// delay), linearly interpolated, held at the ends.
@@ -25,6 +27,35 @@ pub fn advance(x: &[f64], dt: f64, delay: f64) -> Vec<f64> {
 pub fn undo(x: &[f64], dt: f64, gain: f64, delay: f64) -> Vec<f64> {
     let inv = if gain != 0.0 { 1.0 / gain } else { 1.0 };
     advance(x, dt, delay).into_iter().map(|v| v * inv).collect()
+}
+
+/// The link-side position of a compliant drive read at its drive side:
+/// q_link = q_drive − compliance · τ (the drive twists by τ/K, K =
+/// 1/compliance, quasi-statically: well below the drive's own resonance).
+pub fn link_side(q: &[f64], tau: &[f64], compliance: f64) -> Vec<f64> {
+    q.iter().zip(tau).map(|(q, t)| q - compliance * t).collect()
+}
+
+/// First and second rates of a series by central differences (one-sided
+/// first rate and the neighbour's second rate at the ends).
+pub fn rates(x: &[f64], dt: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    if n < 3 || dt <= 0.0 {
+        return (vec![0.0; n], vec![0.0; n]);
+    }
+    let first = (0..n)
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+            (x[b] - x[a]) / ((b - a) as f64 * dt)
+        })
+        .collect();
+    let second = (0..n)
+        .map(|k| {
+            let k = k.clamp(1, n - 2);
+            (x[k + 1] - 2.0 * x[k] + x[k - 1]) / (dt * dt)
+        })
+        .collect();
+    (first, second)
 }
 
 #[cfg(test)]

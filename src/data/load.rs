@@ -576,6 +576,46 @@ pub fn load_csv_reader<R: Read>(
             opts.tau_delay * 1e3
         ));
     }
+    for (name, compliance) in &opts.joint_compliance {
+        let c = names.iter().position(|n| n == name).ok_or_else(|| {
+            err(
+                None,
+                None,
+                format!(
+                    "--joint-compliance names `{name}`, which is not a coordinate of the model ({})",
+                    names.join(", ")
+                ),
+            )
+        })?;
+        if !(compliance.is_finite() && *compliance >= 0.0) {
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--joint-compliance {name}={compliance}: the compliance must be a number ≥ 0 \
+                     (rad per N·m, m per N for a prismatic joint)"
+                ),
+            ));
+        }
+        let column = |kind: Kind| cols.iter().position(|x| x.coord == c && x.kind == kind);
+        let (Some(qi), Some(ti)) = (column(Kind::Q), column(Kind::Tau)) else {
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--joint-compliance {name}=…: the file needs both `q.{name}` and `tau.{name}` \
+                     (the link angle is the drive angle less compliance × torque)"
+                ),
+            ));
+        };
+        let tau = cols[ti].values.clone();
+        cols[qi].values = super::correct::link_side(&cols[qi].values, &tau, *compliance);
+        notes.push(format!(
+            "`q.{name}` read as the link side of a drive of compliance {compliance:e} \
+             (stiffness {:.4e}): q − compliance · tau.{name}",
+            1.0 / compliance
+        ));
+    }
 
     // Channels: noise, derivatives (each channel on its own, in parallel).
     let inputs: Vec<ChannelInput> = names

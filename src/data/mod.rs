@@ -240,6 +240,12 @@ pub struct LoadOptions {
     /// Delay of every torque column against the angles, s: the columns
     /// are read this much later on loading (`--tau-delay`).
     pub tau_delay: f64,
+    /// Drive compliance by coordinate name, rad/(N·m) (m/N for a prismatic
+    /// joint): the angle column reads the drive side of a compliant drive,
+    /// and the link is `compliance · τ` behind it, so `q −= compliance · τ`
+    /// on loading, after the torque corrections (`--joint-compliance`, from
+    /// a `drive_compliance` of `sylva diagnose`).
+    pub joint_compliance: Vec<(String, f64)>,
 }
 
 impl Default for LoadOptions {
@@ -252,6 +258,7 @@ impl Default for LoadOptions {
             max_window: 401,
             tau_gain: Vec::new(),
             tau_delay: 0.0,
+            joint_compliance: Vec::new(),
         }
     }
 }

@@ -442,7 +442,7 @@ pub fn apply_to_toml(
         let v = &applied_values(e);
         match kind {
             // properties of the recording: corrected when it is loaded
-            EffectKind::TauGain | EffectKind::TauDelay => {}
+            EffectKind::TauGain | EffectKind::TauDelay | EffectKind::DriveCompliance => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -652,6 +652,25 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             fmt(v[0] * 1e3),
             fmt(v[0])
         ),
+        EffectKind::DriveCompliance => {
+            let unit = match machine
+                .joints
+                .iter()
+                .find(|j| j.name == e.target)
+                .map(|j| j.kind)
+            {
+                Some(JointKind::Prismatic) => "N/m",
+                _ => "N·m/rad",
+            };
+            format!(
+                "# not a model change: `q.{t}` reads the drive side of a compliant drive \
+                 (stiffness {k:.4e} {unit}): the link is tau.{t} / stiffness behind it; \
+                 measure the link side, or load with --joint-compliance {t}={c:.6e}",
+                t = e.target,
+                k = 1.0 / v[0],
+                c = v[0]
+            )
+        }
         EffectKind::Viscous | EffectKind::PassiveDamping => {
             link(&format!("viscous = {}  # added", fmt(v[0])))
         }

@@ -329,6 +329,9 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     cands.extend(regressors::sensor_candidates(
         &layout, &names, &tau, &tau_model, &actuated, data.dt, opts,
     ));
+    cands.extend(regressors::compliance_candidates(
+        dynamics, &traj, &layout, &tau, opts,
+    ));
     Problem {
         layout,
         y,
@@ -420,6 +423,9 @@ fn plausible(
             "a torque-channel gain of {:.3} is not a calibration error",
             1.0 + values[0]
         )),
+        EffectKind::DriveCompliance if values[0] <= 0.0 => {
+            Err("a drive compliance must be positive (the link lags its drive)".into())
+        }
         EffectKind::TauDelay if values[0].abs() > 0.2 => Err(format!(
             "a torque delay of {:.0} ms is not a logging lag",
             values[0] * 1e3
@@ -1008,6 +1014,18 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
                 .sum::<f64>();
         if let Some(t) = &mut ch.tau {
             *t = crate::data::correct::undo(t, data.dt, gain, delay);
+        }
+        let compliance: f64 = sensor
+            .iter()
+            .filter(|e| e.kind == Some(EffectKind::DriveCompliance) && e.target == ch.name)
+            .map(|e| e.values[0])
+            .sum();
+        if let (Some(t), true) = (&ch.tau, compliance != 0.0) {
+            // the link side: q, q̇, q̈ less compliance times τ and its rates
+            let (rate, accel) = crate::data::correct::rates(t, data.dt);
+            for (x, d) in [(&mut ch.q, t), (&mut ch.qd, &rate), (&mut ch.qdd, &accel)] {
+                *x = crate::data::correct::link_side(x, d, compliance);
+            }
         }
     }
     Some(out)

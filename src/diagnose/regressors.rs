@@ -58,6 +58,11 @@ pub enum EffectKind {
     /// Torque channels late by `delay` seconds against the angles (logger
     /// or sensor-filter lag). A property of the data, not of the model.
     TauDelay,
+    /// A compliant drive whose angle sensor sits on the drive side (an
+    /// encoder on the slew motor or pinion): the link lags the measured
+    /// angle by compliance · τ. A property of how the joint is measured,
+    /// corrected when the data is loaded.
+    DriveCompliance,
 }
 
 impl EffectKind {
@@ -81,13 +86,17 @@ impl EffectKind {
             EffectKind::SensorOffset => "sensor_offset",
             EffectKind::TauGain => "tau_gain",
             EffectKind::TauDelay => "tau_delay",
+            EffectKind::DriveCompliance => "drive_compliance",
         }
     }
 
     /// Whether the effect is a property of the recording (corrected when
     /// the data is loaded) rather than of the model.
     pub fn is_sensor(self) -> bool {
-        matches!(self, EffectKind::TauGain | EffectKind::TauDelay)
+        matches!(
+            self,
+            EffectKind::TauGain | EffectKind::TauDelay | EffectKind::DriveCompliance
+        )
     }
 }
 
@@ -450,6 +459,77 @@ pub fn sensor_candidates(
             cols: vec![layout.stack(&rate)],
             setting: None,
             coords: measured,
+            extra: Vec::new(),
+        });
+    }
+    out
+}
+
+/// Drive-compliance candidates, one per actuated joint with a measured
+/// torque: the measured angle is the drive side and the link is
+/// δ = compliance · τ behind it, so the model evaluated at the measured
+/// state is off by Δτ = −compliance · (∂τ/∂q_c τ + ∂τ/∂q̇_c τ̇ + ∂τ/∂q̈_c τ̈)
+/// on every coordinate (one directional derivative of the whole model, by
+/// central differences). τ is the measured channel (filtered with the
+/// state), its rates by central differences.
+pub fn compliance_candidates(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    tau: &[Option<&[f64]>],
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let m = dynamics.machine();
+    let free = dynamics.free();
+    let n = layout.samples;
+    let mut out = Vec::new();
+    if n < 3 {
+        return out;
+    }
+    for (c, &i) in free.iter().enumerate() {
+        let j = &m.joints[i];
+        let Some(t) = tau.get(c).copied().flatten() else {
+            continue;
+        };
+        if !matches!(j.role, Role::Actuated)
+            || layout.row_of(c).is_none()
+            || !opts.wants(EffectKind::DriveCompliance, &j.name)
+        {
+            continue;
+        }
+        let rms = (t.iter().map(|x| x * x).sum::<f64>() / n as f64).sqrt();
+        if !(rms > 0.0 && rms.is_finite()) {
+            continue;
+        }
+        let (rate, accel) = crate::data::correct::rates(t, traj.dt);
+        // direction (τ, τ̇, τ̈)/rms, a step of 1e-6 rad along it
+        let h = 1e-6;
+        let per: Vec<Vec<f64>> = (0..n)
+            .into_par_iter()
+            .map(|k| {
+                let d = [t[k] / rms, rate[k] / rms, accel[k] / rms];
+                let shifted = |s: f64| {
+                    let (mut q, mut qd, mut qdd) =
+                        (traj.q[k].clone(), traj.qd[k].clone(), traj.qdd[k].clone());
+                    q[c] += s * d[0];
+                    qd[c] += s * d[1];
+                    qdd[c] += s * d[2];
+                    dynamics.inverse_dynamics(&q, &qd, &qdd)
+                };
+                let (a, b) = (shifted(h), shifted(-h));
+                a.iter()
+                    .zip(&b)
+                    .map(|(x, y)| -(x - y) / (2.0 * h) * rms)
+                    .collect()
+            })
+            .collect();
+        out.push(Candidate {
+            kind: EffectKind::DriveCompliance,
+            target: j.name.clone(),
+            params: vec!["compliance".into()],
+            cols: vec![layout.stack(&per)],
+            setting: None,
+            coords: vec![c],
             extra: Vec::new(),
         });
     }

@@ -135,6 +135,14 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::DriveCompliance => {
+            coordinate = Some(e.target.clone());
+            parameters.insert("compliance".into(), param(v[0], var(0)));
+            if v[0] > 0.0 {
+                // K = 1/c, its variance by the delta method
+                parameters.insert("stiffness".into(), param(1.0 / v[0], var(0) / v[0].powi(4)));
+            }
+        }
         EffectKind::TyreStiffness => {
             link = Some(e.target.clone());
             let k = machine
