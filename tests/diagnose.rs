@@ -713,30 +713,37 @@ fn applied_quadratic_damping_and_cubic_stiffness_resolve_to_the_fitted_machine()
     }
 }
 
-/// CSV text with the torque columns changed by `f(column name, t, value
-/// at each row's t)`: the recording's own sensor effects.
-fn edit_tau(csv: &str, f: impl Fn(&str, &[f64], &[f64]) -> Vec<f64>) -> String {
+/// CSV text with its columns edited by `f(header, columns)`.
+fn edit_columns(csv: &str, f: impl Fn(&[String], &mut [Vec<f64>])) -> String {
     let mut lines = csv.lines();
     let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
     let rows: Vec<Vec<f64>> = lines
         .filter(|l| !l.is_empty())
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
         .collect();
-    let t: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     let mut cols: Vec<Vec<f64>> = (0..header.len())
         .map(|c| rows.iter().map(|r| r[c]).collect())
         .collect();
-    for (c, h) in header.iter().enumerate() {
-        if h.starts_with("tau.") {
-            cols[c] = f(h, &t, &cols[c]);
-        }
-    }
+    f(&header, &mut cols);
     let mut out = header.join(",") + "\n";
-    for k in 0..t.len() {
+    for k in 0..rows.len() {
         let row: Vec<String> = cols.iter().map(|c| format!("{:.9e}", c[k])).collect();
         out += &(row.join(",") + "\n");
     }
     out
+}
+
+/// CSV text with the torque columns changed by `f(column name, t, value
+/// at each row's t)`: the recording's own sensor effects.
+fn edit_tau(csv: &str, f: impl Fn(&str, &[f64], &[f64]) -> Vec<f64>) -> String {
+    edit_columns(csv, |header, cols| {
+        let t = cols[0].clone();
+        for (c, h) in header.iter().enumerate() {
+            if h.starts_with("tau.") {
+                cols[c] = f(h, &t, &cols[c]);
+            }
+        }
+    })
 }
 
 /// A torque column reading 4 % high (a calibration error, not physics) is
@@ -796,6 +803,42 @@ fn torque_delay_found_and_undone_by_loading_with_it() {
     assert_at_floor(&r);
     let load = sylva::data::LoadOptions {
         tau_delay: d.value,
+        ..Default::default()
+    };
+    let again = diagnose_csv(&m, &csv, &load);
+    assert!(again.effects.is_empty(), "{:?}", again.effects);
+}
+
+/// A slew drive whose encoder sits on the motor side of a compliant drive
+/// (stiffness K): the recorded swing angle leads the link by τ/K. Found as
+/// a drive compliance with 1/K inside its interval and nothing else (before
+/// the catalog had it: spurious payloads, gains and slopes); loading with
+/// the reported compliance leaves nothing to find.
+#[test]
+fn drive_compliance_found_and_undone_by_loading_with_it() {
+    let m = feric();
+    let csv = record(&m, &Record::default());
+    let compliance = 1.0 / 2.0e7;
+    let csv = edit_columns(&csv, |header, cols| {
+        let at = |name: &str| header.iter().position(|h| h == name).expect(name);
+        let (q, tau) = (at("q.swing"), at("tau.swing"));
+        for k in 0..cols[q].len() {
+            cols[q][k] += compliance * cols[tau][k];
+        }
+    });
+    let r = diagnose_csv(&m, &csv, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = &r.effects[0];
+    assert_eq!(
+        (e.kind.as_str(), e.coordinate.as_deref()),
+        ("drive_compliance", Some("swing"))
+    );
+    let c = &e.parameters["compliance"];
+    assert!(c.ci95[0] <= compliance && compliance <= c.ci95[1], "{c:?}");
+    assert!(e.toml.contains("--joint-compliance swing="), "{}", e.toml);
+    assert_at_floor(&r);
+    let load = sylva::data::LoadOptions {
+        joint_compliance: vec![("swing".into(), c.value)],
         ..Default::default()
     };
     let again = diagnose_csv(&m, &csv, &load);
@@ -934,5 +977,54 @@ fn apply_adds_to_an_integer_base_entry_the_user_wrote() {
     assert!(
         (df - (5.0 - 1000.0)).abs() < 1e-6,
         "pitch offset {df}\n{edited}"
+    );
+}
+
+/// Another engine's compliant slew drive (Pinocchio, `benches/independent/
+/// record.py --effect flex:swing:4.0e7:2.0e4:180 --effect viscous:boom:15000
+/// --duration 12 --rate 200 --noise-q 2e-5 --noise-tau 0.003 --seed 41
+/// --trajectory-seed 17`): the motor drives a 180 kg·m² drive inertia that
+/// meets the swing through a spring of 4·10⁷ N·m/rad and a damper, and the
+/// angle channel reads the motor side, so the drive's dynamics is in the
+/// data, not only the quasi-static twist the catalog assumes. Before the
+/// catalog had the effect, a blind recording like this one gave five
+/// spurious effects and residuals 2–15× the floor. Now: the compliance
+/// within 5 % (the drive inertia the model lacks biases it by ~3 %), the
+/// boom friction inside its interval, nothing else, every coordinate
+/// within the stopping ratio.
+#[test]
+fn compliant_slew_drive_of_another_engine_found() {
+    let nominal = feric();
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/independent/feric8_swing_drive_compliance.csv"
+    );
+    let r = diagnose_file(
+        &nominal,
+        path.as_ref(),
+        &Default::default(),
+        &Default::default(),
+    );
+    let kinds: Vec<(&str, Option<&str>)> = r
+        .effects
+        .iter()
+        .map(|e| (e.kind.as_str(), e.coordinate.as_deref()))
+        .collect();
+    assert_eq!(
+        kinds,
+        [("drive_compliance", Some("swing")), ("viscous", Some("boom"))],
+        "{:?}",
+        r.effects
+    );
+    let k = r.effects[0].parameters["stiffness"].value;
+    assert!((k / 4.0e7 - 1.0).abs() < 0.05, "stiffness {k}");
+    let b = &r.effects[1].parameters["viscous"];
+    assert!(b.ci95[0] <= 15000.0 && 15000.0 <= b.ci95[1], "{b:?}");
+    assert!(
+        r.coordinates
+            .iter()
+            .all(|c| !c.used || c.rms_after <= 1.5 * c.noise_floor),
+        "{:?}",
+        r.coordinates
     );
 }

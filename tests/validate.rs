@@ -672,7 +672,8 @@ fn cli_validate_reports_bad_data_with_the_line() {
     );
 }
 
-/// `--tau-gain` and `--tau-delay` (validate and diagnose): a malformed
+/// `--tau-gain`, `--tau-delay` and `--joint-compliance` (validate and
+/// diagnose): a malformed
 /// flag is a usage error naming the item and the form; a coordinate the
 /// model does not have, or one without a torque column, names the file
 /// and what exists.
@@ -726,6 +727,21 @@ fn cli_tau_corrections_reject_bad_flags_clearly() {
         assert_eq!(code, Some(1), "{err}");
         assert!(
             err.contains("shorter than a quarter of the recording"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--joint-compliance", "shoulder=-1e-8"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(
+            err.contains("--joint-compliance `shoulder=-1e-8`: expected COORD=COMPLIANCE"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--joint-compliance", "wrist=1e-8"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("`wrist`, which is not a coordinate"), "{err}");
+        let (code, err) = run(cmd, &["--joint-compliance", "elbow=1e-8"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.contains("needs both `q.elbow` and `tau.elbow`"),
             "{err}"
         );
         assert!(!err.contains("panicked"), "{err}");

@@ -36,6 +36,33 @@ More kinds (added for the blind rehearsal of session 5):
   tau_offset:JOINT:B           torque channel reads tau + B (constant bias)
   gravity:SCALE                gravity magnitude of the truth times SCALE
   delay_q:SECONDS              angle channels delayed (read q(t - SECONDS))
+More kinds (added for the second blind rehearsal of session 5):
+  tyre:X:Y:SCALE               the stiffness of ONE tyre, the one at (X, Y) m in
+                               the base frame, times SCALE. The nominal base
+                               springs are four equal tyres at (+-1.8, +-1.1) m
+                               of kt = k_bounce / 4 (k_pitch = 4 kt 1.8^2,
+                               k_roll = 4 kt 1.1^2). Extra generalized force
+                               (SCALE - 1) kt dz J, dz = bounce - X pitch + Y roll,
+                               J = (1, -X, Y) on (bounce, pitch, roll). Tyre
+                               force at the home pose unchanged (preload kept),
+                               damping unchanged.
+  loadfric:JOINT:FC0:MU[:EPS]  load-dependent Coulomb friction (seal friction
+                               growing with pressure): (FC0 + MU |tau_act|)
+                               tanh(qd/EPS), tau_act the actuator torque of
+                               JOINT at that instant (EPS default 1e-3)
+  lowpass_tau:SECONDS          every torque channel read through a first-order
+                               low-pass y' = (tau - y)/SECONDS, y(0) = tau(0),
+                               integrated with the dynamics (RK4, same step)
+  flex:JOINT:K:C:JM[:SENSOR]   series elasticity: the actuator torque drives a
+                               drive-side inertia JM (kg m^2) that meets the
+                               joint through a torsional spring K (N m/rad) and
+                               damper C (N m s/rad), no dead band. SENSOR =
+                               drive (default): the angle channel and the PD
+                               read the drive-side angle (encoder on the
+                               motor/pinion); link: they read the link angle.
+                               Torque channel = actuator torque (drives JM).
+                               The reaction of JM's acceleration on the base is
+                               neglected (JM is tiny next to the link).
 The spring-dampers, friction and preload of the URDF comment are applied
 (F = k (q - rest) + b qd + preload on the left side of M qdd + ... = tau).
 """
@@ -100,6 +127,10 @@ def main():
     tau_offset = {}
     gscale = 1.0
     qdelay = 0.0
+    tyres = []  # (x, y, scale)
+    loadfric = {}  # joint -> (fc0, mu, eps)
+    lp_tau = 0.0
+    flex = {}  # joint -> (K, C, JM)
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -151,6 +182,16 @@ def main():
             gscale = float(p[1])
         elif kind == "delay_q":
             qdelay = float(p[1])
+        elif kind == "tyre":
+            tyres.append((float(p[1]), float(p[2]), float(p[3])))
+        elif kind == "loadfric":
+            loadfric[p[1]] = (float(p[2]), float(p[3]), float(p[4]) if len(p) > 4 else 1e-3)
+        elif kind == "lowpass_tau":
+            lp_tau = float(p[1])
+        elif kind == "flex":
+            flex[p[1]] = (float(p[2]), float(p[3]), float(p[4]), p[5] if len(p) > 5 else "drive")
+            if flex[p[1]][3] not in ("drive", "link"):
+                sys.exit(f"flex sensor must be drive or link: {e}")
         else:
             sys.exit(f"unknown effect {e}")
     for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
@@ -197,13 +238,20 @@ def main():
     kp = {"swing": 4e5, "boom": 4e6, "stick": 2e6}
     kd = {"swing": 8e4, "boom": 6e5, "stick": 3e5}
 
-    def joint_force(q, qd):
+    kt = springs["bounce"][0] / 4.0 if tyres else 0.0
+
+    def joint_force(q, qd, tau_act=None):
         f = np.zeros(n)
         for name, (k, b, rest, pre) in springs.items():
             i = idx[name]
             dx = q[i] - rest
             f[i] = k * stiff_scale.get(name, 1.0) * dx * (1.0 + progstiff.get(name, 0.0) * dx * dx) \
                 + b * damp_scale.get(name, 1.0) * qd[i] + pre
+        for (tx, ty, sc) in tyres:  # after the springs (they assign f[i])
+            J = np.zeros(n)
+            J[idx["bounce"]], J[idx["pitch"]], J[idx["roll"]] = 1.0, -tx, ty
+            dz = float(J @ q)
+            f += (sc - 1.0) * kt * dz * J
         for name, b in visc.items():
             f[idx[name]] += b * qd[idx[name]]
         for name, b in extra_visc.items():
@@ -219,6 +267,10 @@ def main():
         for name, c in quad.items():
             v = qd[idx[name]]
             f[idx[name]] += c * v * abs(v)
+        for name, (fc0, mu, eps) in loadfric.items():
+            i = idx[name]
+            ta = 0.0 if tau_act is None else abs(tau_act[i])
+            f[i] += (fc0 + mu * ta) * math.tanh(qd[i] / eps)
         return f
 
     def nominal_joint_force(q, qd):
@@ -245,10 +297,23 @@ def main():
     bl = [(idx[j], g) for j, g in backlash.items()]
     JM, KB, CB = 500.0, 2e8, 2e5
 
+    fl = [(idx[j], K, C, J) for j, (K, C, J, _) in flex.items()]
+    fl_drive = [k for k, (j, v) in enumerate(flex.items()) if v[3] == "drive"]
+
+    def sensed(x):  # what the angle sensors and the controller read
+        q, qd = x[:n].copy(), x[n:2 * n].copy()
+        for k in fl_drive:
+            i = fl[k][0]
+            q[i], qd[i] = x[nb + 2 * k], x[nb + 2 * k + 1]
+        return q, qd
+    nb = 2 * n + 2 * len(bl)  # start of the flex states
+    nf = nb + 2 * len(fl)      # start of the low-pass states
+
     def rhs(t, x):
         q, qd = x[:n], x[n:2 * n]
-        tau_c = controller(t, q, qd)
-        tau = tau_c - joint_force(q, qd)
+        qs, qds = sensed(x)
+        tau_c = controller(t, qs, qds)
+        tau = tau_c - joint_force(q, qd, tau_c)
         extra = []
         for k, (i, gap) in enumerate(bl):
             m, md = x[2 * n + 2 * k], x[2 * n + 2 * k + 1]
@@ -257,11 +322,27 @@ def main():
             f = KB * dz + (CB * (md - qd[i]) if dz != 0.0 else 0.0)
             extra += [md, (tau_c[i] - f) / JM]
             tau[i] = tau[i] - tau_c[i] + f
+        for k, (i, K, C, J) in enumerate(fl):
+            m, md = x[nb + 2 * k], x[nb + 2 * k + 1]
+            f = K * (m - q[i]) + C * (md - qd[i])
+            extra += [md, (tau_c[i] - f) / J]
+            tau[i] = tau[i] - tau_c[i] + f
+        if lp_tau > 0:
+            for k, i in enumerate(act):
+                extra.append((tau_c[i] - x[nf + k]) / lp_tau)
         qdd = pin.aba(truth, td, q, qd, tau)
         return np.concatenate([qd, qdd, extra]), tau_c
 
     q0 = np.zeros(n)
-    x = np.concatenate([q0, np.zeros(n), np.zeros(2 * len(bl))])
+    x = np.concatenate([q0, np.zeros(n), np.zeros(2 * len(bl)), np.zeros(2 * len(fl)),
+                        np.zeros(len(act) if lp_tau > 0 else 0)])
+    if fl or lp_tau > 0:
+        _, tau0 = rhs(0.0, x)
+        for k, (i, K, C, J) in enumerate(fl):  # drive side starts with the static twist
+            x[nb + 2 * k] = tau0[i] / K
+        if lp_tau > 0:
+            for k, i in enumerate(act):
+                x[nf + k] = tau0[i]
     every = int(math.ceil(1.0 / (a.rate * a.step) - 1e-9))
     h = 1.0 / (a.rate * every)  # an integer number of steps per sample
     rows = []
@@ -270,8 +351,12 @@ def main():
         t = k * h
         if k % every == 0:
             _, tau_c = rhs(t, x)
-            rows.append((t, x[:n].copy(), tau_c.copy(),
-                         joint_force(x[:n], x[n:2 * n]) - nominal_joint_force(x[:n], x[n:2 * n])))
+            meas = tau_c.copy()
+            if lp_tau > 0:
+                for kk, i in enumerate(act):
+                    meas[i] = x[nf + kk]
+            rows.append((t, sensed(x)[0], meas,
+                         joint_force(x[:n], x[n:2 * n], tau_c) - nominal_joint_force(x[:n], x[n:2 * n])))
         k1, _ = rhs(t, x)
         k2, _ = rhs(t + h / 2, x + h / 2 * k1)
         k3, _ = rhs(t + h / 2, x + h / 2 * k2)

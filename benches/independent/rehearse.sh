@@ -33,6 +33,10 @@ cases=(
   "base_damping|--effect basedamp:bounce:1.46 --effect basedamp:pitch:1.46 --effect basedamp:roll:1.46"
   "boom_stroke_friction|--effect posfric:boom:5510:-1.12e4"
   "stick_link_heavier|--effect linkmass:stick:1.15:0.12,0.02,0"
+  "soft_tyre|--effect tyre:1.8:-1.1:0.7 --trajectory-seed 7"
+  "stick_load_friction|--effect loadfric:stick:700:0.03"
+  "tau_lowpass_16ms|--effect lowpass_tau:0.016"
+  "swing_drive_compliance|--effect flex:swing:4.0e7:2.0e4:180 --effect viscous:boom:15000"
 )
 for c in "${cases[@]}"; do
   name=${c%%|*}

@@ -79,4 +79,33 @@ mod tests {
         }
         assert_eq!(advance(&late, dt, 0.0), late);
     }
+
+    #[test]
+    fn rates_of_a_cubic_are_its_derivatives() {
+        // the central first difference of a cubic is off by dt²·x‴/6, the
+        // second difference exact; one-sided first rate at the ends
+        let dt = 0.02;
+        let t: Vec<f64> = (0..50).map(|k| k as f64 * dt).collect();
+        let x: Vec<f64> = t.iter().map(|t| 2.0 * t * t * t - t * t + 3.0).collect();
+        let (v, a) = rates(&x, dt);
+        for k in 1..49 {
+            let tk = t[k];
+            let want_v = 6.0 * tk * tk - 2.0 * tk + 2.0 * dt * dt;
+            assert!((v[k] - want_v).abs() < 1e-9, "{k}: {} vs {want_v}", v[k]);
+            assert!((a[k] - (12.0 * tk - 2.0)).abs() < 1e-8, "{k}");
+        }
+        assert!((v[0] - (x[1] - x[0]) / dt).abs() < 1e-12);
+        assert_eq!(a[0], a[1]);
+        assert_eq!(rates(&x[..2], dt).0, vec![0.0; 2]);
+    }
+
+    #[test]
+    fn link_side_subtracts_the_twist() {
+        let q = [0.1, 0.2, -0.3];
+        let tau = [1.0e4, -2.0e4, 0.0];
+        let l = link_side(&q, &tau, 1e-6);
+        for (k, want) in [0.09, 0.22, -0.3].iter().enumerate() {
+            assert!((l[k] - want).abs() < 1e-15, "{k}");
+        }
+    }
 }
