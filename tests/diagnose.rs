@@ -1012,7 +1012,10 @@ fn compliant_slew_drive_of_another_engine_found() {
         .collect();
     assert_eq!(
         kinds,
-        [("drive_compliance", Some("swing")), ("viscous", Some("boom"))],
+        [
+            ("drive_compliance", Some("swing")),
+            ("viscous", Some("boom"))
+        ],
         "{:?}",
         r.effects
     );
@@ -1026,5 +1029,52 @@ fn compliant_slew_drive_of_another_engine_found() {
             .all(|c| !c.used || c.rms_after <= 1.5 * c.noise_floor),
         "{:?}",
         r.coordinates
+    );
+}
+
+/// Regression: the same compliant slew drive at 100 Hz (every other row),
+/// where the Hooke joint's fast swings leave the head near the stopping
+/// ratio, also took a small boom payload, a base stiffness scale and a boom
+/// torque gain, each explaining under 2 % with intervals that include no
+/// change. A small effect whose interval (with the filtering's systematic
+/// part) includes no change is now rejected as not established.
+#[test]
+fn small_effects_not_established_by_the_data_are_rejected() {
+    let nominal = feric();
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/independent/feric8_swing_drive_compliance.csv"
+    );
+    let text = std::fs::read_to_string(path).expect("recording");
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let mut csv = lines.next().expect("header").to_string() + "\n";
+    for l in lines.step_by(2) {
+        csv += l;
+        csv.push('\n');
+    }
+    let r = diagnose_csv(&nominal, &csv, &Default::default());
+    let kinds: Vec<(&str, Option<&str>)> = r
+        .effects
+        .iter()
+        .map(|e| (e.kind.as_str(), e.coordinate.as_deref()))
+        .collect();
+    assert_eq!(
+        kinds,
+        [
+            ("drive_compliance", Some("swing")),
+            ("viscous", Some("boom"))
+        ],
+        "{:?}",
+        r.effects
+    );
+    let k = &r.effects[0].parameters["stiffness"];
+    assert!(k.ci95[0] <= 4.0e7 && 4.0e7 <= k.ci95[1], "{k:?}");
+    // the data still exercises the rule (else regenerate it)
+    assert!(
+        r.rejected
+            .iter()
+            .any(|x| x.reason.contains("not established")),
+        "{:?}",
+        r.rejected
     );
 }

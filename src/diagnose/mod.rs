@@ -868,8 +868,24 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let mut gains = gains;
     let mut k = 0;
     let kept = estimates.len();
-    while k < estimates.len() && estimates.len() > 1 {
-        if gains[k] >= 0.02 {
+    while k < estimates.len() {
+        // a small effect not established: its interval (with the
+        // filtering's systematic part) includes no change for every
+        // parameter. (A large one is kept: a swing gain of 0.912 explaining
+        // 24 % had [0.43, 1.40], wide from its collinearity with friction.)
+        if gains[k] < 0.02 && unresolved(&estimates[k]) {
+            let e = estimates.remove(k);
+            gains.remove(k);
+            rejected.push(Rejected {
+                kind: e.kind.map_or("effect", |k| k.as_str()).into(),
+                coordinate: e.target.clone(),
+                reason: "its 95 % interval includes no change once the filtering's systematic \
+                         part is added: not established by this data"
+                    .into(),
+            });
+            continue;
+        }
+        if gains[k] >= 0.02 || estimates.len() == 1 {
             k += 1;
             continue;
         }
@@ -1296,6 +1312,20 @@ fn refine(
 /// Adds (other − e)² to the variances of `e`'s reported parameters. A
 /// payload's covariance is over (m, cx, cy, cz) while its values are δπ, so
 /// its difference is taken in that basis.
+/// Whether every parameter's 95 % interval includes no change (for a
+/// payload: its mass; the first moments follow it).
+fn unresolved(e: &Estimated) -> bool {
+    let count = if e.kind == Some(EffectKind::Payload) {
+        1
+    } else {
+        e.values.len()
+    };
+    (0..count.min(e.values.len())).all(|i| {
+        let var = e.cov.get(i).and_then(|r| r.get(i)).copied().unwrap_or(0.0);
+        e.values[i].abs() < 1.959964 * var.max(0.0).sqrt()
+    })
+}
+
 fn add_systematic(e: &mut Estimated, other: &Estimated) {
     let basis = |x: &Estimated| -> Vec<f64> {
         if x.kind == Some(EffectKind::Payload) && x.values.len() >= 4 {
