@@ -1078,3 +1078,40 @@ fn small_effects_not_established_by_the_data_are_rejected() {
         r.rejected
     );
 }
+
+/// Not only FERIC's slew drive: the prismatic drive of a three-joint arm on
+/// a slope (a passive wrist with Coulomb and Stribeck friction hangs from
+/// it), its position read at a compliant drive's far side (m/N).
+#[test]
+fn prismatic_drive_compliance_found_on_another_machine() {
+    let m = sylva_codegen::load_machine(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/models/spring_arm.toml"
+    )))
+    .expect("spring_arm parses");
+    let rec = Record {
+        amplitude: 0.2,
+        ..Default::default()
+    };
+    let csv = record(&m, &rec);
+    let compliance = 2.0e-3;
+    let csv = edit_columns(&csv, |header, cols| {
+        let at = |name: &str| header.iter().position(|h| h == name).expect(name);
+        let (q, tau) = (at("q.extend"), at("tau.extend"));
+        for k in 0..cols[q].len() {
+            cols[q][k] += compliance * cols[tau][k];
+        }
+    });
+    let r = diagnose_csv(&m, &csv, &Default::default());
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "drive_compliance")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    assert_eq!(e.coordinate.as_deref(), Some("extend"));
+    let c = &e.parameters["compliance"];
+    assert!(c.ci95[0] <= compliance && compliance <= c.ci95[1], "{c:?}");
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    assert!(e.toml.contains("N/m"), "{}", e.toml);
+    assert_at_floor(&r);
+}
