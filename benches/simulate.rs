@@ -20,6 +20,11 @@
 //!   since the position of its second stage does not wait for the first
 //!   stage's acceleration.
 //!
+//! - `forward-dynamics-x4000-independent`: the same 4000 states, calls
+//!   that wait for nothing (the CPU overlaps them as far as it can): the
+//!   least a call costs on one core, so 4000 of them bound what any single
+//!   trajectory at RK4 1 kHz can reach;
+//!
 //! - `batch-8-lanes`: [`sylva::sim::run_batch`] of eight variants of the
 //!   scenario (set-points shifted), one SIMD group on one core: eight
 //!   simulated seconds per iteration;
@@ -89,6 +94,38 @@ fn fd_chain(setup: &Setup) -> f64 {
     q[4]
 }
 
+/// The 4000 states of [`fd_chain`] with their torques, for independent calls.
+fn chain_states(setup: &Setup) -> Vec<([f64; 8], [f64; 8], [f64; 8])> {
+    let mut ctl = setup.controller.clone();
+    let mut q: [f64; 8] = setup.q0.clone().try_into().expect("8 coordinates");
+    let mut qd: [f64; 8] = setup.qd0.clone().try_into().expect("8 coordinates");
+    let h = 0.25e-3;
+    (0..4000)
+        .map(|k| {
+            let mut tau = [0.0; 8];
+            ctl.torque(k as f64 * h, &q, &qd, &mut tau);
+            let state = (q, qd, tau);
+            let a = Feric8.forward_dynamics(&q, &qd, &tau);
+            for i in 0..8 {
+                qd[i] += h * a[i];
+                q[i] += h * qd[i];
+            }
+            state
+        })
+        .collect()
+}
+
+/// 4000 forward-dynamics calls on those states, none waiting for another:
+/// the CPU may overlap them, so this is what a call costs at best on one
+/// core, a floor for any single trajectory (RK4 needs four per step).
+fn fd_independent(states: &[([f64; 8], [f64; 8], [f64; 8])]) -> f64 {
+    let mut sum = 0.0;
+    for (q, qd, tau) in states {
+        sum += Feric8.forward_dynamics(black_box(q), black_box(qd), black_box(tau))[4];
+    }
+    sum
+}
+
 fn bench(c: &mut Criterion) {
     let setup = setup();
     let model = sylva::builtin("feric8").expect("feric8 is built in");
@@ -98,6 +135,7 @@ fn bench(c: &mut Criterion) {
     assert_eq!(fixed().stats.accepted_steps, 1000);
     let eight = variants(&setup, 8);
     let sixteen = variants(&setup, 16);
+    let states = chain_states(&setup);
     let batch = |s: &[Setup]| {
         let out = sylva::sim::run_batch(model, s, &|_| {});
         assert!(out.iter().all(Result::is_ok));
@@ -110,6 +148,9 @@ fn bench(c: &mut Criterion) {
     g.bench_function("generic-dyn-model", |b| b.iter(|| black_box(generic())));
     g.bench_function("forward-dynamics-x4000", |b| {
         b.iter(|| black_box(fd_chain(black_box(&setup))))
+    });
+    g.bench_function("forward-dynamics-x4000-independent", |b| {
+        b.iter(|| black_box(fd_independent(&states)))
     });
     g.bench_function("batch-8-lanes", |b| b.iter(|| black_box(batch(&eight))));
     g.bench_function("batch-16-all-cores", |b| {
@@ -139,6 +180,12 @@ fn bench(c: &mut Criterion) {
             "forward-dynamics-x4000",
             timed(&mut || {
                 black_box(fd_chain(&setup));
+            }),
+        ),
+        (
+            "fd-x4000-independent",
+            timed(&mut || {
+                black_box(fd_independent(&states));
             }),
         ),
     ];
