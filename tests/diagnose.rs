@@ -797,7 +797,8 @@ fn torque_delay_found_and_undone_by_loading_with_it() {
     let r = diagnose_csv(&m, &csv, &Default::default());
     assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
     let e = &r.effects[0];
-    assert_eq!(e.kind, "tau_delay");
+    // a delay, not the lag of the same first-order regressor
+    assert_eq!(e.kind, "tau_delay", "{:?}", r.notes);
     let d = &e.parameters["delay"];
     assert!(d.ci95[0] <= delay && delay <= d.ci95[1], "{d:?}");
     assert_at_floor(&r);
@@ -839,6 +840,41 @@ fn drive_compliance_found_and_undone_by_loading_with_it() {
     assert_at_floor(&r);
     let load = sylva::data::LoadOptions {
         joint_compliance: vec![("swing".into(), c.value)],
+        ..Default::default()
+    };
+    let again = diagnose_csv(&m, &csv, &load);
+    assert!(again.effects.is_empty(), "{:?}", again.effects);
+}
+
+/// Torque sensors read through a first-order filter (T = 20 ms, the exact
+/// response to the recorded torque held linear between samples): found as
+/// a lag, not a delay (the two differ at second order), with T inside its
+/// interval; loading with it leaves nothing.
+#[test]
+fn torque_sensor_lag_found_as_a_lag_and_undone_by_loading_with_it() {
+    let m = feric();
+    let csv = record(&m, &Record::default());
+    let tc = 0.02;
+    let csv = edit_tau(&csv, |_, t, x| {
+        let h = t[1] - t[0];
+        let decay = (-h / tc).exp();
+        let mut y = vec![x[0]; x.len()];
+        for k in 0..x.len() - 1 {
+            let s = (x[k + 1] - x[k]) / h;
+            y[k + 1] = x[k + 1] - tc * s + (y[k] - x[k] + tc * s) * decay;
+        }
+        y
+    });
+    let r = diagnose_csv(&m, &csv, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = &r.effects[0];
+    assert_eq!(e.kind, "tau_lag", "{:?}", r.notes);
+    let p = &e.parameters["time_constant"];
+    assert!(p.ci95[0] <= tc && tc <= p.ci95[1], "{p:?}");
+    assert!(e.toml.contains("--tau-lag"), "{}", e.toml);
+    assert_at_floor(&r);
+    let load = sylva::data::LoadOptions {
+        tau_lag: p.value,
         ..Default::default()
     };
     let again = diagnose_csv(&m, &csv, &load);

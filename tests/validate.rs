@@ -672,7 +672,7 @@ fn cli_validate_reports_bad_data_with_the_line() {
     );
 }
 
-/// `--tau-gain`, `--tau-delay` and `--joint-compliance` (validate and
+/// `--tau-gain`, `--tau-delay`, `--tau-lag` and `--joint-compliance` (validate and
 /// diagnose): a malformed
 /// flag is a usage error naming the item and the form; a coordinate the
 /// model does not have, or one without a torque column, names the file
@@ -727,6 +727,15 @@ fn cli_tau_corrections_reject_bad_flags_clearly() {
         assert_eq!(code, Some(1), "{err}");
         assert!(
             err.contains("shorter than a quarter of the recording"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--tau-lag=-0.01"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(err.contains("--tau-lag: expected a time constant"), "{err}");
+        let (code, err) = run(cmd, &["--tau-lag", "1.0"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.contains("--tau-lag 1 s: must be a positive time constant shorter"),
             "{err}"
         );
         let (code, err) = run(cmd, &["--joint-compliance", "shoulder=-1e-8"]);

@@ -344,6 +344,10 @@ pub struct LoadArgs {
         value_name = "SECONDS"
     )]
     pub tau_delay: f64,
+    /// Time constant of a first-order lag of the torque columns, s (a
+    /// sensor filter; `tau_lag` of `sylva diagnose`): undone on loading.
+    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
+    pub tau_lag: f64,
     /// Compliance of drives whose angle column reads the drive side,
     /// `COORD=RAD_PER_NM,…`: the link angle is taken as q − compliance · τ
     /// (what `sylva diagnose` reports as `drive_compliance`).
@@ -396,6 +400,11 @@ impl LoadArgs {
             "COORD=COMPLIANCE with a number ≥ 0 in rad per N·m, e.g. swing=3.7e-8",
             |v| v >= 0.0,
         )?;
+        if !(self.tau_lag.is_finite() && self.tau_lag >= 0.0) {
+            return Err(CliError::usage(
+                "--tau-lag: expected a time constant in seconds, ≥ 0",
+            ));
+        }
         if !self.tau_delay.is_finite() {
             return Err(CliError::usage("--tau-delay: expected a number of seconds"));
         }
@@ -408,6 +417,7 @@ impl LoadArgs {
             },
             tau_gain,
             tau_delay: self.tau_delay,
+            tau_lag: self.tau_lag,
             joint_compliance,
             ..LoadOptions::default()
         })

@@ -1,8 +1,9 @@
-//! Corrections of a recording: a gain per torque channel, a delay of the
-//! torque channels against the angles, and the twist of a compliant drive
-//! between its encoder and the link (what `sylva diagnose` reports as
-//! `tau_gain` / `tau_delay` / `drive_compliance`, and `--tau-gain` /
-//! `--tau-delay` / `--joint-compliance` undo).
+//! Corrections of a recording: a gain per torque channel, a delay or a
+//! first-order lag of the torque channels against the angles, and the twist
+//! of a compliant drive between its encoder and the link (what `sylva
+//! diagnose` reports as `tau_gain` / `tau_delay` / `tau_lag` /
+//! `drive_compliance`, and `--tau-gain` / `--tau-delay` / `--tau-lag` /
+//! `--joint-compliance` undo).
 
 /// The series `x` (spacing `dt`) read `delay` seconds later: y(t) = x(t +
 /// delay), linearly interpolated, held at the ends.
@@ -34,6 +35,24 @@ pub fn undo(x: &[f64], dt: f64, gain: f64, delay: f64) -> Vec<f64> {
 /// 1/compliance, quasi-statically: well below the drive's own resonance).
 pub fn link_side(q: &[f64], tau: &[f64], compliance: f64) -> Vec<f64> {
     q.iter().zip(tau).map(|(q, t)| q - compliance * t).collect()
+}
+
+/// Undoes a first-order lag of time constant `time_constant` s (a sensor
+/// filter: T·ẏ + y = x): x = y + T·ẏ, ẏ by central differences of y
+/// smoothed over two samples (σ), so the inverse boosts noise near Nyquist
+/// by about T/(4·dt) instead of T/dt; in the band the smoothing changes the
+/// correction by exp(−(ω·2dt)²/2).
+pub fn unlag(y: &[f64], dt: f64, time_constant: f64) -> Vec<f64> {
+    if time_constant == 0.0 || y.len() < 3 || dt <= 0.0 {
+        return y.to_vec();
+    }
+    let k = super::filter::Kernels::gaussian(2.0 * dt, dt).k0;
+    let smooth = super::filter::smooth_renormalised(y, &k, 1);
+    let (rate, _) = rates(&smooth, dt);
+    y.iter()
+        .zip(rate)
+        .map(|(y, r)| y + time_constant * r)
+        .collect()
 }
 
 /// First and second rates of a series by central differences (one-sided
@@ -97,6 +116,31 @@ mod tests {
         assert!((v[0] - (x[1] - x[0]) / dt).abs() < 1e-12);
         assert_eq!(a[0], a[1]);
         assert_eq!(rates(&x[..2], dt).0, vec![0.0; 2]);
+    }
+
+    #[test]
+    fn unlag_recovers_a_sine_from_its_first_order_lag() {
+        // the steady-state response of T·ẏ + y = sin ωt is
+        // sin(ωt − φ)/√(1 + (ωT)²), φ = atan ωT
+        let (dt, tc, w) = (0.005, 0.016, 2.0 * std::f64::consts::PI * 1.5);
+        let phi = (w * tc).atan();
+        let gain = 1.0 / (1.0 + (w * tc).powi(2)).sqrt();
+        let y: Vec<f64> = (0..800)
+            .map(|k| gain * (w * k as f64 * dt - phi).sin())
+            .collect();
+        let x = unlag(&y, dt, tc);
+        // the two-sample smoothing and the central difference leave
+        // ~(ω·2dt)²/2 + (ω·dt)²/6 of the correction (ωT·0.23 = 0.035 here)
+        for (k, v) in x.iter().enumerate().take(780).skip(20) {
+            let want = (w * k as f64 * dt).sin();
+            assert!((v - want).abs() < 2.5e-3, "{k}: {v} vs {want}");
+        }
+        // the uncorrected lag is off by far more
+        let off = (0..800)
+            .map(|k| (y[k] - (w * k as f64 * dt).sin()).abs())
+            .fold(0.0, f64::max);
+        assert!(off > 0.1, "{off}");
+        assert_eq!(unlag(&y, dt, 0.0), y);
     }
 
     #[test]

@@ -576,6 +576,27 @@ pub fn load_csv_reader<R: Read>(
             opts.tau_delay * 1e3
         ));
     }
+    if opts.tau_lag != 0.0 {
+        if !(opts.tau_lag.is_finite() && opts.tau_lag > 0.0 && opts.tau_lag < 0.25 * dt * n as f64)
+        {
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--tau-lag {} s: must be a positive time constant shorter than a quarter of \
+                     the recording",
+                    opts.tau_lag
+                ),
+            ));
+        }
+        for col in cols.iter_mut().filter(|x| x.kind == Kind::Tau) {
+            col.values = super::correct::unlag(&col.values, dt, opts.tau_lag);
+        }
+        notes.push(format!(
+            "torque columns corrected for a first-order lag of {} ms (τ + T·dτ/dt)",
+            opts.tau_lag * 1e3
+        ));
+    }
     for (name, compliance) in &opts.joint_compliance {
         let c = names.iter().position(|n| n == name).ok_or_else(|| {
             err(

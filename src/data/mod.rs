@@ -240,6 +240,9 @@ pub struct LoadOptions {
     /// Delay of every torque column against the angles, s: the columns
     /// are read this much later on loading (`--tau-delay`).
     pub tau_delay: f64,
+    /// Time constant of a first-order lag of every torque column, s (a
+    /// sensor filter): the lag is undone on loading (`--tau-lag`).
+    pub tau_lag: f64,
     /// Drive compliance by coordinate name, rad/(N·m) (m/N for a prismatic
     /// joint): the angle column reads the drive side of a compliant drive,
     /// and the link is `compliance · τ` behind it, so `q −= compliance · τ`
@@ -258,6 +261,7 @@ impl Default for LoadOptions {
             max_window: 401,
             tau_gain: Vec::new(),
             tau_delay: 0.0,
+            tau_lag: 0.0,
             joint_compliance: Vec::new(),
         }
     }

@@ -442,7 +442,10 @@ pub fn apply_to_toml(
         let v = &applied_values(e);
         match kind {
             // properties of the recording: corrected when it is loaded
-            EffectKind::TauGain | EffectKind::TauDelay | EffectKind::DriveCompliance => {}
+            EffectKind::TauGain
+            | EffectKind::TauDelay
+            | EffectKind::TauLag
+            | EffectKind::DriveCompliance => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -649,6 +652,12 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         EffectKind::TauDelay => format!(
             "# not a model change: the torque columns lag the angles by {} ms; align the \
              logger, or load with --tau-delay {}",
+            fmt(v[0] * 1e3),
+            fmt(v[0])
+        ),
+        EffectKind::TauLag => format!(
+            "# not a model change: the torque columns are read through a first-order lag of \
+             {} ms (a sensor filter); remove the filter, or load with --tau-lag {}",
             fmt(v[0] * 1e3),
             fmt(v[0])
         ),

@@ -834,6 +834,50 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         let r = &r[inner.clone()];
         (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt()
     };
+    // A timing error of the torque channels is fitted to first order (−T·τ̇,
+    // exact for a first-order sensor lag, first order of a delay); the
+    // correction that leaves a clearly smaller residual names it (by 10 %:
+    // the two differ only at second order, T²τ̈/2, and a true 9 ms delay
+    // left 1 % less with the lag's smoothed correction)
+    let mut floor_cache = floor_cache;
+    if let Some(i) = estimates
+        .iter()
+        .position(|e| e.kind == Some(EffectKind::TauDelay) && e.values[0] > 0.0)
+    {
+        let energy = |list: &[Estimated]| -> f64 {
+            let d = undo_recording_effects(data, list);
+            let d = d.as_ref().unwrap_or(data);
+            let r = smoothed(d, residuals(&Dynamics::new(fit_with(list)), d));
+            used_rows
+                .iter()
+                .map(|&c| (rms(&r, c) / noise[c].max(1e-300)).powi(2))
+                .sum()
+        };
+        let mut as_lag = estimates.clone();
+        as_lag[i].kind = Some(EffectKind::TauLag);
+        let (e_delay, e_lag) = (energy(&estimates), energy(&as_lag));
+        if e_lag < 0.9 * e_delay {
+            notes.push(format!(
+                "the torque channels' timing error of {:.2} ms fits a first-order lag better than \
+                 a delay (weighted residual energy {:.3} against {:.3})",
+                estimates[i].values[0] * 1e3,
+                e_lag,
+                e_delay
+            ));
+            estimates = as_lag;
+            floor_cache = None;
+        } else if e_delay > 0.9 * e_lag {
+            notes.push(format!(
+                "the torque channels' timing error of {:.2} ms fits a delay and a first-order lag \
+                 (sensor filter) about equally (weighted residual energy {:.3} against {:.3}): \
+                 the data cannot tell them apart; `--tau-lag` with the same value is the \
+                 other reading",
+                estimates[i].values[0] * 1e3,
+                e_delay,
+                e_lag
+            ));
+        }
+    }
     // The floor's filtering-bias part depends on the model it is measured
     // with; the fitted model's is the better estimate of what a right model
     // leaves (a heavy payload makes the head's nonlinear terms larger). The
@@ -1015,11 +1059,14 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
     if sensor.is_empty() {
         return None;
     }
-    let delay: f64 = sensor
-        .iter()
-        .filter(|e| e.kind == Some(EffectKind::TauDelay))
-        .map(|e| e.values[0])
-        .sum();
+    let of_kind = |kind: EffectKind| -> f64 {
+        sensor
+            .iter()
+            .filter(|e| e.kind == Some(kind))
+            .map(|e| e.values[0])
+            .sum()
+    };
+    let (delay, lag) = (of_kind(EffectKind::TauDelay), of_kind(EffectKind::TauLag));
     let mut out = data.clone();
     for ch in &mut out.channels {
         let gain = 1.0
@@ -1030,6 +1077,9 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
                 .sum::<f64>();
         if let Some(t) = &mut ch.tau {
             *t = crate::data::correct::undo(t, data.dt, gain, delay);
+            if lag != 0.0 {
+                *t = crate::data::correct::unlag(t, data.dt, lag);
+            }
         }
         let compliance: f64 = sensor
             .iter()

@@ -58,6 +58,10 @@ pub enum EffectKind {
     /// Torque channels late by `delay` seconds against the angles (logger
     /// or sensor-filter lag). A property of the data, not of the model.
     TauDelay,
+    /// Torque channels read through a first-order lag of time constant T
+    /// (a sensor filter). Found where a delay is, when it fits better. A
+    /// property of the data, not of the model.
+    TauLag,
     /// A compliant drive whose angle sensor sits on the drive side (an
     /// encoder on the slew motor or pinion): the link lags the measured
     /// angle by compliance · τ. A property of how the joint is measured,
@@ -86,6 +90,7 @@ impl EffectKind {
             EffectKind::SensorOffset => "sensor_offset",
             EffectKind::TauGain => "tau_gain",
             EffectKind::TauDelay => "tau_delay",
+            EffectKind::TauLag => "tau_lag",
             EffectKind::DriveCompliance => "drive_compliance",
         }
     }
@@ -95,7 +100,10 @@ impl EffectKind {
     pub fn is_sensor(self) -> bool {
         matches!(
             self,
-            EffectKind::TauGain | EffectKind::TauDelay | EffectKind::DriveCompliance
+            EffectKind::TauGain
+                | EffectKind::TauDelay
+                | EffectKind::TauLag
+                | EffectKind::DriveCompliance
         )
     }
 }

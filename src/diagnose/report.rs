@@ -135,6 +135,11 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::TauLag => {
+            for (name, scale) in [("time_constant", 1.0), ("time_constant_ms", 1e3)] {
+                parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
+            }
+        }
         EffectKind::DriveCompliance => {
             coordinate = Some(e.target.clone());
             parameters.insert("compliance".into(), param(v[0], var(0)));
