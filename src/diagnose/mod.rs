@@ -839,7 +839,6 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // correction that leaves a clearly smaller residual names it (by 10 %:
     // the two differ only at second order, T²τ̈/2, and a true 9 ms delay
     // left 1 % less with the lag's smoothed correction)
-    let mut floor_cache = floor_cache;
     if let Some(i) = estimates
         .iter()
         .position(|e| e.kind == Some(EffectKind::TauDelay) && e.values[0] > 0.0)
