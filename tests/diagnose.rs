@@ -746,6 +746,38 @@ fn edit_tau(csv: &str, f: impl Fn(&str, &[f64], &[f64]) -> Vec<f64>) -> String {
     })
 }
 
+/// The recording's own effect: `csv` gives exactly one effect, `kind` at
+/// `coordinate`, with `truth` inside the interval of `param`, and its
+/// snippet names the loader flag `flag`; loading with `load(estimate)`
+/// leaves nothing to find. Returns the first report.
+#[allow(clippy::too_many_arguments)]
+fn assert_found_and_undone_by_loading(
+    m: &Machine,
+    csv: &str,
+    kind: &str,
+    coordinate: Option<&str>,
+    param: &str,
+    truth: f64,
+    flag: &str,
+    load: impl Fn(f64) -> sylva::data::LoadOptions,
+) -> Report {
+    let r = diagnose_csv(m, csv, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = &r.effects[0];
+    assert_eq!(
+        (e.kind.as_str(), e.coordinate.as_deref()),
+        (kind, coordinate),
+        "{:?}",
+        r.notes
+    );
+    let p = &e.parameters[param];
+    assert!(p.ci95[0] <= truth && truth <= p.ci95[1], "{p:?}");
+    assert!(e.toml.contains(flag), "{}", e.toml);
+    let again = diagnose_csv(m, csv, &load(p.value));
+    assert!(again.effects.is_empty(), "{:?}", again.effects);
+    r
+}
+
 /// A torque column reading 4 % high (a calibration error, not physics) is
 /// found as such at its coordinate, not spread over offset and armature;
 /// loading with the reported gain leaves nothing to find.
@@ -757,22 +789,12 @@ fn torque_channel_gain_found_and_undone_by_loading_with_it() {
         let g = if h == "tau.boom" { 1.04 } else { 1.0 };
         v.iter().map(|x| g * x).collect()
     });
-    let r = diagnose_csv(&m, &csv, &Default::default());
-    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
-    let e = &r.effects[0];
-    assert_eq!(
-        (e.kind.as_str(), e.coordinate.as_deref()),
-        ("tau_gain", Some("boom"))
-    );
-    let g = &e.parameters["gain"];
-    assert!(g.ci95[0] <= 1.04 && 1.04 <= g.ci95[1], "{g:?}");
-    assert!(e.toml.contains("--tau-gain boom="), "{}", e.toml);
-    let load = sylva::data::LoadOptions {
-        tau_gain: vec![("boom".into(), g.value)],
+    let load = |g| sylva::data::LoadOptions {
+        tau_gain: vec![("boom".into(), g)],
         ..Default::default()
     };
-    let again = diagnose_csv(&m, &csv, &load);
-    assert!(again.effects.is_empty(), "{:?}", again.effects);
+    let (kind, at) = ("tau_gain", Some("boom"));
+    assert_found_and_undone_by_loading(&m, &csv, kind, at, "gain", 1.04, "--tau-gain boom=", load);
 }
 
 /// Torque columns logged 8 ms late: one delay shared by the channels, found
@@ -794,20 +816,22 @@ fn torque_delay_found_and_undone_by_loading_with_it() {
             })
             .collect()
     });
-    let r = diagnose_csv(&m, &csv, &Default::default());
-    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
-    let e = &r.effects[0];
-    // a delay, not the lag of the same first-order regressor
-    assert_eq!(e.kind, "tau_delay", "{:?}", r.notes);
-    let d = &e.parameters["delay"];
-    assert!(d.ci95[0] <= delay && delay <= d.ci95[1], "{d:?}");
-    assert_at_floor(&r);
-    let load = sylva::data::LoadOptions {
-        tau_delay: d.value,
+    let load = |d| sylva::data::LoadOptions {
+        tau_delay: d,
         ..Default::default()
     };
-    let again = diagnose_csv(&m, &csv, &load);
-    assert!(again.effects.is_empty(), "{:?}", again.effects);
+    // a delay, not the lag of the same first-order regressor
+    let r = assert_found_and_undone_by_loading(
+        &m,
+        &csv,
+        "tau_delay",
+        None,
+        "delay",
+        delay,
+        "--tau-delay",
+        load,
+    );
+    assert_at_floor(&r);
 }
 
 /// A slew drive whose encoder sits on the motor side of a compliant drive
@@ -827,23 +851,26 @@ fn drive_compliance_found_and_undone_by_loading_with_it() {
             cols[q][k] += compliance * cols[tau][k];
         }
     });
-    let r = diagnose_csv(&m, &csv, &Default::default());
-    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
-    let e = &r.effects[0];
-    assert_eq!(
-        (e.kind.as_str(), e.coordinate.as_deref()),
-        ("drive_compliance", Some("swing"))
-    );
-    let c = &e.parameters["compliance"];
-    assert!(c.ci95[0] <= compliance && compliance <= c.ci95[1], "{c:?}");
-    assert!(e.toml.contains("--joint-compliance swing="), "{}", e.toml);
-    assert_at_floor(&r);
-    let load = sylva::data::LoadOptions {
-        joint_compliance: vec![("swing".into(), c.value)],
+    let load = |c| sylva::data::LoadOptions {
+        joint_compliance: vec![("swing".into(), c)],
         ..Default::default()
     };
-    let again = diagnose_csv(&m, &csv, &load);
-    assert!(again.effects.is_empty(), "{:?}", again.effects);
+    let (kind, at, flag) = (
+        "drive_compliance",
+        Some("swing"),
+        "--joint-compliance swing=",
+    );
+    let r = assert_found_and_undone_by_loading(
+        &m,
+        &csv,
+        kind,
+        at,
+        "compliance",
+        compliance,
+        flag,
+        load,
+    );
+    assert_at_floor(&r);
 }
 
 /// Torque sensors read through a first-order filter (T = 20 ms, the exact
@@ -865,20 +892,21 @@ fn torque_sensor_lag_found_as_a_lag_and_undone_by_loading_with_it() {
         }
         y
     });
-    let r = diagnose_csv(&m, &csv, &Default::default());
-    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
-    let e = &r.effects[0];
-    assert_eq!(e.kind, "tau_lag", "{:?}", r.notes);
-    let p = &e.parameters["time_constant"];
-    assert!(p.ci95[0] <= tc && tc <= p.ci95[1], "{p:?}");
-    assert!(e.toml.contains("--tau-lag"), "{}", e.toml);
-    assert_at_floor(&r);
-    let load = sylva::data::LoadOptions {
-        tau_lag: p.value,
+    let load = |t| sylva::data::LoadOptions {
+        tau_lag: t,
         ..Default::default()
     };
-    let again = diagnose_csv(&m, &csv, &load);
-    assert!(again.effects.is_empty(), "{:?}", again.effects);
+    let r = assert_found_and_undone_by_loading(
+        &m,
+        &csv,
+        "tau_lag",
+        None,
+        "time_constant",
+        tc,
+        "--tau-lag",
+        load,
+    );
+    assert_at_floor(&r);
 }
 
 /// Regression (another engine's data: Pinocchio, `benches/independent/
