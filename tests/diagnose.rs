@@ -733,6 +733,18 @@ fn edit_columns(csv: &str, f: impl Fn(&[String], &mut [Vec<f64>])) -> String {
     out
 }
 
+/// CSV text whose `q.JOINT` reads the drive side of a compliant drive:
+/// q + compliance · τ (the link lags it by the twist).
+fn read_at_the_drive(csv: &str, joint: &str, compliance: f64) -> String {
+    edit_columns(csv, |header, cols| {
+        let at = |name: String| header.iter().position(|h| *h == name).expect("column");
+        let (q, tau) = (at(format!("q.{joint}")), at(format!("tau.{joint}")));
+        for k in 0..cols[q].len() {
+            cols[q][k] += compliance * cols[tau][k];
+        }
+    })
+}
+
 /// CSV text with the torque columns changed by `f(column name, t, value
 /// at each row's t)`: the recording's own sensor effects.
 fn edit_tau(csv: &str, f: impl Fn(&str, &[f64], &[f64]) -> Vec<f64>) -> String {
@@ -844,13 +856,7 @@ fn drive_compliance_found_and_undone_by_loading_with_it() {
     let m = feric();
     let csv = record(&m, &Record::default());
     let compliance = 1.0 / 2.0e7;
-    let csv = edit_columns(&csv, |header, cols| {
-        let at = |name: &str| header.iter().position(|h| h == name).expect(name);
-        let (q, tau) = (at("q.swing"), at("tau.swing"));
-        for k in 0..cols[q].len() {
-            cols[q][k] += compliance * cols[tau][k];
-        }
-    });
+    let csv = read_at_the_drive(&csv, "swing", compliance);
     let load = |c| sylva::data::LoadOptions {
         joint_compliance: vec![("swing".into(), c)],
         ..Default::default()
@@ -1159,13 +1165,7 @@ fn prismatic_drive_compliance_found_on_another_machine() {
     };
     let csv = record(&m, &rec);
     let compliance = 2.0e-3;
-    let csv = edit_columns(&csv, |header, cols| {
-        let at = |name: &str| header.iter().position(|h| h == name).expect(name);
-        let (q, tau) = (at("q.extend"), at("tau.extend"));
-        for k in 0..cols[q].len() {
-            cols[q][k] += compliance * cols[tau][k];
-        }
-    });
+    let csv = read_at_the_drive(&csv, "extend", compliance);
     let r = diagnose_csv(&m, &csv, &Default::default());
     let e = r
         .effects
