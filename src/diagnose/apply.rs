@@ -157,14 +157,7 @@ fn applied_values(e: &Estimated) -> Vec<f64> {
     e.values
         .iter()
         .enumerate()
-        .map(|(i, &v)| {
-            let var = e.cov.get(i).and_then(|r| r.get(i)).copied().unwrap_or(0.0);
-            if group && v.abs() < 1.959964 * var.max(0.0).sqrt() {
-                0.0
-            } else {
-                v
-            }
-        })
+        .map(|(i, &v)| if group && e.includes_zero(i) { 0.0 } else { v })
         .collect()
 }
 

@@ -157,6 +157,21 @@ pub struct Estimated {
     pub setting: Option<(String, f64)>,
 }
 
+impl Estimated {
+    /// Whether the 95 % interval of parameter `i` includes no change.
+    pub fn includes_zero(&self, i: usize) -> bool {
+        let var = self
+            .cov
+            .get(i)
+            .and_then(|r| r.get(i))
+            .copied()
+            .unwrap_or(0.0);
+        self.values
+            .get(i)
+            .is_none_or(|v| v.abs() < 1.959964 * var.max(0.0).sqrt())
+    }
+}
+
 /// Per-coordinate residual summary.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct CoordinateSummary {
@@ -1358,9 +1373,6 @@ fn refine(
     estimates
 }
 
-/// Adds (other − e)² to the variances of `e`'s reported parameters. A
-/// payload's covariance is over (m, cx, cy, cz) while its values are δπ, so
-/// its difference is taken in that basis.
 /// Whether every parameter's 95 % interval includes no change (for a
 /// payload: its mass; the first moments follow it).
 fn unresolved(e: &Estimated) -> bool {
@@ -1369,12 +1381,12 @@ fn unresolved(e: &Estimated) -> bool {
     } else {
         e.values.len()
     };
-    (0..count.min(e.values.len())).all(|i| {
-        let var = e.cov.get(i).and_then(|r| r.get(i)).copied().unwrap_or(0.0);
-        e.values[i].abs() < 1.959964 * var.max(0.0).sqrt()
-    })
+    (0..count.min(e.values.len())).all(|i| e.includes_zero(i))
 }
 
+/// Adds (other − e)² to the variances of `e`'s reported parameters. A
+/// payload's covariance is over (m, cx, cy, cz) while its values are δπ, so
+/// its difference is taken in that basis.
 fn add_systematic(e: &mut Estimated, other: &Estimated) {
     let basis = |x: &Estimated| -> Vec<f64> {
         if x.kind == Some(EffectKind::Payload) && x.values.len() >= 4 {
