@@ -1020,7 +1020,13 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             }
         })
         .collect();
-    let unexplained = report::unexplained(data, &after_inner, &coordinates, opts.unexplained_ratio);
+    let unexplained = report::unexplained(
+        &nominal,
+        data,
+        &after_inner,
+        &coordinates,
+        opts.unexplained_ratio,
+    );
     // the best few candidates never tried to the end are listed for context
     let verdict = match (effects.is_empty(), unexplained.is_empty()) {
         (true, true) => {

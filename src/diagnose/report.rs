@@ -332,6 +332,7 @@ fn shape_hints(r: &[f64], ch: &crate::data::Channel) -> Vec<(f64, String)> {
 
 /// Coordinates whose residual stays above the noise band after the fit.
 pub(super) fn unexplained(
+    dynamics: &sylva_codegen::Dynamics,
     data: &Dataset,
     after: &[Vec<f64>],
     coords: &[CoordinateSummary],
@@ -339,6 +340,7 @@ pub(super) fn unexplained(
 ) -> Vec<Unexplained> {
     let n = data.t.len();
     let mut out = Vec::new();
+    let conditioning = Conditioning::new(dynamics, data);
     for (c, s) in coords.iter().enumerate() {
         if !s.used || s.noise_floor <= 0.0 || s.rms_after <= ratio * s.noise_floor {
             continue;
@@ -368,6 +370,24 @@ pub(super) fn unexplained(
                     hints.push(format!("{hint}: explains {:.0} % of it", 100.0 * share));
                 }
             }
+        }
+        // is the excess in the window alone?
+        let inner = data.interior();
+        let (mut out_acc, mut out_n) = (0.0, 0usize);
+        for k in inner.filter(|k| *k < k0 || *k > k1) {
+            out_acc += r[k] * r[k];
+            out_n += 1;
+        }
+        let outside = (out_acc / out_n.max(1) as f64).sqrt() / s.noise_floor;
+        if out_n > 0 && outside <= ratio {
+            hints.push(format!(
+                "outside t = {:.2}–{:.2} s the residual is {:.2}× the noise floor: the excess is \
+                 in this window",
+                data.t[k0], data.t[k1], outside
+            ));
+        }
+        if let Some(h) = conditioning.hint(k0, k1) {
+            hints.push(h);
         }
         for (j, other) in ch.iter().enumerate() {
             if !other.measured {
@@ -423,6 +443,81 @@ pub(super) fn unexplained(
         });
     }
     out
+}
+
+/// Conditioning of M(q) along a recording: where it is far worse than
+/// usual, the inverse dynamics amplifies the filtering error of the
+/// accelerations (axes near alignment, e.g. a Hooke joint near ±90°), and
+/// the noise floor, an average, can miss it.
+struct Conditioning<'a> {
+    dynamics: &'a sylva_codegen::Dynamics,
+    data: &'a Dataset,
+    median: f64,
+}
+
+impl<'a> Conditioning<'a> {
+    fn new(dynamics: &'a sylva_codegen::Dynamics, data: &'a Dataset) -> Self {
+        let n = data.t.len();
+        let step = (n / 200).max(1);
+        let mut all: Vec<f64> = (0..n)
+            .step_by(step)
+            .filter_map(|k| Self::at(dynamics, data, k).map(|x| x.0))
+            .collect();
+        all.sort_by(f64::total_cmp);
+        let median = all.get(all.len() / 2).copied().unwrap_or(f64::NAN);
+        Conditioning {
+            dynamics,
+            data,
+            median,
+        }
+    }
+
+    /// Condition number of M at sample `k` and the coordinate that
+    /// dominates its weakest direction.
+    fn at(dynamics: &sylva_codegen::Dynamics, data: &Dataset, k: usize) -> Option<(f64, usize)> {
+        let q: Vec<f64> = data.channels.iter().map(|c| c.q[k]).collect();
+        if q.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let m = dynamics.mass_matrix(&q);
+        let dof = m.len();
+        let e = nalgebra::DMatrix::from_fn(dof, dof, |i, j| m[i][j]).symmetric_eigen();
+        let (lo, hi) = e
+            .eigenvalues
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        let i = e.eigenvalues.iamin();
+        let weakest = e.eigenvectors.column(i).iamax();
+        (lo > 0.0).then_some((hi / lo, weakest))
+    }
+
+    /// A hint when M is far worse conditioned in samples `k0..=k1` than
+    /// its median over the recording (20× or more).
+    fn hint(&self, k0: usize, k1: usize) -> Option<String> {
+        let step = ((k1 + 1 - k0) / 50).max(1);
+        let (worst, k, weakest) = (k0..=k1)
+            .step_by(step)
+            .filter_map(|k| Self::at(self.dynamics, self.data, k).map(|(c, w)| (c, k, w)))
+            .max_by(|a, b| a.0.total_cmp(&b.0))?;
+        let times = worst / self.median;
+        (times >= 20.0).then(|| {
+            format!(
+                "M(q) is nearly singular here (condition number {:.2e} at t = {:.2} s, {:.0}× \
+                 its median; weakest along {}): near such a pose (joint axes close to \
+                 alignment) the inverse dynamics amplifies the filtering error of q̈, which \
+                 the noise floor counts only on average",
+                worst,
+                self.data.t[k],
+                times,
+                self.data
+                    .channels
+                    .get(weakest)
+                    .map_or("?", |c| c.name.as_str())
+            )
+        })
+    }
 }
 
 /// Prints the ranked table to the terminal.
@@ -600,4 +695,49 @@ pub fn write_html(r: &Report, plots: &[(String, String)]) -> String {
     }
     h += "</body></html>";
     h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// FERIC's Hooke joint at ±90° (its head swung up to horizontal) makes M
+    /// nearly singular (independently: the smallest eigenvalue falls from
+    /// ~1300 to ~13 kg·m²): the hint names the window, not the rest.
+    #[test]
+    fn near_singular_mass_matrix_is_named_only_where_it_is() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+        let machine = sylva_codegen::load_machine(std::path::Path::new(path)).expect("feric");
+        let model = crate::InterpretedModel::from_machine(machine.clone());
+        let mut csv = String::from(
+            "t,q.bounce,q.pitch,q.roll,q.swing,q.boom,q.stick,q.pin,q.head,tau.swing,tau.boom,tau.stick\n",
+        );
+        let dt = 0.01;
+        for k in 0..400 {
+            let t = k as f64 * dt;
+            // the head swings up to 90° at t = 2 s
+            let head = std::f64::consts::FRAC_PI_2 * (std::f64::consts::PI * t / 4.0).sin();
+            let swing = 0.3 * (0.7 * t).sin();
+            csv += &format!("{t},0,0,0,{swing},0,0,0,{head},0,0,0\n");
+        }
+        let data =
+            crate::data::load_csv_reader(csv.as_bytes(), "sweep.csv", &model, &Default::default())
+                .expect("loads");
+        let dynamics = sylva_codegen::Dynamics::new(machine);
+        let c = Conditioning::new(&dynamics, &data);
+        let at = |t: f64| {
+            data.t
+                .iter()
+                .position(|x| (*x - t).abs() < 0.5 * dt)
+                .expect("sample")
+        };
+        let near = c
+            .hint(at(1.8), at(2.2))
+            .expect("a hint at the singular pose");
+        assert!(
+            near.contains("nearly singular") && near.contains("weakest along pin"),
+            "{near}"
+        );
+        assert_eq!(c.hint(at(0.3), at(0.8)), None);
+    }
 }
