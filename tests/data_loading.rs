@@ -575,3 +575,54 @@ fn load_csv_reads_a_file() {
     assert_eq!(d.len(), 400);
     assert_eq!(d.source, p.display().to_string());
 }
+
+/// `--joint-compliance`: a position (and its measured rate columns) read at
+/// the drive side of a compliant drive is taken back to the link side,
+/// q − c·τ, q̇ − c·τ̇, q̈ − c·τ̈ (analytic τ = 300 sin 2t; central differences
+/// of τ are within dt²·|τ‴|/6 and dt²·|τ⁗|/12 of its rates: 4·10⁻⁶ once
+/// times c).
+#[test]
+fn drive_side_positions_and_rates_are_taken_to_the_link_side() {
+    let (dt, c) = (0.01, 1e-4);
+    let mut text = String::from("t,q.shoulder,qd.shoulder,qdd.shoulder,q.elbow,tau.shoulder\n");
+    let link = |t: f64| (0.5 * t.sin(), 0.5 * t.cos(), -0.5 * t.sin());
+    let tau = |t: f64| {
+        (
+            300.0 * (2.0 * t).sin(),
+            600.0 * (2.0 * t).cos(),
+            -1200.0 * (2.0 * t).sin(),
+        )
+    };
+    for k in 0..500 {
+        let t = k as f64 * dt;
+        let ((q, qd, qdd), (f, fd, fdd)) = (link(t), tau(t));
+        text += &format!(
+            "{t},{},{},{},{},{f}\n",
+            q + c * f,
+            qd + c * fd,
+            qdd + c * fdd,
+            0.1 * t
+        );
+    }
+    let opts = LoadOptions {
+        joint_compliance: vec![("shoulder".into(), c)],
+        ..LoadOptions::default()
+    };
+    let d = load_csv_reader(text.as_bytes(), "drive.csv", &planar2(), &opts).expect("loads");
+    let ch = d.channel("shoulder").expect("shoulder");
+    for k in 5..495 {
+        let (q, qd, qdd) = link(d.t[k]);
+        assert!((ch.q[k] - q).abs() < 1e-9, "q at {k}: {} vs {q}", ch.q[k]);
+        assert!(
+            (ch.qd[k] - qd).abs() < 2e-5,
+            "q̇ at {k}: {} vs {qd}",
+            ch.qd[k]
+        );
+        assert!(
+            (ch.qdd[k] - qdd).abs() < 2e-4,
+            "q̈ at {k}: {} vs {qdd}",
+            ch.qdd[k]
+        );
+    }
+    assert!(notes(&d).contains("link side of a drive"), "{}", notes(&d));
+}

@@ -618,8 +618,9 @@ pub fn load_csv_reader<R: Read>(
                 ),
             ));
         }
-        let column = |kind: Kind| cols.iter().position(|x| x.coord == c && x.kind == kind);
-        let (Some(qi), Some(ti)) = (column(Kind::Q), column(Kind::Tau)) else {
+        let column =
+            |cols: &[Column], kind: Kind| cols.iter().position(|x| x.coord == c && x.kind == kind);
+        let (Some(qi), Some(ti)) = (column(&cols, Kind::Q), column(&cols, Kind::Tau)) else {
             return Err(err(
                 None,
                 None,
@@ -629,11 +630,22 @@ pub fn load_csv_reader<R: Read>(
                 ),
             ));
         };
+        if *compliance == 0.0 {
+            continue;
+        }
         let tau = cols[ti].values.clone();
+        let (rate, accel) = super::correct::rates(&tau, dt);
         cols[qi].values = super::correct::link_side(&cols[qi].values, &tau, *compliance);
+        // measured rate columns, if any, are of the drive side too
+        for (kind, d) in [(Kind::Qd, &rate), (Kind::Qdd, &accel)] {
+            if let Some(i) = column(&cols, kind) {
+                cols[i].values = super::correct::link_side(&cols[i].values, d, *compliance);
+            }
+        }
         notes.push(format!(
             "`q.{name}` read as the link side of a drive of compliance {compliance:e} \
-             (stiffness {:.4e}): q − compliance · tau.{name}",
+             (stiffness {:.4e}): q − compliance · tau.{name} (and its rates for measured \
+             qd/qdd columns)",
             1.0 / compliance
         ));
     }
