@@ -888,16 +888,7 @@ fn torque_sensor_lag_found_as_a_lag_and_undone_by_loading_with_it() {
     let m = feric();
     let csv = record(&m, &Record::default());
     let tc = 0.02;
-    let csv = edit_tau(&csv, |_, t, x| {
-        let h = t[1] - t[0];
-        let decay = (-h / tc).exp();
-        let mut y = vec![x[0]; x.len()];
-        for k in 0..x.len() - 1 {
-            let s = (x[k + 1] - x[k]) / h;
-            y[k + 1] = x[k + 1] - tc * s + (y[k] - x[k] + tc * s) * decay;
-        }
-        y
-    });
+    let csv = edit_tau(&csv, |_, t, x| first_order_lag(t, x, tc));
     let load = |t| sylva::data::LoadOptions {
         tau_lag: t,
         ..Default::default()
@@ -1139,14 +1130,78 @@ fn small_effects_not_established_by_the_data_are_rejected() {
     );
     let k = &r.effects[0].parameters["stiffness"];
     assert!(k.ci95[0] <= 4.0e7 && 4.0e7 <= k.ci95[1], "{k:?}");
-    // the data still exercises the rule (else regenerate it)
+    // the data still holds the small boom payload to reject (else regenerate it)
     assert!(
-        r.rejected
-            .iter()
-            .any(|x| x.reason.contains("not established")),
+        r.rejected.iter().any(|x| x.kind == "payload"
+            && x.coordinate == "boom"
+            && x.reason.contains("explains")
+            || x.reason.contains("not established")),
         "{:?}",
         r.rejected
     );
+}
+
+/// Regression (third blind round; Pinocchio, `benches/independent/record.py
+/// --rate 120 --duration 35 --noise-q 6e-05 --noise-tau 0.006 --seed 29
+/// --trajectory-seed 41 --effect tyre:1.8:-1.1:0.7 --effect
+/// lowpass_tau:0.012 --effect offset_q:stick:0.018`, its first 20 s): the
+/// 12 ms torque-sensor lag explained under 1 % of a residual the soft tyre
+/// dominated, and with a systematic interval that included no change it was
+/// dropped as not established, leaving the actuated joints 10-13x their
+/// floor. A small effect is dropped that way only when the residual hardly
+/// changes without it.
+#[test]
+fn small_but_needed_torque_lag_next_to_a_soft_tyre_is_kept() {
+    let nominal = feric();
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/independent/feric8_soft_tyre_tau_lag_stick_offset.csv"
+    );
+    let r = diagnose_file(
+        &nominal,
+        path.as_ref(),
+        &Default::default(),
+        &Default::default(),
+    );
+    let timing = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tau_lag" || e.kind == "tau_delay")
+        .unwrap_or_else(|| panic!("{:?}\n{:?}", r.effects, r.rejected));
+    let v = timing
+        .parameters
+        .get("time_constant")
+        .or_else(|| timing.parameters.get("delay"))
+        .expect("a timing parameter")
+        .value;
+    assert!((v / 0.012 - 1.0).abs() < 0.1, "{v}");
+    let tyre = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tyre_stiffness")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    assert_eq!(tyre.link.as_deref(), Some("front_right"));
+    let offset = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "sensor_offset")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    let p = &offset.parameters["sensor_offset"];
+    assert!(p.ci95[0] <= 0.018 && 0.018 <= p.ci95[1], "{p:?}");
+    assert_at_floor(&r);
+}
+
+/// The response of a first-order lag of time constant `tc` to `x` held
+/// linear between the samples `t` (exact), starting settled at x[0].
+fn first_order_lag(t: &[f64], x: &[f64], tc: f64) -> Vec<f64> {
+    let h = t[1] - t[0];
+    let decay = (-h / tc).exp();
+    let mut y = vec![x[0]; x.len()];
+    for k in 0..x.len() - 1 {
+        let s = (x[k + 1] - x[k]) / h;
+        y[k + 1] = x[k + 1] - tc * s + (y[k] - x[k] + tc * s) * decay;
+    }
+    y
 }
 
 /// Not only FERIC's slew drive: the prismatic drive of a three-joint arm on

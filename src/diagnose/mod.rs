@@ -927,37 +927,48 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let mut k = 0;
     let kept = estimates.len();
     while k < estimates.len() {
-        // a small effect not established: its interval (with the
-        // filtering's systematic part) includes no change for every
-        // parameter. (A large one is kept: a swing gain of 0.912 explaining
-        // 24 % had [0.43, 1.40], wide from its collinearity with friction.)
-        if gains[k] < 0.02 && unresolved(&estimates[k]) {
-            let e = estimates.remove(k);
-            gains.remove(k);
-            rejected.push(Rejected {
-                kind: e.kind.map_or("effect", |k| k.as_str()).into(),
-                coordinate: e.target.clone(),
-                reason: "its 95 % interval includes no change once the filtering's systematic \
-                         part is added: not established by this data"
-                    .into(),
-            });
-            continue;
-        }
-        if gains[k] >= 0.02 || estimates.len() == 1 {
+        if gains[k] >= 0.02 {
             k += 1;
             continue;
         }
+        // per-coordinate RMS of the residual with `list`
+        let rms_with = |list: &[Estimated]| -> Vec<f64> {
+            let d = undo_recording_effects(data, list);
+            let d = d.as_ref().unwrap_or(data);
+            let r = smoothed(d, residuals(&Dynamics::new(fit_with(list)), d));
+            (0..n).map(|c| rms(&r, c)).collect()
+        };
         let mut without = estimates.clone();
         without.remove(k);
-        let d_without = undo_recording_effects(data, &without);
-        let d_without = d_without.as_ref().unwrap_or(data);
-        let r = smoothed(
-            d_without,
-            residuals(&Dynamics::new(fit_with(&without)), d_without),
-        );
+        let r_without = rms_with(&without);
+        // a small effect not established: its interval (with the
+        // filtering's systematic part) includes no change for every
+        // parameter, and the residual hardly needs it (nowhere 5 % higher
+        // without it). (Not by its share alone: a 12 ms torque lag next to
+        // a soft tyre explained 0.4 % and left 10x the floor when dropped.)
+        if unresolved(&estimates[k]) {
+            let r_all = rms_with(&estimates);
+            if used_rows.iter().all(|&c| r_without[c] <= 1.05 * r_all[c]) {
+                let e = estimates.remove(k);
+                gains.remove(k);
+                rejected.push(Rejected {
+                    kind: e.kind.map_or("effect", |k| k.as_str()).into(),
+                    coordinate: e.target.clone(),
+                    reason: "its 95 % interval includes no change once the filtering's \
+                             systematic part is added, and the residual hardly changes \
+                             without it: not established by this data"
+                        .into(),
+                });
+                continue;
+            }
+        }
+        if estimates.len() == 1 {
+            k += 1;
+            continue;
+        }
         let ok = used_rows
             .iter()
-            .all(|&c| rms(&r, c) <= opts.unexplained_ratio * noise_fit[c]);
+            .all(|&c| r_without[c] <= opts.unexplained_ratio * noise_fit[c]);
         if ok {
             let e = estimates.remove(k);
             let g = gains.remove(k);
