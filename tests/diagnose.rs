@@ -1149,7 +1149,8 @@ fn small_effects_not_established_by_the_data_are_rejected() {
 /// dominated, and with a systematic interval that included no change it was
 /// dropped as not established, leaving the actuated joints 10-13x their
 /// floor. A small effect is dropped that way only when the residual hardly
-/// changes without it.
+/// changes without it. Its interval was that wide because the refinement of
+/// the sensor offset re-estimated the delay on data not corrected for it.
 #[test]
 fn small_but_needed_torque_lag_next_to_a_soft_tyre_is_kept() {
     let nominal = feric();
@@ -1168,13 +1169,15 @@ fn small_but_needed_torque_lag_next_to_a_soft_tyre_is_kept() {
         .iter()
         .find(|e| e.kind == "tau_lag" || e.kind == "tau_delay")
         .unwrap_or_else(|| panic!("{:?}\n{:?}", r.effects, r.rejected));
-    let v = timing
+    let p = timing
         .parameters
         .get("time_constant")
         .or_else(|| timing.parameters.get("delay"))
-        .expect("a timing parameter")
-        .value;
-    assert!((v / 0.012 - 1.0).abs() < 0.1, "{v}");
+        .expect("a timing parameter");
+    // its interval: refining the sensor offset had added the whole delay
+    // again on every pass in the systematic fits ([-57, 82] ms)
+    assert!(p.ci95[0] <= 0.012 && 0.012 <= p.ci95[1], "{p:?}");
+    assert!(p.ci95[1] - p.ci95[0] < 0.2 * p.value, "{p:?}");
     let tyre = r
         .effects
         .iter()

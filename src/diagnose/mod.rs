@@ -1373,7 +1373,11 @@ fn refine(
             apply_to_machine(&mut m2, e);
         }
         let d2 = Dynamics::new(m2);
-        let p2 = build(&d2, data, noise, &copts);
+        // the recording's own effects (gain, delay, lag, compliance) are
+        // undone in the data, as the model effects are applied to the model:
+        // else each pass would add their whole value again
+        let undone = undo_recording_effects(data, &estimates);
+        let p2 = build(&d2, undone.as_ref().unwrap_or(data), noise, &copts);
         let rows = p2.layout.rows.len();
         let (c2, g2) = flat_cols(&p2.cands);
         let Some(sel2) = matching(&p2.cands, keys) else {
