@@ -1237,3 +1237,41 @@ fn prismatic_drive_compliance_found_on_another_machine() {
     assert!(e.toml.contains("N/m"), "{}", e.toml);
     assert_at_floor(&r);
 }
+
+/// Another engine's Stribeck friction (third blind round; Pinocchio,
+/// `benches/independent/record.py --rate 250 --duration 25 --noise-q 3e-05
+/// --noise-tau 0.004 --seed 11 --trajectory-seed 23 --effect
+/// stribeck:boom:2500:4200:0.04 --effect payload:head:450:1.2,0,0.1 --effect
+/// delay_tau:0.009`, its first 14 s): the Stribeck velocity is estimated
+/// with the friction, every linear effect refitted on a grid 1.2x apart;
+/// the selection's grid (0.02, 0.05, 0.1, 0.2, picked by correlation with
+/// the whole residual) gave 0.02 and a break-away excess of 7400 N·m.
+#[test]
+fn stribeck_velocity_of_another_engine_estimated_with_the_friction() {
+    let nominal = feric();
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/independent/feric8_boom_stribeck_head_payload_tau_delay.csv"
+    );
+    let r = diagnose_file(
+        &nominal,
+        path.as_ref(),
+        &Default::default(),
+        &Default::default(),
+    );
+    let find = |kind: &str| {
+        r.effects
+            .iter()
+            .find(|e| e.kind == kind)
+            .unwrap_or_else(|| panic!("no {kind}: {:?}", r.effects))
+    };
+    let vs = find("stribeck").settings["stribeck_velocity"];
+    assert!((0.025..=0.06).contains(&vs), "{vs}");
+    let fc = find("coulomb").parameters["coulomb"].value;
+    assert!((fc / 2500.0 - 1.0).abs() < 0.05, "{fc}");
+    let mass = find("payload").parameters["mass"].value;
+    assert!((mass / 450.0 - 1.0).abs() < 0.01, "{mass}");
+    let d = &find("tau_delay").parameters["delay"];
+    assert!(d.ci95[0] <= 0.009 && 0.009 <= d.ci95[1], "{d:?}");
+    assert_at_floor(&r);
+}

@@ -545,9 +545,11 @@ fn refine_smoothing(
             .iter()
             .any(|j| j.name == name && j.effects.coulomb == 0.0)
     };
+    // (a Stribeck bump is a Coulomb level too: the selection may take it alone)
     let coulombs: Vec<String> = estimates
         .iter()
-        .filter(|e| e.kind == Some(EffectKind::Coulomb) && fresh(&e.target))
+        .filter(|e| matches!(e.kind, Some(EffectKind::Coulomb | EffectKind::Stribeck)))
+        .filter(|e| fresh(&e.target))
         .map(|e| e.target.clone())
         .collect();
     if coulombs.is_empty() {
@@ -639,6 +641,106 @@ fn refine_smoothing(
     Some((m, out, note))
 }
 
+/// With one Stribeck effect among `estimates`: its velocity chosen from a
+/// grid about 1.2x apart (0.005-0.4 m/s or rad/s), all linear effects
+/// refitted for each, the least residual wins. The new estimates, the
+/// velocity and a note; `None` when there is no Stribeck effect or the
+/// selection's velocity stays best.
+fn refine_stribeck(
+    machine: &Machine,
+    data: &Dataset,
+    noise: &[f64],
+    estimates: &[Estimated],
+) -> Option<(Vec<Estimated>, f64, String)> {
+    let st = estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::Stribeck))
+        .collect::<Vec<_>>();
+    let [st] = st.as_slice() else { return None };
+    let current = st.setting.as_ref().map(|s| s.1)?;
+    let nonlinear = |e: &Estimated| {
+        matches!(
+            e.kind,
+            Some(EffectKind::TerrainSlope | EffectKind::SensorOffset)
+        )
+    };
+    let mut base = machine.clone();
+    for e in estimates.iter().filter(|e| nonlinear(e)) {
+        apply_to_machine(&mut base, e);
+    }
+    let linear: Vec<&Estimated> = estimates.iter().filter(|e| !nonlinear(e)).collect();
+    let keys: Vec<(EffectKind, String)> = linear
+        .iter()
+        .filter_map(|e| e.kind.map(|k| (k, e.target.clone())))
+        .collect();
+    let dynamics = Dynamics::new(base);
+    let fit = |vs: f64| {
+        let only = CatalogOptions {
+            only: Some(keys.clone()),
+            stribeck_velocities: vec![vs],
+        };
+        let p = build(&dynamics, data, noise, &only);
+        let (cols, groups) = flat_cols(&p.cands);
+        let sel = matching(&p.cands, &keys)?;
+        let idx: Vec<usize> = sel.iter().flat_map(|&s| groups[s].clone()).collect();
+        let rows = p.layout.rows.len();
+        let g = grams(
+            &idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(),
+            &p.y,
+            rows,
+            1,
+        );
+        let (_, rss) = g.fit(&(0..idx.len()).collect::<Vec<_>>());
+        Some((rss, p, sel))
+    };
+    let (rss0, ..) = fit(current)?;
+    let mut best: Option<(f64, f64)> = None;
+    let mut vs = 0.005;
+    while vs <= 0.4 {
+        if let Some((rss, ..)) = fit(vs)
+            && best.is_none_or(|b| rss < b.0)
+        {
+            best = Some((rss, vs));
+        }
+        vs *= 1.2;
+    }
+    let (rss, vs) = best?;
+    if rss >= rss0 * (1.0 - 1e-3) {
+        return None;
+    }
+    let (_, p, sel) = fit(vs)?;
+    let (cols, groups) = flat_cols(&p.cands);
+    let rows = p.layout.rows.len();
+    let refit = estimate(
+        &p,
+        &groups,
+        &sel,
+        &cols,
+        rows,
+        bandwidth_of(data, &p.layout),
+    );
+    let out: Vec<Estimated> = estimates
+        .iter()
+        .map(|e| {
+            if nonlinear(e) {
+                return e.clone();
+            }
+            refit
+                .iter()
+                .find(|x| x.kind == e.kind && x.target == e.target)
+                .cloned()
+                .unwrap_or_else(|| e.clone())
+        })
+        .collect();
+    let note = format!(
+        "Stribeck velocity of {} estimated with the friction: {vs:.3} (the selection's grid \
+         gave {current}; weighted residual {:.4} of it)",
+        st.target,
+        rss / rss0
+    );
+    Some((out, vs, note))
+}
+
 /// The report when positions are missing: the nominal residuals as they
 /// are, no effect, and a verdict that says why and what to do.
 fn not_diagnosed(
@@ -694,7 +796,7 @@ fn not_diagnosed(
 /// is consistently filtered first; the noise floor per coordinate is then
 /// estimated from it ([`noise_floor`]).
 pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Report {
-    let copts = CatalogOptions::default();
+    let mut copts = CatalogOptions::default();
     let nominal = Dynamics::new(machine.clone());
     let prepared = prepare(machine, data, opts.filter.as_ref());
     let raw_data = data;
@@ -797,6 +899,14 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         }
         None => machine,
     };
+    // a Stribeck bump: its velocity from a fine grid, every linear effect
+    // refitted for each (the selection's pick, by correlation with the whole
+    // residual, is a rough one)
+    if let Some((e, vs, note)) = refine_stribeck(machine, data, noise, &estimates) {
+        estimates = e;
+        notes.push(note);
+        copts.stribeck_velocities = vec![vs];
+    }
     let nominal = Dynamics::new(machine.clone());
     let keys: Vec<(EffectKind, String)> = estimates
         .iter()
