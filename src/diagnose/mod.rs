@@ -525,6 +525,85 @@ fn rounds(
     (carried, rejected)
 }
 
+/// Terrain slope and sensor offsets: effects the model is re-linearised
+/// around (built into it) rather than fitted linearly.
+fn is_nonlinear(e: &Estimated) -> bool {
+    matches!(
+        e.kind,
+        Some(EffectKind::TerrainSlope | EffectKind::SensorOffset)
+    )
+}
+
+/// The machine with the nonlinear effects among `estimates` built in, and
+/// the keys of the others (what a linear refit around it fits).
+fn linear_part(machine: &Machine, estimates: &[Estimated]) -> (Machine, Vec<(EffectKind, String)>) {
+    let mut base = machine.clone();
+    for e in estimates.iter().filter(|e| is_nonlinear(e)) {
+        apply_to_machine(&mut base, e);
+    }
+    let keys = estimates
+        .iter()
+        .filter(|e| !is_nonlinear(e))
+        .filter_map(|e| e.kind.map(|k| (k, e.target.clone())))
+        .collect();
+    (base, keys)
+}
+
+/// The effects `keys` fitted together around `dynamics` with the catalog
+/// options `only`: the weighted residual sum of squares, the problem and
+/// the selected candidates; `None` when a key has no candidate.
+fn linear_fit(
+    dynamics: &Dynamics,
+    data: &Dataset,
+    noise: &[f64],
+    keys: &[(EffectKind, String)],
+    only: &CatalogOptions,
+) -> Option<(f64, Problem, Vec<usize>)> {
+    let p = build(dynamics, data, noise, only);
+    let (cols, groups) = flat_cols(&p.cands);
+    let sel = matching(&p.cands, keys)?;
+    let idx: Vec<usize> = sel.iter().flat_map(|&s| groups[s].clone()).collect();
+    let g = grams(
+        &idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(),
+        &p.y,
+        p.layout.rows.len(),
+        1,
+    );
+    let (_, rss) = g.fit(&(0..idx.len()).collect::<Vec<_>>());
+    Some((rss, p, sel))
+}
+
+/// The estimates of `fit` (a solved [`linear_fit`]).
+fn linear_estimates(data: &Dataset, fit: &(f64, Problem, Vec<usize>)) -> Vec<Estimated> {
+    let (_, p, sel) = fit;
+    let (cols, groups) = flat_cols(&p.cands);
+    estimate(
+        p,
+        &groups,
+        sel,
+        &cols,
+        p.layout.rows.len(),
+        bandwidth_of(data, &p.layout),
+    )
+}
+
+/// `estimates` with the linear ones replaced by their refit.
+fn with_refit(estimates: &[Estimated], refit: &[Estimated]) -> Vec<Estimated> {
+    estimates
+        .iter()
+        .map(|e| {
+            if is_nonlinear(e) {
+                return e.clone();
+            }
+            refit
+                .iter()
+                .find(|x| x.kind == e.kind && x.target == e.target)
+                .cloned()
+                .unwrap_or_else(|| e.clone())
+        })
+        .collect()
+}
+
 /// The smoothing ε of Coulomb friction found at joints that had none is
 /// estimated with it: the joints' ε and 0.3, 0.1 and 0.03 of it are tried,
 /// every linear effect refitted jointly for each (nonlinear ones kept, built
@@ -555,21 +634,7 @@ fn refine_smoothing(
     if coulombs.is_empty() {
         return None;
     }
-    let nonlinear = |e: &Estimated| {
-        matches!(
-            e.kind,
-            Some(EffectKind::TerrainSlope | EffectKind::SensorOffset)
-        )
-    };
-    let mut base = machine.clone();
-    for e in estimates.iter().filter(|e| nonlinear(e)) {
-        apply_to_machine(&mut base, e);
-    }
-    let keys: Vec<(EffectKind, String)> = estimates
-        .iter()
-        .filter(|e| !nonlinear(e))
-        .filter_map(|e| e.kind.map(|k| (k, e.target.clone())))
-        .collect();
+    let (base, keys) = linear_part(machine, estimates);
     let only = CatalogOptions {
         only: Some(keys.clone()),
         ..copts.clone()
@@ -588,43 +653,19 @@ fn refine_smoothing(
     };
     let mut best: Option<(f64, f64, Vec<Estimated>)> = None;
     for factor in [1.0, 0.3, 0.1, 0.03] {
-        let p = build(&Dynamics::new(scaled(&base, factor)), data, noise, &only);
-        let (cols, groups) = flat_cols(&p.cands);
-        let Some(sel) = matching(&p.cands, &keys) else {
+        let dynamics = Dynamics::new(scaled(&base, factor));
+        let Some(fit) = linear_fit(&dynamics, data, noise, &keys, &only) else {
             continue;
         };
-        let idx: Vec<usize> = sel.iter().flat_map(|&s| groups[s].clone()).collect();
-        let rows = p.layout.rows.len();
-        let g = grams(
-            &idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(),
-            &p.y,
-            rows,
-            1,
-        );
-        let (_, rss) = g.fit(&(0..idx.len()).collect::<Vec<_>>());
-        if best.as_ref().is_none_or(|b| rss < b.0 * (1.0 - 1e-4)) {
-            let bw = bandwidth_of(data, &p.layout);
-            let est = estimate(&p, &groups, &sel, &cols, rows, bw);
-            best = Some((rss, factor, est));
+        if best.as_ref().is_none_or(|b| fit.0 < b.0 * (1.0 - 1e-4)) {
+            best = Some((fit.0, factor, linear_estimates(data, &fit)));
         }
     }
     let (_, factor, refit) = best?;
     if factor == 1.0 {
         return None;
     }
-    let out: Vec<Estimated> = estimates
-        .iter()
-        .map(|e| {
-            if nonlinear(e) {
-                return e.clone();
-            }
-            refit
-                .iter()
-                .find(|x| x.kind == e.kind && x.target == e.target)
-                .cloned()
-                .unwrap_or_else(|| e.clone())
-        })
-        .collect();
+    let out = with_refit(estimates, &refit);
     let m = scaled(machine, factor);
     let eps: Vec<String> = m
         .joints
@@ -658,40 +699,14 @@ fn refine_stribeck(
         .collect::<Vec<_>>();
     let [st] = st.as_slice() else { return None };
     let current = st.setting.as_ref().map(|s| s.1)?;
-    let nonlinear = |e: &Estimated| {
-        matches!(
-            e.kind,
-            Some(EffectKind::TerrainSlope | EffectKind::SensorOffset)
-        )
-    };
-    let mut base = machine.clone();
-    for e in estimates.iter().filter(|e| nonlinear(e)) {
-        apply_to_machine(&mut base, e);
-    }
-    let linear: Vec<&Estimated> = estimates.iter().filter(|e| !nonlinear(e)).collect();
-    let keys: Vec<(EffectKind, String)> = linear
-        .iter()
-        .filter_map(|e| e.kind.map(|k| (k, e.target.clone())))
-        .collect();
+    let (base, keys) = linear_part(machine, estimates);
     let dynamics = Dynamics::new(base);
     let fit = |vs: f64| {
         let only = CatalogOptions {
             only: Some(keys.clone()),
             stribeck_velocities: vec![vs],
         };
-        let p = build(&dynamics, data, noise, &only);
-        let (cols, groups) = flat_cols(&p.cands);
-        let sel = matching(&p.cands, &keys)?;
-        let idx: Vec<usize> = sel.iter().flat_map(|&s| groups[s].clone()).collect();
-        let rows = p.layout.rows.len();
-        let g = grams(
-            &idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(),
-            &p.y,
-            rows,
-            1,
-        );
-        let (_, rss) = g.fit(&(0..idx.len()).collect::<Vec<_>>());
-        Some((rss, p, sel))
+        linear_fit(&dynamics, data, noise, &keys, &only)
     };
     let (rss0, ..) = fit(current)?;
     let mut best: Option<(f64, f64)> = None;
@@ -708,30 +723,7 @@ fn refine_stribeck(
     if rss >= rss0 * (1.0 - 1e-3) {
         return None;
     }
-    let (_, p, sel) = fit(vs)?;
-    let (cols, groups) = flat_cols(&p.cands);
-    let rows = p.layout.rows.len();
-    let refit = estimate(
-        &p,
-        &groups,
-        &sel,
-        &cols,
-        rows,
-        bandwidth_of(data, &p.layout),
-    );
-    let out: Vec<Estimated> = estimates
-        .iter()
-        .map(|e| {
-            if nonlinear(e) {
-                return e.clone();
-            }
-            refit
-                .iter()
-                .find(|x| x.kind == e.kind && x.target == e.target)
-                .cloned()
-                .unwrap_or_else(|| e.clone())
-        })
-        .collect();
+    let out = with_refit(estimates, &linear_estimates(data, &fit(vs)?));
     let note = format!(
         "Stribeck velocity of {} estimated with the friction: {vs:.3} (the selection's grid \
          gave {current}; weighted residual {:.4} of it)",
