@@ -24,6 +24,15 @@ fn diagnose_file(
     r
 }
 
+/// [`diagnose_file`] of a recording in tests/data/independent against the
+/// nominal FERIC, with default options.
+fn diagnose_independent(file: &str) -> Report {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent")
+        .join(file);
+    diagnose_file(&feric(), &path, &Default::default(), &Default::default())
+}
+
 /// [`diagnose_file`] of CSV text, with default diagnosis options.
 fn diagnose_csv(nominal: &Machine, csv: &str, load: &sylva::data::LoadOptions) -> Report {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -1055,17 +1064,7 @@ fn apply_adds_to_an_integer_base_entry_the_user_wrote() {
 /// within the stopping ratio.
 #[test]
 fn compliant_slew_drive_of_another_engine_found() {
-    let nominal = feric();
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/independent/feric8_swing_drive_compliance.csv"
-    );
-    let r = diagnose_file(
-        &nominal,
-        path.as_ref(),
-        &Default::default(),
-        &Default::default(),
-    );
+    let r = diagnose_independent("feric8_swing_drive_compliance.csv");
     let kinds: Vec<(&str, Option<&str>)> = r
         .effects
         .iter()
@@ -1097,8 +1096,8 @@ fn compliant_slew_drive_of_another_engine_found() {
 /// where the Hooke joint's fast swings leave the head near the stopping
 /// ratio, also took a small boom payload, a base stiffness scale and a boom
 /// torque gain, each explaining under 2 % with intervals that include no
-/// change. A small effect whose interval (with the filtering's systematic
-/// part) includes no change is now rejected as not established.
+/// change. Such small effects are now rejected (not needed by the residual,
+/// or not established by the data).
 #[test]
 fn small_effects_not_established_by_the_data_are_rejected() {
     let nominal = feric();
@@ -1153,17 +1152,7 @@ fn small_effects_not_established_by_the_data_are_rejected() {
 /// the sensor offset re-estimated the delay on data not corrected for it.
 #[test]
 fn small_but_needed_torque_lag_next_to_a_soft_tyre_is_kept() {
-    let nominal = feric();
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/independent/feric8_soft_tyre_tau_lag_stick_offset.csv"
-    );
-    let r = diagnose_file(
-        &nominal,
-        path.as_ref(),
-        &Default::default(),
-        &Default::default(),
-    );
+    let r = diagnose_independent("feric8_soft_tyre_tau_lag_stick_offset.csv");
     let timing = r
         .effects
         .iter()
@@ -1248,17 +1237,7 @@ fn prismatic_drive_compliance_found_on_another_machine() {
 /// the whole residual) gave 0.02 and a break-away excess of 7400 N·m.
 #[test]
 fn stribeck_velocity_of_another_engine_estimated_with_the_friction() {
-    let nominal = feric();
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/independent/feric8_boom_stribeck_head_payload_tau_delay.csv"
-    );
-    let r = diagnose_file(
-        &nominal,
-        path.as_ref(),
-        &Default::default(),
-        &Default::default(),
-    );
+    let r = diagnose_independent("feric8_boom_stribeck_head_payload_tau_delay.csv");
     let find = |kind: &str| {
         r.effects
             .iter()
