@@ -951,6 +951,14 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         let r = &r[inner.clone()];
         (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt()
     };
+    // per-coordinate RMS of the residual with `list` (the data corrected
+    // for its recording effects, the model for the others)
+    let rms_with = |list: &[Estimated]| -> Vec<f64> {
+        let d = undo_recording_effects(data, list);
+        let d = d.as_ref().unwrap_or(data);
+        let r = smoothed(d, residuals(&Dynamics::new(fit_with(list)), d));
+        (0..n).map(|c| rms(&r, c)).collect()
+    };
     // A timing error of the torque channels is fitted to first order (−T·τ̇,
     // exact for a first-order sensor lag, first order of a delay); the
     // correction that leaves a clearly smaller residual names it (by 10 %:
@@ -961,12 +969,10 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         .position(|e| e.kind == Some(EffectKind::TauDelay) && e.values[0] > 0.0)
     {
         let energy = |list: &[Estimated]| -> f64 {
-            let d = undo_recording_effects(data, list);
-            let d = d.as_ref().unwrap_or(data);
-            let r = smoothed(d, residuals(&Dynamics::new(fit_with(list)), d));
+            let r = rms_with(list);
             used_rows
                 .iter()
-                .map(|&c| (rms(&r, c) / noise[c].max(1e-300)).powi(2))
+                .map(|&c| (r[c] / noise[c].max(1e-300)).powi(2))
                 .sum()
         };
         let mut as_lag = estimates.clone();
@@ -1033,13 +1039,6 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             k += 1;
             continue;
         }
-        // per-coordinate RMS of the residual with `list`
-        let rms_with = |list: &[Estimated]| -> Vec<f64> {
-            let d = undo_recording_effects(data, list);
-            let d = d.as_ref().unwrap_or(data);
-            let r = smoothed(d, residuals(&Dynamics::new(fit_with(list)), d));
-            (0..n).map(|c| rms(&r, c)).collect()
-        };
         let mut without = estimates.clone();
         without.remove(k);
         let r_without = rms_with(&without);

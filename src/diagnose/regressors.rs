@@ -449,14 +449,17 @@ pub fn sensor_candidates(
     }
     if !measured.is_empty() && opts.wants(EffectKind::TauDelay, "tau") && layout.samples > 2 {
         let n = layout.samples;
+        let rates: Vec<Option<Vec<f64>>> = (0..names.len())
+            .map(|c| match (measured.contains(&c), tau[c]) {
+                (true, Some(t)) => Some(crate::data::correct::rates(t, dt).0),
+                _ => None,
+            })
+            .collect();
         let rate: Vec<Vec<f64>> = (0..n)
             .map(|k| {
-                let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
-                (0..names.len())
-                    .map(|c| match (measured.contains(&c), tau[c]) {
-                        (true, Some(t)) => -(t[b] - t[a]) / ((b - a) as f64 * dt),
-                        _ => 0.0,
-                    })
+                rates
+                    .iter()
+                    .map(|r| r.as_ref().map_or(0.0, |r| -r[k]))
                     .collect()
             })
             .collect();
@@ -471,6 +474,32 @@ pub fn sensor_candidates(
         });
     }
     out
+}
+
+/// −(τ(x + h·d) − τ(x − h·d)) / (2h) at sample `k`, x = coordinate `c`'s
+/// (q, q̇, q̈): how the modelled generalized forces change per unit of a
+/// reading that is `d` too high (a sensor offset: d = (1, 0, 0)), by
+/// central differences of the whole model.
+fn reading_high(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    k: usize,
+    c: usize,
+    d: [f64; 3],
+    h: f64,
+) -> Vec<f64> {
+    let shifted = |s: f64| {
+        let (mut q, mut qd, mut qdd) = (traj.q[k].clone(), traj.qd[k].clone(), traj.qdd[k].clone());
+        q[c] += s * d[0];
+        qd[c] += s * d[1];
+        qdd[c] += s * d[2];
+        dynamics.inverse_dynamics(&q, &qd, &qdd)
+    };
+    let (a, b) = (shifted(h), shifted(-h));
+    a.iter()
+        .zip(&b)
+        .map(|(x, y)| -(x - y) / (2.0 * h))
+        .collect()
 }
 
 /// Drive-compliance candidates, one per actuated joint with a measured
@@ -516,18 +545,9 @@ pub fn compliance_candidates(
             .into_par_iter()
             .map(|k| {
                 let d = [t[k] / rms, rate[k] / rms, accel[k] / rms];
-                let shifted = |s: f64| {
-                    let (mut q, mut qd, mut qdd) =
-                        (traj.q[k].clone(), traj.qd[k].clone(), traj.qdd[k].clone());
-                    q[c] += s * d[0];
-                    qd[c] += s * d[1];
-                    qdd[c] += s * d[2];
-                    dynamics.inverse_dynamics(&q, &qd, &qdd)
-                };
-                let (a, b) = (shifted(h), shifted(-h));
-                a.iter()
-                    .zip(&b)
-                    .map(|(x, y)| -(x - y) / (2.0 * h) * rms)
+                reading_high(dynamics, traj, k, c, d, h)
+                    .into_iter()
+                    .map(|x| x * rms)
                     .collect()
             })
             .collect();
@@ -953,18 +973,7 @@ pub fn catalog(
         let h = 1e-6;
         let per: Vec<Vec<f64>> = (0..layout.samples)
             .into_par_iter()
-            .map(|k| {
-                let mut qp = traj.q[k].clone();
-                let mut qm = traj.q[k].clone();
-                qp[c] += h;
-                qm[c] -= h;
-                let a = dynamics.inverse_dynamics(&qp, &traj.qd[k], &traj.qdd[k]);
-                let b = dynamics.inverse_dynamics(&qm, &traj.qd[k], &traj.qdd[k]);
-                a.iter()
-                    .zip(&b)
-                    .map(|(x, y)| -(x - y) / (2.0 * h))
-                    .collect()
-            })
+            .map(|k| reading_high(dynamics, traj, k, c, [1.0, 0.0, 0.0], h))
             .collect();
         out.push(Candidate {
             kind: EffectKind::SensorOffset,
