@@ -253,6 +253,7 @@ fn header_comment(m: &Machine, source: &str) -> String {
         if fx.viscous != 0.0
             || fx.quadratic_damping != 0.0
             || fx.coulomb != 0.0
+            || fx.coulomb_slope != 0.0
             || fx.stribeck.is_some()
         {
             let mut s = format!("    {}: viscous = {} {f} s/{v}", j.name, num(fx.viscous));
@@ -268,6 +269,12 @@ fn header_comment(m: &Machine, source: &str) -> String {
                     ", coulomb = {} {f} (smooth sign tanh(qd/{}))",
                     num(fx.coulomb),
                     num(fx.coulomb_smoothing)
+                );
+            }
+            if fx.coulomb_slope != 0.0 {
+                s += &format!(
+                    ", coulomb level + {} {f}/{v} times q (changes along the stroke)",
+                    num(fx.coulomb_slope)
                 );
             }
             if let Some(st) = fx.stribeck {

@@ -578,10 +578,13 @@ fn effect_outside_the_catalog_is_reported_unexplained_at_its_coordinate() {
 }
 
 /// Boom friction whose Coulomb level falls along the stroke: 3 kN·m at
-/// q = 0, 1.5 kN·m less per 0.1 rad (no TOML key holds it).
+/// q = 0, 1.5 kN·m less per 0.1 rad, none past q = 0.2 rad. Within the
+/// recorded stroke (±0.12 rad) it is linear, but a linear level would be
+/// negative at the boom's upper limit (0.436 rad), so no TOML holds it.
 fn boom_stroke_friction(q: &[f64], qd: &[f64]) -> Vec<f64> {
     let mut f = vec![0.0; q.len()];
-    f[4] = (3000.0 - 15000.0 * q[4]).max(0.0) * (qd[4] / 1e-3).tanh();
+    // the truth feels τ − F: friction opposes the motion
+    f[4] = -(3000.0 - 15000.0 * q[4]).max(0.0) * (qd[4] / 1e-3).tanh();
     f
 }
 
@@ -593,6 +596,17 @@ fn position_dependent_friction_is_named_in_the_hints() {
         ..Record::default()
     };
     let r = run(&nominal, &nominal, &rec);
+    // the slope is rejected for its sign at the limit, and says so
+    let slope = r
+        .rejected
+        .iter()
+        .find(|x| x.kind == "coulomb_slope" && x.coordinate == "boom")
+        .unwrap_or_else(|| panic!("{:?}", r.rejected));
+    assert!(
+        slope.reason.contains("negative at the limit"),
+        "{}",
+        slope.reason
+    );
     let boom = r
         .unexplained
         .iter()
@@ -605,6 +619,67 @@ fn position_dependent_friction_is_named_in_the_hints() {
         "{:?}",
         boom.hints
     );
+}
+
+/// The nominal machine whose boom Coulomb level falls along the stroke
+/// (`coulomb_slope`), positive over the boom's limits: 3000 − 4000 q N·m.
+fn with_boom_coulomb_slope(nominal: &Machine) -> Machine {
+    let mut truth = nominal.clone();
+    let j = joint_mut(&mut truth, "boom");
+    j.effects.coulomb = 3000.0;
+    j.effects.coulomb_slope = -4000.0;
+    j.effects.coulomb_smoothing = 1e-3;
+    truth
+}
+
+#[test]
+fn stroke_dependent_friction_found_with_its_slope() {
+    let nominal = feric();
+    let truth = with_boom_coulomb_slope(&nominal);
+    let r = run(&truth, &nominal, &Record::default());
+    effect_covering(&r, "coulomb", "boom", "coulomb", 3000.0);
+    effect_covering(&r, "coulomb_slope", "boom", "coulomb_slope", -4000.0);
+    assert_at_floor(&r);
+}
+
+/// A Stribeck bump on a joint without friction in the model: the
+/// selection must take the Coulomb level and the bump together (a broad
+/// bump alone looks like a Coulomb level, and the smooth sign's error near
+/// reversals like a narrow bump), with the smoothing and the velocity
+/// estimated jointly.
+#[test]
+fn stribeck_bump_on_a_joint_without_friction_found_with_its_coulomb_level() {
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    let j = joint_mut(&mut truth, "boom");
+    j.effects.coulomb = 2500.0;
+    j.effects.coulomb_smoothing = 1e-3;
+    j.effects.stribeck = Some(sylva_codegen::Stribeck {
+        static_friction: 4200.0,
+        velocity: 0.04,
+    });
+    let rec = Record {
+        rate: 200.0,
+        step: 0.001,
+        ..Record::default()
+    };
+    let r = run(&truth, &nominal, &rec);
+    effect_covering(&r, "coulomb", "boom", "coulomb", 2500.0);
+    // the bump's level is biased a few % by filtering its sharp shape
+    // (its interval, ±3 %, does not cover that): within 10 %
+    let st = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "stribeck" && e.coordinate.as_deref() == Some("boom"))
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    let excess = st.parameters["stribeck_excess"].value;
+    assert!(
+        (excess / 1700.0 - 1.0).abs() < 0.1,
+        "Stribeck excess {excess}"
+    );
+    let vs = st.settings["stribeck_velocity"];
+    assert!((vs / 0.04 - 1.0).abs() < 0.25, "Stribeck velocity {vs}");
+    assert_at_floor(&r);
 }
 
 /// The TOML `diagnose --apply` writes for a base offset resolves to the

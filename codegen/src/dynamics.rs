@@ -180,9 +180,12 @@ impl Dynamics {
                     let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();
                     f = f + c(fx.quadratic_damping) * qd[k] * qd[k] * sign;
                 }
-                if fx.coulomb != 0.0 || fx.stribeck.is_some() {
+                if fx.coulomb != 0.0 || fx.coulomb_slope != 0.0 || fx.stribeck.is_some() {
                     let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();
                     let mut level = c(fx.coulomb);
+                    if fx.coulomb_slope != 0.0 {
+                        level = level + c(fx.coulomb_slope) * q[k];
+                    }
                     if let Some(st) = fx.stribeck {
                         let r = qd[k] * c(1.0 / st.velocity);
                         level = level + c(st.static_friction - fx.coulomb) * (-(r * r)).exp();

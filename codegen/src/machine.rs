@@ -77,6 +77,11 @@ pub struct JointEffects {
     pub coulomb: f64,
     /// Regularisation velocity ε of the smooth sign, m/s or rad/s.
     pub coulomb_smoothing: f64,
+    /// Change of the Coulomb level along the stroke, N·m/rad or N/m: the
+    /// level is Fc + s q (friction that depends on the position, e.g. a
+    /// cylinder's seal load changing with its lever arm). The parser checks
+    /// it stays ≥ 0 between the joint's limits.
+    pub coulomb_slope: f64,
     /// Optional Stribeck term: F += (Fs − Fc) exp(−(q̇/vs)²) tanh(q̇/ε).
     pub stribeck: Option<Stribeck>,
     /// Reflected rotor inertia added to M_ii, kg·m² or kg.

@@ -791,6 +791,38 @@ fn stribeck_below_coulomb() {
 }
 
 #[test]
+fn coulomb_slope_reaches_the_joint_force() {
+    let src = one_link(
+        "limits = [-0.5, 1.0]\ncoulomb = 10.0\ncoulomb_slope = -8.0\ncoulomb_smoothing = 0.02",
+    );
+    let m = parse_machine(&src, "test.toml").expect("parses");
+    assert_eq!(m.joints[0].effects.coulomb_slope, -8.0);
+    let d = sylva_codegen::Dynamics::new(m);
+    for (q, qd) in [(0.3, 0.05), (-0.4, -0.01), (0.9, 0.2)] {
+        let f = d.joint_forces(&[q], &[qd])[0];
+        assert_close(f, (10.0 - 8.0 * q) * (qd / 0.02f64).tanh());
+    }
+}
+
+#[test]
+fn coulomb_slope_negative_within_the_limits() {
+    let src = one_link("limits = [-0.5, 1.0]\ncoulomb = 10.0\ncoulomb_slope = -12.0");
+    expect_err(
+        &src,
+        "coulomb_slope",
+        "negative at the limit q = 1",
+        "raise `coulomb` to at least 12",
+    );
+    let src = one_link("coulomb = 10.0\ncoulomb_slope = 2.0");
+    expect_err(
+        &src,
+        "coulomb_slope",
+        "needs the joint's `limits`",
+        "add `limits",
+    );
+}
+
+#[test]
 fn negative_effects() {
     let src = one_link("viscous = -1.0");
     expect_err(&src, "viscous", "must not be negative", "N·m·s/rad");

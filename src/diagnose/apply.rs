@@ -239,6 +239,12 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
             }
             fx.coulomb += v[0];
         }
+        EffectKind::CoulombSlope => {
+            if fx.coulomb == 0.0 && fx.coulomb_slope == 0.0 {
+                fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
+            }
+            fx.coulomb_slope += v[0];
+        }
         EffectKind::Stribeck => {
             let vs = e.setting.as_ref().map_or(0.05, |s| s.1);
             let base = fx.stribeck.map_or(fx.coulomb, |s| s.static_friction);
@@ -496,6 +502,17 @@ pub fn apply_to_toml(
                     t["coulomb_smoothing"] = value(fmt(*eps));
                 }
             }
+            EffectKind::CoulombSlope => {
+                let t = link_table(&mut doc, &e.target)?;
+                let had = t.get("coulomb").and_then(number).unwrap_or(0.0) != 0.0
+                    || t.get("coulomb_slope").and_then(number).unwrap_or(0.0) != 0.0;
+                add_to(t, "coulomb_slope", v[0]);
+                if (!had || t.get("coulomb_smoothing").is_none())
+                    && let Some((_, eps)) = &e.setting
+                {
+                    t["coulomb_smoothing"] = value(fmt(*eps));
+                }
+            }
             EffectKind::Stribeck => {
                 let t = link_table(&mut doc, &e.target)?;
                 let coulomb = t.get("coulomb").and_then(number).unwrap_or(0.0);
@@ -696,6 +713,10 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             "coulomb = {}  # added\ncoulomb_smoothing = {}",
             fmt(v[0]),
             fmt(e.setting.as_ref().map_or(0.01, |s| s.1))
+        )),
+        EffectKind::CoulombSlope => link(&format!(
+            "coulomb_slope = {}  # added: the Coulomb level is coulomb + coulomb_slope·q",
+            fmt(v[0])
         )),
         EffectKind::Stribeck => link(&format!(
             "stribeck_static = <coulomb> + {}\nstribeck_velocity = {}",

@@ -369,6 +369,30 @@ fn matching(cands: &[Candidate], keys: &[(EffectKind, String)]) -> Option<Vec<us
         .collect()
 }
 
+/// Catalog options that rebuild just the effects `keys` of `estimates`,
+/// each Stribeck bump at the velocity it was estimated with.
+fn refit_options(
+    copts: &CatalogOptions,
+    keys: &[(EffectKind, String)],
+    estimates: &[Estimated],
+) -> CatalogOptions {
+    let mut stribeck_at = copts.stribeck_at.clone();
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::Stribeck))
+    {
+        if let Some((_, vs)) = e.setting {
+            stribeck_at.retain(|x| x.0 != e.target);
+            stribeck_at.push((e.target.clone(), vs));
+        }
+    }
+    CatalogOptions {
+        only: Some(keys.to_vec()),
+        stribeck_at,
+        ..copts.clone()
+    }
+}
+
 fn flat_cols(cands: &[Candidate]) -> (Vec<&[f64]>, Vec<Vec<usize>>) {
     let mut cols = Vec::new();
     let mut groups = Vec::new();
@@ -445,6 +469,29 @@ fn plausible(
             "a torque delay of {:.0} ms is not a logging lag",
             values[0] * 1e3
         )),
+        // values: the slope, then the Coulomb level fitted with it (if any)
+        EffectKind::CoulombSlope => {
+            let Some(j) = machine.joints.iter().find(|j| j.name == target) else {
+                return Ok(());
+            };
+            let Some((lo, hi)) = j.limits else {
+                return Err(
+                    "the joint has no `limits`, over which a Coulomb level that changes along \
+                     the stroke must stay ≥ 0; add them to its [[link]] to test this effect"
+                        .into(),
+                );
+            };
+            let fc = j.effects.coulomb + values.get(1).copied().unwrap_or(0.0);
+            let s = j.effects.coulomb_slope + values[0];
+            match [lo, hi].into_iter().find(|q| fc + s * q < 0.0) {
+                Some(q) => Err(format!(
+                    "the Coulomb level {fc:.4} + {s:.4}·q would be negative at the limit \
+                     q = {q} (if the joint never goes there, narrow its `limits` to the stroke \
+                     used)"
+                )),
+                None => Ok(()),
+            }
+        }
         EffectKind::Stribeck if values[0] < 0.0 => {
             Err("the break-away level would be below the Coulomb level".into())
         }
@@ -627,7 +674,12 @@ fn refine_smoothing(
     // (a Stribeck bump is a Coulomb level too: the selection may take it alone)
     let coulombs: Vec<String> = estimates
         .iter()
-        .filter(|e| matches!(e.kind, Some(EffectKind::Coulomb | EffectKind::Stribeck)))
+        .filter(|e| {
+            matches!(
+                e.kind,
+                Some(EffectKind::Coulomb | EffectKind::Stribeck | EffectKind::CoulombSlope)
+            )
+        })
         .filter(|e| fresh(&e.target))
         .map(|e| e.target.clone())
         .collect();
@@ -635,10 +687,7 @@ fn refine_smoothing(
         return None;
     }
     let (base, keys) = linear_part(machine, estimates);
-    let only = CatalogOptions {
-        only: Some(keys.clone()),
-        ..copts.clone()
-    };
+    let only = refit_options(copts, &keys, estimates);
     let scaled = |m: &Machine, factor: f64| {
         let mut m = m.clone();
         for j in m.joints.iter_mut().filter(|j| coulombs.contains(&j.name)) {
@@ -651,14 +700,35 @@ fn refine_smoothing(
         }
         m
     };
+    // a Stribeck bump at such a joint is confounded with the smoothing
+    // (a smooth sign leaves a bump at low speed): its velocity is searched
+    // with it, 1.5x apart (refine_stribeck refines it at the ε chosen)
+    let stribeck = estimates
+        .iter()
+        .find(|e| e.kind == Some(EffectKind::Stribeck) && coulombs.contains(&e.target))
+        .map(|e| e.target.clone());
+    let velocities: Vec<Option<f64>> = match stribeck {
+        Some(_) => std::iter::successors(Some(0.005), |v| Some(v * 1.5))
+            .take_while(|&v| v <= 0.4)
+            .map(Some)
+            .collect(),
+        None => vec![None],
+    };
     let mut best: Option<(f64, f64, Vec<Estimated>)> = None;
     for factor in [1.0, 0.3, 0.1, 0.03] {
         let dynamics = Dynamics::new(scaled(&base, factor));
-        let Some(fit) = linear_fit(&dynamics, data, noise, &keys, &only) else {
-            continue;
-        };
-        if best.as_ref().is_none_or(|b| fit.0 < b.0 * (1.0 - 1e-4)) {
-            best = Some((fit.0, factor, linear_estimates(data, &fit)));
+        for vs in &velocities {
+            let mut only = only.clone();
+            if let (Some(t), Some(vs)) = (&stribeck, vs) {
+                only.stribeck_at.retain(|x| &x.0 != t);
+                only.stribeck_at.push((t.clone(), *vs));
+            }
+            let Some(fit) = linear_fit(&dynamics, data, noise, &keys, &only) else {
+                continue;
+            };
+            if best.as_ref().is_none_or(|b| fit.0 < b.0 * (1.0 - 1e-4)) {
+                best = Some((fit.0, factor, linear_estimates(data, &fit)));
+            }
         }
     }
     let (_, factor, refit) = best?;
@@ -673,9 +743,16 @@ fn refine_smoothing(
         .filter(|j| coulombs.contains(&j.name))
         .map(|j| format!("{} {} rad/s", j.name, j.effects.coulomb_smoothing))
         .collect();
+    let with_stribeck = refit
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::Stribeck) && stribeck.as_ref() == Some(&e.target))
+        .filter_map(|e| e.setting.as_ref())
+        .map(|s| format!(", with the Stribeck velocity ({:.3})", s.1))
+        .next()
+        .unwrap_or_default();
     let note = format!(
-        "Coulomb smoothing estimated with the friction: {} ({}× the model's; the measured friction \
-         switches more sharply)",
+        "Coulomb smoothing estimated with the friction{with_stribeck}: {} ({}× the model's; the \
+         measured friction switches more sharply)",
         eps.join(", "),
         factor
     );
@@ -684,15 +761,15 @@ fn refine_smoothing(
 
 /// With one Stribeck effect among `estimates`: its velocity chosen from a
 /// grid about 1.2x apart (0.005-0.4 m/s or rad/s), all linear effects
-/// refitted for each, the least residual wins. The new estimates, the
-/// velocity and a note; `None` when there is no Stribeck effect or the
+/// refitted for each, the least residual wins. The new estimates (the
+/// Stribeck one with that velocity as its setting) and a note; `None` when there is no Stribeck effect or the
 /// selection's velocity stays best.
 fn refine_stribeck(
     machine: &Machine,
     data: &Dataset,
     noise: &[f64],
     estimates: &[Estimated],
-) -> Option<(Vec<Estimated>, f64, String)> {
+) -> Option<(Vec<Estimated>, String)> {
     let st = estimates
         .iter()
         .filter(|e| e.kind == Some(EffectKind::Stribeck))
@@ -702,10 +779,9 @@ fn refine_stribeck(
     let (base, keys) = linear_part(machine, estimates);
     let dynamics = Dynamics::new(base);
     let fit = |vs: f64| {
-        let only = CatalogOptions {
-            only: Some(keys.clone()),
-            stribeck_velocities: vec![vs],
-        };
+        let mut only = refit_options(&CatalogOptions::default(), &keys, estimates);
+        only.stribeck_at.retain(|x| x.0 != st.target);
+        only.stribeck_at.push((st.target.clone(), vs));
         linear_fit(&dynamics, data, noise, &keys, &only)
     };
     let (rss0, ..) = fit(current)?;
@@ -730,7 +806,7 @@ fn refine_stribeck(
         st.target,
         rss / rss0
     );
-    Some((out, vs, note))
+    Some((out, note))
 }
 
 /// The report when positions are missing: the nominal residuals as they
@@ -788,7 +864,7 @@ fn not_diagnosed(
 /// is consistently filtered first; the noise floor per coordinate is then
 /// estimated from it ([`noise_floor`]).
 pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Report {
-    let mut copts = CatalogOptions::default();
+    let copts = CatalogOptions::default();
     let nominal = Dynamics::new(machine.clone());
     let prepared = prepare(machine, data, opts.filter.as_ref());
     let raw_data = data;
@@ -894,10 +970,9 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // a Stribeck bump: its velocity from a fine grid, every linear effect
     // refitted for each (the selection's pick, by correlation with the whole
     // residual, is a rough one)
-    if let Some((e, vs, note)) = refine_stribeck(machine, data, noise, &estimates) {
+    if let Some((e, note)) = refine_stribeck(machine, data, noise, &estimates) {
         estimates = e;
         notes.push(note);
-        copts.stribeck_velocities = vec![vs];
     }
     let nominal = Dynamics::new(machine.clone());
     let keys: Vec<(EffectKind, String)> = estimates
@@ -921,10 +996,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             f2.total_sigma = Some(band);
             let data2 = prepare(machine, raw_data, Some(&f2));
             let noise2 = floor_of(machine, raw_data, &data2);
-            let only = CatalogOptions {
-                only: Some(keys.clone()),
-                ..copts.clone()
-            };
+            let only = refit_options(&copts, &keys, &estimates);
             let p2 = build(&nominal, &data2, &noise2, &only);
             let (c2, g2) = flat_cols(&p2.cands);
             if let Some(sel2) = matching(&p2.cands, &keys) {
@@ -1255,6 +1327,19 @@ fn select(
     let mut cv_cur = g.cv(&[]);
     let mut gains: Vec<f64> = Vec::new();
     let samples = prob.layout.out_samples().max(1);
+    // A Stribeck bump at a joint without Coulomb friction is looked at only
+    // once its Coulomb level is taken: a broad bump alone passes for a
+    // Coulomb level and would take its place
+    let waits_for_coulomb = |ci: usize, selected: &[usize]| {
+        let c = &prob.cands[ci];
+        c.kind == EffectKind::Stribeck
+            && machine.joints.iter().any(|j| {
+                j.name == c.target && j.effects.coulomb == 0.0 && j.effects.stribeck.is_none()
+            })
+            && !selected.iter().any(|&s| {
+                prob.cands[s].kind == EffectKind::Coulomb && prob.cands[s].target == c.target
+            })
+    };
     while selected.len() < opts.max_effects {
         // rows are weighted by their noise floor: mean square 1 is noise.
         // Stop when every coordinate is within the unexplained ratio; what
@@ -1278,7 +1363,7 @@ fn select(
         let excess: f64 = ms.iter().map(|m| (m - 1.0).max(0.0)).sum::<f64>() * samples as f64;
         let mut best: Option<(usize, f64)> = None;
         for (ci, grp) in groups.iter().enumerate() {
-            if banned[ci] || selected.contains(&ci) {
+            if banned[ci] || selected.contains(&ci) || waits_for_coulomb(ci, &selected) {
                 continue;
             }
             let idx: Vec<usize> = selected
@@ -1342,6 +1427,18 @@ fn select(
         let z = tested
             .map(|i| theta[i].abs() / cov[(i, i)].max(1e-300).sqrt())
             .fold(0.0f64, f64::max);
+        // a slope is judged with the Coulomb level fitted with it
+        let mut vals = vals;
+        if cand.kind == EffectKind::CoulombSlope {
+            let mut at = 0;
+            for &s in &selected {
+                let x = &prob.cands[s];
+                if x.kind == EffectKind::Coulomb && x.target == cand.target {
+                    vals.push(theta[at]);
+                }
+                at += groups[s].len();
+            }
+        }
         let verdict = if z < opts.min_z {
             Err(format!(
                 "not significant (|estimate|/s.e. = {z:.1} < {})",
@@ -1350,19 +1447,40 @@ fn select(
         } else {
             plausible(cand.kind, &vals, machine, &cand.target)
         };
+        // the same effect at another setting (a Stribeck velocity of the
+        // grid) is an alternative to this one, not another effect
+        let same = |x: &Candidate| x.kind == cand.kind && x.target == cand.target;
         match verdict {
             Ok(()) => {
                 selected.push(ci);
                 gains.push((cv_cur - cv) / total0.max(1e-300));
                 cv_cur = cv;
+                for (b, x) in banned.iter_mut().zip(&prob.cands) {
+                    *b |= same(x);
+                }
+                // a slope judged without this Coulomb level may pass with it
+                if cand.kind == EffectKind::Coulomb {
+                    let slope = |kind: &str, target: &str| {
+                        kind == EffectKind::CoulombSlope.as_str() && target == cand.target
+                    };
+                    for (b, x) in banned.iter_mut().zip(&prob.cands) {
+                        *b &= !slope(x.kind.as_str(), &x.target);
+                    }
+                    rejected.retain(|r| !slope(&r.kind, &r.coordinate));
+                }
             }
             Err(reason) => {
                 banned[ci] = true;
-                rejected.push(Rejected {
-                    kind: cand.kind.as_str().into(),
-                    coordinate: cand.target.clone(),
-                    reason,
-                });
+                if !rejected
+                    .iter()
+                    .any(|r| r.kind == cand.kind.as_str() && r.coordinate == cand.target)
+                {
+                    rejected.push(Rejected {
+                        kind: cand.kind.as_str().into(),
+                        coordinate: cand.target.clone(),
+                        reason,
+                    });
+                }
             }
         }
     }
@@ -1464,10 +1582,7 @@ fn refine(
     if !nonlinear {
         return estimates;
     }
-    let copts = CatalogOptions {
-        only: Some(keys.to_vec()),
-        ..CatalogOptions::default()
-    };
+    let copts = refit_options(&CatalogOptions::default(), keys, &estimates);
     for _ in 0..opts.refine_passes {
         let mut m2 = machine.clone();
         for e in &estimates {

@@ -24,6 +24,8 @@ pub enum EffectKind {
     Coulomb,
     /// Stribeck bump (Fs − Fc)·exp(−(q̇/vs)²)·tanh(q̇/ε).
     Stribeck,
+    /// Coulomb level that changes along the stroke: s·q·tanh(q̇/ε).
+    CoulombSlope,
     /// Reflected rotor inertia on the diagonal of M.
     Armature,
     /// Constant generalized-force offset.
@@ -77,6 +79,7 @@ impl EffectKind {
             EffectKind::QuadraticDamping => "quadratic_damping",
             EffectKind::Coulomb => "coulomb",
             EffectKind::Stribeck => "stribeck",
+            EffectKind::CoulombSlope => "coulomb_slope",
             EffectKind::Armature => "armature",
             EffectKind::Offset => "offset",
             EffectKind::Payload => "payload",
@@ -573,8 +576,13 @@ pub const PAYLOAD_PARAMS: [&str; 10] = [
 /// Parameters of the candidate catalog.
 #[derive(Clone, Debug)]
 pub struct CatalogOptions {
-    /// Stribeck velocities tried (the best-correlated one is kept).
+    /// Stribeck velocities tried: one candidate per velocity, the selection
+    /// takes at most one per joint (with `only`: the one whose column best
+    /// matches the residual).
     pub stribeck_velocities: Vec<f64>,
+    /// Joints whose Stribeck velocity is settled (a fitted one): their
+    /// candidate uses it instead of the grid.
+    pub stribeck_at: Vec<(String, f64)>,
     /// Build only these candidates (kind, target); `None` builds them all.
     pub only: Option<Vec<(EffectKind, String)>>,
 }
@@ -590,7 +598,8 @@ impl CatalogOptions {
 impl Default for CatalogOptions {
     fn default() -> Self {
         CatalogOptions {
-            stribeck_velocities: vec![0.02, 0.05, 0.1, 0.2],
+            stribeck_velocities: vec![0.01, 0.02, 0.05, 0.1, 0.2],
+            stribeck_at: Vec::new(),
             only: None,
         }
     }
@@ -676,9 +685,32 @@ pub fn catalog(
                         extra: Vec::new(),
                     });
                 }
-                // Stribeck: keep the velocity whose column best matches the residual
-                let mut best: Option<(f64, f64, Vec<f64>)> = None;
-                for &vs in &opts.stribeck_velocities {
+                // a Coulomb level linear in the position (seal load along
+                // the stroke)
+                let slope = signal(&|k| traj.q[k][c] * (qd(k) / eps).tanh());
+                if let Some(col) = layout.single(c, |k| slope[k]) {
+                    out.push(Candidate {
+                        kind: EffectKind::CoulombSlope,
+                        target: name.clone(),
+                        params: vec!["coulomb_slope".into()],
+                        cols: vec![col],
+                        setting: Some(("coulomb_smoothing".into(), eps)),
+                        coords: vec![c],
+                        extra: Vec::new(),
+                    });
+                }
+                // Stribeck: a settled velocity, else one candidate per velocity
+                // of the grid (the selection's cross-validation picks, with
+                // whatever else it has taken), else (a refit of given
+                // effects) the velocity whose column best matches the residual
+                let settled = opts
+                    .stribeck_at
+                    .iter()
+                    .find(|(t, _)| *t == name)
+                    .map(|s| vec![s.1]);
+                let velocities = settled.unwrap_or_else(|| opts.stribeck_velocities.clone());
+                let mut columns: Vec<(f64, f64, Vec<f64>)> = Vec::new();
+                for &vs in &velocities {
                     let st = signal(&|k| {
                         let r = qd(k) / vs;
                         (-(r * r)).exp() * (qd(k) / eps).tanh()
@@ -691,11 +723,22 @@ pub fn catalog(
                         .zip(residual)
                         .fold((0.0, 0.0), |(d, s), (x, y)| (d + x * y, s + x * x));
                     let score = if nn > 0.0 { dot * dot / nn } else { 0.0 };
-                    if best.as_ref().is_none_or(|b| score > b.0) {
-                        best = Some((score, vs, col));
-                    }
+                    columns.push((score, vs, col));
                 }
-                if let Some((_, vs, col)) = best {
+                if opts.only.is_some() && columns.len() > 1 {
+                    let best = columns
+                        .iter()
+                        .enumerate()
+                        .fold(
+                            (0, f64::NEG_INFINITY),
+                            |b, (i, x)| {
+                                if x.0 > b.1 { (i, x.0) } else { b }
+                            },
+                        )
+                        .0;
+                    columns = vec![columns.swap_remove(best)];
+                }
+                for (_, vs, col) in columns {
                     out.push(Candidate {
                         kind: EffectKind::Stribeck,
                         target: name.clone(),

@@ -273,8 +273,8 @@ fn shape_hints(r: &[f64], ch: &crate::data::Channel) -> Vec<(f64, String)> {
         ],
         format!(
             "friction that changes along the stroke of {name} (a Coulomb level linear in q: \
-             sign(q̇)·(a + b·q)); not in the catalog: split the record by position, or model it \
-             by hand"
+             sign(q̇)·(a + b·q), `coulomb_slope` in its [[link]]; the joint needs `limits` over \
+             which the level stays ≥ 0)"
         ),
     );
     if let Some(tau) = &ch.tau {

@@ -151,6 +151,7 @@ pub(crate) struct RawLink {
     pub quadratic_damping: Option<f64>,
     pub coulomb: Option<f64>,
     pub coulomb_smoothing: Option<f64>,
+    pub coulomb_slope: Option<f64>,
     pub stribeck_static: Option<f64>,
     pub stribeck_velocity: Option<f64>,
     pub armature: Option<f64>,
