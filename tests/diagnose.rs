@@ -797,6 +797,102 @@ fn applied_quadratic_damping_and_cubic_stiffness_resolve_to_the_fitted_machine()
     }
 }
 
+/// Friction found with `--apply`, in either order: a Coulomb level, its
+/// change along the stroke and a Stribeck bump at the boom (no friction in
+/// the model), and a Coulomb level at spring_arm's wrist, which has a
+/// Stribeck term already (the bump Fs − Fc must stay what it was). The TOML
+/// and the in-memory machine both add exactly
+/// (ΔFc + Δs q + ΔFs exp(−(q̇/vs)²)) tanh(q̇/ε) to the joint force.
+#[test]
+fn applied_friction_adds_the_estimated_terms_in_either_order() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
+    let est = |kind, target: &str, name: &str, v: f64, setting: Option<(&str, f64)>| Estimated {
+        kind: Some(kind),
+        target: target.into(),
+        names: vec![name.into()],
+        values: vec![v],
+        cov: vec![vec![0.0]],
+        setting: setting.map(|(k, x)| (k.to_string(), x)),
+    };
+    let eps = ("coulomb_smoothing", 2e-3);
+    let boom = [
+        est(EffectKind::Coulomb, "boom", "coulomb", 2500.0, Some(eps)),
+        est(
+            EffectKind::CoulombSlope,
+            "boom",
+            "coulomb_slope",
+            -3000.0,
+            Some(eps),
+        ),
+        est(
+            EffectKind::Stribeck,
+            "boom",
+            "stribeck_excess",
+            1700.0,
+            Some(("stribeck_velocity", 0.04)),
+        ),
+    ];
+    let wrist = [est(EffectKind::Coulomb, "wrist", "coulomb", 0.1, None)];
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (file, effects, coord, q0, want) in [
+        (
+            "/model/feric.toml",
+            &boom[..],
+            "boom",
+            0.2,
+            (|q: f64, qd: f64| {
+                let s = (qd / 2e-3).tanh();
+                (2500.0 - 3000.0 * q + 1700.0 * (-(qd / 0.04f64).powi(2)).exp()) * s
+            }) as fn(f64, f64) -> f64,
+        ),
+        (
+            "/tests/models/spring_arm.toml",
+            &wrist[..],
+            "wrist",
+            0.3,
+            (|_q: f64, qd: f64| 0.1 * (qd / 0.01f64).tanh()) as fn(f64, f64) -> f64,
+        ),
+    ] {
+        let path = format!("{}{file}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).expect("model");
+        let nominal = sylva_codegen::load_machine(std::path::Path::new(&path)).expect("parses");
+        let mut orders = vec![effects.to_vec()];
+        orders.push(effects.iter().rev().cloned().collect());
+        for order in orders {
+            let edited = apply_to_toml(&text, &nominal, &order).expect("applies");
+            let p = dir.path().join("m.toml");
+            std::fs::write(&p, &edited).expect("write");
+            let from_toml = sylva_codegen::load_machine(&p).expect("edited TOML parses");
+            let mut fitted = nominal.clone();
+            for e in &order {
+                apply_to_machine(&mut fitted, e);
+            }
+            let d0 = sylva_codegen::Dynamics::new(nominal.clone());
+            let c = d0
+                .free()
+                .iter()
+                .position(|&i| nominal.joints[i].name == coord)
+                .expect("coordinate");
+            for qd in [0.01, -0.03, 0.2] {
+                let mut q = vec![0.0; d0.dof()];
+                let mut v = vec![0.0; d0.dof()];
+                q[c] = q0;
+                v[c] = qd;
+                let f0 = d0.joint_forces(&q, &v)[c];
+                for m in [&from_toml, &fitted] {
+                    let f = sylva_codegen::Dynamics::new(m.clone()).joint_forces(&q, &v)[c];
+                    let w = want(q0, qd);
+                    assert!(
+                        (f - f0 - w).abs() <= 1e-6 * w.abs().max(1e-3),
+                        "{coord} at q̇ = {qd}: {} vs {w}",
+                        f - f0
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// CSV text with its columns edited by `f(header, columns)`.
 fn edit_columns(csv: &str, f: impl Fn(&[String], &mut [Vec<f64>])) -> String {
     let mut lines = csv.lines();

@@ -112,6 +112,33 @@ pub fn mass_change(machine: &Machine, e: &Estimated) -> Option<MassChange> {
     })
 }
 
+/// Whether joint `name` is the base coordinate that carries the `[base]`
+/// body (the last of the chain bounce → pitch → roll the parser builds):
+/// its payload is a `[[payload]]` on `"base"`, its body the `[base]` table.
+pub fn is_base_body(machine: &Machine, name: &str) -> bool {
+    let leading = machine
+        .joints
+        .iter()
+        .enumerate()
+        .take_while(|(i, j)| {
+            ["bounce", "pitch", "roll"].contains(&j.name.as_str())
+                && j.parent == i.checked_sub(1)
+                && j.origin == sylva_codegen::Transform::IDENTITY
+                && matches!(j.role, Role::SpringDamper { .. })
+        })
+        .count();
+    leading > 0 && machine.joints[leading - 1].name == name
+}
+
+/// The TOML name of the body of joint `name`: `"base"` for the base body.
+pub fn body_name<'a>(machine: &Machine, name: &'a str) -> &'a str {
+    if is_base_body(machine, name) {
+        "base"
+    } else {
+        name
+    }
+}
+
 /// Two rigid bodies as one (a body of negative mass removes mass).
 pub(crate) fn merge(a: &Body, b: &Body) -> Body {
     let mass = a.mass + b.mass;
@@ -238,6 +265,10 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
                 fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
             }
             fx.coulomb += v[0];
+            // the Stribeck bump Fs − Fc is its own estimate: it stays
+            if let Some(st) = &mut fx.stribeck {
+                st.static_friction += v[0];
+            }
         }
         EffectKind::CoulombSlope => {
             if fx.coulomb == 0.0 && fx.coulomb_slope == 0.0 {
@@ -496,6 +527,10 @@ pub fn apply_to_toml(
                 let t = link_table(&mut doc, &e.target)?;
                 let had = t.get("coulomb").and_then(number).unwrap_or(0.0);
                 add_to(t, "coulomb", v[0]);
+                // the Stribeck bump Fs − Fc is its own estimate: it stays
+                if t.contains_key("stribeck_static") {
+                    add_to(t, "stribeck_static", v[0]);
+                }
                 if (had == 0.0 || t.get("coulomb_smoothing").is_none())
                     && let Some((_, eps)) = &e.setting
                 {
@@ -538,7 +573,7 @@ pub fn apply_to_toml(
             EffectKind::Payload => match mass_change(machine, e) {
                 Some(MassChange::Payload(b)) => {
                     let mut t = Table::new();
-                    t["link"] = value(e.target.as_str());
+                    t["link"] = value(body_name(machine, &e.target));
                     t["mass"] = value(fmt(b.mass));
                     set_vec(&mut t, "com", b.com);
                     if b.inertia.iter().flatten().any(|x| *x != 0.0) {
@@ -559,7 +594,13 @@ pub fn apply_to_toml(
                     }
                 }
                 Some(MassChange::Link { mass, com, inertia }) => {
-                    let t = link_table(&mut doc, &e.target)?;
+                    let t = if is_base_body(machine, &e.target) {
+                        doc.get_mut("base")
+                            .and_then(|i| i.as_table_mut())
+                            .ok_or_else(|| ApplyError("the model has no [base] table".into()))?
+                    } else {
+                        link_table(&mut doc, &e.target)?
+                    };
                     t["mass"] = value(fmt(mass));
                     set_vec(t, "com", com);
                     if let Some(i) = inertia {
@@ -718,11 +759,26 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             "coulomb_slope = {}  # added: the Coulomb level is coulomb + coulomb_slope·q",
             fmt(v[0])
         )),
-        EffectKind::Stribeck => link(&format!(
-            "stribeck_static = <coulomb> + {}\nstribeck_velocity = {}",
-            fmt(v[0]),
-            fmt(e.setting.as_ref().map_or(0.05, |s| s.1))
-        )),
+        EffectKind::Stribeck => {
+            let fx = machine
+                .joints
+                .iter()
+                .find(|j| j.name == e.target)
+                .map(|j| j.effects)
+                .unwrap_or_default();
+            let base = fx.stribeck.map_or(fx.coulomb, |s| s.static_friction);
+            link(&format!(
+                "stribeck_static = {}  # {} + the bump {}\nstribeck_velocity = {}",
+                fmt(base + v[0]),
+                if fx.stribeck.is_some() {
+                    format!("stribeck_static {}", fmt(base))
+                } else {
+                    format!("coulomb {}", fmt(base))
+                },
+                fmt(v[0]),
+                fmt(e.setting.as_ref().map_or(0.05, |s| s.1))
+            ))
+        }
         EffectKind::Armature => link(&format!("armature = {}  # added", fmt(v[0]))),
         EffectKind::Offset => link(&format!("offset = {}  # added", fmt(v[0]))),
         EffectKind::SensorOffset => link(&format!(
@@ -737,7 +793,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         EffectKind::Payload => match mass_change(machine, e) {
             Some(MassChange::Payload(b)) => format!(
                 "[[payload]]\nlink = \"{}\"\nmass = {}\ncom = [{}, {}, {}]{}",
-                e.target,
+                body_name(machine, &e.target),
                 fmt(b.mass),
                 fmt(b.com[0]),
                 fmt(b.com[1]),
@@ -748,17 +804,24 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                     String::new()
                 }
             ),
-            Some(MassChange::Link { mass, com, inertia }) => link(&format!(
-                "mass = {}\ncom = [{}, {}, {}]{}",
-                fmt(mass),
-                fmt(com[0]),
-                fmt(com[1]),
-                fmt(com[2]),
-                inertia.map_or(String::new(), |i| format!(
-                    "\ninertia = {}",
-                    inertia_table(&i)
-                ))
-            )),
+            Some(MassChange::Link { mass, com, inertia }) => {
+                let body = format!(
+                    "mass = {}\ncom = [{}, {}, {}]{}",
+                    fmt(mass),
+                    fmt(com[0]),
+                    fmt(com[1]),
+                    fmt(com[2]),
+                    inertia.map_or(String::new(), |i| format!(
+                        "\ninertia = {}",
+                        inertia_table(&i)
+                    ))
+                );
+                if is_base_body(machine, &e.target) {
+                    format!("[base]\n{body}")
+                } else {
+                    link(&body)
+                }
+            }
             None => String::new(),
         },
         EffectKind::BaseOffset => {

@@ -499,6 +499,24 @@ fn plausible(
     }
 }
 
+/// Whether every estimate of a refit is physically plausible (a slope
+/// judged with the Coulomb level refitted with it).
+fn all_plausible(machine: &Machine, estimates: &[Estimated]) -> bool {
+    estimates.iter().all(|e| {
+        let Some(kind) = e.kind else { return true };
+        let mut values = e.values.clone();
+        if kind == EffectKind::CoulombSlope {
+            values.extend(
+                estimates
+                    .iter()
+                    .filter(|x| x.kind == Some(EffectKind::Coulomb) && x.target == e.target)
+                    .map(|x| x.values[0]),
+            );
+        }
+        plausible(kind, &values, machine, &e.target).is_ok()
+    })
+}
+
 /// Selection rounds on `data` with rows weighted by `noise`: the accepted
 /// estimates with their gains, ranked, and the rejected candidates.
 /// A nonlinear effect (terrain slope, sensor offset) found in a round is
@@ -727,7 +745,12 @@ fn refine_smoothing(
                 continue;
             };
             if best.as_ref().is_none_or(|b| fit.0 < b.0 * (1.0 - 1e-4)) {
-                best = Some((fit.0, factor, linear_estimates(data, &fit)));
+                // a bump below the Coulomb level (a negative excess) is not
+                // a Stribeck effect: such a combination is not a candidate
+                let refit = linear_estimates(data, &fit);
+                if all_plausible(&base, &refit) {
+                    best = Some((fit.0, factor, refit));
+                }
             }
         }
     }
@@ -788,10 +811,11 @@ fn refine_stribeck(
     let mut best: Option<(f64, f64)> = None;
     let mut vs = 0.005;
     while vs <= 0.4 {
-        if let Some((rss, ..)) = fit(vs)
-            && best.is_none_or(|b| rss < b.0)
+        if let Some(f) = fit(vs)
+            && best.is_none_or(|b| f.0 < b.0)
+            && all_plausible(machine, &linear_estimates(data, &f))
         {
-            best = Some((rss, vs));
+            best = Some((f.0, vs));
         }
         vs *= 1.2;
     }
@@ -1187,10 +1211,25 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             used: used_rows.contains(&c),
         })
         .collect();
+    // a Stribeck bump's TOML adds to the Coulomb level found with it
+    let mut with_coulomb = machine.clone();
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::Coulomb))
+    {
+        apply_to_machine(&mut with_coulomb, e);
+    }
     let effects: Vec<Effect> = estimates
         .iter()
         .zip(&gains)
-        .map(|(e, &gain)| report::effect(machine, e, gain))
+        .map(|(e, &gain)| {
+            let m = if e.kind == Some(EffectKind::Stribeck) {
+                &with_coulomb
+            } else {
+                machine
+            };
+            report::effect(m, e, gain)
+        })
         .collect();
     // the ends (truncated residual kernel) are not evidence of anything
     let after_inner: Vec<Vec<f64>> = after
@@ -1576,10 +1615,15 @@ fn refine(
     opts: &DiagnoseOptions,
     bandwidth: usize,
 ) -> Vec<Estimated> {
+    // a recording effect is fitted against the nominal model's τ and
+    // rates: next to a model effect its column misses their cross term
+    // (a boom gain of 0.988 with a 577 kg head payload came out 0.9835
+    // [0.9833, 0.9837], the boom 15× its floor)
     let nonlinear = keys
         .iter()
         .any(|(k, _)| matches!(k, EffectKind::TerrainSlope | EffectKind::SensorOffset));
-    if !nonlinear {
+    let mixed = keys.iter().any(|(k, _)| k.is_sensor()) && keys.iter().any(|(k, _)| !k.is_sensor());
+    if !nonlinear && !mixed {
         return estimates;
     }
     let copts = refit_options(&CatalogOptions::default(), keys, &estimates);
@@ -1604,7 +1648,11 @@ fn refine(
             for (v, dv) in e.values.iter_mut().zip(&d.values) {
                 *v += dv;
             }
-            e.cov = d.cov;
+            // a payload's covariance is over its point mass (m, c): the
+            // correction's (m ≈ 0) says nothing about the payload's c
+            if e.kind != Some(EffectKind::Payload) {
+                e.cov = d.cov;
+            }
         }
     }
     estimates

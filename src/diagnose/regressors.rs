@@ -898,9 +898,7 @@ pub fn catalog(
     let bodies: Vec<usize> = (0..m.joints.len())
         .filter(|&b| {
             let j = &m.joints[b];
-            j.body.mass > 0.0
-                && !matches!(j.role, Role::SpringDamper { .. })
-                && opts.wants(EffectKind::Payload, &j.name)
+            j.body.mass > 0.0 && opts.wants(EffectKind::Payload, &j.name)
         })
         .collect();
     let home = body_regressors(m, &free, &bodies, &zeros, &zeros, &zeros);

@@ -71,7 +71,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
     let mut kind_name = kind.as_str().to_string();
     match kind {
         EffectKind::Payload => {
-            link = Some(e.target.clone());
+            link = Some(super::apply::body_name(machine, &e.target).to_string());
             let m = v[0];
             // the covariance is over the point-mass parameters (m, cx, cy, cz)
             match mass_change(machine, e) {
