@@ -1398,6 +1398,125 @@ fn prismatic_drive_compliance_found_on_another_machine() {
     assert_at_floor(&r);
 }
 
+/// Regression (fourth blind round): a load on the chassis. The base body
+/// was not a payload candidate ("confounded with preload"), so 1500 kg at
+/// (−1.5, 0.3, 0.5) m left bounce, pitch, roll and swing 2–8× their floor
+/// behind a base offset and a 671 kg "payload" on the swing link. Pinocchio,
+/// `benches/independent/record.py --rate 100 --duration 25 --noise-q 4.3e-05
+/// --noise-tau 0.0013 --seed 973 --trajectory-seed 768 --effect
+/// payload:roll:1500:-1.5,0.3,0.5` (the tyre preload of the nominal
+/// machine: the base offset takes its change). The TOML names the body
+/// `base`.
+#[test]
+fn chassis_payload_of_another_engine_found_on_the_base_body() {
+    let r = diagnose_independent("feric8_chassis_payload.csv");
+    let p = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "payload")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    assert_eq!(p.link.as_deref(), Some("base"), "{p:?}");
+    let mass = p.parameters["mass"].value;
+    assert!((mass / 1500.0 - 1.0).abs() < 0.05, "mass {mass}");
+    for (axis, truth) in [("x", -1.5), ("y", 0.3)] {
+        let c = p.parameters[&format!("com_{axis}")].value;
+        assert!((c - truth).abs() < 0.1, "com_{axis} {c}");
+    }
+    assert!(p.toml.contains("link = \"base\""), "{}", p.toml);
+    assert_at_floor(&r);
+}
+
+/// The model's gravity 2 % off (a wrong `g`, or every weight off alike),
+/// recorded by another engine (Pinocchio, `record.py --duration 20
+/// --effect gravity:0.98 --trajectory-seed 11`, its first 10 s; the tyre
+/// preload of the nominal machine, which the base offset takes). Without
+/// `gravity_scale` five spurious effects left every coordinate above its
+/// floor.
+#[test]
+fn gravity_magnitude_of_another_engine_found() {
+    let r = diagnose_independent("feric8_gravity_0.98.csv");
+    let g = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "gravity_scale")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    let s = &g.parameters["scale"];
+    assert!(s.ci95[0] <= 0.98 && 0.98 <= s.ci95[1], "{s:?}");
+    assert!(g.toml.contains("g = 9.61"), "{}", g.toml);
+    assert!(r.effects.len() <= 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+}
+
+/// A gravity scale found on sylva's own recording resolves through the TOML
+/// `--apply` writes (`[gravity] g`) to the machine the refit used, which
+/// has the truth's gravity.
+#[test]
+fn gravity_scale_found_and_applied() {
+    use sylva::diagnose::{apply_to_machine, apply_to_toml};
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    truth.gravity = truth.gravity.map(|g| g * 1.015);
+    let r = run(&truth, &nominal, &Record::default());
+    let g = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "gravity_scale")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    let s = &g.parameters["scale"];
+    assert!(s.ci95[0] <= 1.015 && 1.015 <= s.ci95[1], "{s:?}");
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    assert_at_floor(&r);
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml");
+    let edited =
+        apply_to_toml(&text, &nominal, std::slice::from_ref(g.estimate())).expect("applies");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, &edited).expect("write");
+    let from_toml = sylva_codegen::load_machine(&p).expect("edited TOML parses");
+    let mut fitted = nominal.clone();
+    apply_to_machine(&mut fitted, g.estimate());
+    let want = nominal.gravity[2] * s.value;
+    for m in [&from_toml, &fitted] {
+        assert!(
+            (m.gravity[2] - want).abs() < 1e-4,
+            "{:?} vs {want}",
+            m.gravity
+        );
+    }
+}
+
+/// Regression (fourth blind round): a torque-channel gain next to a model
+/// effect. The gain's column is the nominal model's τ; with a 577 kg head
+/// payload it missed their cross term (0.012 of the payload's boom torque)
+/// and came out 0.9835 [0.9833, 0.9837] for 0.9878, the boom 15× its
+/// floor. Recording and model effects found together are now refined like
+/// nonlinear ones. Pinocchio (feric5), `record.py --rate 500 --duration 12
+/// --noise-q 3.2e-05 --noise-tau 0.0019 --seed 480 --trajectory-seed 778
+/// --effect scale_tau:boom:0.9878 --effect payload:head:577.3:0.9,0.1,0
+/// --effect viscous:boom:15841.7`, its first 8 s.
+#[test]
+fn torque_gain_next_to_a_payload_estimated_around_it() {
+    let nominal = feric().variant("feric5").expect("feric5");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric5_boom_gain_head_payload_viscous.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    effect_covering(&r, "tau_gain", "boom", "gain", 0.9878);
+    effect_covering(&r, "viscous", "boom", "viscous", 15841.7);
+    let p = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "payload")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    let mass = &p.parameters["mass"];
+    assert!((mass.value / 577.3 - 1.0).abs() < 0.01, "{mass:?}");
+    // the refinement keeps the point mass's covariance (a correction's own,
+    // of a mass change near 0, gave the COM intervals of ±40 m)
+    let cx = &p.parameters["com_x"];
+    assert!(cx.ci95[1] - cx.ci95[0] < 0.05, "{cx:?}");
+    assert_at_floor(&r);
+}
+
 /// Another engine's Stribeck friction (third blind round; Pinocchio,
 /// `benches/independent/record.py --rate 250 --duration 25 --noise-q 3e-05
 /// --noise-tau 0.004 --seed 11 --trajectory-seed 23 --effect

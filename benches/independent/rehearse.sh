@@ -37,6 +37,9 @@ cases=(
   "stick_load_friction|--effect loadfric:stick:700:0.03"
   "tau_lowpass_16ms|--effect lowpass_tau:0.016"
   "swing_drive_compliance|--effect flex:swing:4.0e7:2.0e4:180 --effect viscous:boom:15000"
+  "chassis_payload|--effect payload:roll:1500:-1.5,0.3,0.5 --trajectory-seed 8"
+  "gravity_0.98|--effect gravity:0.98 --trajectory-seed 11"
+  "boom_gain_head_payload|--effect scale_tau:boom:0.988 --effect payload:head:577:0.9,0.1,0"
 )
 for c in "${cases[@]}"; do
   name=${c%%|*}

@@ -2,7 +2,7 @@
 //! residuals) and in the TOML (toml_edit, comments and layout kept).
 
 use super::Estimated;
-use super::regressors::{EffectKind, tilted};
+use super::regressors::{EffectKind, scaled_gravity, tilted};
 use sylva_codegen::{Body, JointKind, Machine, Mat3, Role, Stribeck};
 use toml_edit::{DocumentMut, Item, Table, value};
 
@@ -196,6 +196,10 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
     if kind == EffectKind::TerrainSlope {
         let g = tilted(&tilted(m, 0, v[0]), 1, v[1]).gravity;
         m.gravity = g;
+        return;
+    }
+    if kind == EffectKind::GravityScale {
+        m.gravity = scaled_gravity(m, 1.0 + v[0]).gravity;
         return;
     }
     if kind == EffectKind::Payload {
@@ -573,7 +577,8 @@ pub fn apply_to_toml(
             EffectKind::Payload => match mass_change(machine, e) {
                 Some(MassChange::Payload(b)) => {
                     let mut t = Table::new();
-                    t["link"] = value(body_name(machine, &e.target));
+                    let on_base = is_base_body(machine, &e.target) && doc.contains_key("base");
+                    t["link"] = value(if on_base { "base" } else { e.target.as_str() });
                     t["mass"] = value(fmt(b.mass));
                     set_vec(&mut t, "com", b.com);
                     if b.inertia.iter().flatten().any(|x| *x != 0.0) {
@@ -594,7 +599,7 @@ pub fn apply_to_toml(
                     }
                 }
                 Some(MassChange::Link { mass, com, inertia }) => {
-                    let t = if is_base_body(machine, &e.target) {
+                    let t = if is_base_body(machine, &e.target) && doc.contains_key("base") {
                         doc.get_mut("base")
                             .and_then(|i| i.as_table_mut())
                             .ok_or_else(|| ApplyError("the model has no [base] table".into()))?
@@ -609,6 +614,14 @@ pub fn apply_to_toml(
                 }
                 None => {}
             },
+            EffectKind::GravityScale => {
+                let g0 = machine.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let g = doc.entry("gravity").or_insert(Item::Table(Table::new()));
+                let t = g
+                    .as_table_mut()
+                    .ok_or_else(|| ApplyError("`gravity` is not a table".into()))?;
+                t["g"] = value(fmt(g0 * (1.0 + v[0])));
+            }
             EffectKind::TerrainSlope => {
                 let g = doc.entry("gravity").or_insert(Item::Table(Table::new()));
                 let t = g
@@ -785,6 +798,16 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             "theta_deg = <theta_deg> - {}  # sensor reads high by this much",
             fmt(v[0].to_degrees())
         )),
+        EffectKind::GravityScale => {
+            let g0 = machine.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+            format!(
+                "[gravity]\ng = {}  # {}× the model's {}: a wrong site value, or every weight \
+                 off alike (a load cell's scale)",
+                fmt(g0 * (1.0 + v[0])),
+                fmt(1.0 + v[0]),
+                fmt(g0)
+            )
+        }
         EffectKind::TerrainSlope => format!(
             "[gravity]\nslope_roll_deg = {}\nslope_pitch_deg = {}",
             fmt(v[0].to_degrees()),

@@ -34,6 +34,9 @@ pub enum EffectKind {
     Payload,
     /// Gravity direction: ground roll and pitch.
     TerrainSlope,
+    /// Gravity magnitude: the model's `g` off by a factor (a wrong site
+    /// value or unit, or every weight off alike: a load cell's scale).
+    GravityScale,
     /// Base stiffness error on the spring–damper coordinates.
     BaseStiffness,
     /// Base damping error on the spring–damper coordinates.
@@ -84,6 +87,7 @@ impl EffectKind {
             EffectKind::Offset => "offset",
             EffectKind::Payload => "payload",
             EffectKind::TerrainSlope => "terrain_slope",
+            EffectKind::GravityScale => "gravity_scale",
             EffectKind::BaseStiffness => "base_stiffness",
             EffectKind::BaseDamping => "base_damping",
             EffectKind::BaseCubicStiffness => "base_cubic_stiffness",
@@ -973,6 +977,30 @@ pub fn catalog(
             extra,
         });
     }
+    // gravity magnitude: the model is linear in g (the preload follows it),
+    // so a central difference is exact
+    if opts.wants(EffectKind::GravityScale, "world") && m.gravity.iter().any(|g| *g != 0.0) {
+        let h = 1e-3;
+        let dp = Dynamics::new(scaled_gravity(m, 1.0 + h));
+        let dm = Dynamics::new(scaled_gravity(m, 1.0 - h));
+        let per: Vec<Vec<f64>> = (0..layout.samples)
+            .into_par_iter()
+            .map(|k| {
+                let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+            })
+            .collect();
+        out.push(Candidate {
+            kind: EffectKind::GravityScale,
+            target: "world".into(),
+            params: vec!["gravity_scale".into()],
+            cols: vec![layout.stack(&per)],
+            setting: None,
+            coords: Vec::new(),
+            extra: Vec::new(),
+        });
+    }
     // terrain slope: finite differences of the whole model in the gravity direction
     if opts.wants(EffectKind::TerrainSlope, "world") {
         let slope_cols: Vec<Vec<f64>> = [0usize, 1]
@@ -1028,6 +1056,13 @@ pub fn catalog(
     }
     out.retain(|c| opts.wants(c.kind, &c.target));
     out
+}
+
+/// The machine with its gravity vector times `factor`.
+pub fn scaled_gravity(m: &Machine, factor: f64) -> Machine {
+    let mut t = m.clone();
+    t.gravity = m.gravity.map(|g| g * factor);
+    t
 }
 
 /// The machine with gravity rotated by `angle` about world x (axis 0, a

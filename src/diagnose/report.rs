@@ -100,6 +100,12 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 }
             }
         }
+        EffectKind::GravityScale => {
+            link = Some("world".into());
+            let g0 = machine.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+            parameters.insert("scale".into(), param(1.0 + v[0], var(0)));
+            parameters.insert("g".into(), param(g0 * (1.0 + v[0]), var(0) * g0 * g0));
+        }
         EffectKind::TerrainSlope => {
             link = Some("world".into());
             for (i, n) in ["slope_roll", "slope_pitch"].iter().enumerate() {
