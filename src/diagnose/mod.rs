@@ -785,8 +785,8 @@ fn refine_smoothing(
 /// With one Stribeck effect among `estimates`: its velocity chosen from a
 /// grid about 1.2x apart (0.005-0.4 m/s or rad/s), all linear effects
 /// refitted for each, the least residual wins. The new estimates (the
-/// Stribeck one with that velocity as its setting) and a note; `None` when there is no Stribeck effect or the
-/// selection's velocity stays best.
+/// Stribeck one with that velocity as its setting) and a note; `None` when
+/// there is no Stribeck effect or the selection's velocity stays best.
 fn refine_stribeck(
     machine: &Machine,
     data: &Dataset,
