@@ -626,3 +626,49 @@ fn drive_side_positions_and_rates_are_taken_to_the_link_side() {
     }
     assert!(notes(&d).contains("link side of a drive"), "{}", notes(&d));
 }
+
+/// `--angle-gain`: a position column (and its measured rate columns) that
+/// reads 1.04 × the coordinate is divided by it, exactly; a coordinate the
+/// model lacks, or one without a position column, is an error that names
+/// the flag and what is there.
+#[test]
+fn angle_gain_divides_the_position_and_its_rates() {
+    let g = 1.04;
+    let mut text = String::from("t,q.shoulder,qd.shoulder,qdd.shoulder,q.elbow,tau.shoulder\n");
+    let truth = |t: f64| (0.5 * t.sin(), 0.5 * t.cos(), -0.5 * t.sin());
+    for k in 0..500 {
+        let t = k as f64 * 0.01;
+        let (q, qd, qdd) = truth(t);
+        text += &format!("{t},{},{},{},{},1.0\n", g * q, g * qd, g * qdd, 0.1 * t);
+    }
+    let opts = LoadOptions {
+        angle_gain: vec![("shoulder".into(), g)],
+        ..LoadOptions::default()
+    };
+    let d = load_csv_reader(text.as_bytes(), "gain.csv", &planar2(), &opts).expect("loads");
+    let ch = d.channel("shoulder").expect("shoulder");
+    for k in 0..500 {
+        let (q, qd, qdd) = truth(d.t[k]);
+        assert!((ch.q[k] - q).abs() < 1e-12, "q at {k}: {} vs {q}", ch.q[k]);
+        assert!((ch.qd[k] - qd).abs() < 1e-12, "q̇ at {k}");
+        assert!((ch.qdd[k] - qdd).abs() < 1e-12, "q̈ at {k}");
+    }
+    // the other coordinate is untouched
+    let elbow = d.channel("elbow").expect("elbow");
+    assert!((elbow.q[100] - 0.1 * d.t[100]).abs() < 1e-12);
+    let bad = |name: &str| LoadOptions {
+        angle_gain: vec![(name.into(), g)],
+        ..LoadOptions::default()
+    };
+    let e = load_csv_reader(text.as_bytes(), "gain.csv", &planar2(), &bad("wrist"))
+        .expect_err("unknown coordinate");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("--angle-gain names `wrist`") && msg.contains("shoulder"),
+        "{msg}"
+    );
+    let no_q = text.replace("q.elbow", "tau.elbow");
+    let e = load_csv_reader(no_q.as_bytes(), "gain.csv", &planar2(), &bad("elbow"))
+        .expect_err("no position column");
+    assert!(e.to_string().contains("no `q.elbow` column"), "{e}");
+}

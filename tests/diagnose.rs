@@ -970,6 +970,33 @@ fn assert_found_and_undone_by_loading(
     r
 }
 
+/// An angle channel reading 3 % high (a sensor's scale: calibration or
+/// gear ratio) is found as such, not as an armature, a payload or friction;
+/// loading with the reported gain leaves nothing to find.
+#[test]
+fn angle_channel_gain_found_and_undone_by_loading_with_it() {
+    let m = feric();
+    let csv = record(&m, &Record::default());
+    let csv = edit_columns(&csv, |h, cols| {
+        let c = h.iter().position(|x| x == "q.boom").expect("q.boom");
+        cols[c].iter_mut().for_each(|v| *v *= 1.03);
+    });
+    let load = |g| sylva::data::LoadOptions {
+        angle_gain: vec![("boom".into(), g)],
+        ..Default::default()
+    };
+    assert_found_and_undone_by_loading(
+        &m,
+        &csv,
+        "angle_gain",
+        Some("boom"),
+        "gain",
+        1.03,
+        "--angle-gain boom=",
+        load,
+    );
+}
+
 /// A torque column reading 4 % high (a calibration error, not physics) is
 /// found as such at its coordinate, not spread over offset and armature;
 /// loading with the reported gain leaves nothing to find.

@@ -672,7 +672,7 @@ fn cli_validate_reports_bad_data_with_the_line() {
     );
 }
 
-/// `--tau-gain`, `--tau-delay`, `--tau-lag` and `--joint-compliance` (validate and
+/// `--tau-gain`, `--tau-delay`, `--tau-lag`, `--joint-compliance` and `--angle-gain` (validate and
 /// diagnose): a malformed
 /// flag is a usage error naming the item and the form; a coordinate the
 /// model does not have, or one without a torque column, names the file
@@ -753,6 +753,15 @@ fn cli_tau_corrections_reject_bad_flags_clearly() {
             err.contains("needs both `q.elbow` and `tau.elbow`"),
             "{err}"
         );
+        let (code, err) = run(cmd, &["--angle-gain", "shoulder=0"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(
+            err.contains("--angle-gain `shoulder=0`: expected COORD=GAIN with a positive"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--angle-gain", "wrist=1.02"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("--angle-gain names `wrist`"), "{err}");
         assert!(!err.contains("panicked"), "{err}");
     }
 }

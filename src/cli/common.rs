@@ -353,6 +353,11 @@ pub struct LoadArgs {
     /// (what `sylva diagnose` reports as `drive_compliance`).
     #[arg(long, value_name = "COORD=COMPLIANCE,...")]
     pub joint_compliance: Option<String>,
+    /// Gain of angle (position) columns, `COORD=GAIN,…`: the column reads
+    /// gain × q and is divided by it (what `sylva diagnose` reports as
+    /// `angle_gain`).
+    #[arg(long, value_name = "COORD=GAIN,...")]
+    pub angle_gain: Option<String>,
 }
 
 /// A flag's `NAME=NUMBER,…` list, each number passing `ok`; the error
@@ -400,6 +405,12 @@ impl LoadArgs {
             "COORD=COMPLIANCE with a number ≥ 0 in rad per N·m, e.g. swing=3.7e-8",
             |v| v >= 0.0,
         )?;
+        let angle_gain = named_values(
+            "--angle-gain",
+            self.angle_gain.as_deref(),
+            "COORD=GAIN with a positive number, e.g. boom=1.02",
+            |v| v > 0.0,
+        )?;
         if !(self.tau_lag.is_finite() && self.tau_lag >= 0.0) {
             return Err(CliError::usage(
                 "--tau-lag: expected a time constant in seconds, ≥ 0",
@@ -419,6 +430,7 @@ impl LoadArgs {
             tau_delay: self.tau_delay,
             tau_lag: self.tau_lag,
             joint_compliance,
+            angle_gain,
             ..LoadOptions::default()
         })
     }

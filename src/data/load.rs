@@ -597,6 +597,43 @@ pub fn load_csv_reader<R: Read>(
             opts.tau_lag * 1e3
         ));
     }
+    for (name, gain) in &opts.angle_gain {
+        let c = names.iter().position(|n| n == name).ok_or_else(|| {
+            err(
+                None,
+                None,
+                format!(
+                    "--angle-gain names `{name}`, which is not a coordinate of the model ({})",
+                    names.join(", ")
+                ),
+            )
+        })?;
+        if !(gain.is_finite() && *gain > 0.0) {
+            return Err(err(
+                None,
+                None,
+                format!("--angle-gain {name}={gain}: the gain must be a positive number"),
+            ));
+        }
+        let mut found = false;
+        for col in cols
+            .iter_mut()
+            .filter(|x| x.coord == c && matches!(x.kind, Kind::Q | Kind::Qd | Kind::Qdd))
+        {
+            col.values.iter_mut().for_each(|v| *v /= gain);
+            found = true;
+        }
+        if !found {
+            return Err(err(
+                None,
+                None,
+                format!("--angle-gain {name}=…: the file has no `q.{name}` column to correct"),
+            ));
+        }
+        notes.push(format!(
+            "`q.{name}` read as {gain}× the coordinate: divided by it (and measured qd/qdd)"
+        ));
+    }
     for (name, compliance) in &opts.joint_compliance {
         let c = names.iter().position(|n| n == name).ok_or_else(|| {
             err(

@@ -249,6 +249,11 @@ pub struct LoadOptions {
     /// on loading, after the torque corrections (`--joint-compliance`, from
     /// a `drive_compliance` of `sylva diagnose`).
     pub joint_compliance: Vec<(String, f64)>,
+    /// Gain of angle (position) columns by coordinate name: the column
+    /// reads gain × q, so `q`, and measured `qd`, `qdd`, are divided by it
+    /// on loading, before the drive compliance (`--angle-gain`, from an
+    /// `angle_gain` of `sylva diagnose`).
+    pub angle_gain: Vec<(String, f64)>,
 }
 
 impl Default for LoadOptions {
@@ -263,6 +268,7 @@ impl Default for LoadOptions {
             tau_delay: 0.0,
             tau_lag: 0.0,
             joint_compliance: Vec::new(),
+            angle_gain: Vec::new(),
         }
     }
 }

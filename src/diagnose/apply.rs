@@ -479,7 +479,8 @@ pub fn apply_to_toml(
             EffectKind::TauGain
             | EffectKind::TauDelay
             | EffectKind::TauLag
-            | EffectKind::DriveCompliance => {}
+            | EffectKind::DriveCompliance
+            | EffectKind::AngleGain => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -724,6 +725,12 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
              {} ms (a sensor filter); remove the filter, or load with --tau-lag {}",
             fmt(v[0] * 1e3),
             fmt(v[0])
+        ),
+        EffectKind::AngleGain => format!(
+            "# not a model change: `q.{t}` reads {g}× the joint coordinate (the sensor's scale: \
+             calibration or gear ratio); fix the conversion, or load with --angle-gain {t}={g}",
+            t = e.target,
+            g = fmt(1.0 + v[0])
         ),
         EffectKind::DriveCompliance => {
             let unit = match machine

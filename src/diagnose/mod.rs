@@ -347,6 +347,9 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     cands.extend(regressors::compliance_candidates(
         dynamics, &traj, &layout, &tau, opts,
     ));
+    cands.extend(regressors::angle_gain_candidates(
+        dynamics, &traj, &layout, opts,
+    ));
     Problem {
         layout,
         y,
@@ -460,6 +463,10 @@ fn plausible(
         }
         EffectKind::TauGain if values[0].abs() > 0.5 => Err(format!(
             "a torque-channel gain of {:.3} is not a calibration error",
+            1.0 + values[0]
+        )),
+        EffectKind::AngleGain if values[0].abs() > 0.3 => Err(format!(
+            "an angle-channel gain of {:.3} is not a calibration error",
             1.0 + values[0]
         )),
         EffectKind::DriveCompliance if values[0] <= 0.0 => {
@@ -1329,6 +1336,17 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
             .filter(|e| e.kind == Some(EffectKind::DriveCompliance) && e.target == ch.name)
             .map(|e| e.values[0])
             .sum();
+        let angle_gain = 1.0
+            + sensor
+                .iter()
+                .filter(|e| e.kind == Some(EffectKind::AngleGain) && e.target == ch.name)
+                .map(|e| e.values[0])
+                .sum::<f64>();
+        if angle_gain != 1.0 {
+            for x in [&mut ch.q, &mut ch.qd, &mut ch.qdd] {
+                x.iter_mut().for_each(|v| *v /= angle_gain);
+            }
+        }
         if let (Some(t), true) = (&ch.tau, compliance != 0.0) {
             // the link side: q, q̇, q̈ less compliance times τ and its rates
             let (rate, accel) = crate::data::correct::rates(t, data.dt);
@@ -1619,9 +1637,12 @@ fn refine(
     // rates: next to a model effect its column misses their cross term
     // (a boom gain of 0.988 with a 577 kg head payload came out 0.9835
     // [0.9833, 0.9837], the boom 15× its floor)
-    let nonlinear = keys
-        .iter()
-        .any(|(k, _)| matches!(k, EffectKind::TerrainSlope | EffectKind::SensorOffset));
+    let nonlinear = keys.iter().any(|(k, _)| {
+        matches!(
+            k,
+            EffectKind::TerrainSlope | EffectKind::SensorOffset | EffectKind::AngleGain
+        )
+    });
     let mixed = keys.iter().any(|(k, _)| k.is_sensor()) && keys.iter().any(|(k, _)| !k.is_sensor());
     if !nonlinear && !mixed {
         return estimates;

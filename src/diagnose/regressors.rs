@@ -67,6 +67,11 @@ pub enum EffectKind {
     /// (a sensor filter). Found where a delay is, when it fits better. A
     /// property of the data, not of the model.
     TauLag,
+    /// An angle (or position) channel that reads `gain` times the joint
+    /// coordinate: a sensor scale error (a potentiometer's or an
+    /// inclinometer's calibration, a wrong gear ratio of an encoder). A
+    /// property of the data, not of the model.
+    AngleGain,
     /// A compliant drive whose angle sensor sits on the drive side (an
     /// encoder on the slew motor or pinion): the link lags the measured
     /// angle by compliance · τ. A property of how the joint is measured,
@@ -99,6 +104,7 @@ impl EffectKind {
             EffectKind::TauDelay => "tau_delay",
             EffectKind::TauLag => "tau_lag",
             EffectKind::DriveCompliance => "drive_compliance",
+            EffectKind::AngleGain => "angle_gain",
         }
     }
 
@@ -111,6 +117,7 @@ impl EffectKind {
                 | EffectKind::TauDelay
                 | EffectKind::TauLag
                 | EffectKind::DriveCompliance
+                | EffectKind::AngleGain
         )
     }
 }
@@ -507,6 +514,60 @@ fn reading_high(
         .zip(&b)
         .map(|(x, y)| -(x - y) / (2.0 * h))
         .collect()
+}
+
+/// Angle-gain candidates, one per actuated or passive joint with measured
+/// positions: the channel reads (1 + γ) q, so the model evaluated at the
+/// measured state is off by Δτ = −γ (∂τ/∂q_c q + ∂τ/∂q̇_c q̇ + ∂τ/∂q̈_c q̈)
+/// (first order; the data are divided by 1 + γ when it is undone).
+pub fn angle_gain_candidates(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let m = dynamics.machine();
+    let n = layout.samples;
+    let mut out = Vec::new();
+    for (c, &i) in dynamics.free().iter().enumerate() {
+        let j = &m.joints[i];
+        if !matches!(j.role, Role::Actuated | Role::Passive)
+            || layout.row_of(c).is_none()
+            || !opts.wants(EffectKind::AngleGain, &j.name)
+        {
+            continue;
+        }
+        let rms = (traj.q.iter().map(|q| q[c] * q[c]).sum::<f64>() / n.max(1) as f64).sqrt();
+        if !(rms > 0.0 && rms.is_finite()) {
+            continue;
+        }
+        // direction (q, q̇, q̈)/rms, a step of 1e-6 along it
+        let h = 1e-6;
+        let per: Vec<Vec<f64>> = (0..n)
+            .into_par_iter()
+            .map(|k| {
+                let d = [
+                    traj.q[k][c] / rms,
+                    traj.qd[k][c] / rms,
+                    traj.qdd[k][c] / rms,
+                ];
+                reading_high(dynamics, traj, k, c, d, h)
+                    .into_iter()
+                    .map(|x| x * rms)
+                    .collect()
+            })
+            .collect();
+        out.push(Candidate {
+            kind: EffectKind::AngleGain,
+            target: j.name.clone(),
+            params: vec!["gain".into()],
+            cols: vec![layout.stack(&per)],
+            setting: None,
+            coords: vec![c],
+            extra: Vec::new(),
+        });
+    }
+    out
 }
 
 /// Drive-compliance candidates, one per actuated joint with a measured
