@@ -672,3 +672,37 @@ fn angle_gain_divides_the_position_and_its_rates() {
         .expect_err("no position column");
     assert!(e.to_string().contains("no `q.elbow` column"), "{e}");
 }
+
+/// `--from` / `--to`: only the rows inside the window are kept (the first
+/// and last kept time stamps are the window's, the count is exact); a
+/// window that is empty, reversed or shorter than the minimum is an error
+/// that says so.
+#[test]
+fn time_window_keeps_the_rows_inside_it() {
+    let rows = base_rows();
+    let text = to_csv(HEADER, &rows);
+    let t: Vec<f64> = rows.iter().map(|r| r[0].parse().expect("t")).collect();
+    let (lo, hi) = (t[50] - 1e-9, t[349] + 1e-9);
+    let opts = LoadOptions {
+        from: Some(lo),
+        to: Some(hi),
+        ..LoadOptions::default()
+    };
+    let d = load_csv_reader(text.as_bytes(), "w.csv", &planar2(), &opts).expect("loads");
+    assert_eq!(d.len(), 300);
+    assert!((d.t[0] - t[50]).abs() < 1e-12 && (d.t[299] - t[349]).abs() < 1e-12);
+    assert!(notes(&d).contains("--from/--to"), "{}", notes(&d));
+    for (from, to, msg) in [
+        (Some(3.0), Some(2.0), "is not before --to"),
+        (Some(t[390]), None, "keep 10 sample(s)"),
+    ] {
+        let opts = LoadOptions {
+            from,
+            to,
+            ..LoadOptions::default()
+        };
+        let e =
+            load_csv_reader(text.as_bytes(), "w.csv", &planar2(), &opts).expect_err("bad window");
+        assert!(e.to_string().contains(msg), "{e}");
+    }
+}

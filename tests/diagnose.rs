@@ -1513,6 +1513,50 @@ fn gravity_scale_found_and_applied() {
     }
 }
 
+/// Regression (fifth blind round): a 707.8 kg log picked up by the head
+/// halfway through the record (Pinocchio; see the file's first line). No
+/// constant effect fits both parts, and the report said only "no catalog
+/// effect explains the residual", 130–700× the floor everywhere. It must
+/// name the change and its time; the part after it, loaded with `--from`,
+/// gives the payload.
+#[test]
+fn load_picked_up_during_the_record_is_named_and_found_after_it() {
+    let r = diagnose_independent("feric8_head_payload_picked_up.csv");
+    let boom = r
+        .unexplained
+        .iter()
+        .find(|u| u.coordinate == "boom")
+        .unwrap_or_else(|| panic!("{:?}", r.unexplained));
+    let hint = boom
+        .hints
+        .first()
+        .unwrap_or_else(|| panic!("{:?}", boom.hints));
+    assert!(hint.contains("the residual changes at t ≈"), "{hint}");
+    let at: f64 = hint
+        .split("t ≈ ")
+        .nth(1)
+        .and_then(|x| x.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .expect("a time");
+    assert!((8.2..9.3).contains(&at), "{hint}");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric8_head_payload_picked_up.csv");
+    let load = sylva::data::LoadOptions {
+        from: Some(9.5),
+        ..Default::default()
+    };
+    let after = diagnose_file(&feric(), &path, &load, &Default::default());
+    let p = after
+        .effects
+        .iter()
+        .find(|e| e.kind == "payload" && e.link.as_deref() == Some("head"))
+        .unwrap_or_else(|| panic!("{:?}", after.effects));
+    let mass = p.parameters["mass"].value;
+    assert!((mass / 707.8 - 1.0).abs() < 0.02, "mass {mass}");
+    assert!((p.parameters["com_x"].value - 1.28).abs() < 0.05, "{p:?}");
+    assert_at_floor(&after);
+}
+
 /// Regression (fourth blind round): a torque-channel gain next to a model
 /// effect. The gain's column is the nominal model's τ; with a 577 kg head
 /// payload it missed their cross term (0.012 of the payload's boom torque)

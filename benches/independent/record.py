@@ -63,6 +63,44 @@ More kinds (added for the second blind rehearsal of session 5):
                                Torque channel = actuator torque (drives JM).
                                The reaction of JM's acceleration on the base is
                                neglected (JM is tiny next to the link).
+More kinds (added for the fourth blind round, session 7):
+  asymcoulomb:JOINT:FCP:FCN[:EPS]  direction-dependent Coulomb friction (a
+                               hydraulic cylinder whose seals rub harder
+                               extending than retracting): level FCP while
+                               qd > 0, FCN while qd < 0, smoothly:
+                               0.5 (FCP + FCN) tanh(qd/EPS)
+                               + 0.5 (FCP - FCN) |tanh(qd/EPS)|
+                               (EPS default 1e-3); FCP, FCN >= 0
+More kinds (added for the fifth blind round, session 7):
+  asymviscous:JOINT:BP:BN      direction-dependent viscous friction (a
+                               hydraulic circuit whose return path is more
+                               throttled one way): BP qd while qd > 0, BN qd
+                               while qd < 0, i.e. exactly
+                               0.5 (BP + BN) qd + 0.5 (BP - BN) |qd|
+                               (continuous, zero at rest); BP, BN >= 0
+  scale_q:JOINT:S              angle sensor with a gain error: the angle
+                               channel reads S q (q measured from the home
+                               zero, applied before offset_q, i.e. reads
+                               S q + offset). Recording only: the machine
+                               (controller) is unaffected, like offset_q
+  drift_tau:JOINT:B0:B1        torque channel bias drifting linearly in time
+                               (thermal drift of a pressure transducer):
+                               reads tau + B0 + B1 t  (B1 in N m/s)
+  payload_step:LINK:M:X,Y,Z:T0[:TR]  a point mass M (kg) at (X,Y,Z) in the
+                               joint frame of LINK is picked up during the
+                               record: its mass ramps smoothly (half cosine)
+                               from 0 at T0 to M at T0 + TR (TR default
+                               0.5 s). The inertia of LINK in the truth is
+                               updated at every evaluation of the dynamics
+                               (the Mdot qd reaction of the growing mass is
+                               not modelled; small for a slow ramp)
+  mount:ROLL_DEG:PITCH_DEG     crane pillar mounted tilted on the chassis (a
+                               bent chassis / mounting plate): the rotation of
+                               the placement of the swing joint in its parent
+                               (the chassis, or the world for feric5) is
+                               pre-multiplied by rpy(ROLL, PITCH, 0); gravity
+                               and the chassis itself unchanged, so only the
+                               crane sees a tilted gravity direction
 The spring-dampers, friction and preload of the URDF comment are applied
 (F = k (q - rest) + b qd + preload on the left side of M qdd + ... = tau).
 """
@@ -131,6 +169,11 @@ def main():
     loadfric = {}  # joint -> (fc0, mu, eps)
     lp_tau = 0.0
     flex = {}  # joint -> (K, C, JM)
+    asym = {}  # joint -> (fcp, fcn, eps)
+    asymv = {}  # joint -> (bp, bn)
+    q_scale = {}  # joint -> S
+    drift = {}  # joint -> (b0, b1)
+    psteps = []  # (jid, M, c, t0, tr)
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -188,19 +231,57 @@ def main():
             loadfric[p[1]] = (float(p[2]), float(p[3]), float(p[4]) if len(p) > 4 else 1e-3)
         elif kind == "lowpass_tau":
             lp_tau = float(p[1])
+        elif kind == "asymviscous":
+            asymv[p[1]] = (float(p[2]), float(p[3]))
+            if asymv[p[1]][0] < 0 or asymv[p[1]][1] < 0:
+                sys.exit(f"asymviscous levels must be >= 0: {e}")
+        elif kind == "scale_q":
+            q_scale[p[1]] = float(p[2])
+            if p[1] not in idx:
+                sys.exit(f"{p[1]} is not a coordinate of this model")
+        elif kind == "drift_tau":
+            drift[p[1]] = (float(p[2]), float(p[3]))
+        elif kind == "payload_step":
+            jid = truth.getJointId(p[1])
+            if jid >= truth.njoints:
+                sys.exit(f"{p[1]} is not a joint of this model")
+            c = np.array([float(x) for x in p[3].split(",")])
+            psteps.append((jid, float(p[2]), c, float(p[4]), float(p[5]) if len(p) > 5 else 0.5))
+        elif kind == "mount":
+            jid = truth.getJointId("swing")
+            Rt = pin.rpy.rpyToMatrix(math.radians(float(p[1])), math.radians(float(p[2])), 0.0)
+            M0 = truth.jointPlacements[jid]
+            truth.jointPlacements[jid] = pin.SE3(Rt @ M0.rotation, M0.translation)
         elif kind == "flex":
             flex[p[1]] = (float(p[2]), float(p[3]), float(p[4]), p[5] if len(p) > 5 else "drive")
             if flex[p[1]][3] not in ("drive", "link"):
                 sys.exit(f"flex sensor must be drive or link: {e}")
+        elif kind == "asymcoulomb":
+            asym[p[1]] = (float(p[2]), float(p[3]), float(p[4]) if len(p) > 4 else 1e-3)
+            if asym[p[1]][0] < 0 or asym[p[1]][1] < 0:
+                sys.exit(f"asymcoulomb levels must be >= 0: {e}")
         else:
             sys.exit(f"unknown effect {e}")
     for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
         if name not in springs:
             sys.exit(f"{name} is not a spring-damper coordinate of this model")
-    for name in list(fric) + list(extra_visc) + list(stribeck) + list(posfric) + list(quad) + list(backlash):
+    for name in list(fric) + list(extra_visc) + list(stribeck) + list(posfric) + list(quad) + list(backlash) + list(asym) + list(asymv):
         if name not in idx:
             sys.exit(f"{name} is not a coordinate of this model")
     truth.gravity.linear = gscale * truth.gravity.linear
+    for j in list(drift):
+        if j not in ("swing", "boom", "stick") or j not in idx:
+            sys.exit(f"drift_tau: {j} has no torque channel")
+    base_inertia = {jid: truth.inertias[jid].copy() for (jid, _, _, _, _) in psteps}  # copy: the binding returns a reference
+
+    def set_payload_steps(t):  # inertia of the links that pick up a mass
+        acc = dict(base_inertia)
+        for (jid, m, c, t0, tr) in psteps:
+            s = 0.0 if t <= t0 else (1.0 if t >= t0 + tr else 0.5 - 0.5 * math.cos(math.pi * (t - t0) / tr))
+            if s > 0.0:
+                acc[jid] = acc[jid] + pin.Inertia(m * s, c, np.zeros((3, 3)))
+        for jid, I in acc.items():
+            truth.inertias[jid] = I
     td, nd = truth.createData(), nominal.createData()
     n = len(names)
     actuated = [j for j in ("swing", "boom", "stick") if j in idx]
@@ -264,6 +345,12 @@ def main():
         for name, (fc0, fc1, eps) in posfric.items():
             i = idx[name]
             f[i] += max(0.0, fc0 + fc1 * q[i]) * math.tanh(qd[i] / eps)
+        for name, (fcp, fcn, eps) in asym.items():
+            th = math.tanh(qd[idx[name]] / eps)
+            f[idx[name]] += 0.5 * (fcp + fcn) * th + 0.5 * (fcp - fcn) * abs(th)
+        for name, (bp, bn) in asymv.items():
+            v = qd[idx[name]]
+            f[idx[name]] += 0.5 * (bp + bn) * v + 0.5 * (bp - bn) * abs(v)
         for name, c in quad.items():
             v = qd[idx[name]]
             f[idx[name]] += c * v * abs(v)
@@ -330,6 +417,8 @@ def main():
         if lp_tau > 0:
             for k, i in enumerate(act):
                 extra.append((tau_c[i] - x[nf + k]) / lp_tau)
+        if psteps:
+            set_payload_steps(t)
         qdd = pin.aba(truth, td, q, qd, tau)
         return np.concatenate([qd, qdd, extra]), tau_c
 
@@ -369,6 +458,8 @@ def main():
     if qdelay > 0:
         for i in range(n):
             Q[:, i] = np.interp(ts - qdelay, ts, Q[:, i])
+    for j, sc in q_scale.items():
+        Q[:, idx[j]] *= sc
     Q = Q + q_offset
     TAU = np.array([r[2] for r in rows])
     if delay > 0:
@@ -376,6 +467,8 @@ def main():
             TAU[:, i] = np.interp(ts - delay, ts, TAU[:, i])
     for j, s in tau_scale.items():
         TAU[:, idx[j]] *= s
+    for j, (b0, b1) in drift.items():
+        TAU[:, idx[j]] += b0 + b1 * ts
     for j, b in tau_offset.items():
         TAU[:, idx[j]] += b
     nr = np.random.default_rng(a.seed)

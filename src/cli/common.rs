@@ -358,6 +358,13 @@ pub struct LoadArgs {
     /// `angle_gain`).
     #[arg(long, value_name = "COORD=GAIN,...")]
     pub angle_gain: Option<String>,
+    /// Use only the rows from this time on, s (a part of the record: the
+    /// machine changed during it).
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
+    pub from: Option<f64>,
+    /// Use only the rows up to this time, s.
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
+    pub to: Option<f64>,
 }
 
 /// A flag's `NAME=NUMBER,…` list, each number passing `ok`; the error
@@ -431,6 +438,8 @@ impl LoadArgs {
             tau_lag: self.tau_lag,
             joint_compliance,
             angle_gain,
+            from: self.from,
+            to: self.to,
             ..LoadOptions::default()
         })
     }

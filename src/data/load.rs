@@ -368,6 +368,49 @@ pub fn load_csv_reader<R: Read>(
         }
     }
 
+    // Time window (`--from` / `--to`): the rows with t inside it.
+    if opts.from.is_some() || opts.to.is_some() {
+        let lo = opts.from.unwrap_or(f64::NEG_INFINITY);
+        let hi = opts.to.unwrap_or(f64::INFINITY);
+        if lo.is_nan() || hi.is_nan() || lo >= hi {
+            return Err(err(
+                None,
+                None,
+                format!("--from {lo} s is not before --to {hi} s: give a window of the record"),
+            ));
+        }
+        let keep: Vec<bool> = t.iter().map(|x| *x >= lo && *x <= hi).collect();
+        let kept = keep.iter().filter(|k| **k).count();
+        if kept < MIN_SAMPLES {
+            let (first, last) = (
+                t.first().copied().unwrap_or(0.0),
+                t.last().copied().unwrap_or(0.0),
+            );
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--from/--to keep {kept} sample(s) of the record ({first} to {last} s); at \
+                     least {MIN_SAMPLES} are needed"
+                ),
+            ));
+        }
+        let pick = |v: &mut Vec<f64>| {
+            let mut k = keep.iter();
+            v.retain(|_| *k.next().unwrap_or(&false));
+        };
+        pick(&mut t);
+        let mut k = keep.iter();
+        lines.retain(|_| *k.next().unwrap_or(&false));
+        for c in cols.iter_mut() {
+            pick(&mut c.values);
+        }
+        notes.push(format!(
+            "rows with t in [{lo}, {hi}] s kept (--from/--to): {kept} of {}",
+            keep.len()
+        ));
+    }
+
     // Uniform time grid.
     let n1 = t.len();
     if n1 < 2 {

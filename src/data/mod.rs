@@ -254,6 +254,10 @@ pub struct LoadOptions {
     /// on loading, before the drive compliance (`--angle-gain`, from an
     /// `angle_gain` of `sylva diagnose`).
     pub angle_gain: Vec<(String, f64)>,
+    /// Only the rows with t ≥ this, s (`--from`).
+    pub from: Option<f64>,
+    /// Only the rows with t ≤ this, s (`--to`).
+    pub to: Option<f64>,
 }
 
 impl Default for LoadOptions {
@@ -269,6 +273,8 @@ impl Default for LoadOptions {
             tau_lag: 0.0,
             joint_compliance: Vec::new(),
             angle_gain: Vec::new(),
+            from: None,
+            to: None,
         }
     }
 }

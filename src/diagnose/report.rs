@@ -259,6 +259,70 @@ fn explained_share(r: &[f64], x: &[Vec<f64>]) -> f64 {
     }
 }
 
+/// A change during the record: the split of `r` (over the samples
+/// `inner`) into a before and an after, each at least a tenth of it, where
+/// one side is within `ratio` of the floor and the other at least 3× that
+/// (in RMS). A load picked up or dropped, a part that moved, a sensor
+/// knocked: no constant effect fits both parts.
+fn change_point(
+    r: &[f64],
+    t: &[f64],
+    inner: std::ops::Range<usize>,
+    floor: f64,
+    ratio: f64,
+) -> Option<String> {
+    let (a, b) = (inner.start, inner.end.min(r.len()).min(t.len()));
+    if b <= a + 20 || floor <= 0.0 {
+        return None;
+    }
+    let mut cum = vec![0.0; b - a + 1];
+    for k in a..b {
+        cum[k - a + 1] = cum[k - a] + r[k] * r[k];
+    }
+    let total = cum[b - a];
+    let min_len = (b - a) / 10;
+    let rms = |sum: f64, len: usize| (sum / len.max(1) as f64).sqrt() / floor;
+    // the most likely change of the residual's variance (a Gaussian
+    // likelihood ratio: N log σ² − i log σ₁² − (N − i) log σ₂²)
+    let len = (b - a) as f64;
+    let tiny = 1e-300;
+    let mut best: Option<(f64, usize)> = None;
+    for i in (min_len..=(b - a - min_len)).step_by(((b - a) / 400).max(1)) {
+        let (v1, v2) = (cum[i] / i as f64, (total - cum[i]) / (len - i as f64));
+        let stat = len * (total / len).max(tiny).ln()
+            - i as f64 * v1.max(tiny).ln()
+            - (len - i as f64) * v2.max(tiny).ln();
+        if best.is_none_or(|x| stat > x.0) {
+            best = Some((stat, i));
+        }
+    }
+    let (_, i) = best?;
+    let (before, after) = (rms(cum[i], i), rms(total - cum[i], b - a - i));
+    let (lo, hi) = (before.min(after), before.max(after));
+    if !(lo <= ratio && hi >= 3.0 * ratio) {
+        return None;
+    }
+    // a change lasts: each half of the high side is high too (a burst in
+    // one window is not a change of the machine)
+    let (h0, h1) = if after > before { (i, b - a) } else { (0, i) };
+    let mid = (h0 + h1) / 2;
+    let halves = [
+        rms(cum[mid] - cum[h0], mid - h0),
+        rms(cum[h1] - cum[mid], h1 - mid),
+    ];
+    if halves.iter().any(|h| *h < 3.0 * ratio) {
+        return None;
+    }
+    let k = a + i;
+    Some(format!(
+        "the residual changes at t ≈ {:.2} s: {before:.2}× the noise floor before, {after:.2}× \
+         after. Something changed during the record (a load picked up or dropped, a part that \
+         moved, a sensor knocked), which no constant effect fits: diagnose the parts apart \
+         (`--from`/`--to`)",
+        t[k]
+    ))
+}
+
 /// Shapes of effects the catalog does not fit (or fits only in part),
 /// tested on the residual `r` of coordinate `ch`: (share of the residual
 /// energy explained, hint). The strongest few go into the report.
@@ -395,6 +459,10 @@ pub(super) fn unexplained(
                  in this window",
                 data.t[k0], data.t[k1], outside
             ));
+        }
+        if let Some(h) = change_point(&r, &data.t, data.interior(), s.noise_floor, ratio) {
+            // first: the other hints fit one model to both parts
+            hints.insert(0, h);
         }
         if let Some(h) = conditioning.hint(k0, k1) {
             hints.push(h);
@@ -710,6 +778,58 @@ pub fn write_html(r: &Report, plots: &[(String, String)]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Gaussian-looking noise of RMS 1 (a fixed pseudo-random sequence).
+    fn noise(n: usize) -> Vec<f64> {
+        let mut x = 12345u64;
+        (0..n)
+            .map(|_| {
+                let mut s = 0.0;
+                for _ in 0..12 {
+                    x = x
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    s += (x >> 11) as f64 / (1u64 << 53) as f64;
+                }
+                s - 6.0
+            })
+            .collect()
+    }
+
+    /// A residual at the floor that grows 20× at t = 4 s of 10 is named
+    /// as a change at 4 s; one whose excess is a single burst, or that is
+    /// uniformly high, is not (no change of the machine shows there).
+    #[test]
+    fn change_point_named_only_for_a_lasting_change() {
+        let n = 1000;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 0.01).collect();
+        let base = noise(n);
+        let step: Vec<f64> = base
+            .iter()
+            .enumerate()
+            .map(|(k, x)| if k >= 400 { 20.0 * x } else { *x })
+            .collect();
+        let h = change_point(&step, &t, 0..n, 1.0, 1.5).expect("a change");
+        let at: f64 = h
+            .split("t ≈ ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!((at - 4.0).abs() <= 0.1, "{h}");
+        // a burst over 5 % of the record at its end
+        let burst: Vec<f64> = base
+            .iter()
+            .enumerate()
+            .map(|(k, x)| if k >= 950 { 20.0 * x } else { *x })
+            .collect();
+        assert_eq!(change_point(&burst, &t, 0..n, 1.0, 1.5), None);
+        let high: Vec<f64> = base.iter().map(|x| 20.0 * x).collect();
+        assert_eq!(change_point(&high, &t, 0..n, 1.0, 1.5), None);
+    }
 
     /// FERIC's Hooke joint at ±90° (its head swung up to horizontal) makes M
     /// nearly singular (independently: the smallest eigenvalue falls from
