@@ -251,12 +251,20 @@ fn header_comment(m: &Machine, source: &str) -> String {
         }
         let fx = &j.effects;
         if fx.viscous != 0.0
+            || fx.viscous_asymmetry != 0.0
             || fx.quadratic_damping != 0.0
             || fx.coulomb != 0.0
             || fx.coulomb_slope != 0.0
             || fx.stribeck.is_some()
         {
             let mut s = format!("    {}: viscous = {} {f} s/{v}", j.name, num(fx.viscous));
+            if fx.viscous_asymmetry != 0.0 {
+                s += &format!(
+                    ", plus {} {f} s/{v} |qd| (qd tanh(qd/{}): the two directions differ)",
+                    num(fx.viscous_asymmetry),
+                    num(fx.coulomb_smoothing)
+                );
+            }
             if fx.quadratic_damping != 0.0 {
                 s += &format!(
                     ", quadratic = {} {f} s^2/{v}^2 (qd^2 tanh(qd/{}))",

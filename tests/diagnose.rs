@@ -832,7 +832,17 @@ fn applied_friction_adds_the_estimated_terms_in_either_order() {
             Some(("stribeck_velocity", 0.04)),
         ),
     ];
-    let wrist = [est(EffectKind::Coulomb, "wrist", "coulomb", 0.1, None)];
+    let wrist = [
+        est(EffectKind::Coulomb, "wrist", "coulomb", 0.1, None),
+        est(EffectKind::Viscous, "wrist", "viscous", 0.05, None),
+        est(
+            EffectKind::ViscousAsymmetry,
+            "wrist",
+            "viscous_asymmetry",
+            0.08,
+            None,
+        ),
+    ];
     let dir = tempfile::tempdir().expect("tempdir");
     for (file, effects, coord, q0, want) in [
         (
@@ -850,7 +860,10 @@ fn applied_friction_adds_the_estimated_terms_in_either_order() {
             &wrist[..],
             "wrist",
             0.3,
-            (|_q: f64, qd: f64| 0.1 * (qd / 0.01f64).tanh()) as fn(f64, f64) -> f64,
+            (|_q: f64, qd: f64| {
+                let s = (qd / 0.01f64).tanh();
+                0.1 * s + 0.05 * qd + 0.08 * qd * s
+            }) as fn(f64, f64) -> f64,
         ),
     ] {
         let path = format!("{}{file}", env!("CARGO_MANIFEST_DIR"));
@@ -1555,6 +1568,36 @@ fn load_picked_up_during_the_record_is_named_and_found_after_it() {
     assert!((mass / 707.8 - 1.0).abs() < 0.02, "mass {mass}");
     assert!((p.parameters["com_x"].value - 1.28).abs() < 0.05, "{p:?}");
     assert_at_floor(&after);
+}
+
+/// Regression (fifth blind round): swing viscous friction of 32070 N·m·s/rad
+/// one way and 7178 the other (a circuit throttled more one way), with a
+/// 14.6 ms torque delay (Pinocchio; the file's first line). Before
+/// `viscous_asymmetry` the mean and the delay were found with a spurious
+/// swing offset, the swing 10× its floor.
+#[test]
+fn direction_dependent_viscous_friction_of_another_engine_found() {
+    let r = diagnose_independent("feric8_swing_asymmetric_viscous_tau_delay.csv");
+    effect_covering(&r, "viscous", "swing", "viscous", 0.5 * (32070.0 + 7178.0));
+    effect_covering(
+        &r,
+        "viscous_asymmetry",
+        "swing",
+        "viscous_asymmetry",
+        0.5 * (32070.0 - 7178.0),
+    );
+    let delay = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tau_delay")
+        .map(|e| &e.parameters["delay"])
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    assert!(
+        delay.ci95[0] <= 0.0146 && 0.0146 <= delay.ci95[1],
+        "{delay:?}"
+    );
+    assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
+    assert_at_floor(&r);
 }
 
 /// Regression (fourth blind round): a torque-channel gain next to a model

@@ -175,6 +175,11 @@ impl Dynamics {
                 }
                 let fx = &j.effects;
                 f = f + c(fx.viscous) * qd[k];
+                if fx.viscous_asymmetry != 0.0 {
+                    // a |q̇| with the smooth sign of the Coulomb term
+                    let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();
+                    f = f + c(fx.viscous_asymmetry) * qd[k] * sign;
+                }
                 if fx.quadratic_damping != 0.0 {
                     // c q̇ |q̇| with the smooth sign of the Coulomb term
                     let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();

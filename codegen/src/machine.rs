@@ -69,6 +69,11 @@ pub struct Stribeck {
 pub struct JointEffects {
     /// Viscous friction coefficient b: F += b q̇.
     pub viscous: f64,
+    /// Half the difference of the viscous coefficients moving up and down,
+    /// (b₊ − b₋)/2: F += a |q̇|, |q̇| smoothed like the Coulomb sign as
+    /// q̇ tanh(q̇/ε) (a hydraulic circuit throttled more one way; a
+    /// cylinder's unequal areas). |a| ≤ b, checked by the parser.
+    pub viscous_asymmetry: f64,
     /// Quadratic (velocity-squared) damping c: F += c q̇ |q̇| (orifice
     /// losses, drag), with |q̇| smoothed like the Coulomb sign:
     /// c q̇² tanh(q̇ / ε).

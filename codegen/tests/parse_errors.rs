@@ -805,6 +805,24 @@ fn coulomb_slope_reaches_the_joint_force() {
 }
 
 #[test]
+fn viscous_asymmetry_reaches_the_joint_force_and_stays_within_viscous() {
+    let src = one_link("viscous = 10.0\nviscous_asymmetry = -4.0\ncoulomb_smoothing = 0.02");
+    let m = parse_machine(&src, "test.toml").expect("parses");
+    let d = sylva_codegen::Dynamics::new(m);
+    for qd in [0.5, -0.5, 0.01] {
+        let f = d.joint_forces(&[0.0], &[qd])[0];
+        assert_close(f, 10.0 * qd - 4.0 * qd * (qd / 0.02f64).tanh());
+    }
+    let src = one_link("viscous = 3.0\nviscous_asymmetry = 4.0");
+    expect_err(
+        &src,
+        "viscous_asymmetry",
+        "larger than `viscous`",
+        "half their difference",
+    );
+}
+
+#[test]
 fn coulomb_slope_negative_within_the_limits() {
     let src = one_link("limits = [-0.5, 1.0]\ncoulomb = 10.0\ncoulomb_slope = -12.0");
     expect_err(

@@ -274,6 +274,7 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
                 st.static_friction += v[0];
             }
         }
+        EffectKind::ViscousAsymmetry => fx.viscous_asymmetry += v[0],
         EffectKind::CoulombSlope => {
             if fx.coulomb == 0.0 && fx.coulomb_slope == 0.0 {
                 fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
@@ -542,6 +543,9 @@ pub fn apply_to_toml(
                     t["coulomb_smoothing"] = value(fmt(*eps));
                 }
             }
+            EffectKind::ViscousAsymmetry => {
+                add_to(link_table(&mut doc, &e.target)?, "viscous_asymmetry", v[0])
+            }
             EffectKind::CoulombSlope => {
                 let t = link_table(&mut doc, &e.target)?;
                 let had = t.get("coulomb").and_then(number).unwrap_or(0.0) != 0.0
@@ -774,6 +778,11 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             "coulomb = {}  # added\ncoulomb_smoothing = {}",
             fmt(v[0]),
             fmt(e.setting.as_ref().map_or(0.01, |s| s.1))
+        )),
+        EffectKind::ViscousAsymmetry => link(&format!(
+            "viscous_asymmetry = {}  # added: viscous ± this one way and the other, \
+             (b₊ − b₋)/2",
+            fmt(v[0])
         )),
         EffectKind::CoulombSlope => link(&format!(
             "coulomb_slope = {}  # added: the Coulomb level is coulomb + coulomb_slope·q",

@@ -476,6 +476,27 @@ fn plausible(
             "a torque delay of {:.0} ms is not a logging lag",
             values[0] * 1e3
         )),
+        // values: the asymmetry, then the viscous coefficient fitted with it
+        EffectKind::ViscousAsymmetry => {
+            let b0 = machine
+                .joints
+                .iter()
+                .find(|j| j.name == target)
+                .map_or(0.0, |j| j.effects.viscous);
+            let a0 = machine
+                .joints
+                .iter()
+                .find(|j| j.name == target)
+                .map_or(0.0, |j| j.effects.viscous_asymmetry);
+            let (a, b) = (a0 + values[0], b0 + values.get(1).copied().unwrap_or(0.0));
+            if a.abs() > b {
+                Err(format!(
+                    "the viscous coefficient one way, {b:.4} − |{a:.4}|, would be negative"
+                ))
+            } else {
+                Ok(())
+            }
+        }
         // values: the slope, then the Coulomb level fitted with it (if any)
         EffectKind::CoulombSlope => {
             let Some(j) = machine.joints.iter().find(|j| j.name == target) else {
@@ -506,20 +527,30 @@ fn plausible(
     }
 }
 
-/// Whether every estimate of a refit is physically plausible (a slope
-/// judged with the Coulomb level refitted with it).
+/// The effects an effect of `kind` is judged with at its joint (a level
+/// that must stay ≥ 0 with it): the Coulomb level for its slope, the
+/// viscous coefficient for its asymmetry.
+fn companions(kind: EffectKind) -> &'static [EffectKind] {
+    match kind {
+        EffectKind::CoulombSlope => &[EffectKind::Coulomb],
+        EffectKind::ViscousAsymmetry => &[EffectKind::Viscous, EffectKind::PassiveDamping],
+        _ => &[],
+    }
+}
+
+/// Whether every estimate of a refit is physically plausible (a slope or
+/// an asymmetry judged with its companion refitted with it).
 fn all_plausible(machine: &Machine, estimates: &[Estimated]) -> bool {
     estimates.iter().all(|e| {
         let Some(kind) = e.kind else { return true };
         let mut values = e.values.clone();
-        if kind == EffectKind::CoulombSlope {
-            values.extend(
-                estimates
-                    .iter()
-                    .filter(|x| x.kind == Some(EffectKind::Coulomb) && x.target == e.target)
-                    .map(|x| x.values[0]),
-            );
-        }
+        values.extend(
+            estimates
+                .iter()
+                .filter(|x| x.kind.is_some_and(|k| companions(kind).contains(&k)))
+                .filter(|x| x.target == e.target)
+                .map(|x| x.values[0]),
+        );
         plausible(kind, &values, machine, &e.target).is_ok()
     })
 }
@@ -1484,17 +1515,15 @@ fn select(
         let z = tested
             .map(|i| theta[i].abs() / cov[(i, i)].max(1e-300).sqrt())
             .fold(0.0f64, f64::max);
-        // a slope is judged with the Coulomb level fitted with it
+        // a slope or an asymmetry is judged with its companion fitted with it
         let mut vals = vals;
-        if cand.kind == EffectKind::CoulombSlope {
-            let mut at = 0;
-            for &s in &selected {
-                let x = &prob.cands[s];
-                if x.kind == EffectKind::Coulomb && x.target == cand.target {
-                    vals.push(theta[at]);
-                }
-                at += groups[s].len();
+        let mut at = 0;
+        for &s in &selected {
+            let x = &prob.cands[s];
+            if companions(cand.kind).contains(&x.kind) && x.target == cand.target {
+                vals.push(theta[at]);
             }
+            at += groups[s].len();
         }
         let verdict = if z < opts.min_z {
             Err(format!(
@@ -1515,16 +1544,18 @@ fn select(
                 for (b, x) in banned.iter_mut().zip(&prob.cands) {
                     *b |= same(x);
                 }
-                // a slope judged without this Coulomb level may pass with it
-                if cand.kind == EffectKind::Coulomb {
-                    let slope = |kind: &str, target: &str| {
-                        kind == EffectKind::CoulombSlope.as_str() && target == cand.target
-                    };
-                    for (b, x) in banned.iter_mut().zip(&prob.cands) {
-                        *b &= !slope(x.kind.as_str(), &x.target);
-                    }
-                    rejected.retain(|r| !slope(&r.kind, &r.coordinate));
+                // a slope or asymmetry judged without this companion may
+                // pass with it
+                let waits = |kind: &str, target: &str| {
+                    target == cand.target
+                        && [EffectKind::CoulombSlope, EffectKind::ViscousAsymmetry]
+                            .iter()
+                            .any(|k| k.as_str() == kind && companions(*k).contains(&cand.kind))
+                };
+                for (b, x) in banned.iter_mut().zip(&prob.cands) {
+                    *b &= !waits(x.kind.as_str(), &x.target);
                 }
+                rejected.retain(|r| !waits(&r.kind, &r.coordinate));
             }
             Err(reason) => {
                 banned[ci] = true;

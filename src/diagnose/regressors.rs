@@ -26,6 +26,8 @@ pub enum EffectKind {
     Stribeck,
     /// Coulomb level that changes along the stroke: s·q·tanh(q̇/ε).
     CoulombSlope,
+    /// Viscous friction that differs by direction: a·|q̇| (a·q̇·tanh(q̇/ε)).
+    ViscousAsymmetry,
     /// Reflected rotor inertia on the diagonal of M.
     Armature,
     /// Constant generalized-force offset.
@@ -88,6 +90,7 @@ impl EffectKind {
             EffectKind::Coulomb => "coulomb",
             EffectKind::Stribeck => "stribeck",
             EffectKind::CoulombSlope => "coulomb_slope",
+            EffectKind::ViscousAsymmetry => "viscous_asymmetry",
             EffectKind::Armature => "armature",
             EffectKind::Offset => "offset",
             EffectKind::Payload => "payload",
@@ -744,6 +747,19 @@ pub fn catalog(
                         kind: EffectKind::Coulomb,
                         target: name.clone(),
                         params: vec!["coulomb".into()],
+                        cols: vec![col],
+                        setting: Some(("coulomb_smoothing".into(), eps)),
+                        coords: vec![c],
+                        extra: Vec::new(),
+                    });
+                }
+                // viscous friction that differs by direction: a |q̇|
+                let asym = signal(&|k| qd(k) * (qd(k) / eps).tanh());
+                if let Some(col) = layout.single(c, |k| asym[k]) {
+                    out.push(Candidate {
+                        kind: EffectKind::ViscousAsymmetry,
+                        target: name.clone(),
+                        params: vec!["viscous_asymmetry".into()],
                         cols: vec![col],
                         setting: Some(("coulomb_smoothing".into(), eps)),
                         coords: vec![c],

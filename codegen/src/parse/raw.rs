@@ -148,6 +148,7 @@ pub(crate) struct RawLink {
     pub preload_equilibrium: Option<bool>,
     // Joint effects.
     pub viscous: Option<f64>,
+    pub viscous_asymmetry: Option<f64>,
     pub quadratic_damping: Option<f64>,
     pub coulomb: Option<f64>,
     pub coulomb_smoothing: Option<f64>,

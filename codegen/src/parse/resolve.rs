@@ -836,6 +836,29 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         None => Ok(0.0),
     };
     let viscous = opt_nonneg("viscous", l.viscous, bu)?;
+    let viscous_asymmetry = match l.viscous_asymmetry {
+        Some(v) => {
+            let key = join(t, "viscous_asymmetry");
+            let v = finite(ctx, &key, v)?;
+            if v.abs() > viscous {
+                return Err(ctx.err(
+                    &key,
+                    format!(
+                        "`viscous_asymmetry` = {v} {bu} is larger than `viscous` = {viscous} {bu}: \
+                         the viscous coefficient one way, viscous − |viscous_asymmetry|, would be \
+                         negative"
+                    ),
+                    format!(
+                        "give `viscous` the mean of the two coefficients and \
+                         `viscous_asymmetry` half their difference (|viscous_asymmetry| ≤ \
+                         viscous, {bu})"
+                    ),
+                ));
+            }
+            v
+        }
+        None => 0.0,
+    };
     let qu = match l.joint {
         RawKind::Revolute => "N·m·s²/rad²",
         RawKind::Prismatic => "N·s²/m²",
@@ -894,6 +917,7 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
     };
     Ok(JointEffects {
         viscous,
+        viscous_asymmetry,
         quadratic_damping,
         coulomb,
         coulomb_smoothing,
