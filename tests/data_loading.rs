@@ -706,3 +706,36 @@ fn time_window_keeps_the_rows_inside_it() {
         assert!(e.to_string().contains(msg), "{e}");
     }
 }
+
+/// `--tau-drift`: rate·(t − t_mid) is subtracted from that torque column,
+/// exactly (t_mid the middle of the loaded record), and the others are
+/// left alone.
+#[test]
+fn tau_drift_is_subtracted_about_the_record_middle() {
+    let mut text = String::from("t,q.shoulder,q.elbow,tau.shoulder,tau.elbow\n");
+    for k in 0..201 {
+        let t = k as f64 * 0.01;
+        text += &format!(
+            "{t},{},{},{},5.0\n",
+            0.1 * t,
+            0.2 * t,
+            3.0 + 40.0 * (t - 1.0)
+        );
+    }
+    let opts = LoadOptions {
+        tau_drift: vec![("shoulder".into(), 40.0)],
+        ..LoadOptions::default()
+    };
+    let d = load_csv_reader(text.as_bytes(), "drift.csv", &planar2(), &opts).expect("loads");
+    let tau = d
+        .channel("shoulder")
+        .and_then(|c| c.tau.clone())
+        .expect("tau");
+    assert!(
+        tau.iter().all(|v| (v - 3.0).abs() < 1e-9),
+        "{:?}",
+        &tau[..3]
+    );
+    let other = d.channel("elbow").and_then(|c| c.tau.clone()).expect("tau");
+    assert!(other.iter().all(|v| (v - 5.0).abs() < 1e-12));
+}

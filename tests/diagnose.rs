@@ -1010,6 +1010,43 @@ fn angle_channel_gain_found_and_undone_by_loading_with_it() {
     );
 }
 
+/// A torque column whose bias drifts by 60 N·m/s (a pressure transducer
+/// warming up; zero at the record's middle) is found as that drift, not as
+/// friction or a payload; loading with the reported rate leaves nothing to
+/// find.
+#[test]
+fn torque_drift_found_and_undone_by_loading_with_it() {
+    let m = feric();
+    let csv = record(&m, &Record::default());
+    let csv = edit_columns(&csv, |h, cols| {
+        let c = h.iter().position(|x| x == "tau.boom").expect("tau.boom");
+        let n = cols[0].len();
+        let mid = 0.5 * (cols[0][0] + cols[0][n - 1]);
+        let t = cols[0].clone();
+        for (v, t) in cols[c].iter_mut().zip(t) {
+            *v += 60.0 * (t - mid);
+        }
+    });
+    let r = diagnose_csv(&m, &csv, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = &r.effects[0];
+    assert_eq!(
+        (e.kind.as_str(), e.coordinate.as_deref()),
+        ("tau_drift", Some("boom"))
+    );
+    // a ramp is the slowest signal there is: slow model error (the
+    // filtering bias) leans on it by ~2 %, more than its interval says
+    let rate = e.parameters["drift"].value;
+    assert!((rate / 60.0 - 1.0).abs() < 0.05, "{rate}");
+    assert!(e.toml.contains("--tau-drift boom="), "{}", e.toml);
+    let load = sylva::data::LoadOptions {
+        tau_drift: vec![("boom".into(), rate)],
+        ..Default::default()
+    };
+    let again = diagnose_csv(&m, &csv, &load);
+    assert!(again.effects.is_empty(), "{:?}", again.effects);
+}
+
 /// A torque column reading 4 % high (a calibration error, not physics) is
 /// found as such at its coordinate, not spread over offset and armature;
 /// loading with the reported gain leaves nothing to find.

@@ -358,6 +358,12 @@ pub struct LoadArgs {
     /// `angle_gain`).
     #[arg(long, value_name = "COORD=GAIN,...")]
     pub angle_gain: Option<String>,
+    /// Drift of torque columns, `COORD=RATE,…` per second: the column
+    /// reads τ + rate·(t − t_mid), t_mid the record's middle, and the drift
+    /// is subtracted (what `sylva
+    /// diagnose` reports as `tau_drift`).
+    #[arg(long, value_name = "COORD=RATE,...", allow_hyphen_values = true)]
+    pub tau_drift: Option<String>,
     /// Use only the rows from this time on, s (a part of the record: the
     /// machine changed during it).
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
@@ -412,6 +418,12 @@ impl LoadArgs {
             "COORD=COMPLIANCE with a number ≥ 0 in rad per N·m, e.g. swing=3.7e-8",
             |v| v >= 0.0,
         )?;
+        let tau_drift = named_values(
+            "--tau-drift",
+            self.tau_drift.as_deref(),
+            "COORD=RATE with a number per second, e.g. boom=-185",
+            |_| true,
+        )?;
         let angle_gain = named_values(
             "--angle-gain",
             self.angle_gain.as_deref(),
@@ -438,6 +450,7 @@ impl LoadArgs {
             tau_lag: self.tau_lag,
             joint_compliance,
             angle_gain,
+            tau_drift,
             from: self.from,
             to: self.to,
             ..LoadOptions::default()

@@ -24,6 +24,15 @@ pub fn advance(x: &[f64], dt: f64, delay: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Undoes a bias drifting in time: x_k − rate · (t_k − t_mid), t_mid the
+/// middle of the record (the drift's mean is an offset, not a drift).
+pub fn undrift(x: &mut [f64], dt: f64, rate: f64) {
+    let mid = (x.len().max(1) - 1) as f64 / 2.0;
+    for (k, v) in x.iter_mut().enumerate() {
+        *v -= rate * (k as f64 - mid) * dt;
+    }
+}
+
 /// Undoes a torque channel's gain and delay: τ(t) = x(t + delay) / gain.
 pub fn undo(x: &[f64], dt: f64, gain: f64, delay: f64) -> Vec<f64> {
     let inv = if gain != 0.0 { 1.0 / gain } else { 1.0 };

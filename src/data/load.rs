@@ -569,6 +569,32 @@ pub fn load_csv_reader<R: Read>(
     }
 
     // Torque-channel corrections (gain, delay) asked for by the caller.
+    for (name, rate) in &opts.tau_drift {
+        let c = names.iter().position(|n| n == name).ok_or_else(|| {
+            err(
+                None,
+                None,
+                format!(
+                    "--tau-drift names `{name}`, which is not a coordinate of the model ({})",
+                    names.join(", ")
+                ),
+            )
+        })?;
+        let col = cols
+            .iter_mut()
+            .find(|x| x.coord == c && x.kind == Kind::Tau)
+            .ok_or_else(|| {
+                err(
+                    None,
+                    None,
+                    format!("--tau-drift {name}=…: the file has no `tau.{name}` column"),
+                )
+            })?;
+        super::correct::undrift(&mut col.values, dt, *rate);
+        notes.push(format!(
+            "`tau.{name}` less its drift of {rate} per second about the record's middle"
+        ));
+    }
     for (name, gain) in &opts.tau_gain {
         let c = names.iter().position(|n| n == name).ok_or_else(|| {
             err(

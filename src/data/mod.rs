@@ -254,6 +254,12 @@ pub struct LoadOptions {
     /// on loading, before the drive compliance (`--angle-gain`, from an
     /// `angle_gain` of `sylva diagnose`).
     pub angle_gain: Vec<(String, f64)>,
+    /// Drift of torque columns by coordinate name, N·m/s (N/s): the column
+    /// reads τ + rate·(t − t_mid), t_mid the middle of the (loaded) record,
+    /// so rate·(t − t_mid) is subtracted on loading, first of the torque
+    /// corrections
+    /// (`--tau-drift`, from a `tau_drift` of `sylva diagnose`).
+    pub tau_drift: Vec<(String, f64)>,
     /// Only the rows with t ≥ this, s (`--from`).
     pub from: Option<f64>,
     /// Only the rows with t ≤ this, s (`--to`).
@@ -273,6 +279,7 @@ impl Default for LoadOptions {
             tau_lag: 0.0,
             joint_compliance: Vec::new(),
             angle_gain: Vec::new(),
+            tau_drift: Vec::new(),
             from: None,
             to: None,
         }

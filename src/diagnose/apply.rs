@@ -481,6 +481,7 @@ pub fn apply_to_toml(
             | EffectKind::TauDelay
             | EffectKind::TauLag
             | EffectKind::DriveCompliance
+            | EffectKind::TauDrift
             | EffectKind::AngleGain => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
@@ -729,6 +730,13 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
              {} ms (a sensor filter); remove the filter, or load with --tau-lag {}",
             fmt(v[0] * 1e3),
             fmt(v[0])
+        ),
+        EffectKind::TauDrift => format!(
+            "# not a model change: `tau.{t}` drifts by {r} per second about the record's middle \
+             (a sensor's bias warming up; a constant bias is an offset); re-zero the sensor \
+             during the record, or load with --tau-drift {t}={r}",
+            t = e.target,
+            r = fmt(v[0])
         ),
         EffectKind::AngleGain => format!(
             "# not a model change: `q.{t}` reads {g}× the joint coordinate (the sensor's scale: \

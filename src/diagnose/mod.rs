@@ -347,6 +347,9 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     cands.extend(regressors::compliance_candidates(
         dynamics, &traj, &layout, &tau, opts,
     ));
+    cands.extend(regressors::drift_candidates(
+        &layout, &names, &tau, &actuated, &traj, opts,
+    ));
     cands.extend(regressors::angle_gain_candidates(
         dynamics, &traj, &layout, opts,
     ));
@@ -1356,7 +1359,15 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
                 .filter(|e| e.kind == Some(EffectKind::TauGain) && e.target == ch.name)
                 .map(|e| e.values[0])
                 .sum::<f64>();
+        let drift: f64 = sensor
+            .iter()
+            .filter(|e| e.kind == Some(EffectKind::TauDrift) && e.target == ch.name)
+            .map(|e| e.values[0])
+            .sum();
         if let Some(t) = &mut ch.tau {
+            if drift != 0.0 {
+                crate::data::correct::undrift(t, data.dt, drift);
+            }
             *t = crate::data::correct::undo(t, data.dt, gain, delay);
             if lag != 0.0 {
                 *t = crate::data::correct::unlag(t, data.dt, lag);

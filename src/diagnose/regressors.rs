@@ -62,6 +62,11 @@ pub enum EffectKind {
     /// generalized force (sensor calibration, cylinder area, lever arm).
     /// A property of the data, not of the model.
     TauGain,
+    /// A torque channel whose bias drifts linearly in time (a pressure
+    /// transducer warming up): reads τ + rate·(t − t_mid), t_mid the middle
+    /// of the record (a constant bias is an `offset`). A property of the
+    /// data, not of the model.
+    TauDrift,
     /// Torque channels late by `delay` seconds against the angles (logger
     /// or sensor-filter lag). A property of the data, not of the model.
     TauDelay,
@@ -105,6 +110,7 @@ impl EffectKind {
             EffectKind::SensorOffset => "sensor_offset",
             EffectKind::TauGain => "tau_gain",
             EffectKind::TauDelay => "tau_delay",
+            EffectKind::TauDrift => "tau_drift",
             EffectKind::TauLag => "tau_lag",
             EffectKind::DriveCompliance => "drive_compliance",
             EffectKind::AngleGain => "angle_gain",
@@ -117,6 +123,7 @@ impl EffectKind {
         matches!(
             self,
             EffectKind::TauGain
+                | EffectKind::TauDrift
                 | EffectKind::TauDelay
                 | EffectKind::TauLag
                 | EffectKind::DriveCompliance
@@ -464,6 +471,7 @@ pub fn sensor_candidates(
             });
         }
     }
+
     if !measured.is_empty() && opts.wants(EffectKind::TauDelay, "tau") && layout.samples > 2 {
         let n = layout.samples;
         let rates: Vec<Option<Vec<f64>>> = (0..names.len())
@@ -489,6 +497,46 @@ pub fn sensor_candidates(
             coords: measured,
             extra: Vec::new(),
         });
+    }
+    out
+}
+
+/// Torque-drift candidates, one per measured actuated torque: t − t_mid on
+/// that channel (the mean of a drift is an offset), through the filter the
+/// torque went through (a truncated kernel bends a ramp at the ends).
+pub fn drift_candidates(
+    layout: &Layout,
+    names: &[String],
+    tau: &[Option<&[f64]>],
+    actuated: &[bool],
+    traj: &Trajectory<'_>,
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    let mid = (layout.samples.max(1) - 1) as f64 / 2.0;
+    for c in 0..names.len() {
+        if !(actuated[c] && tau[c].is_some() && layout.row_of(c).is_some())
+            || !opts.wants(EffectKind::TauDrift, &names[c])
+        {
+            continue;
+        }
+        let ramp = traj.seen(
+            c,
+            (0..layout.samples)
+                .map(|k| (k as f64 - mid) * traj.dt)
+                .collect(),
+        );
+        if let Some(col) = layout.single(c, |k| ramp[k]) {
+            out.push(Candidate {
+                kind: EffectKind::TauDrift,
+                target: names[c].clone(),
+                params: vec!["drift".into()],
+                cols: vec![col],
+                setting: None,
+                coords: vec![c],
+                extra: Vec::new(),
+            });
+        }
     }
     out
 }

@@ -146,6 +146,10 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::TauDrift => {
+            coordinate = Some(e.target.clone());
+            parameters.insert("drift".into(), param(v[0], var(0)));
+        }
         EffectKind::AngleGain => {
             coordinate = Some(e.target.clone());
             parameters.insert("gain".into(), param(1.0 + v[0], var(0)));
