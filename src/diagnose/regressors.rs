@@ -515,9 +515,11 @@ pub fn drift_candidates(
     let mut out = Vec::new();
     let mid = (layout.samples.max(1) - 1) as f64 / 2.0;
     for c in 0..names.len() {
-        if !(actuated[c] && tau[c].is_some() && layout.row_of(c).is_some())
-            || !opts.wants(EffectKind::TauDrift, &names[c])
-        {
+        let wanted = actuated[c]
+            && tau[c].is_some()
+            && layout.row_of(c).is_some()
+            && opts.wants(EffectKind::TauDrift, &names[c]);
+        if !wanted {
             continue;
         }
         let ramp = traj.seen(
