@@ -57,6 +57,19 @@ pub fn load_csv_reader<R: Read>(
         column: column.map(str::to_string),
         message,
     };
+    // the coordinate a loader flag names, or an error naming the flag
+    let coordinate_of = |flag: &str, name: &str, names: &[String]| {
+        names.iter().position(|n| n == name).ok_or_else(|| {
+            err(
+                None,
+                None,
+                format!(
+                    "{flag} names `{name}`, which is not a coordinate of the model ({})",
+                    names.join(", ")
+                ),
+            )
+        })
+    };
     let mut notes = Vec::new();
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
@@ -570,16 +583,7 @@ pub fn load_csv_reader<R: Read>(
 
     // Torque-channel corrections (gain, delay) asked for by the caller.
     for (name, rate) in &opts.tau_drift {
-        let c = names.iter().position(|n| n == name).ok_or_else(|| {
-            err(
-                None,
-                None,
-                format!(
-                    "--tau-drift names `{name}`, which is not a coordinate of the model ({})",
-                    names.join(", ")
-                ),
-            )
-        })?;
+        let c = coordinate_of("--tau-drift", name, &names)?;
         let col = cols
             .iter_mut()
             .find(|x| x.coord == c && x.kind == Kind::Tau)
@@ -596,16 +600,7 @@ pub fn load_csv_reader<R: Read>(
         ));
     }
     for (name, gain) in &opts.tau_gain {
-        let c = names.iter().position(|n| n == name).ok_or_else(|| {
-            err(
-                None,
-                None,
-                format!(
-                    "--tau-gain names `{name}`, which is not a coordinate of the model ({})",
-                    names.join(", ")
-                ),
-            )
-        })?;
+        let c = coordinate_of("--tau-gain", name, &names)?;
         if !(gain.is_finite() && *gain > 0.0) {
             return Err(err(
                 None,
@@ -667,16 +662,7 @@ pub fn load_csv_reader<R: Read>(
         ));
     }
     for (name, gain) in &opts.angle_gain {
-        let c = names.iter().position(|n| n == name).ok_or_else(|| {
-            err(
-                None,
-                None,
-                format!(
-                    "--angle-gain names `{name}`, which is not a coordinate of the model ({})",
-                    names.join(", ")
-                ),
-            )
-        })?;
+        let c = coordinate_of("--angle-gain", name, &names)?;
         if !(gain.is_finite() && *gain > 0.0) {
             return Err(err(
                 None,
@@ -704,16 +690,7 @@ pub fn load_csv_reader<R: Read>(
         ));
     }
     for (name, compliance) in &opts.joint_compliance {
-        let c = names.iter().position(|n| n == name).ok_or_else(|| {
-            err(
-                None,
-                None,
-                format!(
-                    "--joint-compliance names `{name}`, which is not a coordinate of the model ({})",
-                    names.join(", ")
-                ),
-            )
-        })?;
+        let c = coordinate_of("--joint-compliance", name, &names)?;
         if !(compliance.is_finite() && *compliance >= 0.0) {
             return Err(err(
                 None,

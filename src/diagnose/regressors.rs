@@ -569,6 +569,31 @@ fn reading_high(
         .collect()
 }
 
+/// The stacked column of a reading of coordinate `c` that is `dir(k)` too
+/// high at every sample ([`reading_high`]), stepped 1e-6 along `dir / scale`
+/// (`scale` its RMS, so that the step is small against it).
+fn along(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    c: usize,
+    scale: f64,
+    dir: impl Fn(usize) -> [f64; 3] + Sync,
+) -> Vec<f64> {
+    let h = 1e-6;
+    let per: Vec<Vec<f64>> = (0..layout.samples)
+        .into_par_iter()
+        .map(|k| {
+            let d = dir(k).map(|x| x / scale);
+            reading_high(dynamics, traj, k, c, d, h)
+                .into_iter()
+                .map(|x| x * scale)
+                .collect()
+        })
+        .collect();
+    layout.stack(&per)
+}
+
 /// Angle-gain candidates, one per actuated or passive joint with measured
 /// positions: the channel reads (1 + γ) q, so the model evaluated at the
 /// measured state is off by Δτ = −γ (∂τ/∂q_c q + ∂τ/∂q̇_c q̇ + ∂τ/∂q̈_c q̈)
@@ -594,27 +619,14 @@ pub fn angle_gain_candidates(
         if !(rms > 0.0 && rms.is_finite()) {
             continue;
         }
-        // direction (q, q̇, q̈)/rms, a step of 1e-6 along it
-        let h = 1e-6;
-        let per: Vec<Vec<f64>> = (0..n)
-            .into_par_iter()
-            .map(|k| {
-                let d = [
-                    traj.q[k][c] / rms,
-                    traj.qd[k][c] / rms,
-                    traj.qdd[k][c] / rms,
-                ];
-                reading_high(dynamics, traj, k, c, d, h)
-                    .into_iter()
-                    .map(|x| x * rms)
-                    .collect()
-            })
-            .collect();
+        let col = along(dynamics, traj, layout, c, rms, |k| {
+            [traj.q[k][c], traj.qd[k][c], traj.qdd[k][c]]
+        });
         out.push(Candidate {
             kind: EffectKind::AngleGain,
             target: j.name.clone(),
             params: vec!["gain".into()],
-            cols: vec![layout.stack(&per)],
+            cols: vec![col],
             setting: None,
             coords: vec![c],
             extra: Vec::new(),
@@ -660,23 +672,14 @@ pub fn compliance_candidates(
             continue;
         }
         let (rate, accel) = crate::data::correct::rates(t, traj.dt);
-        // direction (τ, τ̇, τ̈)/rms, a step of 1e-6 rad along it
-        let h = 1e-6;
-        let per: Vec<Vec<f64>> = (0..n)
-            .into_par_iter()
-            .map(|k| {
-                let d = [t[k] / rms, rate[k] / rms, accel[k] / rms];
-                reading_high(dynamics, traj, k, c, d, h)
-                    .into_iter()
-                    .map(|x| x * rms)
-                    .collect()
-            })
-            .collect();
+        let col = along(dynamics, traj, layout, c, rms, |k| {
+            [t[k], rate[k], accel[k]]
+        });
         out.push(Candidate {
             kind: EffectKind::DriveCompliance,
             target: j.name.clone(),
             params: vec!["compliance".into()],
-            cols: vec![layout.stack(&per)],
+            cols: vec![col],
             setting: None,
             coords: vec![c],
             extra: Vec::new(),
