@@ -672,7 +672,7 @@ fn cli_validate_reports_bad_data_with_the_line() {
     );
 }
 
-/// `--tau-gain`, `--tau-delay`, `--tau-lag`, `--joint-compliance` and `--angle-gain` (validate and
+/// `--tau-gain`, `--tau-delay`, `--tau-lag`, `--joint-compliance`, `--angle-gain`, `--tau-drift` and `--from`/`--to` (validate and
 /// diagnose): a malformed
 /// flag is a usage error naming the item and the form; a coordinate the
 /// model does not have, or one without a torque column, names the file
@@ -762,6 +762,18 @@ fn cli_tau_corrections_reject_bad_flags_clearly() {
         let (code, err) = run(cmd, &["--angle-gain", "wrist=1.02"]);
         assert_eq!(code, Some(1), "{err}");
         assert!(err.contains("--angle-gain names `wrist`"), "{err}");
+        let (code, err) = run(cmd, &["--tau-drift", "shoulder"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(
+            err.contains("--tau-drift `shoulder`: expected COORD=RATE"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--tau-drift", "elbow=3"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("the file has no `tau.elbow` column"), "{err}");
+        let (code, err) = run(cmd, &["--from", "5", "--to", "1"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("--from 5 s is not before --to 1 s"), "{err}");
         assert!(!err.contains("panicked"), "{err}");
     }
 }
