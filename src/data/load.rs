@@ -582,18 +582,23 @@ pub fn load_csv_reader<R: Read>(
     }
 
     // Torque-channel corrections (gain, delay) asked for by the caller.
-    for (name, rate) in &opts.tau_drift {
-        let c = coordinate_of("--tau-drift", name, &names)?;
-        let col = cols
-            .iter_mut()
-            .find(|x| x.coord == c && x.kind == Kind::Tau)
+    // the torque column of the coordinate a flag names, or an error naming
+    // the flag
+    let tau_column = |cols: &[Column], c: usize, flag: &str, name: &str| {
+        cols.iter()
+            .position(|x| x.coord == c && x.kind == Kind::Tau)
             .ok_or_else(|| {
                 err(
                     None,
                     None,
-                    format!("--tau-drift {name}=…: the file has no `tau.{name}` column"),
+                    format!("{flag} {name}=…: the file has no `tau.{name}` column"),
                 )
-            })?;
+            })
+    };
+    for (name, rate) in &opts.tau_drift {
+        let c = coordinate_of("--tau-drift", name, &names)?;
+        let i = tau_column(&cols, c, "--tau-drift", name)?;
+        let col = &mut cols[i];
         super::correct::undrift(&mut col.values, dt, *rate);
         notes.push(format!(
             "`tau.{name}` less its drift of {rate} per second about the record's middle"
@@ -608,16 +613,8 @@ pub fn load_csv_reader<R: Read>(
                 format!("--tau-gain {name}={gain}: the gain must be a positive number"),
             ));
         }
-        let col = cols
-            .iter_mut()
-            .find(|x| x.coord == c && x.kind == Kind::Tau)
-            .ok_or_else(|| {
-                err(
-                    None,
-                    None,
-                    format!("--tau-gain {name}=…: the file has no `tau.{name}` column"),
-                )
-            })?;
+        let i = tau_column(&cols, c, "--tau-gain", name)?;
+        let col = &mut cols[i];
         col.values.iter_mut().for_each(|v| *v /= gain);
         notes.push(format!("`tau.{name}` divided by its gain {gain}"));
     }

@@ -481,16 +481,13 @@ fn plausible(
         )),
         // values: the asymmetry, then the viscous coefficient fitted with it
         EffectKind::ViscousAsymmetry => {
-            let b0 = machine
+            let (b0, a0) = machine
                 .joints
                 .iter()
                 .find(|j| j.name == target)
-                .map_or(0.0, |j| j.effects.viscous);
-            let a0 = machine
-                .joints
-                .iter()
-                .find(|j| j.name == target)
-                .map_or(0.0, |j| j.effects.viscous_asymmetry);
+                .map_or((0.0, 0.0), |j| {
+                    (j.effects.viscous, j.effects.viscous_asymmetry)
+                });
             let (a, b) = (a0 + values[0], b0 + values.get(1).copied().unwrap_or(0.0));
             if a.abs() > b {
                 Err(format!(
@@ -1343,27 +1340,25 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
     if sensor.is_empty() {
         return None;
     }
-    let of_kind = |kind: EffectKind| -> f64 {
+    // the sum of the effects of `kind` (at channel `name`, if given)
+    let of_kind = |kind: EffectKind, name: Option<&str>| -> f64 {
         sensor
             .iter()
-            .filter(|e| e.kind == Some(kind))
+            .filter(|e| e.kind == Some(kind) && name.is_none_or(|n| e.target == n))
             .map(|e| e.values[0])
             .sum()
     };
-    let (delay, lag) = (of_kind(EffectKind::TauDelay), of_kind(EffectKind::TauLag));
+    let (delay, lag) = (
+        of_kind(EffectKind::TauDelay, None),
+        of_kind(EffectKind::TauLag, None),
+    );
     let mut out = data.clone();
     for ch in &mut out.channels {
-        let gain = 1.0
-            + sensor
-                .iter()
-                .filter(|e| e.kind == Some(EffectKind::TauGain) && e.target == ch.name)
-                .map(|e| e.values[0])
-                .sum::<f64>();
-        let drift: f64 = sensor
-            .iter()
-            .filter(|e| e.kind == Some(EffectKind::TauDrift) && e.target == ch.name)
-            .map(|e| e.values[0])
-            .sum();
+        let at = |kind| of_kind(kind, Some(&ch.name));
+        let gain = 1.0 + at(EffectKind::TauGain);
+        let drift = at(EffectKind::TauDrift);
+        let compliance = at(EffectKind::DriveCompliance);
+        let angle_gain = 1.0 + at(EffectKind::AngleGain);
         if let Some(t) = &mut ch.tau {
             if drift != 0.0 {
                 crate::data::correct::undrift(t, data.dt, drift);
@@ -1373,17 +1368,6 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
                 *t = crate::data::correct::unlag(t, data.dt, lag);
             }
         }
-        let compliance: f64 = sensor
-            .iter()
-            .filter(|e| e.kind == Some(EffectKind::DriveCompliance) && e.target == ch.name)
-            .map(|e| e.values[0])
-            .sum();
-        let angle_gain = 1.0
-            + sensor
-                .iter()
-                .filter(|e| e.kind == Some(EffectKind::AngleGain) && e.target == ch.name)
-                .map(|e| e.values[0])
-                .sum::<f64>();
         if angle_gain != 1.0 {
             for x in [&mut ch.q, &mut ch.qd, &mut ch.qdd] {
                 x.iter_mut().for_each(|v| *v /= angle_gain);
