@@ -130,6 +130,11 @@ pub fn is_base_body(machine: &Machine, name: &str) -> bool {
     leading > 0 && machine.joints[leading - 1].name == name
 }
 
+/// |g| of a machine, m/s² (the TOML's `[gravity] g`).
+pub(super) fn gravity_magnitude(machine: &Machine) -> f64 {
+    machine.gravity.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
 /// The TOML name of the body of joint `name`: `"base"` for the base body.
 pub fn body_name<'a>(machine: &Machine, name: &'a str) -> &'a str {
     if is_base_body(machine, name) {
@@ -621,7 +626,7 @@ pub fn apply_to_toml(
                 None => {}
             },
             EffectKind::GravityScale => {
-                let g0 = machine.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let g0 = gravity_magnitude(machine);
                 let g = doc.entry("gravity").or_insert(Item::Table(Table::new()));
                 let t = g
                     .as_table_mut()
@@ -823,7 +828,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             fmt(v[0].to_degrees())
         )),
         EffectKind::GravityScale => {
-            let g0 = machine.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let g0 = gravity_magnitude(machine);
             format!(
                 "[gravity]\ng = {}  # {}× the model's {}: a wrong site value, or every weight \
                  off alike (a load cell's scale)",

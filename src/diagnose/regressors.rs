@@ -152,6 +152,29 @@ pub struct Candidate {
     pub extra: Vec<Vec<f64>>,
 }
 
+impl Candidate {
+    /// A one-parameter effect at coordinate `coord` (a joint's friction,
+    /// armature, offset, a sensor effect of its channel).
+    fn single(
+        kind: EffectKind,
+        target: String,
+        param: &str,
+        col: Vec<f64>,
+        setting: Option<(&str, f64)>,
+        coord: usize,
+    ) -> Candidate {
+        Candidate {
+            kind,
+            target,
+            params: vec![param.into()],
+            cols: vec![col],
+            setting: setting.map(|(k, v)| (k.into(), v)),
+            coords: vec![coord],
+            extra: Vec::new(),
+        }
+    }
+}
+
 /// Stacked layout of the least-squares problem.
 ///
 /// Every series (one coordinate of a residual or column, over the samples)
@@ -460,15 +483,14 @@ pub fn sensor_candidates(
             continue;
         }
         if let Some(col) = layout.single(c, |k| tau_model[k][c]) {
-            out.push(Candidate {
-                kind: EffectKind::TauGain,
-                target: names[c].clone(),
-                params: vec!["gain_excess".into()],
-                cols: vec![col],
-                setting: None,
-                coords: vec![c],
-                extra: Vec::new(),
-            });
+            out.push(Candidate::single(
+                EffectKind::TauGain,
+                names[c].clone(),
+                "gain_excess",
+                col,
+                None,
+                c,
+            ));
         }
     }
 
@@ -529,15 +551,14 @@ pub fn drift_candidates(
                 .collect(),
         );
         if let Some(col) = layout.single(c, |k| ramp[k]) {
-            out.push(Candidate {
-                kind: EffectKind::TauDrift,
-                target: names[c].clone(),
-                params: vec!["drift".into()],
-                cols: vec![col],
-                setting: None,
-                coords: vec![c],
-                extra: Vec::new(),
-            });
+            out.push(Candidate::single(
+                EffectKind::TauDrift,
+                names[c].clone(),
+                "drift",
+                col,
+                None,
+                c,
+            ));
         }
     }
     out
@@ -622,15 +643,14 @@ pub fn angle_gain_candidates(
         let col = along(dynamics, traj, layout, c, rms, |k| {
             [traj.q[k][c], traj.qd[k][c], traj.qdd[k][c]]
         });
-        out.push(Candidate {
-            kind: EffectKind::AngleGain,
-            target: j.name.clone(),
-            params: vec!["gain".into()],
-            cols: vec![col],
-            setting: None,
-            coords: vec![c],
-            extra: Vec::new(),
-        });
+        out.push(Candidate::single(
+            EffectKind::AngleGain,
+            j.name.clone(),
+            "gain",
+            col,
+            None,
+            c,
+        ));
     }
     out
 }
@@ -675,15 +695,14 @@ pub fn compliance_candidates(
         let col = along(dynamics, traj, layout, c, rms, |k| {
             [t[k], rate[k], accel[k]]
         });
-        out.push(Candidate {
-            kind: EffectKind::DriveCompliance,
-            target: j.name.clone(),
-            params: vec!["compliance".into()],
-            cols: vec![col],
-            setting: None,
-            coords: vec![c],
-            extra: Vec::new(),
-        });
+        out.push(Candidate::single(
+            EffectKind::DriveCompliance,
+            j.name.clone(),
+            "compliance",
+            col,
+            None,
+            c,
+        ));
     }
     out
 }
@@ -784,54 +803,50 @@ pub fn catalog(
                 // q̇|q̇| with the joint's smooth sign, as the model computes it
                 let quad = signal(&|k| qd(k) * qd(k) * (qd(k) / eps).tanh());
                 if let Some(col) = layout.single(c, |k| quad[k]) {
-                    out.push(Candidate {
-                        kind: EffectKind::QuadraticDamping,
-                        target: name.clone(),
-                        params: vec!["quadratic_damping".into()],
-                        cols: vec![col],
-                        setting: None,
-                        coords: vec![c],
-                        extra: Vec::new(),
-                    });
+                    out.push(Candidate::single(
+                        EffectKind::QuadraticDamping,
+                        name.clone(),
+                        "quadratic_damping",
+                        col,
+                        None,
+                        c,
+                    ));
                 }
                 let coul = signal(&|k| (qd(k) / eps).tanh());
                 if let Some(col) = layout.single(c, |k| coul[k]) {
-                    out.push(Candidate {
-                        kind: EffectKind::Coulomb,
-                        target: name.clone(),
-                        params: vec!["coulomb".into()],
-                        cols: vec![col],
-                        setting: Some(("coulomb_smoothing".into(), eps)),
-                        coords: vec![c],
-                        extra: Vec::new(),
-                    });
+                    out.push(Candidate::single(
+                        EffectKind::Coulomb,
+                        name.clone(),
+                        "coulomb",
+                        col,
+                        Some(("coulomb_smoothing", eps)),
+                        c,
+                    ));
                 }
                 // viscous friction that differs by direction: a |q̇|
                 let asym = signal(&|k| qd(k) * (qd(k) / eps).tanh());
                 if let Some(col) = layout.single(c, |k| asym[k]) {
-                    out.push(Candidate {
-                        kind: EffectKind::ViscousAsymmetry,
-                        target: name.clone(),
-                        params: vec!["viscous_asymmetry".into()],
-                        cols: vec![col],
-                        setting: Some(("coulomb_smoothing".into(), eps)),
-                        coords: vec![c],
-                        extra: Vec::new(),
-                    });
+                    out.push(Candidate::single(
+                        EffectKind::ViscousAsymmetry,
+                        name.clone(),
+                        "viscous_asymmetry",
+                        col,
+                        Some(("coulomb_smoothing", eps)),
+                        c,
+                    ));
                 }
                 // a Coulomb level linear in the position (seal load along
                 // the stroke)
                 let slope = signal(&|k| traj.q[k][c] * (qd(k) / eps).tanh());
                 if let Some(col) = layout.single(c, |k| slope[k]) {
-                    out.push(Candidate {
-                        kind: EffectKind::CoulombSlope,
-                        target: name.clone(),
-                        params: vec!["coulomb_slope".into()],
-                        cols: vec![col],
-                        setting: Some(("coulomb_smoothing".into(), eps)),
-                        coords: vec![c],
-                        extra: Vec::new(),
-                    });
+                    out.push(Candidate::single(
+                        EffectKind::CoulombSlope,
+                        name.clone(),
+                        "coulomb_slope",
+                        col,
+                        Some(("coulomb_smoothing", eps)),
+                        c,
+                    ));
                 }
                 // Stribeck: a settled velocity, else one candidate per velocity
                 // of the grid (the selection's cross-validation picks, with
@@ -873,38 +888,35 @@ pub fn catalog(
                     columns = vec![columns.swap_remove(best)];
                 }
                 for (_, vs, col) in columns {
-                    out.push(Candidate {
-                        kind: EffectKind::Stribeck,
-                        target: name.clone(),
-                        params: vec!["stribeck_excess".into()],
-                        cols: vec![col],
-                        setting: Some(("stribeck_velocity".into(), vs)),
-                        coords: vec![c],
-                        extra: Vec::new(),
-                    });
+                    out.push(Candidate::single(
+                        EffectKind::Stribeck,
+                        name.clone(),
+                        "stribeck_excess",
+                        col,
+                        Some(("stribeck_velocity", vs)),
+                        c,
+                    ));
                 }
                 if !passive {
                     if let Some(col) = layout.single(c, |k| traj.qdd[k][c]) {
-                        out.push(Candidate {
-                            kind: EffectKind::Armature,
-                            target: name.clone(),
-                            params: vec!["armature".into()],
-                            cols: vec![col],
-                            setting: None,
-                            coords: vec![c],
-                            extra: Vec::new(),
-                        });
+                        out.push(Candidate::single(
+                            EffectKind::Armature,
+                            name.clone(),
+                            "armature",
+                            col,
+                            None,
+                            c,
+                        ));
                     }
                     if let Some(col) = layout.single(c, |_| 1.0) {
-                        out.push(Candidate {
-                            kind: EffectKind::Offset,
-                            target: name.clone(),
-                            params: vec!["offset".into()],
-                            cols: vec![col],
-                            setting: None,
-                            coords: vec![c],
-                            extra: Vec::new(),
-                        });
+                        out.push(Candidate::single(
+                            EffectKind::Offset,
+                            name.clone(),
+                            "offset",
+                            col,
+                            None,
+                            c,
+                        ));
                     }
                 }
             }
@@ -1174,15 +1186,14 @@ pub fn catalog(
             .into_par_iter()
             .map(|k| reading_high(dynamics, traj, k, c, [1.0, 0.0, 0.0], h))
             .collect();
-        out.push(Candidate {
-            kind: EffectKind::SensorOffset,
-            target: j.name.clone(),
-            params: vec!["sensor_offset".into()],
-            cols: vec![layout.stack(&per)],
-            setting: None,
-            coords: vec![c],
-            extra: Vec::new(),
-        });
+        out.push(Candidate::single(
+            EffectKind::SensorOffset,
+            j.name.clone(),
+            "sensor_offset",
+            layout.stack(&per),
+            None,
+            c,
+        ));
     }
     out.retain(|c| opts.wants(c.kind, &c.target));
     out

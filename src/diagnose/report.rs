@@ -102,7 +102,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
         }
         EffectKind::GravityScale => {
             link = Some("world".into());
-            let g0 = machine.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let g0 = super::apply::gravity_magnitude(machine);
             parameters.insert("scale".into(), param(1.0 + v[0], var(0)));
             parameters.insert("g".into(), param(g0 * (1.0 + v[0]), var(0) * g0 * g0));
         }
@@ -145,10 +145,6 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             for (name, scale) in [("time_constant", 1.0), ("time_constant_ms", 1e3)] {
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
-        }
-        EffectKind::TauDrift => {
-            coordinate = Some(e.target.clone());
-            parameters.insert("drift".into(), param(v[0], var(0)));
         }
         EffectKind::AngleGain => {
             coordinate = Some(e.target.clone());
