@@ -409,14 +409,18 @@ fn progressive_tyre_stiffness_found() {
     assert_at_floor(&r);
 }
 
-/// feric.toml with one tyre's `stiffness_scale` set (the text, and the
-/// machine it resolves to).
+/// feric.toml with one tyre's `stiffness_scale` (or another `key`) set (the
+/// text, and the machine it resolves to).
 fn feric_with_tyre_scale(tyre: &str, scale: f64) -> (String, Machine) {
+    feric_with_tyre_key(tyre, "stiffness_scale", scale)
+}
+
+fn feric_with_tyre_key(tyre: &str, key: &str, scale: f64) -> (String, Machine) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
     let text = std::fs::read_to_string(path).expect("feric.toml");
     let needle = format!("name = \"{tyre}\"\n");
     assert!(text.contains(&needle), "no tyre {tyre}");
-    let text = text.replacen(&needle, &format!("{needle}stiffness_scale = {scale}\n"), 1);
+    let text = text.replacen(&needle, &format!("{needle}{key} = {scale}\n"), 1);
     let m = sylva_codegen::parse_machine(&text, "feric.toml").expect("parses");
     (text, m)
 }
@@ -441,40 +445,68 @@ fn soft_tyre_found_with_its_scale() {
     assert_at_floor(&r);
 }
 
-/// The TOML `--apply` writes for a tyre's stiffness resolves to the machine
-/// the diagnosis refits with in memory: the same joint forces at a
-/// deflected base, couplings included, over a `stiffness_scale` already
-/// present.
+#[test]
+fn one_tyre_damping_found_with_its_scale() {
+    // one tyre's damper 2.3 times the others' (another make, or the
+    // paper's drop test on a different tyre): the damping couples the
+    // velocities of bounce, roll and pitch; a base-damping change on the
+    // diagonal cannot take that (it left 32x the floor)
+    let nominal = feric();
+    let (text, truth) = feric_with_tyre_key("rear_left", "damping_scale", 2.3);
+    assert_eq!(truth.couplings.len(), 3, "{:?}", truth.couplings);
+    let r = run(&truth, &nominal, &Record::default());
+    let first = &r.effects[0];
+    assert_eq!(
+        (first.kind.as_str(), first.link.as_deref()),
+        ("tyre_damping", Some("rear_left")),
+        "{first:?}"
+    );
+    let p = &first.parameters["scale"];
+    assert!(p.ci95[0] <= 2.3 && 2.3 <= p.ci95[1], "{p:?}");
+    assert_at_floor(&r);
+    assert!(text.contains("damping_scale = 2.3"));
+}
+
+/// The TOML `--apply` writes for a tyre's stiffness (or damping) resolves
+/// to the machine the diagnosis refits with in memory: the same joint
+/// forces at a deflected, moving base, couplings included, over a scale
+/// already present.
 #[test]
 fn applied_tyre_stiffness_resolves_to_the_fitted_machine() {
     use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
-    let (text, nominal) = feric_with_tyre_scale("front_left", 0.9);
-    let e = Estimated {
-        kind: Some(EffectKind::TyreStiffness),
-        target: "front_left".into(),
-        names: vec!["stiffness_scale".into()],
-        values: vec![-0.25],
-        cov: vec![vec![0.0]],
-        setting: None,
-    };
-    let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
-    assert!(edited.contains("stiffness_scale = 0.675"), "{edited}");
-    let from_toml = sylva_codegen::parse_machine(&edited, "m.toml").expect("edited TOML parses");
-    let mut fitted = nominal.clone();
-    apply_to_machine(&mut fitted, &e);
-    let q = [0.03, -0.02, 0.015, 0.0, 0.0, 0.0, 0.0, 0.0];
-    let qd = [0.0; 8];
-    let a = sylva_codegen::Dynamics::new(from_toml).joint_forces(&q, &qd);
-    let b = sylva_codegen::Dynamics::new(fitted).joint_forces(&q, &qd);
-    let c = sylva_codegen::Dynamics::new(nominal).joint_forces(&q, &qd);
-    for i in 0..3 {
-        assert!(
-            (a[i] - b[i]).abs() <= 1e-9 * a[i].abs().max(1.0),
-            "{i}: {} vs {}",
-            a[i],
-            b[i]
-        );
-        assert!((a[i] - c[i]).abs() > 1.0, "{i}: the change is visible");
+    for (kind, key) in [
+        (EffectKind::TyreStiffness, "stiffness_scale"),
+        (EffectKind::TyreDamping, "damping_scale"),
+    ] {
+        let (text, nominal) = feric_with_tyre_key("front_left", key, 0.9);
+        let e = Estimated {
+            kind: Some(kind),
+            target: "front_left".into(),
+            names: vec![key.into()],
+            values: vec![-0.25],
+            cov: vec![vec![0.0]],
+            setting: None,
+        };
+        let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
+        assert!(edited.contains(&format!("{key} = 0.675")), "{edited}");
+        let from_toml =
+            sylva_codegen::parse_machine(&edited, "m.toml").expect("edited TOML parses");
+        let mut fitted = nominal.clone();
+        apply_to_machine(&mut fitted, &e);
+        let q = [0.03, -0.02, 0.015, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let qd = [0.2, 0.1, -0.15, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let a = sylva_codegen::Dynamics::new(from_toml).joint_forces(&q, &qd);
+        let b = sylva_codegen::Dynamics::new(fitted).joint_forces(&q, &qd);
+        let c = sylva_codegen::Dynamics::new(nominal).joint_forces(&q, &qd);
+        for i in 0..3 {
+            assert!(
+                (a[i] - b[i]).abs() <= 1e-9 * a[i].abs().max(1.0),
+                "{key} {i}: {} vs {}",
+                a[i],
+                b[i]
+            );
+            assert!((a[i] - c[i]).abs() > 1.0, "{key} {i}: the change is visible");
+        }
     }
 }
 

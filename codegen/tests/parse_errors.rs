@@ -657,20 +657,21 @@ fn both_units_of_a_pair() {
 /// Tyres not symmetric about the centre of mass couple bounce, roll and
 /// pitch: the joint forces equal those of the vertical tyre springs,
 /// Σ k_t dz_t ∂dz_t/∂q with dz = bounce + y·roll − x·pitch, and a tyre's
-/// `stiffness_scale` scales its stiffness alone (not its damping).
+/// `stiffness_scale` scales its stiffness alone (not its damping) and its
+/// `damping_scale` its damping alone.
 #[test]
 fn asymmetric_tyres_couple_the_base_dofs() {
     let tyres = [
-        ("a", 1.6, 1.0, 3.0e5, 2.0e3, 1.0),
-        ("b", 1.9, -1.2, 2.0e5, 1.0e3, 0.6),
-        ("c", -1.5, 0.9, 2.5e5, 3.0e3, 1.0),
-        ("d", -1.1, -1.3, 4.0e5, 1.5e3, 1.3),
+        ("a", 1.6, 1.0, 3.0e5, 2.0e3, 1.0, 1.0),
+        ("b", 1.9, -1.2, 2.0e5, 1.0e3, 0.6, 2.5),
+        ("c", -1.5, 0.9, 2.5e5, 3.0e3, 1.0, 0.4),
+        ("d", -1.1, -1.3, 4.0e5, 1.5e3, 1.3, 1.0),
     ];
     let mut base = String::from("dofs = [\"bounce\", \"roll\", \"pitch\"]\n");
-    for (n, x, y, k, b, sc) in tyres {
+    for (n, x, y, k, b, sc, ds) in tyres {
         base += &format!(
             "\n[[base.tyre]]\nname = \"{n}\"\nposition = [{x}, {y}]\nstiffness = {k}\n\
-             damping = {b}\nstiffness_scale = {sc}\n"
+             damping = {b}\nstiffness_scale = {sc}\ndamping_scale = {ds}\n"
         );
     }
     let src = format!(
@@ -688,12 +689,12 @@ fn asymmetric_tyres_couple_the_base_dofs() {
     let f0 = d.joint_forces(&[0.0; 4], &[0.0; 4]);
     let f = d.joint_forces(&q, &qd);
     let mut want = [0.0; 3];
-    for (_, x, y, k, b, sc) in tyres {
+    for (_, x, y, k, b, sc, ds) in tyres {
         let lever = [1.0, y, -x];
         let dz = at(&q, "bounce") + y * at(&q, "roll") - x * at(&q, "pitch");
         let vz = at(&qd, "bounce") + y * at(&qd, "roll") - x * at(&qd, "pitch");
         for (w, l) in want.iter_mut().zip(lever) {
-            *w += (k * sc * dz + b * vz) * l;
+            *w += (k * sc * dz + b * ds * vz) * l;
         }
     }
     for (c, n) in ["bounce", "roll", "pitch"].iter().enumerate() {
@@ -716,6 +717,8 @@ fn tyre_stiffness_neither_or_both() {
         "{tyre}\nstiffness = 1e5\nstiffness_kg_per_mm = 10.0"
     ));
     expect_err(&src, "stiffness_kg_per_mm", "both", "either");
+    let src = with_base(&format!("{tyre}\nstiffness = 1e5\ndamping_scale = -0.5"));
+    expect_err(&src, "damping_scale", "must not be negative", ">= 0");
 }
 
 #[test]

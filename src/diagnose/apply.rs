@@ -233,8 +233,8 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         return;
     }
-    if kind == EffectKind::TyreStiffness {
-        change_tyre(m, &e.target, v[0]);
+    if matches!(kind, EffectKind::TyreStiffness | EffectKind::TyreDamping) {
+        change_tyre(m, &e.target, v[0], kind == EffectKind::TyreStiffness);
         return;
     }
     if matches!(
@@ -304,24 +304,21 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
     }
 }
 
-/// Scales tyre `name`'s stiffness by 1 + `share` in a resolved machine:
-/// its Δk (∂z/∂q)(∂z/∂q)ᵀ goes to the base stiffness (times the base's own
-/// per-dof scale, as the TOML resolves) and to the couplings.
-fn change_tyre(m: &mut Machine, name: &str, share: f64) {
+/// Scales tyre `name`'s stiffness (or damping) by 1 + `share` in a resolved
+/// machine: its Δk (∂z/∂q)(∂z/∂q)ᵀ goes to the base stiffness (times the
+/// base's own per-dof scale, as the TOML resolves) and to the couplings.
+fn change_tyre(m: &mut Machine, name: &str, share: f64, stiffness: bool) {
     let Some(t) = m.tyres.iter().position(|t| t.name == name) else {
         return;
     };
-    let dk = share * m.tyres[t].stiffness;
+    let of = |t: &sylva_codegen::TyreSpring| if stiffness { t.stiffness } else { t.damping };
+    let dk = share * of(&m.tyres[t]);
     let lever = m.tyres[t].lever();
     // the base's per-dof `stiffness_scale`: resolved diagonal over Σ k l²
     let scale = |m: &Machine, dof: &str, l: usize| {
-        let sum: f64 = m
-            .tyres
-            .iter()
-            .map(|t| t.stiffness * t.lever()[l].1.powi(2))
-            .sum();
+        let sum: f64 = m.tyres.iter().map(|t| of(t) * t.lever()[l].1.powi(2)).sum();
         if sum > 0.0 {
-            spring_value(m, dof, true) / sum
+            spring_value(m, dof, stiffness) / sum
         } else {
             1.0
         }
@@ -329,9 +326,13 @@ fn change_tyre(m: &mut Machine, name: &str, share: f64) {
     let scales: Vec<f64> = (0..3).map(|l| scale(m, lever[l].0, l)).collect();
     for (l, &(dof, a)) in lever.iter().enumerate() {
         if let Some(j) = m.joints.iter_mut().find(|j| j.name == dof)
-            && let Role::SpringDamper { stiffness, .. } = &mut j.role
+            && let Role::SpringDamper {
+                stiffness: k,
+                damping: b,
+                ..
+            } = &mut j.role
         {
-            *stiffness += scales[l] * dk * a * a;
+            *(if stiffness { k } else { b }) += scales[l] * dk * a * a;
         }
     }
     let present = |m: &Machine, d: &str| {
@@ -344,18 +345,41 @@ fn change_tyre(m: &mut Machine, name: &str, share: f64) {
             if !(present(m, a) && present(m, b)) || la * lb == 0.0 {
                 continue;
             }
-            match m.couplings.iter_mut().find(|c| c.a == a && c.b == b) {
-                Some(c) => c.stiffness += dk * la * lb,
-                None => m.couplings.push(sylva_codegen::SpringCoupling {
-                    a: a.into(),
-                    b: b.into(),
-                    stiffness: dk * la * lb,
-                    damping: 0.0,
-                }),
-            }
+            let c = match m.couplings.iter().position(|c| c.a == a && c.b == b) {
+                Some(c) => c,
+                None => {
+                    m.couplings.push(sylva_codegen::SpringCoupling {
+                        a: a.into(),
+                        b: b.into(),
+                        stiffness: 0.0,
+                        damping: 0.0,
+                    });
+                    m.couplings.len() - 1
+                }
+            };
+            let c = &mut m.couplings[c];
+            *(if stiffness {
+                &mut c.stiffness
+            } else {
+                &mut c.damping
+            }) += dk * la * lb;
         }
     }
-    m.tyres[t].stiffness += dk;
+    let t = &mut m.tyres[t];
+    *(if stiffness {
+        &mut t.stiffness
+    } else {
+        &mut t.damping
+    }) += dk;
+}
+
+/// The `[[base.tyre]]` key a tyre effect scales.
+fn tyre_key(kind: EffectKind) -> &'static str {
+    if kind == EffectKind::TyreStiffness {
+        "stiffness_scale"
+    } else {
+        "damping_scale"
+    }
 }
 
 /// The stiffness (or damping) of a spring–damper coordinate, 0 for others.
@@ -491,7 +515,7 @@ pub fn apply_to_toml(
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
-            EffectKind::TyreStiffness => {
+            EffectKind::TyreStiffness | EffectKind::TyreDamping => {
                 let arr = doc
                     .get_mut("base")
                     .and_then(|b| b.get_mut("tyre"))
@@ -507,8 +531,9 @@ pub fn apply_to_toml(
                     })
                     .map(|x| x.1)
                     .ok_or_else(|| ApplyError(format!("no [[base.tyre]] `{}`", e.target)))?;
-                let old = t.get("stiffness_scale").and_then(number).unwrap_or(1.0);
-                t["stiffness_scale"] = value(fmt(old * (1.0 + v[0])));
+                let key = tyre_key(kind);
+                let old = t.get(key).and_then(number).unwrap_or(1.0);
+                t[key] = value(fmt(old * (1.0 + v[0])));
             }
             EffectKind::QuadraticDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "quadratic_damping", v[0])
@@ -771,9 +796,10 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         EffectKind::Viscous | EffectKind::PassiveDamping => {
             link(&format!("viscous = {}  # added", fmt(v[0])))
         }
-        EffectKind::TyreStiffness => format!(
-            "[[base.tyre]]  # name = \"{}\"\nstiffness_scale = {}  # times any present",
+        EffectKind::TyreStiffness | EffectKind::TyreDamping => format!(
+            "[[base.tyre]]  # name = \"{}\"\n{} = {}  # times any present",
             e.target,
+            tyre_key(kind),
             fmt(1.0 + v[0])
         ),
         EffectKind::QuadraticDamping => {

@@ -433,6 +433,9 @@ fn plausible(
         EffectKind::TyreStiffness if values[0] <= -1.0 => {
             Err("the tyre would have no stiffness left".into())
         }
+        EffectKind::TyreDamping if values[0] <= -1.0 => {
+            Err("the tyre would have no damping left".into())
+        }
         EffectKind::Armature if values[0] < 0.0 => neg("armature"),
         EffectKind::Payload => {
             let j = machine.joints.iter().find(|j| j.name == target);

@@ -50,6 +50,10 @@ pub enum EffectKind {
     /// under-inflated tyre): changes the base stiffness and couples bounce,
     /// roll and pitch.
     TyreStiffness,
+    /// Damping of one tyre of a base on `[[base.tyre]]` (a worn shock
+    /// absorber, a tyre of another make): changes the base damping and
+    /// couples the velocities of bounce, roll and pitch.
+    TyreDamping,
     /// Constant force on the spring–damper coordinates: the home pose is
     /// not an equilibrium (the preload does not follow a payload or the
     /// terrain, a shifted rest position).
@@ -105,6 +109,7 @@ impl EffectKind {
             EffectKind::BaseDamping => "base_damping",
             EffectKind::BaseCubicStiffness => "base_cubic_stiffness",
             EffectKind::TyreStiffness => "tyre_stiffness",
+            EffectKind::TyreDamping => "tyre_damping",
             EffectKind::BaseOffset => "base_offset",
             EffectKind::PassiveDamping => "passive_damping",
             EffectKind::SensorOffset => "sensor_offset",
@@ -956,7 +961,8 @@ pub fn catalog(
             coords: springs.clone(),
             extra: Vec::new(),
         });
-        // one tyre's stiffness: Δk (∂z/∂q)(∂z/∂q)ᵀ q, as a share of its k
+        // one tyre's stiffness: Δk (∂z/∂q)(∂z/∂q)ᵀ q, as a share of its k;
+        // its damping: Δb (∂z/∂q)(∂z/∂q)ᵀ q̇, as a share of its b
         for t in &m.tyres {
             let lever: Vec<(usize, f64)> = t
                 .lever()
@@ -968,35 +974,48 @@ pub fn catalog(
                         .map(|&c| (c, *l))
                 })
                 .collect();
-            if lever.is_empty() || t.stiffness <= 0.0 {
+            if lever.is_empty() {
                 continue;
             }
             let rest = |c: usize| joint(c).role.rest();
-            let dz = |k: usize| {
-                lever
-                    .iter()
-                    .map(|&(c, l)| l * (traj.q[k][c] - rest(c)))
-                    .sum::<f64>()
-            };
-            let per: Vec<Vec<f64>> = (0..layout.samples)
-                .map(|k| {
-                    let z = dz(k);
-                    let mut v = vec![0.0; n];
-                    for &(c, l) in &lever {
-                        v[c] = t.stiffness * z * l;
-                    }
-                    v
-                })
-                .collect();
-            out.push(Candidate {
-                kind: EffectKind::TyreStiffness,
-                target: t.name.clone(),
-                params: vec!["stiffness_scale".into()],
-                cols: vec![layout.stack(&per)],
-                setting: None,
-                coords: lever.iter().map(|x| x.0).collect(),
-                extra: Vec::new(),
-            });
+            let kinds = [
+                (EffectKind::TyreStiffness, "stiffness_scale", t.stiffness),
+                (EffectKind::TyreDamping, "damping_scale", t.damping),
+            ];
+            for (kind, param, nominal) in kinds {
+                if nominal <= 0.0 {
+                    continue;
+                }
+                let stiffness = kind == EffectKind::TyreStiffness;
+                let per: Vec<Vec<f64>> = (0..layout.samples)
+                    .map(|k| {
+                        let z: f64 = lever
+                            .iter()
+                            .map(|&(c, l)| {
+                                l * if stiffness {
+                                    traj.q[k][c] - rest(c)
+                                } else {
+                                    traj.qd[k][c]
+                                }
+                            })
+                            .sum();
+                        let mut v = vec![0.0; n];
+                        for &(c, l) in &lever {
+                            v[c] = nominal * z * l;
+                        }
+                        v
+                    })
+                    .collect();
+                out.push(Candidate {
+                    kind,
+                    target: t.name.clone(),
+                    params: vec![param.into()],
+                    cols: vec![layout.stack(&per)],
+                    setting: None,
+                    coords: lever.iter().map(|x| x.0).collect(),
+                    extra: Vec::new(),
+                });
+            }
         }
         out.push(Candidate {
             kind: EffectKind::BaseCubicStiffness,

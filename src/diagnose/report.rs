@@ -158,15 +158,17 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert("stiffness".into(), param(1.0 / v[0], var(0) / v[0].powi(4)));
             }
         }
-        EffectKind::TyreStiffness => {
+        EffectKind::TyreStiffness | EffectKind::TyreDamping => {
             link = Some(e.target.clone());
+            let stiffness = kind == EffectKind::TyreStiffness;
             let k = machine
                 .tyres
                 .iter()
                 .find(|t| t.name == e.target)
-                .map_or(0.0, |t| t.stiffness);
+                .map_or(0.0, |t| if stiffness { t.stiffness } else { t.damping });
+            let what = if stiffness { "stiffness" } else { "damping" };
             parameters.insert("scale".into(), param(1.0 + v[0], var(0)));
-            parameters.insert("stiffness".into(), param(k * (1.0 + v[0]), k * k * var(0)));
+            parameters.insert(what.into(), param(k * (1.0 + v[0]), k * k * var(0)));
         }
         EffectKind::BaseOffset | EffectKind::BaseCubicStiffness => {
             link = Some("base".into());

@@ -96,6 +96,8 @@ pub(crate) struct RawTyre {
     pub supported_mass: Option<f64>,
     /// Factor on this tyre's stiffness (written by `sylva diagnose --apply`).
     pub stiffness_scale: Option<f64>,
+    /// Factor on this tyre's resolved damping (written by `sylva diagnose --apply`).
+    pub damping_scale: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]

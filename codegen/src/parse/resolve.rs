@@ -333,6 +333,8 @@ struct Tyre {
     /// Factor on `k` (the damping stays that of `k`).
     scale: f64,
     damping: TyreDamping,
+    /// Factor on the resolved damping.
+    damping_scale: f64,
 }
 
 enum TyreDamping {
@@ -428,10 +430,12 @@ fn tyre(ctx: &Ctx<'_>, i: usize, t: &RawTyre) -> R<Tyre> {
             ));
         }
     };
-    let scale = match t.stiffness_scale {
-        Some(s) => non_negative(ctx, &join(&p, "stiffness_scale"), s, "(a factor)")?,
-        None => 1.0,
+    let factor = |key: &str, v: Option<f64>| match v {
+        Some(s) => non_negative(ctx, &join(&p, key), s, "(a factor)"),
+        None => Ok(1.0),
     };
+    let scale = factor("stiffness_scale", t.stiffness_scale)?;
+    let damping_scale = factor("damping_scale", t.damping_scale)?;
     let name = t.name.clone().unwrap_or_else(|| format!("tyre #{}", i + 1));
     Ok(Tyre {
         name,
@@ -440,6 +444,7 @@ fn tyre(ctx: &Ctx<'_>, i: usize, t: &RawTyre) -> R<Tyre> {
         k,
         scale,
         damping,
+        damping_scale,
     })
 }
 
@@ -526,10 +531,11 @@ fn tyre_springs(compliance: &Compliance, total_mass: f64) -> Vec<TyreSpring> {
             name: t.name.clone(),
             position: [t.x, t.y],
             stiffness: t.k * t.scale,
-            damping: match t.damping {
-                TyreDamping::Coefficient(b) => b,
-                TyreDamping::Ratio(z, m) => 2.0 * z * (t.k * m.unwrap_or(share)).sqrt(),
-            },
+            damping: t.damping_scale
+                * match t.damping {
+                    TyreDamping::Coefficient(b) => b,
+                    TyreDamping::Ratio(z, m) => 2.0 * z * (t.k * m.unwrap_or(share)).sqrt(),
+                },
         })
         .collect()
 }
