@@ -168,6 +168,24 @@ fn rot_axis(axis: [f64; 3], angle: f64) -> Mat3 {
     ]
 }
 
+/// Ry(pitch)·Rx(roll)·r: a rotation turned about the fixed x, then y axes.
+pub(crate) fn tilt(r: &Mat3, roll: f64, pitch: f64) -> Mat3 {
+    let turn = matmul(
+        &rot_axis([0.0, 1.0, 0.0], pitch),
+        &rot_axis([1.0, 0.0, 0.0], roll),
+    );
+    matmul(&turn, r)
+}
+
+/// Roll, pitch, yaw of r = Rz(yaw)·Ry(pitch)·Rx(roll) (the TOML's `origin_rpy`).
+fn rpy(r: &Mat3) -> [f64; 3] {
+    [
+        r[2][1].atan2(r[2][2]),
+        (-r[2][0]).clamp(-1.0, 1.0).asin(),
+        r[1][0].atan2(r[0][0]),
+    ]
+}
+
 fn matmul(a: &Mat3, b: &Mat3) -> Mat3 {
     std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
@@ -300,6 +318,13 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         EffectKind::SensorOffset if j.kind == JointKind::Revolute => {
             j.origin.rotation = matmul(&j.origin.rotation, &rot_axis(j.axis, -v[0]));
         }
+        EffectKind::MountTilt => j.origin.rotation = tilt(&j.origin.rotation, v[0], v[1]),
+        EffectKind::LinkLength | EffectKind::LinkOffset => {
+            let dir = super::regressors::link_direction(j, kind);
+            for (x, d) in j.origin.translation.iter_mut().zip(dir) {
+                *x += v[0] * d;
+            }
+        }
         _ => {}
     }
 }
@@ -372,6 +397,54 @@ fn change_tyre(m: &mut Machine, name: &str, share: f64, stiffness: bool) {
         &mut t.damping
     }) += dk;
 }
+
+/// The DH key a link-geometry effect changes and its current value (the
+/// joint frame's position along [`link_direction`]).
+///
+/// [`link_direction`]: super::regressors::link_direction
+pub(crate) fn link_geometry(
+    machine: &Machine,
+    link: &str,
+    kind: EffectKind,
+) -> (&'static str, f64) {
+    let key = if kind == EffectKind::LinkLength {
+        "a"
+    } else {
+        "d"
+    };
+    let now = machine
+        .joints
+        .iter()
+        .find(|j| j.name == link)
+        .map_or(0.0, |j| {
+            let dir = super::regressors::link_direction(j, kind);
+            (0..3).map(|i| j.origin.translation[i] * dir[i]).sum()
+        });
+    (key, now)
+}
+
+/// Writes link `name`'s origin in `machine` as an explicit origin
+/// (`origin_xyz`, `origin_rpy_deg`), its Denavit–Hartenberg keys removed.
+fn write_origin(t: &mut Table, machine: &Machine, name: &str) -> Result<(), ApplyError> {
+    let j = machine
+        .joints
+        .iter()
+        .find(|j| j.name == name)
+        .ok_or_else(|| ApplyError(format!("no link `{name}`")))?;
+    for key in DH_KEYS.iter().chain(&["origin_rpy"]) {
+        t.remove(key);
+    }
+    set_vec(t, "origin_xyz", j.origin.translation);
+    set_vec(
+        t,
+        "origin_rpy_deg",
+        rpy(&j.origin.rotation).map(f64::to_degrees),
+    );
+    Ok(())
+}
+
+/// The keys of a link's Denavit–Hartenberg origin.
+const DH_KEYS: [&str; 6] = ["a", "alpha", "alpha_deg", "d", "theta", "theta_deg"];
 
 /// The `[[base.tyre]]` key a tyre effect scales.
 fn tyre_key(kind: EffectKind) -> &'static str {
@@ -501,9 +574,13 @@ pub fn apply_to_toml(
     let mut doc: DocumentMut = text
         .parse()
         .map_err(|e| ApplyError(format!("the model TOML does not parse: {e}")))?;
+    // the machine with the effects so far: an explicit origin is written
+    // from it, so that a tilt and a sensor offset of one link compose
+    let mut current = machine.clone();
     for e in effects {
         let Some(kind) = e.kind else { continue };
         let v = &applied_values(e);
+        apply_to_machine(&mut current, e);
         match kind {
             // properties of the recording: corrected when it is loaded
             EffectKind::TauGain
@@ -596,16 +673,46 @@ pub fn apply_to_toml(
                 t["stribeck_velocity"] = value(fmt(e.setting.as_ref().map_or(0.05, |s| s.1)));
             }
             EffectKind::Armature => add_to(link_table(&mut doc, &e.target)?, "armature", v[0]),
+            // DH cannot turn a frame about y: the link gets the explicit
+            // origin of its tilted frame
+            EffectKind::MountTilt => {
+                write_origin(link_table(&mut doc, &e.target)?, &current, &e.target)?
+            }
+            EffectKind::LinkLength | EffectKind::LinkOffset => {
+                let t = link_table(&mut doc, &e.target)?;
+                let explicit = ["origin_xyz", "origin_rpy", "origin_rpy_deg"]
+                    .iter()
+                    .any(|k| t.contains_key(k));
+                if explicit {
+                    let j = current.joints.iter().find(|j| j.name == e.target);
+                    let xyz = j.map(|j| j.origin.translation);
+                    set_vec(
+                        t,
+                        "origin_xyz",
+                        xyz.ok_or_else(|| ApplyError(format!("no link `{}`", e.target)))?,
+                    );
+                } else {
+                    add_to(
+                        t,
+                        if kind == EffectKind::LinkLength {
+                            "a"
+                        } else {
+                            "d"
+                        },
+                        v[0],
+                    );
+                }
+            }
             EffectKind::Offset => add_to(link_table(&mut doc, &e.target)?, "offset", v[0]),
             EffectKind::SensorOffset => {
                 let t = link_table(&mut doc, &e.target)?;
                 if t.contains_key("theta") {
                     add_to(t, "theta", -v[0]);
-                } else if t.contains_key("origin_rpy") || t.contains_key("origin_rpy_deg") {
-                    return Err(ApplyError(format!(
-                        "link `{}` is not in Denavit–Hartenberg form; correct its sensor offset of {:.6} rad by hand",
-                        e.target, v[0]
-                    )));
+                } else if ["origin_xyz", "origin_rpy", "origin_rpy_deg"]
+                    .iter()
+                    .any(|k| t.contains_key(k))
+                {
+                    write_origin(t, &current, &e.target)?;
                 } else {
                     add_to(t, "theta_deg", -v[0].to_degrees());
                 }
@@ -848,6 +955,38 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             ))
         }
         EffectKind::Armature => link(&format!("armature = {}  # added", fmt(v[0]))),
+        EffectKind::MountTilt => {
+            let mut turned = machine.clone();
+            apply_to_machine(&mut turned, e);
+            let j = turned.joints.iter().find(|j| j.name == e.target);
+            let (xyz, r) = j.map_or(([0.0; 3], [0.0; 3]), |j| {
+                (j.origin.translation, rpy(&j.origin.rotation))
+            });
+            let list = |v: [f64; 3]| v.map(|x| format!("{:?}", fmt(x))).join(", ");
+            link(&format!(
+                "# mounted tilted: roll {} deg, pitch {} deg on its base; DH cannot turn a frame\n\
+                 # about y, so replace a/alpha/d/theta by the explicit origin:\n\
+                 origin_xyz = [{}]\norigin_rpy_deg = [{}]",
+                fmt(v[0].to_degrees()),
+                fmt(v[1].to_degrees()),
+                list(xyz),
+                list(r.map(f64::to_degrees))
+            ))
+        }
+        EffectKind::LinkLength | EffectKind::LinkOffset => {
+            let (key, now) = link_geometry(machine, &e.target, kind);
+            link(&format!(
+                "{key} = {}  # was {}: the joint frame {} m along {}",
+                fmt(now + v[0]),
+                fmt(now),
+                fmt(v[0]),
+                if kind == EffectKind::LinkLength {
+                    "the parent's x"
+                } else {
+                    "the joint axis"
+                }
+            ))
+        }
         EffectKind::Offset => link(&format!("offset = {}  # added", fmt(v[0]))),
         EffectKind::SensorOffset => link(&format!(
             "theta_deg = <theta_deg> - {}  # sensor reads high by this much",

@@ -413,6 +413,24 @@ fn flat_cols(cands: &[Candidate]) -> (Vec<&[f64]>, Vec<Vec<usize>>) {
     (cols, groups)
 }
 
+/// The sum of the machine's joint-frame distances plus 2 m: farther than
+/// any of its points reaches from its base.
+fn machine_size(machine: &Machine) -> f64 {
+    machine
+        .joints
+        .iter()
+        .map(|j| {
+            j.origin
+                .translation
+                .iter()
+                .map(|x| x * x)
+                .sum::<f64>()
+                .sqrt()
+        })
+        .sum::<f64>()
+        + 2.0
+}
+
 fn plausible(
     kind: EffectKind,
     values: &[f64],
@@ -437,23 +455,23 @@ fn plausible(
             Err("the tyre would have no damping left".into())
         }
         EffectKind::Armature if values[0] < 0.0 => neg("armature"),
+        EffectKind::MountTilt if values.iter().any(|a| a.abs() > 20f64.to_radians()) => {
+            Err("a mount tilted more than 20 degrees is not a mounting error".into())
+        }
+        EffectKind::LinkLength | EffectKind::LinkOffset
+            if values[0].abs() > 0.1 * machine_size(machine) =>
+        {
+            Err(format!(
+                "the link would move {:.2} m, more than a tenth of the machine's size ({:.1} m)",
+                values[0],
+                machine_size(machine)
+            ))
+        }
         EffectKind::Payload => {
             let j = machine.joints.iter().find(|j| j.name == target);
             let m0 = j.map_or(0.0, |j| j.body.mass);
             // a COM farther from the link than the whole machine is long is not a payload
-            let size: f64 = machine
-                .joints
-                .iter()
-                .map(|j| {
-                    j.origin
-                        .translation
-                        .iter()
-                        .map(|x| x * x)
-                        .sum::<f64>()
-                        .sqrt()
-                })
-                .sum::<f64>()
-                + 2.0;
+            let size = machine_size(machine);
             let m = values[0];
             let c = (values[1] * values[1] + values[2] * values[2] + values[3] * values[3]).sqrt()
                 / m.abs().max(1e-300);
@@ -601,16 +619,10 @@ fn rounds(
             .into_iter()
             .zip(sel.gains.iter().map(|g| g * scale))
             .collect();
-        let nonlinear = |e: &Estimated| {
-            matches!(
-                e.kind,
-                Some(EffectKind::TerrainSlope | EffectKind::SensorOffset)
-            )
-        };
         round += 1;
         // the strongest nonlinear effect only: others found with it may be
         // its linearisation error, and are looked for again
-        let Some(top) = last.iter().position(|(e, _)| nonlinear(e)) else {
+        let Some(top) = last.iter().position(|(e, _)| is_nonlinear(e)) else {
             break;
         };
         if round >= 4 {
@@ -631,13 +643,10 @@ fn rounds(
     (carried, rejected)
 }
 
-/// Terrain slope and sensor offsets: effects the model is re-linearised
-/// around (built into it) rather than fitted linearly.
+/// Terrain slope, sensor offsets, link geometry: effects the model is
+/// re-linearised around (built into it) rather than fitted linearly.
 fn is_nonlinear(e: &Estimated) -> bool {
-    matches!(
-        e.kind,
-        Some(EffectKind::TerrainSlope | EffectKind::SensorOffset)
-    )
+    e.kind.is_some_and(EffectKind::is_nonlinear)
 }
 
 /// The machine with the nonlinear effects among `estimates` built in, and
@@ -1666,12 +1675,9 @@ fn refine(
     // rates: next to a model effect its column misses their cross term
     // (a boom gain of 0.988 with a 577 kg head payload came out 0.9835
     // [0.9833, 0.9837], the boom 15× its floor)
-    let nonlinear = keys.iter().any(|(k, _)| {
-        matches!(
-            k,
-            EffectKind::TerrainSlope | EffectKind::SensorOffset | EffectKind::AngleGain
-        )
-    });
+    let nonlinear = keys
+        .iter()
+        .any(|(k, _)| k.is_nonlinear() || *k == EffectKind::AngleGain);
     let mixed = keys.iter().any(|(k, _)| k.is_sensor()) && keys.iter().any(|(k, _)| !k.is_sensor());
     if !nonlinear && !mixed {
         return estimates;

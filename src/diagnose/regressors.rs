@@ -62,6 +62,18 @@ pub enum EffectKind {
     PassiveDamping,
     /// Angle/position sensor offset: q_measured = q_true + δ.
     SensorOffset,
+    /// A link length off (modified DH `a`): the joint frame sits Δa
+    /// farther along the parent frame's x, moving every link beyond it (a
+    /// boom or stick longer than drawn, a pin bored elsewhere).
+    LinkLength,
+    /// A link offset off (modified DH `d`): the joint frame sits Δd
+    /// farther along the joint axis (a crane pillar taller than drawn).
+    LinkOffset,
+    /// A link mounted tilted on a compliant base (a crane pillar on a bent
+    /// chassis or mounting plate): its joint frame turned by a roll about
+    /// the base's x and a pitch about its y, so that only what it carries
+    /// sees gravity tilted (a terrain slope tilts the base too).
+    MountTilt,
     /// Torque-channel gain: the `tau` column reads `gain` times the
     /// generalized force (sensor calibration, cylinder area, lever arm).
     /// A property of the data, not of the model.
@@ -113,6 +125,9 @@ impl EffectKind {
             EffectKind::BaseOffset => "base_offset",
             EffectKind::PassiveDamping => "passive_damping",
             EffectKind::SensorOffset => "sensor_offset",
+            EffectKind::LinkLength => "link_length",
+            EffectKind::LinkOffset => "link_offset",
+            EffectKind::MountTilt => "mount_tilt",
             EffectKind::TauGain => "tau_gain",
             EffectKind::TauDelay => "tau_delay",
             EffectKind::TauDrift => "tau_drift",
@@ -120,6 +135,20 @@ impl EffectKind {
             EffectKind::DriveCompliance => "drive_compliance",
             EffectKind::AngleGain => "angle_gain",
         }
+    }
+
+    /// Whether the model is re-linearised around the effect (built into it)
+    /// rather than fitted linearly: the terrain slope, sensor offsets and
+    /// link geometry enter the kinematics.
+    pub fn is_nonlinear(self) -> bool {
+        matches!(
+            self,
+            EffectKind::TerrainSlope
+                | EffectKind::SensorOffset
+                | EffectKind::LinkLength
+                | EffectKind::LinkOffset
+                | EffectKind::MountTilt
+        )
     }
 
     /// Whether the effect is a property of the recording (corrected when
@@ -1214,8 +1243,117 @@ pub fn catalog(
             c,
         ));
     }
+    // link geometry: the joint frame moved along the parent's x (DH `a`)
+    // or along the joint axis (DH `d`; on a prismatic joint that is its
+    // sensor offset), central differences of the whole model
+    for (c, &index) in free.iter().enumerate() {
+        let j = &m.joints[index];
+        if matches!(j.role, Role::SpringDamper { .. }) {
+            continue;
+        }
+        for kind in [EffectKind::LinkLength, EffectKind::LinkOffset] {
+            if (kind == EffectKind::LinkOffset && j.kind == JointKind::Prismatic)
+                || !opts.wants(kind, &j.name)
+            {
+                continue;
+            }
+            let h = 1e-4;
+            let dp = Dynamics::new(moved_link(m, index, kind, h));
+            let dm = Dynamics::new(moved_link(m, index, kind, -h));
+            let per: Vec<Vec<f64>> = (0..layout.samples)
+                .into_par_iter()
+                .map(|k| {
+                    let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                    let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                    a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+                })
+                .collect();
+            let col = layout.stack(&per);
+            // a centimetre that moves no row by a thousandth of its noise
+            // (a frame moved along a vertical axis on a fixed base) is no
+            // candidate: its column is rounding
+            if col.iter().all(|x| (x * 0.01).abs() < 1e-3) {
+                continue;
+            }
+            let param = if kind == EffectKind::LinkLength {
+                "a"
+            } else {
+                "d"
+            };
+            out.push(Candidate::single(kind, j.name.clone(), param, col, None, c));
+        }
+    }
+    // a link standing on a compliant base body, mounted tilted (on a fixed
+    // base the same tilt is a terrain slope)
+    for &index in &free {
+        let j = &m.joints[index];
+        let on_base = j
+            .parent
+            .is_some_and(|p| super::apply::is_base_body(m, &m.joints[p].name));
+        if !on_base || !opts.wants(EffectKind::MountTilt, &j.name) {
+            continue;
+        }
+        let h = 1e-4;
+        let cols: Vec<Vec<f64>> = [[h, 0.0], [0.0, h]]
+            .iter()
+            .map(|&[r, p]| {
+                let dp = Dynamics::new(mount_tilted(m, index, r, p));
+                let dm = Dynamics::new(mount_tilted(m, index, -r, -p));
+                let per: Vec<Vec<f64>> = (0..layout.samples)
+                    .into_par_iter()
+                    .map(|k| {
+                        let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                        let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+                        a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+                    })
+                    .collect();
+                layout.stack(&per)
+            })
+            .collect();
+        out.push(Candidate {
+            kind: EffectKind::MountTilt,
+            target: j.name.clone(),
+            params: vec!["tilt_roll".into(), "tilt_pitch".into()],
+            cols,
+            setting: None,
+            coords: Vec::new(),
+            extra: Vec::new(),
+        });
+    }
     out.retain(|c| opts.wants(c.kind, &c.target));
     out
+}
+
+/// The machine with joint `index`'s frame turned by `roll` about its
+/// parent's x and `pitch` about its y: R' = Ry(pitch)·Rx(roll)·R (the URDF
+/// rpy order), its origin in place.
+pub fn mount_tilted(m: &Machine, index: usize, roll: f64, pitch: f64) -> Machine {
+    let mut t = m.clone();
+    let r = &mut t.joints[index].origin.rotation;
+    *r = super::apply::tilt(r, roll, pitch);
+    t
+}
+
+/// The direction (in the parent frame) a link-geometry effect moves joint
+/// `j`'s frame: the parent's x for a length, the joint axis for an offset.
+pub fn link_direction(j: &sylva_codegen::Joint, kind: EffectKind) -> [f64; 3] {
+    if kind == EffectKind::LinkLength {
+        [1.0, 0.0, 0.0]
+    } else {
+        let r = &j.origin.rotation;
+        std::array::from_fn(|i| (0..3).map(|k| r[i][k] * j.axis[k]).sum())
+    }
+}
+
+/// The machine with joint `index`'s frame moved by `delta` (m) along
+/// [`link_direction`].
+pub fn moved_link(m: &Machine, index: usize, kind: EffectKind, delta: f64) -> Machine {
+    let mut t = m.clone();
+    let dir = link_direction(&m.joints[index], kind);
+    for (x, d) in t.joints[index].origin.translation.iter_mut().zip(dir) {
+        *x += delta * d;
+    }
+    t
 }
 
 /// The machine with its gravity vector times `factor`.

@@ -106,9 +106,15 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             parameters.insert("scale".into(), param(1.0 + v[0], var(0)));
             parameters.insert("g".into(), param(g0 * (1.0 + v[0]), var(0) * g0 * g0));
         }
-        EffectKind::TerrainSlope => {
-            link = Some("world".into());
-            for (i, n) in ["slope_roll", "slope_pitch"].iter().enumerate() {
+        EffectKind::TerrainSlope | EffectKind::MountTilt => {
+            let names = if kind == EffectKind::TerrainSlope {
+                link = Some("world".into());
+                ["slope_roll", "slope_pitch"]
+            } else {
+                link = Some(e.target.clone());
+                ["tilt_roll", "tilt_pitch"]
+            };
+            for (i, n) in names.iter().enumerate() {
                 parameters.insert(n.to_string(), param(v[i], var(i)));
                 let d = param(
                     v[i].to_degrees(),
@@ -175,6 +181,12 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             for (i, n) in e.names.iter().enumerate() {
                 parameters.insert(n.clone(), param(v[i], var(i)));
             }
+        }
+        EffectKind::LinkLength | EffectKind::LinkOffset => {
+            link = Some(e.target.clone());
+            let (key, now) = super::apply::link_geometry(machine, &e.target, kind);
+            parameters.insert("change".into(), param(v[0], var(0)));
+            parameters.insert(key.into(), param(now + v[0], var(0)));
         }
         EffectKind::SensorOffset => {
             coordinate = Some(e.target.clone());
