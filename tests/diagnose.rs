@@ -83,6 +83,19 @@ fn assert_at_floor(r: &Report) {
     }
 }
 
+/// The first effect is `kind` at link `link`, its `param`'s 95 % interval
+/// holds `truth`.
+fn assert_first(r: &Report, kind: &str, link: &str, param: &str, truth: f64) {
+    let first = &r.effects[0];
+    assert_eq!(
+        (first.kind.as_str(), first.link.as_deref()),
+        (kind, Some(link)),
+        "{first:?}"
+    );
+    let p = &first.parameters[param];
+    assert!(p.ci95[0] <= truth && truth <= p.ci95[1], "{param} {p:?}");
+}
+
 fn joint_mut<'a>(m: &'a mut Machine, name: &str) -> &'a mut sylva_codegen::Joint {
     m.joints.iter_mut().find(|j| j.name == name).expect("joint")
 }
@@ -434,14 +447,7 @@ fn soft_tyre_found_with_its_scale() {
     let (_, truth) = feric_with_tyre_scale("rear_left", 0.7);
     assert_eq!(truth.couplings.len(), 3, "{:?}", truth.couplings);
     let r = run(&truth, &nominal, &Record::default());
-    let first = &r.effects[0];
-    assert_eq!(
-        (first.kind.as_str(), first.link.as_deref()),
-        ("tyre_stiffness", Some("rear_left")),
-        "{first:?}"
-    );
-    let p = &first.parameters["scale"];
-    assert!(p.ci95[0] <= 0.7 && 0.7 <= p.ci95[1], "{p:?}");
+    assert_first(&r, "tyre_stiffness", "rear_left", "scale", 0.7);
     assert_at_floor(&r);
 }
 
@@ -455,14 +461,7 @@ fn one_tyre_damping_found_with_its_scale() {
     let (text, truth) = feric_with_tyre_key("rear_left", "damping_scale", 2.3);
     assert_eq!(truth.couplings.len(), 3, "{:?}", truth.couplings);
     let r = run(&truth, &nominal, &Record::default());
-    let first = &r.effects[0];
-    assert_eq!(
-        (first.kind.as_str(), first.link.as_deref()),
-        ("tyre_damping", Some("rear_left")),
-        "{first:?}"
-    );
-    let p = &first.parameters["scale"];
-    assert!(p.ci95[0] <= 2.3 && 2.3 <= p.ci95[1], "{p:?}");
+    assert_first(&r, "tyre_damping", "rear_left", "scale", 2.3);
     assert_at_floor(&r);
     assert!(text.contains("damping_scale = 2.3"));
 }
@@ -532,14 +531,7 @@ fn stick_longer_than_drawn_found_as_its_length() {
     let (_, truth) = feric_edited("a = 5.0", "a = 5.15");
     let r = run(&truth, &feric(), &Record::default());
     assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
-    let first = &r.effects[0];
-    assert_eq!(
-        (first.kind.as_str(), first.link.as_deref()),
-        ("link_length", Some("pin")),
-        "{first:?}"
-    );
-    let p = &first.parameters["a"];
-    assert!(p.ci95[0] <= 5.15 && 5.15 <= p.ci95[1], "{p:?}");
+    assert_first(&r, "link_length", "pin", "a", 5.15);
     assert_at_floor(&r);
 }
 
@@ -549,14 +541,7 @@ fn taller_crane_pillar_found_as_its_offset() {
     // swing link's DH `d`): seen through the base's roll and pitch
     let (_, truth) = feric_edited("d = 1.9", "d = 2.0");
     let r = run(&truth, &feric(), &Record::default());
-    let first = &r.effects[0];
-    assert_eq!(
-        (first.kind.as_str(), first.link.as_deref()),
-        ("link_offset", Some("swing")),
-        "{first:?}"
-    );
-    let p = &first.parameters["d"];
-    assert!(p.ci95[0] <= 2.0 && 2.0 <= p.ci95[1], "{p:?}");
+    assert_first(&r, "link_offset", "swing", "d", 2.0);
     assert_at_floor(&r);
 }
 
@@ -638,16 +623,9 @@ fn applied_link_geometry_resolves_to_the_fitted_machine() {
 #[test]
 fn crane_pillar_tilted_on_the_chassis_found_by_another_engine() {
     let r = diagnose_independent("feric8_mount_tilted_swing_offset.csv");
+    assert_first(&r, "mount_tilt", "swing", "tilt_roll_deg", -3.62);
+    assert_first(&r, "mount_tilt", "swing", "tilt_pitch_deg", 2.45);
     let first = &r.effects[0];
-    assert_eq!(
-        (first.kind.as_str(), first.link.as_deref()),
-        ("mount_tilt", Some("swing")),
-        "{first:?}"
-    );
-    for (key, truth) in [("tilt_roll_deg", -3.62), ("tilt_pitch_deg", 2.45)] {
-        let p = &first.parameters[key];
-        assert!(p.ci95[0] <= truth && truth <= p.ci95[1], "{key} {p:?}");
-    }
     let offset = r
         .effects
         .iter()

@@ -1171,16 +1171,13 @@ pub fn catalog(
     // so a central difference is exact
     if opts.wants(EffectKind::GravityScale, "world") && m.gravity.iter().any(|g| *g != 0.0) {
         let h = 1e-3;
-        let dp = Dynamics::new(scaled_gravity(m, 1.0 + h));
-        let dm = Dynamics::new(scaled_gravity(m, 1.0 - h));
-        let per: Vec<Vec<f64>> = (0..layout.samples)
-            .into_par_iter()
-            .map(|k| {
-                let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
-            })
-            .collect();
+        let per = model_derivative(
+            layout,
+            traj,
+            scaled_gravity(m, 1.0 + h),
+            scaled_gravity(m, 1.0 - h),
+            h,
+        );
         out.push(Candidate {
             kind: EffectKind::GravityScale,
             target: "world".into(),
@@ -1197,16 +1194,8 @@ pub fn catalog(
             .iter()
             .map(|&axis| {
                 let h = 1e-4;
-                let dp = Dynamics::new(tilted(m, axis, h));
-                let dm = Dynamics::new(tilted(m, axis, -h));
-                let per: Vec<Vec<f64>> = (0..layout.samples)
-                    .into_par_iter()
-                    .map(|k| {
-                        let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                        let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                        a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
-                    })
-                    .collect();
+                let per =
+                    model_derivative(layout, traj, tilted(m, axis, h), tilted(m, axis, -h), h);
                 layout.stack(&per)
             })
             .collect();
@@ -1258,16 +1247,13 @@ pub fn catalog(
                 continue;
             }
             let h = 1e-4;
-            let dp = Dynamics::new(moved_link(m, index, kind, h));
-            let dm = Dynamics::new(moved_link(m, index, kind, -h));
-            let per: Vec<Vec<f64>> = (0..layout.samples)
-                .into_par_iter()
-                .map(|k| {
-                    let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                    let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                    a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
-                })
-                .collect();
+            let per = model_derivative(
+                layout,
+                traj,
+                moved_link(m, index, kind, h),
+                moved_link(m, index, kind, -h),
+                h,
+            );
             let col = layout.stack(&per);
             // a centimetre that moves no row by a thousandth of its noise
             // (a frame moved along a vertical axis on a fixed base) is no
@@ -1297,16 +1283,13 @@ pub fn catalog(
         let cols: Vec<Vec<f64>> = [[h, 0.0], [0.0, h]]
             .iter()
             .map(|&[r, p]| {
-                let dp = Dynamics::new(mount_tilted(m, index, r, p));
-                let dm = Dynamics::new(mount_tilted(m, index, -r, -p));
-                let per: Vec<Vec<f64>> = (0..layout.samples)
-                    .into_par_iter()
-                    .map(|k| {
-                        let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                        let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-                        a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
-                    })
-                    .collect();
+                let per = model_derivative(
+                    layout,
+                    traj,
+                    mount_tilted(m, index, r, p),
+                    mount_tilted(m, index, -r, -p),
+                    h,
+                );
                 layout.stack(&per)
             })
             .collect();
@@ -1354,6 +1337,26 @@ pub fn moved_link(m: &Machine, index: usize, kind: EffectKind, delta: f64) -> Ma
         *x += delta * d;
     }
     t
+}
+
+/// ∂τ/∂p at every sample by a central difference of the whole model:
+/// `plus` and `minus` are the machine with the parameter p ± h.
+fn model_derivative(
+    layout: &Layout,
+    traj: &Trajectory<'_>,
+    plus: Machine,
+    minus: Machine,
+    h: f64,
+) -> Vec<Vec<f64>> {
+    let (dp, dm) = (Dynamics::new(plus), Dynamics::new(minus));
+    (0..layout.samples)
+        .into_par_iter()
+        .map(|k| {
+            let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+            let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+            a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+        })
+        .collect()
 }
 
 /// The machine with its gravity vector times `factor`.
