@@ -780,7 +780,6 @@ impl Default for CatalogOptions {
 }
 
 /// Builds every catalog candidate for a machine along a trajectory.
-/// `nominal_tau` is the nominal model's τ per sample (for finite differences).
 pub fn catalog(
     dynamics: &Dynamics,
     traj: &Trajectory<'_>,
@@ -793,6 +792,16 @@ pub fn catalog(
     let n = free.len();
     let mut out = Vec::new();
     let joint = |c: usize| &m.joints[free[c]];
+    // the nominal τ at every sample, for the whole-model finite differences
+    let nominal_tau = std::sync::OnceLock::new();
+    let nominal = || -> &[Vec<f64>] {
+        nominal_tau.get_or_init(|| {
+            (0..layout.samples)
+                .into_par_iter()
+                .map(|k| dynamics.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]))
+                .collect::<Vec<Vec<f64>>>()
+        })
+    };
     // joint-local effects
     for c in 0..n {
         let j = joint(c);
@@ -1171,13 +1180,7 @@ pub fn catalog(
     // so a central difference is exact
     if opts.wants(EffectKind::GravityScale, "world") && m.gravity.iter().any(|g| *g != 0.0) {
         let h = 1e-3;
-        let per = model_derivative(
-            layout,
-            traj,
-            scaled_gravity(m, 1.0 + h),
-            scaled_gravity(m, 1.0 - h),
-            h,
-        );
+        let per = model_derivative(layout, traj, nominal(), scaled_gravity(m, 1.0 + h), h);
         out.push(Candidate {
             kind: EffectKind::GravityScale,
             target: "world".into(),
@@ -1194,8 +1197,7 @@ pub fn catalog(
             .iter()
             .map(|&axis| {
                 let h = 1e-4;
-                let per =
-                    model_derivative(layout, traj, tilted(m, axis, h), tilted(m, axis, -h), h);
+                let per = model_derivative(layout, traj, nominal(), tilted(m, axis, h), h);
                 layout.stack(&per)
             })
             .collect();
@@ -1247,13 +1249,7 @@ pub fn catalog(
                 continue;
             }
             let h = 1e-4;
-            let per = model_derivative(
-                layout,
-                traj,
-                moved_link(m, index, kind, h),
-                moved_link(m, index, kind, -h),
-                h,
-            );
+            let per = model_derivative(layout, traj, nominal(), moved_link(m, index, kind, h), h);
             let col = layout.stack(&per);
             // a centimetre that moves no row by a thousandth of its noise
             // (a frame moved along a vertical axis on a fixed base) is no
@@ -1283,13 +1279,8 @@ pub fn catalog(
         let cols: Vec<Vec<f64>> = [[h, 0.0], [0.0, h]]
             .iter()
             .map(|&[r, p]| {
-                let per = model_derivative(
-                    layout,
-                    traj,
-                    mount_tilted(m, index, r, p),
-                    mount_tilted(m, index, -r, -p),
-                    h,
-                );
+                let per =
+                    model_derivative(layout, traj, nominal(), mount_tilted(m, index, r, p), h);
                 layout.stack(&per)
             })
             .collect();
@@ -1339,22 +1330,26 @@ pub fn moved_link(m: &Machine, index: usize, kind: EffectKind, delta: f64) -> Ma
     t
 }
 
-/// ∂τ/∂p at every sample by a central difference of the whole model:
-/// `plus` and `minus` are the machine with the parameter p ± h.
+/// ∂τ/∂p at every sample by a forward difference of the whole model:
+/// `plus` is the machine with the parameter p + h, `nominal` its τ at p.
+/// (One evaluation per sample: a central difference took twice the time
+/// for a column the re-linearisation refines anyway.)
 fn model_derivative(
     layout: &Layout,
     traj: &Trajectory<'_>,
+    nominal: &[Vec<f64>],
     plus: Machine,
-    minus: Machine,
     h: f64,
 ) -> Vec<Vec<f64>> {
-    let (dp, dm) = (Dynamics::new(plus), Dynamics::new(minus));
+    let dp = Dynamics::new(plus);
     (0..layout.samples)
         .into_par_iter()
         .map(|k| {
             let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-            let b = dm.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-            a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+            a.iter()
+                .zip(&nominal[k])
+                .map(|(x, y)| (x - y) / h)
+                .collect()
         })
         .collect()
 }
