@@ -1659,6 +1659,27 @@ fn first_order_lag(t: &[f64], x: &[f64], tc: f64) -> Vec<f64> {
 /// Not only FERIC's slew drive: the prismatic drive of a three-joint arm on
 /// a slope (a passive wrist with Coulomb and Stribeck friction hangs from
 /// it), its position read at a compliant drive's far side (m/N).
+/// A link length error on another machine (spring_arm: a spring–damper
+/// hinge, a passive wrist with every friction term, a prismatic drive; on
+/// a slope): the wrist 1.26 m out instead of 1.2 (its DH `a`).
+#[test]
+fn link_length_found_on_another_machine() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/models/spring_arm.toml");
+    let text = std::fs::read_to_string(path).expect("spring_arm.toml");
+    assert_eq!(text.matches("\na = 1.2\n").count(), 1);
+    let truth =
+        sylva_codegen::parse_machine(&text.replace("\na = 1.2\n", "\na = 1.26\n"), "t.toml")
+            .expect("parses");
+    let nominal = sylva_codegen::parse_machine(&text, "m.toml").expect("parses");
+    let rec = Record {
+        amplitude: 0.2,
+        ..Default::default()
+    };
+    let r = diagnose_csv(&nominal, &record(&truth, &rec), &Default::default());
+    assert_first(&r, "link_length", "wrist", "a", 1.26);
+    assert_at_floor(&r);
+}
+
 #[test]
 fn prismatic_drive_compliance_found_on_another_machine() {
     let m = sylva_codegen::load_machine(std::path::Path::new(concat!(
