@@ -54,8 +54,8 @@ fn with_boom_friction(nominal: &Machine, eps: Option<f64>) -> Machine {
     truth
 }
 
-/// The effect `kind` at coordinate `coord`, whose `param` interval must
-/// hold `truth`.
+/// The effect `kind` at coordinate (or link) `coord`, whose `param`
+/// interval must hold `truth`.
 fn effect_covering<'a>(
     r: &'a Report,
     kind: &str,
@@ -66,7 +66,7 @@ fn effect_covering<'a>(
     let e = r
         .effects
         .iter()
-        .find(|e| e.kind == kind && e.coordinate.as_deref() == Some(coord))
+        .find(|e| e.kind == kind && [&e.coordinate, &e.link].contains(&&Some(coord.into())))
         .unwrap_or_else(|| panic!("no {kind} at {coord}: {:?}", r.effects));
     let p = &e.parameters[param];
     assert!(
@@ -545,10 +545,100 @@ fn taller_crane_pillar_found_as_its_offset() {
     assert_at_floor(&r);
 }
 
+#[test]
+fn boom_twisted_on_its_foot_found_as_its_link_twist() {
+    // the boom foot pin 2 deg off square to the swing axis (DH alpha 92,
+    // not 90): the boom plane leans, seen in the swing and base torques
+    let (_, truth) = feric_edited("a = 0.3\nalpha_deg = 90.0", "a = 0.3\nalpha_deg = 92.0");
+    let r = run(&truth, &feric(), &Record::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    assert_first(&r, "link_twist", "boom", "twist_deg", 2.0);
+    assert!(
+        r.effects[0].toml.contains("alpha_deg = 92"),
+        "{}",
+        r.effects[0].toml
+    );
+    assert_at_floor(&r);
+}
+
+#[test]
+fn stick_pin_axis_tilted_found_as_its_axis_tilt() {
+    // the stick's pin bored askew: its axis (0.03, -0.045, 1) normalised
+    // in the joint frame. A turn x about the frame's x then y about its y
+    // takes z to (cos x sin y, -sin x, cos x cos y).
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    let n = (0.03f64 * 0.03 + 0.045 * 0.045 + 1.0).sqrt();
+    let axis = [0.03 / n, -0.045 / n, 1.0 / n];
+    joint_mut(&mut truth, "stick").axis = axis;
+    let r = run(&truth, &nominal, &Record::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    assert_first(
+        &r,
+        "axis_tilt",
+        "stick",
+        "axis_x_deg",
+        (-axis[1]).asin().to_degrees(),
+    );
+    assert_first(
+        &r,
+        "axis_tilt",
+        "stick",
+        "axis_y_deg",
+        axis[0].atan2(axis[2]).to_degrees(),
+    );
+    assert!(
+        r.effects[0].toml.contains("axis = ["),
+        "{}",
+        r.effects[0].toml
+    );
+    assert_at_floor(&r);
+}
+
+/// Sixth blind round, case 7 (Pinocchio, feric8): the stick's joint axis
+/// tilted 2.7 deg about its frame's x and 1.85 about its y, and the swing
+/// torque reading 2500 N·m low; the command is the file's first line.
+/// Before `axis_tilt` this came out as payloads and stiffness changes.
+#[test]
+fn stick_axis_tilted_by_another_engine_found_with_the_offset() {
+    let r = diagnose_independent("feric8_stick_axis_tilted_swing_offset.csv");
+    assert_first(&r, "axis_tilt", "stick", "axis_x_deg", 2.7);
+    assert_first(&r, "axis_tilt", "stick", "axis_y_deg", 1.85);
+    effect_covering(&r, "offset", "swing", "offset", -2500.0);
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+}
+
+/// Regression (sixth blind round, case 3, its first 8 s; Pinocchio,
+/// feric5): a boom twisted 1.98 deg on its foot with swing orifice losses
+/// of 12 260 N·m·s²/rad². Either alone leaves the other in the residual
+/// and in its HAC standard error (z = 4.7 and 4.8): nothing was found.
+/// Two candidates that each fail only on significance are now taken
+/// together when both are significant jointly.
+#[test]
+fn twist_and_quadratic_damping_masking_each_other_found_together() {
+    let nominal = feric().variant("feric5").expect("feric5");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric5_boom_twisted_swing_quadratic.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    effect_covering(&r, "link_twist", "boom", "twist_deg", 1.98);
+    let quad = effect_covering(
+        &r,
+        "quadratic_damping",
+        "swing",
+        "quadratic_damping",
+        12260.0,
+    );
+    assert!(quad.toml.contains("quadratic_damping"), "{}", quad.toml);
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+}
+
 /// The TOML `--apply` writes for a link's geometry resolves to the machine
-/// the diagnosis refits with: the DH `a` or `d` changed by the estimate, or
-/// an explicit origin moved along the parent's x or the joint axis (here
-/// turned by its `origin_rpy_deg`); the same τ at a random state.
+/// the diagnosis refits with: the DH `a`, `d` or `alpha` changed by the
+/// estimate, or an explicit origin moved along the parent's x or the joint
+/// axis (here turned by its `origin_rpy_deg`) or turned about the parent's
+/// x, or the joint axis tilted; the same τ at a random state.
 #[test]
 fn applied_link_geometry_resolves_to_the_fitted_machine() {
     use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
@@ -560,30 +650,80 @@ fn applied_link_geometry_resolves_to_the_fitted_machine() {
         "/tests/models/tree.toml"
     ))
     .expect("tree.toml");
-    let cases = [
-        (&feric_text, "pin", EffectKind::LinkLength, "a = 5.12"),
-        (&feric_text, "swing", EffectKind::LinkOffset, "d = 2.02"),
+    // (TOML, link, effect, its values, a line the edit writes)
+    let hooke_text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/models/hooke.toml"
+    ))
+    .expect("hooke.toml");
+    let cases: [(&String, &str, EffectKind, &[f64], &str); 8] = [
+        (
+            &feric_text,
+            "pin",
+            EffectKind::LinkLength,
+            &[0.12],
+            "a = 5.12",
+        ),
+        (
+            &feric_text,
+            "swing",
+            EffectKind::LinkOffset,
+            &[0.12],
+            "d = 2.02",
+        ),
         (
             &tree_text,
             "right_tip",
             EffectKind::LinkLength,
+            &[0.12],
             "origin_xyz = [0.72, 0.0,",
         ),
         (
             &tree_text,
             "right_tip",
             EffectKind::LinkOffset,
+            &[0.12],
             "origin_xyz = [0.72, 0.0,",
         ),
+        // 0.05 rad = 2.86479 deg on the boom's DH alpha of 90 deg
+        (
+            &feric_text,
+            "boom",
+            EffectKind::LinkTwist,
+            &[0.05],
+            "alpha_deg = 92.8648",
+        ),
+        // (a twist of right_tip turns it about its own slide)
+        (
+            &hooke_text,
+            "tilt_y",
+            EffectKind::LinkTwist,
+            &[0.05],
+            "origin_rpy_deg",
+        ),
+        (
+            &feric_text,
+            "stick",
+            EffectKind::AxisTilt,
+            &[0.04, -0.03],
+            "axis = [",
+        ),
+        (
+            &tree_text,
+            "right_tip",
+            EffectKind::AxisTilt,
+            &[0.04, -0.03],
+            "axis = [",
+        ),
     ];
-    for (text, link, kind, want) in cases {
+    for (text, link, kind, values, want) in cases {
         let nominal = sylva_codegen::parse_machine(text, "m.toml").expect("parses");
         let e = Estimated {
             kind: Some(kind),
             target: link.into(),
-            names: vec!["change".into()],
-            values: vec![0.12],
-            cov: vec![vec![0.0]],
+            names: vec!["change".into(); values.len()],
+            values: values.to_vec(),
+            cov: vec![vec![0.0; values.len()]; values.len()],
             setting: None,
         };
         let edited = apply_to_toml(text, &nominal, std::slice::from_ref(&e)).expect("applies");
@@ -600,8 +740,9 @@ fn applied_link_geometry_resolves_to_the_fitted_machine() {
         let b = sylva_codegen::Dynamics::new(fitted).inverse_dynamics(&q, &qd, &qdd);
         let c = sylva_codegen::Dynamics::new(nominal).inverse_dynamics(&q, &qd, &qdd);
         for i in 0..n {
+            // a turned origin or axis is written to 6 significant digits
             assert!(
-                (a[i] - b[i]).abs() <= 1e-9 * a[i].abs().max(1.0),
+                (a[i] - b[i]).abs() <= 1e-5 * a[i].abs().max(1.0),
                 "{kind:?} {link} {i}: {} vs {}",
                 a[i],
                 b[i]

@@ -177,6 +177,28 @@ pub(crate) fn tilt(r: &Mat3, roll: f64, pitch: f64) -> Mat3 {
     matmul(&turn, r)
 }
 
+/// An origin twisted by `angle` about the parent's x axis through
+/// (a, 0, 0), a its x: exactly α + angle for a DH origin (whose
+/// translation is (a, 0, 0) + Rx(α)·(0, 0, d)).
+pub(crate) fn twist(o: &sylva_codegen::Transform, angle: f64) -> sylva_codegen::Transform {
+    let rx = rot_axis([1.0, 0.0, 0.0], angle);
+    let a = o.translation[0];
+    let rest = [0.0, o.translation[1], o.translation[2]];
+    let turned: [f64; 3] = std::array::from_fn(|i| (0..3).map(|k| rx[i][k] * rest[k]).sum());
+    sylva_codegen::Transform {
+        rotation: matmul(&rx, &o.rotation),
+        translation: [a + turned[0], turned[1], turned[2]],
+    }
+}
+
+/// `axis` turned by `x` about the joint frame's x, then `y` about its y.
+pub(crate) fn turned_axis(axis: [f64; 3], x: f64, y: f64) -> [f64; 3] {
+    let r = tilt(&sylva_codegen::IDENTITY, x, y);
+    let v: [f64; 3] = std::array::from_fn(|i| (0..3).map(|k| r[i][k] * axis[k]).sum());
+    let n = v.iter().map(|c| c * c).sum::<f64>().sqrt();
+    v.map(|c| c / n)
+}
+
 /// Roll, pitch, yaw of r = Rz(yaw)·Ry(pitch)·Rx(roll) (the TOML's `origin_rpy`).
 fn rpy(r: &Mat3) -> [f64; 3] {
     [
@@ -319,6 +341,8 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
             j.origin.rotation = matmul(&j.origin.rotation, &rot_axis(j.axis, -v[0]));
         }
         EffectKind::MountTilt => j.origin.rotation = tilt(&j.origin.rotation, v[0], v[1]),
+        EffectKind::LinkTwist => j.origin = twist(&j.origin, v[0]),
+        EffectKind::AxisTilt => j.axis = turned_axis(j.axis, v[0], v[1]),
         EffectKind::LinkLength | EffectKind::LinkOffset => {
             let dir = super::regressors::link_direction(j, kind);
             for (x, d) in j.origin.translation.iter_mut().zip(dir) {
@@ -440,6 +464,9 @@ fn write_origin(t: &mut Table, machine: &Machine, name: &str) -> Result<(), Appl
         "origin_rpy_deg",
         rpy(&j.origin.rotation).map(f64::to_degrees),
     );
+    if j.axis != [0.0, 0.0, 1.0] || t.contains_key("axis") {
+        set_vec(t, "axis", j.axis);
+    }
     Ok(())
 }
 
@@ -673,10 +700,23 @@ pub fn apply_to_toml(
                 t["stribeck_velocity"] = value(fmt(e.setting.as_ref().map_or(0.05, |s| s.1)));
             }
             EffectKind::Armature => add_to(link_table(&mut doc, &e.target)?, "armature", v[0]),
-            // DH cannot turn a frame about y: the link gets the explicit
-            // origin of its tilted frame
-            EffectKind::MountTilt => {
+            // DH cannot turn a frame about y nor tilt an axis: the link
+            // gets the explicit origin of its turned frame (and its axis)
+            EffectKind::MountTilt | EffectKind::AxisTilt => {
                 write_origin(link_table(&mut doc, &e.target)?, &current, &e.target)?
+            }
+            EffectKind::LinkTwist => {
+                let t = link_table(&mut doc, &e.target)?;
+                if t.contains_key("alpha") {
+                    add_to(t, "alpha", v[0]);
+                } else if ["origin_xyz", "origin_rpy", "origin_rpy_deg", "axis"]
+                    .iter()
+                    .any(|k| t.contains_key(k))
+                {
+                    write_origin(t, &current, &e.target)?;
+                } else {
+                    add_to(t, "alpha_deg", v[0].to_degrees());
+                }
             }
             EffectKind::LinkLength | EffectKind::LinkOffset => {
                 let t = link_table(&mut doc, &e.target)?;
@@ -955,6 +995,48 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             ))
         }
         EffectKind::Armature => link(&format!("armature = {}  # added", fmt(v[0]))),
+        EffectKind::LinkTwist => {
+            // a DH frame's rotation is Rx(α)·Rz(θ): its z column is (0, −sin α, cos α)
+            let r = machine
+                .joints
+                .iter()
+                .find(|j| j.name == e.target)
+                .map(|j| j.origin.rotation);
+            match r {
+                Some(r) if r[0][2].abs() < 1e-12 => {
+                    let alpha = (-r[1][2]).atan2(r[2][2]).to_degrees();
+                    link(&format!(
+                        "alpha_deg = {}  # was {}: twisted {} deg about the parent's x",
+                        fmt(alpha + v[0].to_degrees()),
+                        fmt(alpha),
+                        fmt(v[0].to_degrees())
+                    ))
+                }
+                _ => link(&format!(
+                    "# twisted {} deg about the parent's x: turn the explicit origin (--apply does)",
+                    fmt(v[0].to_degrees())
+                )),
+            }
+        }
+        EffectKind::AxisTilt => {
+            let mut turned = machine.clone();
+            apply_to_machine(&mut turned, e);
+            let j = turned.joints.iter().find(|j| j.name == e.target);
+            let (xyz, r, axis) = j.map_or(([0.0; 3], [0.0; 3], [0.0, 0.0, 1.0]), |j| {
+                (j.origin.translation, rpy(&j.origin.rotation), j.axis)
+            });
+            let list = |v: [f64; 3]| v.map(|x| format!("{:?}", fmt(x))).join(", ");
+            link(&format!(
+                "# axis tilted {} deg about the joint frame's x, {} deg about its y; DH cannot\n\
+                 # tilt an axis, so replace a/alpha/d/theta by the explicit origin:\n\
+                 origin_xyz = [{}]\norigin_rpy_deg = [{}]\naxis = [{}]",
+                fmt(v[0].to_degrees()),
+                fmt(v[1].to_degrees()),
+                list(xyz),
+                list(r.map(f64::to_degrees)),
+                list(axis)
+            ))
+        }
         EffectKind::MountTilt => {
             let mut turned = machine.clone();
             apply_to_machine(&mut turned, e);

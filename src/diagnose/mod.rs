@@ -455,8 +455,10 @@ fn plausible(
             Err("the tyre would have no damping left".into())
         }
         EffectKind::Armature if values[0] < 0.0 => neg("armature"),
-        EffectKind::MountTilt if values.iter().any(|a| a.abs() > 20f64.to_radians()) => {
-            Err("a mount tilted more than 20 degrees is not a mounting error".into())
+        EffectKind::MountTilt | EffectKind::LinkTwist | EffectKind::AxisTilt
+            if values.iter().any(|a| a.abs() > 20f64.to_radians()) =>
+        {
+            Err("a frame or axis turned more than 20 degrees is not a manufacturing error".into())
         }
         EffectKind::LinkLength | EffectKind::LinkOffset
             if values[0].abs() > 0.1 * machine_size(machine) =>
@@ -1467,7 +1469,8 @@ fn select(
                 .chain(grp.clone())
                 .collect();
             let cv = g.cv(&idx);
-            if best.is_none_or(|b| cv < b.1) {
+            // a singular candidate (a payload where nothing moves it) has no error
+            if cv.is_finite() && best.is_none_or(|b| cv < b.1) {
                 best = Some((ci, cv));
             }
         }
@@ -1501,45 +1504,67 @@ fn select(
             break;
         }
         // significance and plausibility of the candidate within the current set
-        let idx: Vec<usize> = selected
-            .iter()
-            .flat_map(|&s| groups[s].clone())
-            .chain(groups[ci].clone())
-            .collect();
-        let (theta, _) = g.fit(&idx);
-        let off = idx.len() - groups[ci].len();
-        let vals: Vec<f64> = (off..idx.len()).map(|i| theta[i]).collect();
-        let sel_cols: Vec<&[f64]> = idx.iter().map(|&i| cols[i]).collect();
-        let resid = residual_after(&prob.y, &sel_cols, theta.as_slice());
-        let cov = hac_covariance(&sel_cols, &resid, rows, bandwidth);
-        // a payload must have a significant mass: first moments alone are
-        // what small gravity and smoothing errors look like
-        let tested = if cand.kind == EffectKind::Payload {
-            off..off + 1
-        } else {
-            off..idx.len()
+        let judge = |news: &[usize]| {
+            judge_new(
+                prob, &g, &cols, &groups, &selected, news, machine, opts, bandwidth,
+            )
         };
-        let z = tested
-            .map(|i| theta[i].abs() / cov[(i, i)].max(1e-300).sqrt())
-            .fold(0.0f64, f64::max);
-        // a slope or an asymmetry is judged with its companion fitted with it
-        let mut vals = vals;
-        let mut at = 0;
-        for &s in &selected {
-            let x = &prob.cands[s];
-            if companions(cand.kind).contains(&x.kind) && x.target == cand.target {
-                vals.push(theta[at]);
+        let mut verdict = judge(&[ci]).remove(0);
+        // Two large effects at once mask each other: the residual of either
+        // alone holds the other's, and its HAC standard error with it (a
+        // boom twist with swing orifice losses on 8 s: z = 4.7 and 4.8, so
+        // nothing was found). A candidate that fails only on significance
+        // is taken with the partner that fits best with it when both are
+        // significant together.
+        let mut partner = None;
+        if matches!(&verdict, Err(Judged::Weak(_))) {
+            let idx: Vec<usize> = selected
+                .iter()
+                .chain(&[ci])
+                .flat_map(|&s| groups[s].clone())
+                .collect();
+            let pick = (0..groups.len())
+                .filter(|&cj| {
+                    let x = &prob.cands[cj];
+                    let same = x.kind == cand.kind && x.target == cand.target;
+                    !(same
+                        || banned[cj]
+                        || selected.contains(&cj)
+                        || waits_for_coulomb(cj, &selected))
+                })
+                .map(|cj| {
+                    let both: Vec<usize> = idx.iter().copied().chain(groups[cj].clone()).collect();
+                    (cj, g.cv(&both))
+                })
+                .filter(|(_, cv)| cv.is_finite())
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            // each of the two must explain a share alone and add one to the
+            // other: two collinear columns with large opposite values are
+            // significant together and explain nothing
+            let alone = |cj: usize| {
+                let idx: Vec<usize> = selected
+                    .iter()
+                    .chain(&[cj])
+                    .flat_map(|&s| groups[s].clone())
+                    .collect();
+                g.cv(&idx)
+            };
+            let share = opts.min_excess_share * excess;
+            // and the partner must be masked too: one that passes alone is
+            // taken on its own in a later round
+            if let Some((cj, cv2)) = pick
+                && cv - cv2 >= share
+                && cv_cur - alone(cj) >= share
+                && matches!(judge(&[cj])[0], Err(Judged::Weak(_)))
+                && judge(&[ci, cj]).iter().all(|v| v.is_ok())
+            {
+                verdict = Ok(());
+                partner = Some((cj, cv2));
             }
-            at += groups[s].len();
         }
-        let verdict = if z < opts.min_z {
-            Err(format!(
-                "not significant (|estimate|/s.e. = {z:.1} < {})",
-                opts.min_z
-            ))
-        } else {
-            plausible(cand.kind, &vals, machine, &cand.target)
-        };
+        let verdict = verdict.map_err(|j| match j {
+            Judged::Weak(r) | Judged::Implausible(r) => r,
+        });
         // the same effect at another setting (a Stribeck velocity of the
         // grid) is an alternative to this one, not another effect
         let same = |x: &Candidate| x.kind == cand.kind && x.target == cand.target;
@@ -1550,6 +1575,15 @@ fn select(
                 cv_cur = cv;
                 for (b, x) in banned.iter_mut().zip(&prob.cands) {
                     *b |= same(x);
+                }
+                if let Some((cj, cv2)) = partner {
+                    selected.push(cj);
+                    gains.push((cv_cur - cv2).max(0.0) / total0.max(1e-300));
+                    cv_cur = cv_cur.min(cv2);
+                    let other = &prob.cands[cj];
+                    for (b, x) in banned.iter_mut().zip(&prob.cands) {
+                        *b |= x.kind == other.kind && x.target == other.target;
+                    }
                 }
                 // a slope or asymmetry judged without this companion may
                 // pass with it
@@ -1584,6 +1618,78 @@ fn select(
         rejected,
         gains,
     }
+}
+
+/// Why a candidate was not taken.
+enum Judged {
+    /// Its largest parameter is within `min_z` standard errors of zero.
+    Weak(String),
+    /// Significant, but not physical.
+    Implausible(String),
+}
+
+/// The verdict on each of the candidates `news` fitted together with the
+/// `selected` ones: its largest parameter (a payload's mass) at least
+/// `min_z` HAC standard errors from zero, and its values plausible (a
+/// slope or an asymmetry judged with its companion fitted with it).
+#[allow(clippy::too_many_arguments)]
+fn judge_new(
+    prob: &Problem,
+    g: &select::Grams,
+    cols: &[&[f64]],
+    groups: &[Vec<usize>],
+    selected: &[usize],
+    news: &[usize],
+    machine: &Machine,
+    opts: &DiagnoseOptions,
+    bandwidth: usize,
+) -> Vec<Result<(), Judged>> {
+    let rows = prob.layout.rows.len();
+    let set: Vec<usize> = selected.iter().chain(news).copied().collect();
+    let idx: Vec<usize> = set.iter().flat_map(|&s| groups[s].clone()).collect();
+    let (theta, _) = g.fit(&idx);
+    let sel_cols: Vec<&[f64]> = idx.iter().map(|&i| cols[i]).collect();
+    let resid = residual_after(&prob.y, &sel_cols, theta.as_slice());
+    let cov = hac_covariance(&sel_cols, &resid, rows, bandwidth);
+    // where each candidate's parameters sit in theta
+    let mut offset = Vec::with_capacity(set.len());
+    let mut at = 0;
+    for &s in &set {
+        offset.push(at);
+        at += groups[s].len();
+    }
+    news.iter()
+        .enumerate()
+        .map(|(n, &ci)| {
+            let cand = &prob.cands[ci];
+            let off = offset[selected.len() + n];
+            let len = groups[ci].len();
+            // a payload must have a significant mass: first moments alone
+            // are what small gravity and smoothing errors look like
+            let tested = if cand.kind == EffectKind::Payload {
+                off..off + 1
+            } else {
+                off..off + len
+            };
+            let z = tested
+                .map(|i| theta[i].abs() / cov[(i, i)].max(1e-300).sqrt())
+                .fold(0.0f64, f64::max);
+            if z < opts.min_z {
+                return Err(Judged::Weak(format!(
+                    "not significant (|estimate|/s.e. = {z:.1} < {})",
+                    opts.min_z
+                )));
+            }
+            let mut vals: Vec<f64> = (off..off + len).map(|i| theta[i]).collect();
+            for (k, &s) in set.iter().enumerate() {
+                let x = &prob.cands[s];
+                if s != ci && companions(cand.kind).contains(&x.kind) && x.target == cand.target {
+                    vals.push(theta[offset[k]]);
+                }
+            }
+            plausible(cand.kind, &vals, machine, &cand.target).map_err(Judged::Implausible)
+        })
+        .collect()
 }
 
 /// Adds an estimate to the list, or its values to the one of the same

@@ -74,6 +74,13 @@ pub enum EffectKind {
     /// the base's x and a pitch about its y, so that only what it carries
     /// sees gravity tilted (a terrain slope tilts the base too).
     MountTilt,
+    /// A link's twist off (modified DH `α`): its joint frame turned about
+    /// the parent's x axis (a pin bored askew across the arm).
+    LinkTwist,
+    /// A joint axis tilted in its joint frame (a misaligned pin bore): the
+    /// link turns about an axis leaning by a small angle about the frame's
+    /// x and y, the home geometry unchanged.
+    AxisTilt,
     /// Torque-channel gain: the `tau` column reads `gain` times the
     /// generalized force (sensor calibration, cylinder area, lever arm).
     /// A property of the data, not of the model.
@@ -128,6 +135,8 @@ impl EffectKind {
             EffectKind::LinkLength => "link_length",
             EffectKind::LinkOffset => "link_offset",
             EffectKind::MountTilt => "mount_tilt",
+            EffectKind::LinkTwist => "link_twist",
+            EffectKind::AxisTilt => "axis_tilt",
             EffectKind::TauGain => "tau_gain",
             EffectKind::TauDelay => "tau_delay",
             EffectKind::TauDrift => "tau_drift",
@@ -148,6 +157,8 @@ impl EffectKind {
                 | EffectKind::LinkLength
                 | EffectKind::LinkOffset
                 | EffectKind::MountTilt
+                | EffectKind::LinkTwist
+                | EffectKind::AxisTilt
         )
     }
 
@@ -1265,6 +1276,52 @@ pub fn catalog(
             out.push(Candidate::single(kind, j.name.clone(), param, col, None, c));
         }
     }
+    // a link's twist and its axis direction, every link
+    for (c, &index) in free.iter().enumerate() {
+        let j = &m.joints[index];
+        if matches!(j.role, Role::SpringDamper { .. }) {
+            continue;
+        }
+        let h = 1e-4;
+        // a hundredth of a radian that moves no row by a thousandth of its
+        // noise is no candidate
+        let visible = |col: &[f64]| col.iter().any(|x| (x * 0.01).abs() >= 1e-3);
+        if opts.wants(EffectKind::LinkTwist, &j.name) {
+            let per = model_derivative(layout, traj, nominal(), twisted_link(m, index, h), h);
+            let col = layout.stack(&per);
+            if visible(&col) {
+                out.push(Candidate::single(
+                    EffectKind::LinkTwist,
+                    j.name.clone(),
+                    "twist",
+                    col,
+                    None,
+                    c,
+                ));
+            }
+        }
+        if opts.wants(EffectKind::AxisTilt, &j.name) {
+            let cols: Vec<Vec<f64>> = [[h, 0.0], [0.0, h]]
+                .iter()
+                .map(|&[x, y]| {
+                    let per =
+                        model_derivative(layout, traj, nominal(), tilted_axis(m, index, x, y), h);
+                    layout.stack(&per)
+                })
+                .collect();
+            if cols.iter().any(|c| visible(c)) {
+                out.push(Candidate {
+                    kind: EffectKind::AxisTilt,
+                    target: j.name.clone(),
+                    params: vec!["axis_x".into(), "axis_y".into()],
+                    cols,
+                    setting: None,
+                    coords: vec![c],
+                    extra: Vec::new(),
+                });
+            }
+        }
+    }
     // a link standing on a compliant base body, mounted tilted (on a fixed
     // base the same tilt is a terrain slope)
     for &index in &free {
@@ -1296,6 +1353,25 @@ pub fn catalog(
     }
     out.retain(|c| opts.wants(c.kind, &c.target));
     out
+}
+
+/// The machine with joint `index`'s frame twisted by `angle` about its
+/// parent's x axis through (a, 0, 0), a = the frame's x: in DH form,
+/// α + angle.
+pub fn twisted_link(m: &Machine, index: usize, angle: f64) -> Machine {
+    let mut t = m.clone();
+    let o = &mut t.joints[index].origin;
+    *o = super::apply::twist(o, angle);
+    t
+}
+
+/// The machine with joint `index`'s axis turned by `x` about its joint
+/// frame's x, then `y` about its y (normalised; the frame unchanged).
+pub fn tilted_axis(m: &Machine, index: usize, x: f64, y: f64) -> Machine {
+    let mut t = m.clone();
+    let j = &mut t.joints[index];
+    j.axis = super::apply::turned_axis(j.axis, x, y);
+    t
 }
 
 /// The machine with joint `index`'s frame turned by `roll` about its

@@ -106,14 +106,21 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             parameters.insert("scale".into(), param(1.0 + v[0], var(0)));
             parameters.insert("g".into(), param(g0 * (1.0 + v[0]), var(0) * g0 * g0));
         }
-        EffectKind::TerrainSlope | EffectKind::MountTilt => {
-            let names = if kind == EffectKind::TerrainSlope {
-                link = Some("world".into());
-                ["slope_roll", "slope_pitch"]
-            } else {
-                link = Some(e.target.clone());
-                ["tilt_roll", "tilt_pitch"]
+        EffectKind::TerrainSlope
+        | EffectKind::MountTilt
+        | EffectKind::LinkTwist
+        | EffectKind::AxisTilt => {
+            let names: &[&str] = match kind {
+                EffectKind::TerrainSlope => &["slope_roll", "slope_pitch"],
+                EffectKind::MountTilt => &["tilt_roll", "tilt_pitch"],
+                EffectKind::LinkTwist => &["twist"],
+                _ => &["axis_x", "axis_y"],
             };
+            link = Some(if kind == EffectKind::TerrainSlope {
+                "world".into()
+            } else {
+                e.target.clone()
+            });
             for (i, n) in names.iter().enumerate() {
                 parameters.insert(n.to_string(), param(v[i], var(i)));
                 let d = param(
