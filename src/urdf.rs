@@ -217,6 +217,7 @@ fn header_comment(m: &Machine, source: &str) -> String {
     let mut friction = Vec::new();
     let mut armature = Vec::new();
     let mut offsets = Vec::new();
+    let mut joint_springs = Vec::new();
     for (k, &i) in d.free().iter().enumerate() {
         let j = &m.joints[i];
         let (f, v) = units(j.kind);
@@ -304,6 +305,19 @@ fn header_comment(m: &Machine, source: &str) -> String {
         if fx.offset != 0.0 {
             offsets.push(format!("    {}: {} {f}", j.name, num(fx.offset)));
         }
+        if fx.spring_stiffness != 0.0 {
+            let kk = match j.kind {
+                JointKind::Revolute => "N m/rad",
+                JointKind::Prismatic => "N/m",
+            };
+            joint_springs.push(format!(
+                "    {}: k = {} {kk}, rest = {} {}",
+                j.name,
+                num(fx.spring_stiffness),
+                num(fx.spring_rest),
+                v
+            ));
+        }
     }
     let mut section = |title: &str, items: Vec<String>| {
         if items.is_empty() {
@@ -342,6 +356,9 @@ fn header_comment(m: &Machine, source: &str) -> String {
     }
     section("armature (reflected rotor inertia added to M_ii)", armature);
     section("constant joint force offsets", offsets);
+    if !joint_springs.is_empty() {
+        section("joint springs F = k (q - rest)", joint_springs);
+    }
     let mut s = String::from("<!--\n");
     for line in c {
         if line.is_empty() {

@@ -366,3 +366,46 @@ fn planar_arm_kinematics_closed_form() {
         close("U", d.potential_energy(&q), u, 1e-12);
     }
 }
+
+#[test]
+fn pendulum_on_a_joint_spring_rests_where_spring_and_weight_balance() {
+    // τ(q, 0, 0) = m g l sin q + k (q − r), and the small-oscillation
+    // frequency about the balance q* is √((m g l cos q* + k) / I_p)
+    let (m, l, izz, k, r) = (3.0, 0.8, 0.15, 20.0, 10f64.to_radians());
+    let text = std::fs::read_to_string(repo("tests/models/pendulum.toml")).expect("pendulum");
+    let text = text.replace(
+        "mass = 3.0",
+        "spring_stiffness = 20.0\nspring_rest_deg = 10.0\nmass = 3.0",
+    );
+    let machine = sylva_codegen::parse_machine(&text, "pendulum.toml").expect("parses");
+    let d = sylva_codegen::Dynamics::new(machine);
+    let mut rng = Rng::new(7);
+    for _ in 0..20 {
+        let q = rng.range(2.0);
+        let tau = d.inverse_dynamics(&[q], &[0.0], &[0.0])[0];
+        close("τ", tau, m * G * l * q.sin() + k * (q - r), 1e-12);
+    }
+    // the balance by bisection on the closed form
+    let (mut lo, mut hi) = (0.0, r);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if m * G * l * mid.sin() + k * (mid - r) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let qs = 0.5 * (lo + hi);
+    assert!(d.inverse_dynamics(&[qs], &[0.0], &[0.0])[0].abs() < 1e-9);
+    let ip = izz + m * l * l;
+    let stiff = (d.inverse_dynamics(&[qs + 1e-6], &[0.0], &[0.0])[0]
+        - d.inverse_dynamics(&[qs - 1e-6], &[0.0], &[0.0])[0])
+        / 2e-6;
+    close("stiffness at rest", stiff, m * G * l * qs.cos() + k, 1e-6);
+    close(
+        "I_p",
+        d.inverse_dynamics(&[qs], &[0.0], &[1.0])[0],
+        ip,
+        1e-12,
+    );
+}

@@ -634,6 +634,111 @@ fn twist_and_quadratic_damping_masking_each_other_found_together() {
     assert_at_floor(&r);
 }
 
+#[test]
+fn boom_balance_spring_found_as_a_joint_spring() {
+    // a gas spring holding the boom up: 60 kN·m/rad relaxed at -0.3 rad
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    let fx = &mut joint_mut(&mut truth, "boom").effects;
+    (fx.spring_stiffness, fx.spring_rest) = (6.0e4, -0.3);
+    let r = run(&truth, &nominal, &Record::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = effect_covering(&r, "joint_spring", "boom", "spring_stiffness", 6.0e4);
+    effect_covering(&r, "joint_spring", "boom", "spring_rest", -0.3);
+    assert!(e.toml.contains("spring_rest_deg = -17.1"), "{}", e.toml);
+    assert_at_floor(&r);
+}
+
+/// A boom balance spring and a hose's stiffness on the spinning head,
+/// recorded by another engine (Pinocchio; the commands are the files'
+/// first lines): 60 000 N·m/rad about -0.3 rad and 800 N·m/rad about 0.
+/// There was no catalog entry (nor a TOML key) for a spring on an actuated
+/// or passive joint; a balance spring of the sixth blind round had been
+/// taken as gravity and stiffness changes elsewhere.
+#[test]
+fn joint_springs_of_another_engine_found_at_the_floor() {
+    for (file, joint, k, rest) in [
+        ("feric8_boom_balance_spring.csv", "boom", 6.0e4, -0.3),
+        ("feric8_head_hose_spring.csv", "head", 800.0, 0.0),
+    ] {
+        let r = diagnose_independent(file);
+        assert_eq!(r.effects.len(), 1, "{file}: {:?}", r.effects);
+        effect_covering(&r, "joint_spring", joint, "spring_stiffness", k);
+        effect_covering(&r, "joint_spring", joint, "spring_rest", rest);
+        assert_at_floor(&r);
+    }
+}
+
+/// The joint spring `--apply` writes resolves to the machine the diagnosis
+/// refits with: a new spring on the boom (its rest in degrees), and one
+/// added to the spring already on spring_arm's slide (k + k', rest
+/// (k r − c')/(k + k')); the same τ at a random state.
+#[test]
+fn applied_joint_spring_resolves_to_the_fitted_machine() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
+    let read = |rel: &str| {
+        std::fs::read_to_string(format!("{}/{rel}", env!("CARGO_MANIFEST_DIR"))).expect("reads")
+    };
+    for (text, link, values, want) in [
+        (
+            read("model/feric.toml"),
+            "boom",
+            [5.0e4, 1.5e4],
+            "spring_rest_deg = -17.1887",
+        ),
+        // 3 (q − 0.05) + 2 q − 0.35 = 5 (q − 0.1)
+        (
+            read("tests/models/spring_arm.toml"),
+            "extend",
+            [2.0, -0.35],
+            "spring_rest = 0.1",
+        ),
+    ] {
+        let nominal = sylva_codegen::parse_machine(&text, "m.toml").expect("parses");
+        let e = Estimated {
+            kind: Some(EffectKind::JointSpring),
+            target: link.into(),
+            names: vec!["spring_stiffness".into(), "spring_force_at_zero".into()],
+            values: values.to_vec(),
+            cov: vec![vec![0.0; 2]; 2],
+            setting: None,
+        };
+        let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
+        assert!(edited.contains(want), "{link}: {edited}");
+        let from_toml = sylva_codegen::parse_machine(&edited, "m.toml").expect("edited parses");
+        let mut fitted = nominal.clone();
+        apply_to_machine(&mut fitted, &e);
+        let free = sylva_codegen::Dynamics::new(nominal.clone())
+            .free()
+            .to_vec();
+        let n = free.len();
+        let k = free
+            .iter()
+            .position(|&i| nominal.joints[i].name == link)
+            .expect("free");
+        let q: Vec<f64> = (0..n).map(|i| 0.3 - 0.17 * i as f64).collect();
+        let qd: Vec<f64> = (0..n).map(|i| 0.2 + 0.05 * i as f64).collect();
+        let f = |m: Machine| sylva_codegen::Dynamics::new(m).joint_forces(&q, &qd);
+        let (a, b, c) = (f(from_toml), f(fitted), f(nominal));
+        // the added force is k' q + c' on that coordinate alone
+        for i in 0..n {
+            let added = if i == k {
+                values[0] * q[i] + values[1]
+            } else {
+                0.0
+            };
+            assert!(
+                (a[i] - c[i] - added).abs() <= 1e-5 * a[i].abs().max(1.0),
+                "{link} {i}"
+            );
+            assert!(
+                (a[i] - b[i]).abs() <= 1e-5 * a[i].abs().max(1.0),
+                "{link} {i}"
+            );
+        }
+    }
+}
+
 /// The TOML `--apply` writes for a link's geometry resolves to the machine
 /// the diagnosis refits with: the DH `a`, `d` or `alpha` changed by the
 /// estimate, or an explicit origin moved along the parent's x or the joint

@@ -101,6 +101,17 @@ More kinds (added for the fifth blind round, session 7):
                                pre-multiplied by rpy(ROLL, PITCH, 0); gravity
                                and the chassis itself unchanged, so only the
                                crane sees a tilted gravity direction
+More kinds (added for session 9):
+  jspring:JOINT:K:Q0           a joint spring on any coordinate (a boom balance
+                               / gas spring, hose stiffness on a passive
+                               joint): generalized force K (q - Q0) added to
+                               the truth (K in N m/rad or N/m, Q0 in rad or m,
+                               q from the home zero); the nominal model has none
+  gainslope_tau:JOINT:S        torque channel whose gain changes along the
+                               stroke (a cylinder lever-arm error): reads
+                               tau (1 + S q), q the true joint position (no
+                               noise, offset or scale) at that sample; applied
+                               with scale_tau, after delay_tau. Recording only
 The spring-dampers, friction and preload of the URDF comment are applied
 (F = k (q - rest) + b qd + preload on the left side of M qdd + ... = tau).
 """
@@ -174,6 +185,8 @@ def main():
     q_scale = {}  # joint -> S
     drift = {}  # joint -> (b0, b1)
     psteps = []  # (jid, M, c, t0, tr)
+    jspring = {}  # joint -> (K, Q0)
+    gain_slope = {}  # joint -> S
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -260,6 +273,20 @@ def main():
             asym[p[1]] = (float(p[2]), float(p[3]), float(p[4]) if len(p) > 4 else 1e-3)
             if asym[p[1]][0] < 0 or asym[p[1]][1] < 0:
                 sys.exit(f"asymcoulomb levels must be >= 0: {e}")
+        elif kind == "jspring":
+            if len(p) != 4:
+                sys.exit(f"jspring needs JOINT:K:Q0: {e}")
+            if p[1] not in idx:
+                sys.exit(f"{p[1]} is not a coordinate of this model")
+            jspring[p[1]] = (float(p[2]), float(p[3]))
+        elif kind == "gainslope_tau":
+            if len(p) != 3:
+                sys.exit(f"gainslope_tau needs JOINT:S: {e}")
+            if p[1] not in idx:
+                sys.exit(f"{p[1]} is not a coordinate of this model")
+            if p[1] not in ("swing", "boom", "stick"):
+                sys.exit(f"gainslope_tau: {p[1]} has no torque channel")
+            gain_slope[p[1]] = float(p[2])
         else:
             sys.exit(f"unknown effect {e}")
     for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
@@ -333,6 +360,8 @@ def main():
             J[idx["bounce"]], J[idx["pitch"]], J[idx["roll"]] = 1.0, -tx, ty
             dz = float(J @ q)
             f += (sc - 1.0) * kt * dz * J
+        for name, (kj, q0j) in jspring.items():  # after the springs (they assign f[i])
+            f[idx[name]] += kj * (q[idx[name]] - q0j)
         for name, b in visc.items():
             f[idx[name]] += b * qd[idx[name]]
         for name, b in extra_visc.items():
@@ -445,7 +474,8 @@ def main():
                 for kk, i in enumerate(act):
                     meas[i] = x[nf + kk]
             rows.append((t, sensed(x)[0], meas,
-                         joint_force(x[:n], x[n:2 * n], tau_c) - nominal_joint_force(x[:n], x[n:2 * n])))
+                         joint_force(x[:n], x[n:2 * n], tau_c) - nominal_joint_force(x[:n], x[n:2 * n]),
+                         x[:n].copy()))  # true positions (gainslope_tau)
         k1, _ = rhs(t, x)
         k2, _ = rhs(t + h / 2, x + h / 2 * k1)
         k3, _ = rhs(t + h / 2, x + h / 2 * k2)
@@ -467,6 +497,9 @@ def main():
             TAU[:, i] = np.interp(ts - delay, ts, TAU[:, i])
     for j, s in tau_scale.items():
         TAU[:, idx[j]] *= s
+    QT = np.array([r[4] for r in rows])  # true joint positions of the samples
+    for j, s in gain_slope.items():
+        TAU[:, idx[j]] *= 1.0 + s * QT[:, idx[j]]
     for j, (b0, b1) in drift.items():
         TAU[:, idx[j]] += b0 + b1 * ts
     for j, b in tau_offset.items():

@@ -174,6 +174,9 @@ impl Dynamics {
                     }
                 }
                 let fx = &j.effects;
+                if fx.spring_stiffness != 0.0 {
+                    f = f + c(fx.spring_stiffness) * (q[k] - c(fx.spring_rest));
+                }
                 f = f + c(fx.viscous) * qd[k];
                 if fx.viscous_asymmetry != 0.0 {
                     // a |q̇| with the smooth sign of the Coulomb term

@@ -269,6 +269,7 @@ impl Dynamics {
     }
 
     /// Joint potential U_j = Σ ½ k (q − rest)² + ¼ k₃ (q − rest)⁴ over spring–damper coordinates,
+    /// Σ ½ k (q − spring_rest)² over joint springs,
     /// Σ k_ab (q_a − rest_a)(q_b − rest_b) over their couplings,
     /// plus Σ (offset + preload) q over all free coordinates (constant
     /// generalized forces are conservative); ∂U_j/∂q = F(q, 0).
@@ -289,6 +290,11 @@ impl Dynamics {
                 if stiffness_cubic != 0.0 {
                     u = u + c(0.25 * stiffness_cubic) * d * d * d * d;
                 }
+            }
+            let fx = &j.effects;
+            if fx.spring_stiffness != 0.0 {
+                let d = x - c(fx.spring_rest);
+                u = u + c(0.5 * fx.spring_stiffness) * d * d;
             }
             let p = j.effects.offset + self.preload()[k];
             if p != 0.0 {

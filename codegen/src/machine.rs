@@ -93,6 +93,13 @@ pub struct JointEffects {
     pub armature: f64,
     /// Constant generalized force offset: F += offset.
     pub offset: f64,
+    /// A spring on the joint, N·m/rad or N/m: F += k (q − spring_rest)
+    /// (a boom's balance or gas spring, hose stiffness on a passive joint;
+    /// a spring–damper coordinate has its own `stiffness` instead).
+    /// Negative for a linkage that pushes away from its rest.
+    pub spring_stiffness: f64,
+    /// Position at which the joint spring is relaxed, rad or m.
+    pub spring_rest: f64,
 }
 
 /// A rigid transform: a point p in the child frame maps to `rotation * p + translation`

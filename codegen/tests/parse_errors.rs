@@ -91,6 +91,54 @@ fn one_link(extra: &str) -> String {
 }
 
 #[test]
+fn joint_spring_reaches_the_machine() {
+    let m = parse_machine(
+        &one_link("spring_stiffness = 4.0e4\nspring_rest_deg = -30.0"),
+        "t.toml",
+    )
+    .expect("parses");
+    let fx = &m.joints[0].effects;
+    assert_eq!(fx.spring_stiffness, 4.0e4);
+    assert!((fx.spring_rest + 30f64.to_radians()).abs() < 1e-15);
+    // F(q, 0) = k (q − rest)
+    let f = sylva_codegen::Dynamics::new(m).joint_forces(&[0.2], &[0.0]);
+    assert!((f[0] - 4.0e4 * (0.2 + 30f64.to_radians())).abs() < 1e-9);
+}
+
+#[test]
+fn joint_spring_errors_name_the_key_and_the_fix() {
+    expect_err(
+        &one_link("spring_rest = 0.1"),
+        "spring_rest",
+        "without `spring_stiffness`",
+        "add `spring_stiffness`",
+    );
+    let prismatic = one_link("spring_stiffness = 10.0\nspring_rest_deg = 5.0")
+        .replace("\"revolute\"", "\"prismatic\"");
+    expect_err(
+        &prismatic,
+        "spring_rest_deg",
+        "spring_rest_deg",
+        "spring_rest",
+    );
+    let sd = one_link("stiffness = 1.0\ndamping = 1.0\nspring_stiffness = 10.0")
+        .replace("\"actuated\"", "\"spring-damper\"");
+    expect_err(
+        &sd,
+        "spring_stiffness",
+        "actuated or passive",
+        "`stiffness` and `rest`",
+    );
+    // the spring-damper keys on an actuated joint point to the joint spring
+    expect_err(
+        &one_link("stiffness = 1.0"),
+        "stiffness",
+        "only allowed",
+        "spring_stiffness",
+    );
+}
+
+#[test]
 fn quadratic_damping_and_cubic_stiffness_reach_the_machine() {
     let src = one_link("quadratic_damping = 7.5");
     let m = parse_machine(&src, "test.toml").expect("parses");

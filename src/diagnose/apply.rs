@@ -199,6 +199,16 @@ pub(crate) fn turned_axis(axis: [f64; 3], x: f64, y: f64) -> [f64; 3] {
     v.map(|c| c / n)
 }
 
+/// The joint spring (k, rest) after adding k' q + c' (`v` = [k', c']) to
+/// k (q − rest): k + k', rest (k r − c') / (k + k'); (0, 0) if they cancel.
+pub(crate) fn joint_spring_after(fx: &sylva_codegen::JointEffects, v: &[f64]) -> (f64, f64) {
+    let k = fx.spring_stiffness + v[0];
+    if k == 0.0 {
+        return (0.0, 0.0);
+    }
+    (k, (fx.spring_stiffness * fx.spring_rest - v[1]) / k)
+}
+
 /// Roll, pitch, yaw of r = Rz(yaw)·Ry(pitch)·Rx(roll) (the TOML's `origin_rpy`).
 fn rpy(r: &Mat3) -> [f64; 3] {
     [
@@ -336,6 +346,14 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         EffectKind::Armature => fx.armature += v[0],
         EffectKind::Offset => fx.offset += v[0],
+        EffectKind::JointSpring => {
+            let (k, rest) = joint_spring_after(fx, v);
+            if k == 0.0 {
+                // springs that cancel leave their constant force
+                fx.offset += -fx.spring_stiffness * fx.spring_rest + v[1];
+            }
+            (fx.spring_stiffness, fx.spring_rest) = (k, rest);
+        }
         // q_measured = q_true + δ: the joint frame turns back by δ
         EffectKind::SensorOffset if j.kind == JointKind::Revolute => {
             j.origin.rotation = matmul(&j.origin.rotation, &rot_axis(j.axis, -v[0]));
@@ -744,6 +762,31 @@ pub fn apply_to_toml(
                 }
             }
             EffectKind::Offset => add_to(link_table(&mut doc, &e.target)?, "offset", v[0]),
+            // `current` has it built in: write its joint spring (or, when
+            // the springs cancel, the constant force they leave)
+            EffectKind::JointSpring => {
+                let j = current
+                    .joints
+                    .iter()
+                    .find(|j| j.name == e.target)
+                    .ok_or_else(|| ApplyError(format!("no link `{}`", e.target)))?;
+                let (fx, revolute) = (j.effects, j.kind == JointKind::Revolute);
+                let t = link_table(&mut doc, &e.target)?;
+                if fx.spring_stiffness == 0.0 {
+                    t["offset"] = value(fmt(fx.offset));
+                    for key in ["spring_stiffness", "spring_rest", "spring_rest_deg"] {
+                        t.remove(key);
+                    }
+                } else {
+                    t["spring_stiffness"] = value(fmt(fx.spring_stiffness));
+                    if revolute && !t.contains_key("spring_rest") {
+                        t["spring_rest_deg"] = value(fmt(fx.spring_rest.to_degrees()));
+                    } else {
+                        t.remove("spring_rest_deg");
+                        t["spring_rest"] = value(fmt(fx.spring_rest));
+                    }
+                }
+            }
             EffectKind::SensorOffset => {
                 let t = link_table(&mut doc, &e.target)?;
                 if t.contains_key("theta") {
@@ -1070,6 +1113,20 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             ))
         }
         EffectKind::Offset => link(&format!("offset = {}  # added", fmt(v[0]))),
+        EffectKind::JointSpring => {
+            let j = machine.joints.iter().find(|j| j.name == e.target);
+            let fx = j.map(|j| j.effects).unwrap_or_default();
+            let (k, rest) = joint_spring_after(&fx, v);
+            let rest = if j.is_some_and(|j| j.kind == JointKind::Revolute) {
+                format!("spring_rest_deg = {}", fmt(rest.to_degrees()))
+            } else {
+                format!("spring_rest = {}", fmt(rest))
+            };
+            link(&format!(
+                "spring_stiffness = {}  # a spring on the joint, F += k (q - rest)\n{rest}",
+                fmt(k)
+            ))
+        }
         EffectKind::SensorOffset => link(&format!(
             "theta_deg = <theta_deg> - {}  # sensor reads high by this much",
             fmt(v[0].to_degrees())

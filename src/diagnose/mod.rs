@@ -1666,7 +1666,7 @@ fn judge_new(
             let len = groups[ci].len();
             // a payload must have a significant mass: first moments alone
             // are what small gravity and smoothing errors look like
-            let tested = if cand.kind == EffectKind::Payload {
+            let tested = if cand.kind.judged_on_first() {
                 off..off + 1
             } else {
                 off..off + len
@@ -1823,7 +1823,7 @@ fn refine(
 /// Whether every parameter's 95 % interval includes no change (for a
 /// payload: its mass; the first moments follow it).
 fn unresolved(e: &Estimated) -> bool {
-    let count = if e.kind == Some(EffectKind::Payload) {
+    let count = if e.kind.is_some_and(EffectKind::judged_on_first) {
         1
     } else {
         e.values.len()

@@ -32,6 +32,10 @@ pub enum EffectKind {
     Armature,
     /// Constant generalized-force offset.
     Offset,
+    /// A spring on an actuated or passive joint, k·(q − rest): a boom's
+    /// balance or gas spring, hose stiffness on a passive joint. Fitted as
+    /// k·q + c (rest = −c/k), judged on k.
+    JointSpring,
     /// Extra rigid mass fixed to a link (payload, or the link's own mass/COM error).
     Payload,
     /// Gravity direction: ground roll and pitch.
@@ -121,6 +125,7 @@ impl EffectKind {
             EffectKind::ViscousAsymmetry => "viscous_asymmetry",
             EffectKind::Armature => "armature",
             EffectKind::Offset => "offset",
+            EffectKind::JointSpring => "joint_spring",
             EffectKind::Payload => "payload",
             EffectKind::TerrainSlope => "terrain_slope",
             EffectKind::GravityScale => "gravity_scale",
@@ -160,6 +165,13 @@ impl EffectKind {
                 | EffectKind::LinkTwist
                 | EffectKind::AxisTilt
         )
+    }
+
+    /// Whether only the first parameter decides significance (a payload's
+    /// mass, a joint spring's stiffness): the others (first moments, the
+    /// force at q = 0) are what small model errors look like alone.
+    pub fn judged_on_first(self) -> bool {
+        matches!(self, EffectKind::Payload | EffectKind::JointSpring)
     }
 
     /// Whether the effect is a property of the recording (corrected when
@@ -950,6 +962,22 @@ pub fn catalog(
                         Some(("stribeck_velocity", vs)),
                         c,
                     ));
+                }
+                // a spring on the joint: k q + c (the state is filtered
+                // consistently, so q itself stands for g∗q)
+                if let (Some(kq), Some(one)) = (
+                    layout.single(c, |k| traj.q[k][c]),
+                    layout.single(c, |_| 1.0),
+                ) {
+                    out.push(Candidate {
+                        kind: EffectKind::JointSpring,
+                        target: name.clone(),
+                        params: vec!["spring_stiffness".into(), "spring_force_at_zero".into()],
+                        cols: vec![kq, one],
+                        setting: None,
+                        coords: vec![c, c],
+                        extra: Vec::new(),
+                    });
                 }
                 if !passive {
                     if let Some(col) = layout.single(c, |k| traj.qdd[k][c]) {

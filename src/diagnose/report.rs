@@ -195,6 +195,28 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             parameters.insert("change".into(), param(v[0], var(0)));
             parameters.insert(key.into(), param(now + v[0], var(0)));
         }
+        EffectKind::JointSpring => {
+            coordinate = Some(e.target.clone());
+            // the joint's spring with this one added: k = k0 + k', rest =
+            // (k0 r0 − c')/k; the rest's variance by the delta method
+            let j = machine.joints.iter().find(|j| j.name == e.target);
+            let fx = j.map(|j| j.effects).unwrap_or_default();
+            let (k, rest) = super::apply::joint_spring_after(&fx, v);
+            let cov =
+                |a: usize, b: usize| e.cov.get(a).and_then(|r| r.get(b)).copied().unwrap_or(0.0);
+            parameters.insert("spring_stiffness".into(), param(k, var(0)));
+            parameters.insert("spring_force_at_zero".into(), param(v[1], var(1)));
+            if k != 0.0 {
+                // ∂rest/∂k' = −rest/k, ∂rest/∂c' = −1/k
+                let (dk, dc) = (-rest / k, -1.0 / k);
+                let vr = dk * dk * var(0) + dc * dc * var(1) + 2.0 * dk * dc * cov(0, 1);
+                parameters.insert("spring_rest".into(), param(rest, vr));
+                if j.is_some_and(|j| j.kind == sylva_codegen::JointKind::Revolute) {
+                    let deg = 180.0 / std::f64::consts::PI;
+                    parameters.insert("spring_rest_deg".into(), param(rest * deg, vr * deg * deg));
+                }
+            }
+        }
         EffectKind::SensorOffset => {
             coordinate = Some(e.target.clone());
             parameters.insert("sensor_offset".into(), param(v[0], var(0)));

@@ -159,6 +159,9 @@ pub(crate) struct RawLink {
     pub stribeck_velocity: Option<f64>,
     pub armature: Option<f64>,
     pub offset: Option<f64>,
+    pub spring_stiffness: Option<f64>,
+    pub spring_rest: Option<f64>,
+    pub spring_rest_deg: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -793,7 +793,8 @@ fn role(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink, what: &str) -> R<Role> {
                 &join(t, *k),
                 format!("`{k}` is only allowed for `role = \"spring-damper\"`"),
                 "remove it, or set `role = \"spring-damper\"`; joint friction goes in \
-                 `viscous`/`coulomb`",
+                 `viscous`/`coulomb`, a spring on this joint in `spring_stiffness` and \
+                 `spring_rest`",
             ));
         }
         return Ok(match l.role {
@@ -921,6 +922,7 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         Some(v) => finite(ctx, &join(t, "offset"), v)?,
         None => 0.0,
     };
+    let (spring_stiffness, spring_rest) = joint_spring(ctx, t, l)?;
     Ok(JointEffects {
         viscous,
         viscous_asymmetry,
@@ -931,7 +933,56 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         stribeck,
         armature,
         offset,
+        spring_stiffness,
+        spring_rest,
     })
+}
+
+/// `spring_stiffness` and `spring_rest`/`spring_rest_deg` of a joint that
+/// is not a spring–damper coordinate (which has `stiffness` and `rest`).
+fn joint_spring(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<(f64, f64)> {
+    let given = [
+        ("spring_stiffness", l.spring_stiffness.is_some()),
+        ("spring_rest", l.spring_rest.is_some()),
+        ("spring_rest_deg", l.spring_rest_deg.is_some()),
+    ];
+    let Some((first, _)) = given.iter().find(|(_, g)| *g) else {
+        return Ok((0.0, 0.0));
+    };
+    if l.role == RawRole::SpringDamper {
+        return Err(ctx.err(
+            &join(t, *first),
+            format!("`{first}` is for a joint spring of an actuated or passive joint"),
+            "a spring-damper coordinate's spring is `stiffness` and `rest`: use those",
+        ));
+    }
+    let Some(k) = l.spring_stiffness else {
+        return Err(ctx.err(
+            &join(t, *first),
+            format!("`{first}` is given without `spring_stiffness`"),
+            "add `spring_stiffness` (N·m/rad or N/m), or remove the rest position",
+        ));
+    };
+    let k = finite(ctx, &join(t, "spring_stiffness"), k)?;
+    if l.joint == RawKind::Prismatic && l.spring_rest_deg.is_some() {
+        let what = format!("link `{}`", l.name);
+        return Err(deg_not_prismatic(
+            ctx,
+            &join(t, "spring_rest_deg"),
+            "spring_rest",
+            &what,
+        ));
+    }
+    let rest = angle_pair(
+        ctx,
+        t,
+        "spring_rest",
+        l.spring_rest,
+        "spring_rest_deg",
+        l.spring_rest_deg,
+    )?
+    .unwrap_or(0.0);
+    Ok((k, rest))
 }
 
 /// A Coulomb level that changes along the stroke must stay ≥ 0 over it:
