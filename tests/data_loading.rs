@@ -739,3 +739,42 @@ fn tau_drift_is_subtracted_about_the_record_middle() {
     let other = d.channel("elbow").and_then(|c| c.tau.clone()).expect("tau");
     assert!(other.iter().all(|v| (v - 5.0).abs() < 1e-12));
 }
+
+#[test]
+fn tau_gain_slope_is_divided_out_with_the_gain() {
+    // the column reads (1.1 + 0.3 q) τ with τ = 2 + t: loading with the
+    // gain and its slope gives τ back
+    let mut text = String::from("t,q.shoulder,q.elbow,tau.shoulder,tau.elbow\n");
+    for k in 0..201 {
+        let t = k as f64 * 0.01;
+        let q = 0.5 * (3.0 * t).sin();
+        text += &format!("{t},{q},{},{},5.0\n", 0.2 * t, (1.1 + 0.3 * q) * (2.0 + t));
+    }
+    let opts = LoadOptions {
+        tau_gain: vec![("shoulder".into(), 1.1)],
+        tau_gain_slope: vec![("shoulder".into(), 0.3)],
+        ..LoadOptions::default()
+    };
+    let d = load_csv_reader(text.as_bytes(), "slope.csv", &planar2(), &opts).expect("loads");
+    let tau = d
+        .channel("shoulder")
+        .and_then(|c| c.tau.clone())
+        .expect("tau");
+    for (k, v) in tau.iter().enumerate() {
+        assert!((v - (2.0 + k as f64 * 0.01)).abs() < 1e-9, "{k}: {v}");
+    }
+    let other = d.channel("elbow").and_then(|c| c.tau.clone()).expect("tau");
+    assert!(other.iter().all(|v| (v - 5.0).abs() < 1e-12));
+    // a slope that turns the gain negative names the row and the column
+    let opts = LoadOptions {
+        tau_gain_slope: vec![("shoulder".into(), -4.0)],
+        ..LoadOptions::default()
+    };
+    let e = load_csv_reader(text.as_bytes(), "slope.csv", &planar2(), &opts).unwrap_err();
+    let first = (0..201)
+        .position(|k| 1.0 - 4.0 * 0.5 * (3.0 * k as f64 * 0.01).sin() <= 0.0)
+        .expect("a row");
+    assert_eq!(e.line, Some(first + 2), "{e}");
+    assert_eq!(e.column.as_deref(), Some("q.shoulder"), "{e}");
+    assert!(e.message.contains("not positive"), "{e}");
+}

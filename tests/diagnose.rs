@@ -2147,6 +2147,34 @@ fn torque_gain_next_to_a_payload_estimated_around_it() {
     assert_at_floor(&r);
 }
 
+/// A boom torque channel whose gain changes along the stroke, 1 + 0.12 q
+/// (a cylinder's lever arm converted wrongly), with stick viscous friction
+/// of 20 000, recorded by another engine (Pinocchio, feric5; the command
+/// is the file's first line). A constant `tau_gain` had taken its mean,
+/// 0.973, and left the boom 14× its floor; the sixth blind round's boom gain
+/// 1 + 0.142 q was taken as a head mass.
+#[test]
+fn torque_gain_changing_along_the_stroke_found_by_another_engine() {
+    let nominal = feric().variant("feric5").expect("feric5");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric5_boom_gain_slope_stick_viscous.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    let e = effect_covering(&r, "tau_gain_slope", "boom", "gain_slope", 0.12);
+    assert!(e.toml.contains("--tau-gain-slope boom=0.1"), "{}", e.toml);
+    effect_covering(&r, "viscous", "stick", "viscous", 20000.0);
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+    // loaded with the flag the report gives, only the friction is left
+    let load = sylva::data::LoadOptions {
+        tau_gain_slope: vec![("boom".into(), e.parameters["gain_slope"].value)],
+        ..Default::default()
+    };
+    let r = diagnose_file(&nominal, &path, &load, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    effect_covering(&r, "viscous", "stick", "viscous", 20000.0);
+    assert_at_floor(&r);
+}
+
 /// Another engine's Stribeck friction (third blind round; Pinocchio,
 /// `benches/independent/record.py --rate 250 --duration 25 --noise-q 3e-05
 /// --noise-tau 0.004 --seed 11 --trajectory-seed 23 --effect

@@ -358,6 +358,12 @@ pub struct LoadArgs {
     /// `angle_gain`).
     #[arg(long, value_name = "COORD=GAIN,...")]
     pub angle_gain: Option<String>,
+    /// Change of torque-column gains along the stroke, `COORD=SLOPE,…` per
+    /// rad (per m): the column reads (gain + slope·q) × the generalized
+    /// force, gain from `--tau-gain` (else 1), and is divided by it (what
+    /// `sylva diagnose` reports as `tau_gain_slope`).
+    #[arg(long, value_name = "COORD=SLOPE,...", allow_hyphen_values = true)]
+    pub tau_gain_slope: Option<String>,
     /// Drift of torque columns, `COORD=RATE,…` per second: the column
     /// reads τ + rate·(t − t_mid), t_mid the record's middle, and the drift
     /// is subtracted (what `sylva
@@ -412,6 +418,12 @@ impl LoadArgs {
             "COORD=GAIN with a positive number, e.g. boom=1.05",
             |v| v > 0.0,
         )?;
+        let tau_gain_slope = named_values(
+            "--tau-gain-slope",
+            self.tau_gain_slope.as_deref(),
+            "COORD=SLOPE with a number per rad (per m), e.g. boom=0.12",
+            |_| true,
+        )?;
         let joint_compliance = named_values(
             "--joint-compliance",
             self.joint_compliance.as_deref(),
@@ -446,6 +458,7 @@ impl LoadArgs {
                 _ => AngleUnits::Auto,
             },
             tau_gain,
+            tau_gain_slope,
             tau_delay: self.tau_delay,
             tau_lag: self.tau_lag,
             joint_compliance,

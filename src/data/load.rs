@@ -613,10 +613,54 @@ pub fn load_csv_reader<R: Read>(
                 format!("--tau-gain {name}={gain}: the gain must be a positive number"),
             ));
         }
+        if opts.tau_gain_slope.iter().any(|(n, _)| n == name) {
+            continue; // divided below, by gain + slope·q
+        }
         let i = tau_column(&cols, c, "--tau-gain", name)?;
         let col = &mut cols[i];
         col.values.iter_mut().for_each(|v| *v /= gain);
         notes.push(format!("`tau.{name}` divided by its gain {gain}"));
+    }
+    for (name, slope) in &opts.tau_gain_slope {
+        let c = coordinate_of("--tau-gain-slope", name, &names)?;
+        let gain = opts
+            .tau_gain
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(1.0, |g| g.1);
+        let i = tau_column(&cols, c, "--tau-gain-slope", name)?;
+        let Some(qi) = cols.iter().position(|x| x.coord == c && x.kind == Kind::Q) else {
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--tau-gain-slope {name}=…: the file has no `q.{name}` column to take the position from"
+                ),
+            ));
+        };
+        let q = cols[qi].values.clone();
+        if let Some(k) = q.iter().position(|&q| {
+            let g = gain + slope * q;
+            g <= 0.0 || g.is_nan()
+        }) {
+            return Err(err(
+                // the file's line, unless the rows were resampled
+                (lines.len() == q.len()).then(|| lines[k]),
+                Some(&format!("q.{name}")),
+                format!(
+                    "--tau-gain-slope {name}={slope}: the gain {gain} + {slope}·q is not positive at \
+                     q = {}; a gain changing this much along the stroke is not a sensor's: check the slope",
+                    q[k]
+                ),
+            ));
+        }
+        let col = &mut cols[i];
+        for (v, q) in col.values.iter_mut().zip(&q) {
+            *v /= gain + slope * q;
+        }
+        notes.push(format!(
+            "`tau.{name}` divided by its gain {gain} + {slope}·q.{name} (a gain that changes along the stroke)"
+        ));
     }
     if opts.tau_delay != 0.0 {
         if !opts.tau_delay.is_finite() || opts.tau_delay.abs() > 0.25 * dt * n as f64 {

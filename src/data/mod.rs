@@ -237,6 +237,12 @@ pub struct LoadOptions {
     /// times the generalized force, and is divided by it on loading
     /// (`--tau-gain`, from a `tau_gain` of `sylva diagnose`).
     pub tau_gain: Vec<(String, f64)>,
+    /// Change of a torque channel's gain along the stroke by coordinate
+    /// name, per rad (per m): the column reads (gain + slope·q) times the
+    /// generalized force (a cylinder's lever arm drawn wrong), q the
+    /// position column as read, and is divided by it on loading
+    /// (`--tau-gain-slope`, from a `tau_gain_slope` of `sylva diagnose`).
+    pub tau_gain_slope: Vec<(String, f64)>,
     /// Delay of every torque column against the angles, s: the columns
     /// are read this much later on loading (`--tau-delay`).
     pub tau_delay: f64,
@@ -275,6 +281,7 @@ impl Default for LoadOptions {
             sg_window: None,
             max_window: 401,
             tau_gain: Vec::new(),
+            tau_gain_slope: Vec::new(),
             tau_delay: 0.0,
             tau_lag: 0.0,
             joint_compliance: Vec::new(),

@@ -629,6 +629,7 @@ pub fn apply_to_toml(
         match kind {
             // properties of the recording: corrected when it is loaded
             EffectKind::TauGain
+            | EffectKind::TauGainSlope
             | EffectKind::TauDelay
             | EffectKind::TauLag
             | EffectKind::DriveCompliance
@@ -938,6 +939,13 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             fmt(1.0 + v[0]),
             e.target,
             fmt(1.0 + v[0])
+        ),
+        EffectKind::TauGainSlope => format!(
+            "# not a model change: `tau.{t}`'s gain changes by {s} per unit of q.{t} along the \
+             stroke (a cylinder's lever arm converted wrongly); fix the conversion, or load with \
+             --tau-gain-slope {t}={s} (with the --tau-gain of the same channel, if any)",
+            t = e.target,
+            s = fmt(v[0])
         ),
         EffectKind::TauDelay => format!(
             "# not a model change: the torque columns lag the angles by {} ms; align the \

@@ -342,7 +342,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         .map(|&i| matches!(m.joints[i].role, Role::Actuated))
         .collect();
     cands.extend(regressors::sensor_candidates(
-        &layout, &names, &tau, &tau_model, &actuated, data.dt, opts,
+        &layout, &names, &tau, &tau_model, traj.q, &actuated, data.dt, opts,
     ));
     cands.extend(regressors::compliance_candidates(
         dynamics, &traj, &layout, &tau, opts,
@@ -487,6 +487,10 @@ fn plausible(
                 Ok(())
             }
         }
+        EffectKind::TauGainSlope if values[0].abs() > 1.0 => Err(format!(
+            "a torque gain changing by {:.2} per unit of the position is not a sensor's",
+            values[0]
+        )),
         EffectKind::TauGain if values[0].abs() > 0.5 => Err(format!(
             "a torque-channel gain of {:.3} is not a calibration error",
             1.0 + values[0]
@@ -1370,12 +1374,23 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
     for ch in &mut out.channels {
         let at = |kind| of_kind(kind, Some(&ch.name));
         let gain = 1.0 + at(EffectKind::TauGain);
+        let slope = at(EffectKind::TauGainSlope);
         let drift = at(EffectKind::TauDrift);
         let compliance = at(EffectKind::DriveCompliance);
         let angle_gain = 1.0 + at(EffectKind::AngleGain);
         if let Some(t) = &mut ch.tau {
             if drift != 0.0 {
                 crate::data::correct::undrift(t, data.dt, drift);
+            }
+            if slope != 0.0 {
+                // (gain + slope·q)·τ: the part along the stroke here, the
+                // constant gain with the delay below
+                for (v, q) in t.iter_mut().zip(&ch.q) {
+                    let g = gain + slope * q;
+                    if g > 0.0 {
+                        *v *= gain / g;
+                    }
+                }
             }
             *t = crate::data::correct::undo(t, data.dt, gain, delay);
             if lag != 0.0 {

@@ -89,6 +89,11 @@ pub enum EffectKind {
     /// generalized force (sensor calibration, cylinder area, lever arm).
     /// A property of the data, not of the model.
     TauGain,
+    /// A torque channel whose gain changes along the stroke: it reads
+    /// (gain + slope·q)·τ (a cylinder's lever arm drawn wrong: the force
+    /// is converted with the wrong arm at every angle but one). A property
+    /// of the data, not of the model.
+    TauGainSlope,
     /// A torque channel whose bias drifts linearly in time (a pressure
     /// transducer warming up): reads τ + rate·(t − t_mid), t_mid the middle
     /// of the record (a constant bias is an `offset`). A property of the
@@ -143,6 +148,7 @@ impl EffectKind {
             EffectKind::LinkTwist => "link_twist",
             EffectKind::AxisTilt => "axis_tilt",
             EffectKind::TauGain => "tau_gain",
+            EffectKind::TauGainSlope => "tau_gain_slope",
             EffectKind::TauDelay => "tau_delay",
             EffectKind::TauDrift => "tau_drift",
             EffectKind::TauLag => "tau_lag",
@@ -180,6 +186,7 @@ impl EffectKind {
         matches!(
             self,
             EffectKind::TauGain
+                | EffectKind::TauGainSlope
                 | EffectKind::TauDrift
                 | EffectKind::TauDelay
                 | EffectKind::TauLag
@@ -520,13 +527,17 @@ fn body_regressor_into(
 
 /// Candidates of the torque channels themselves: a gain per measured
 /// actuated channel (Δτ = (gain − 1)·τ_model) and one delay shared by all
-/// of them (Δτ = −delay·dτ/dt, from the measured torque). `tau_model` is
-/// the model's generalized force per sample; `tau` the measured channels.
+/// of them (Δτ = −delay·dτ/dt, from the measured torque), and a gain
+/// changing along the stroke (Δτ = slope·q·τ_model). `tau_model` is the
+/// model's generalized force per sample; `tau` the measured channels, `q`
+/// the positions per sample.
+#[allow(clippy::too_many_arguments)]
 pub fn sensor_candidates(
     layout: &Layout,
     names: &[String],
     tau: &[Option<&[f64]>],
     tau_model: &[Vec<f64>],
+    q: &[Vec<f64>],
     actuated: &[bool],
     dt: f64,
     opts: &CatalogOptions,
@@ -544,6 +555,18 @@ pub fn sensor_candidates(
                 EffectKind::TauGain,
                 names[c].clone(),
                 "gain_excess",
+                col,
+                None,
+                c,
+            ));
+        }
+        if opts.wants(EffectKind::TauGainSlope, &names[c])
+            && let Some(col) = layout.single(c, |k| q[k][c] * tau_model[k][c])
+        {
+            out.push(Candidate::single(
+                EffectKind::TauGainSlope,
+                names[c].clone(),
+                "gain_slope",
                 col,
                 None,
                 c,
