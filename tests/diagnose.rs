@@ -33,6 +33,16 @@ fn diagnose_independent(file: &str) -> Report {
     diagnose_file(&feric(), &path, &Default::default(), &Default::default())
 }
 
+/// [`diagnose_file`] of a recording in tests/data/independent against the
+/// nominal feric5, loaded with `load`.
+fn diagnose_feric5(file: &str, load: &sylva::data::LoadOptions) -> Report {
+    let nominal = feric().variant("feric5").expect("feric5");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent")
+        .join(file);
+    diagnose_file(&nominal, &path, load, &Default::default())
+}
+
 /// [`diagnose_file`] of CSV text, with default diagnosis options.
 fn diagnose_csv(nominal: &Machine, csv: &str, load: &sylva::data::LoadOptions) -> Report {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -617,10 +627,10 @@ fn stick_axis_tilted_by_another_engine_found_with_the_offset() {
 /// together when both are significant jointly.
 #[test]
 fn twist_and_quadratic_damping_masking_each_other_found_together() {
-    let nominal = feric().variant("feric5").expect("feric5");
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/independent/feric5_boom_twisted_swing_quadratic.csv");
-    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    let r = diagnose_feric5(
+        "feric5_boom_twisted_swing_quadratic.csv",
+        &Default::default(),
+    );
     effect_covering(&r, "link_twist", "boom", "twist_deg", 1.98);
     let quad = effect_covering(
         &r,
@@ -2127,10 +2137,10 @@ fn direction_dependent_viscous_friction_of_another_engine_found() {
 /// --effect viscous:boom:15841.7`, its first 8 s.
 #[test]
 fn torque_gain_next_to_a_payload_estimated_around_it() {
-    let nominal = feric().variant("feric5").expect("feric5");
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/independent/feric5_boom_gain_head_payload_viscous.csv");
-    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    let r = diagnose_feric5(
+        "feric5_boom_gain_head_payload_viscous.csv",
+        &Default::default(),
+    );
     effect_covering(&r, "tau_gain", "boom", "gain", 0.9878);
     effect_covering(&r, "viscous", "boom", "viscous", 15841.7);
     let p = r
@@ -2155,10 +2165,10 @@ fn torque_gain_next_to_a_payload_estimated_around_it() {
 /// 1 + 0.142 q was taken as a head mass.
 #[test]
 fn torque_gain_changing_along_the_stroke_found_by_another_engine() {
-    let nominal = feric().variant("feric5").expect("feric5");
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data/independent/feric5_boom_gain_slope_stick_viscous.csv");
-    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    let r = diagnose_feric5(
+        "feric5_boom_gain_slope_stick_viscous.csv",
+        &Default::default(),
+    );
     let e = effect_covering(&r, "tau_gain_slope", "boom", "gain_slope", 0.12);
     assert!(e.toml.contains("--tau-gain-slope boom=0.1"), "{}", e.toml);
     effect_covering(&r, "viscous", "stick", "viscous", 20000.0);
@@ -2169,7 +2179,7 @@ fn torque_gain_changing_along_the_stroke_found_by_another_engine() {
         tau_gain_slope: vec![("boom".into(), e.parameters["gain_slope"].value)],
         ..Default::default()
     };
-    let r = diagnose_file(&nominal, &path, &load, &Default::default());
+    let r = diagnose_feric5("feric5_boom_gain_slope_stick_viscous.csv", &load);
     assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
     effect_covering(&r, "viscous", "stick", "viscous", 20000.0);
     assert_at_floor(&r);
