@@ -2185,6 +2185,56 @@ fn torque_gain_changing_along_the_stroke_found_by_another_engine() {
     assert_at_floor(&r);
 }
 
+/// Sixth blind round, case 2, recreated (its recording is lost): a pin
+/// link 0.115 m short (the URDF's pin joint at x = 4.885, not 5) and the
+/// boom torque read with a gain 1 + 0.142 q, feric5 on another engine.
+/// The blind case had been taken as a head mass change, 3.3× the floor
+/// left; with `tau_gain_slope` the length and the gain come out together.
+#[test]
+fn short_pin_link_next_to_a_stroke_dependent_gain() {
+    let r = diagnose_feric5("feric5_pin_short_boom_gain_slope.csv", &Default::default());
+    effect_covering(&r, "link_length", "pin", "a", 4.885);
+    effect_covering(&r, "tau_gain_slope", "boom", "gain_slope", 0.142);
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+}
+
+/// Sixth blind round, case 5, recreated (its recording is lost): a boom
+/// balance spring (45 000 N·m/rad about -0.25 rad), swing Coulomb friction
+/// of 3000 and the torque sensors read through a 12 ms first-order
+/// low-pass, at 100 Hz on another engine. The blind case had no catalog
+/// entry for the spring (taken as other effects). At 100 Hz a 12 ms lag
+/// and a 12 ms delay differ by (ωT)²/2 ≈ 10⁻³ in the band: either is a
+/// right reading, with the note that says the data cannot tell them apart.
+#[test]
+fn balance_spring_next_to_friction_and_a_sensor_lowpass() {
+    let r = diagnose_independent("feric8_boom_balance_spring_swing_coulomb_tau_lowpass.csv");
+    effect_covering(&r, "joint_spring", "boom", "spring_stiffness", 45000.0);
+    effect_covering(&r, "joint_spring", "boom", "spring_rest", -0.25);
+    effect_covering(&r, "coulomb", "swing", "coulomb", 3000.0);
+    let timing = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tau_delay" || e.kind == "tau_lag")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    let t = timing
+        .parameters
+        .values()
+        .next()
+        .expect("a parameter")
+        .value;
+    assert!((t / 0.012 - 1.0).abs() < 0.05, "{timing:?}");
+    if timing.kind == "tau_delay" {
+        assert!(
+            r.notes.iter().any(|n| n.contains("cannot tell them apart")),
+            "{:?}",
+            r.notes
+        );
+    }
+    assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
+    assert_at_floor(&r);
+}
+
 /// Another engine's Stribeck friction (third blind round; Pinocchio,
 /// `benches/independent/record.py --rate 250 --duration 25 --noise-q 3e-05
 /// --noise-tau 0.004 --seed 11 --trajectory-seed 23 --effect
