@@ -1469,16 +1469,45 @@ fn model_derivative(
     h: f64,
 ) -> Vec<Vec<f64>> {
     let dp = Dynamics::new(plus);
-    (0..layout.samples)
-        .into_par_iter()
-        .map(|k| {
-            let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
-            a.iter()
-                .zip(&nominal[k])
-                .map(|(x, y)| (x - y) / h)
-                .collect()
-        })
-        .collect()
+    let at = |k: usize| -> Vec<f64> {
+        let a = dp.inverse_dynamics(&traj.q[k], &traj.qd[k], &traj.qdd[k]);
+        a.iter()
+            .zip(&nominal[k])
+            .map(|(x, y)| (x - y) / h)
+            .collect()
+    };
+    // The residual kernel keeps a sample in `stride` (σ/2 apart); a
+    // column evaluated every stride/4 samples and interpolated linearly
+    // differs from the full one by (π f step dt)²/2 ≲ 0.2 % in that band.
+    // These effects are re-linearised around their estimate, so the
+    // estimate does not depend on it; the whole model at 500 Hz is the
+    // catalog's largest cost.
+    let step = (layout.stride / 4).max(1);
+    let n = layout.samples;
+    if step == 1 || n < 2 {
+        return (0..n).into_par_iter().map(at).collect();
+    }
+    let mut knots: Vec<usize> = (0..n).step_by(step).collect();
+    if knots.last() != Some(&(n - 1)) {
+        knots.push(n - 1);
+    }
+    let values: Vec<Vec<f64>> = knots.par_iter().map(|&k| at(k)).collect();
+    let mut out = Vec::with_capacity(n);
+    for w in 0..knots.len() - 1 {
+        let (k0, k1) = (knots[w], knots[w + 1]);
+        for k in k0..k1 {
+            let s = (k - k0) as f64 / (k1 - k0) as f64;
+            out.push(
+                values[w]
+                    .iter()
+                    .zip(&values[w + 1])
+                    .map(|(a, b)| a + s * (b - a))
+                    .collect(),
+            );
+        }
+    }
+    out.push(values[knots.len() - 1].clone());
+    out
 }
 
 /// The machine with its gravity vector times `factor`.
