@@ -114,6 +114,7 @@ fn build_catalog(m: &Machine, data: &Dataset, noise: &[f64]) -> usize {
         qdd: &qdd,
         smooth: &smooth,
         dt: data.dt,
+        t0: data.t[0],
     };
     catalog(&dynamics, &traj, &layout, &y, &CatalogOptions::default()).len()
 }

@@ -2056,28 +2056,36 @@ fn gravity_scale_found_and_applied() {
 /// halfway through the record (Pinocchio; see the file's first line). No
 /// constant effect fits both parts, and the report said only "no catalog
 /// effect explains the residual", 130–700× the floor everywhere. It must
-/// name the change and its time; the part after it, loaded with `--from`,
-/// gives the payload.
+/// name the change, its time and the load (`payload_change`); the part
+/// after it, loaded with `--from`, gives the payload.
 #[test]
 fn load_picked_up_during_the_record_is_named_and_found_after_it() {
     let r = diagnose_independent("feric8_head_payload_picked_up.csv");
-    let boom = r
-        .unexplained
+    assert!(
+        r.verdict.contains("changed during the record"),
+        "{}",
+        r.verdict
+    );
+    let change = r
+        .effects
         .iter()
-        .find(|u| u.coordinate == "boom")
-        .unwrap_or_else(|| panic!("{:?}", r.unexplained));
-    let hint = boom
-        .hints
-        .first()
-        .unwrap_or_else(|| panic!("{:?}", boom.hints));
-    assert!(hint.contains("the residual changes at t ≈"), "{hint}");
-    let at: f64 = hint
-        .split("t ≈ ")
-        .nth(1)
-        .and_then(|x| x.split(' ').next())
-        .and_then(|x| x.parse().ok())
-        .expect("a time");
-    assert!((8.2..9.3).contains(&at), "{hint}");
+        .find(|e| e.kind == "payload_change" && e.link.as_deref() == Some("head"))
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    // picked up over 0.59 s from t = 8.64 s: the step sits in the ramp
+    let at = change.settings["from_s"];
+    assert!((8.6..9.3).contains(&at), "{change:?}");
+    let mass = change.parameters["mass"].value;
+    assert!((mass / 707.8 - 1.0).abs() < 0.02, "mass {mass}");
+    assert!(
+        (change.parameters["com_x"].value - 1.28).abs() < 0.05,
+        "{change:?}"
+    );
+    // a recording effect: nothing for the model's TOML
+    assert!(
+        change.toml.starts_with("# not a model change"),
+        "{}",
+        change.toml
+    );
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/independent/feric8_head_payload_picked_up.csv");
     let load = sylva::data::LoadOptions {
@@ -2261,4 +2269,105 @@ fn stribeck_velocity_of_another_engine_estimated_with_the_friction() {
     let d = &find("tau_delay").parameters["delay"];
     assert!(d.ci95[0] <= 0.009 && 0.009 <= d.ci95[1], "{d:?}");
     assert_at_floor(&r);
+}
+
+/// Regression (seventh blind round, case 7): stick viscous friction of
+/// 20 000 N·m·s/rad one way and 7 000 the other, the boom's Coulomb level
+/// growing with its load, all angle channels 4 ms late (Pinocchio; the
+/// file's first line). Taken alone the asymmetry implied a negative
+/// coefficient one way and was rejected, so velocity-squared damping, a
+/// stick offset and a stick Coulomb level stood in for it (the stick 13×
+/// its floor); now a slope or an asymmetry is tried with its companion.
+#[test]
+fn direction_dependent_viscous_friction_is_not_taken_for_quadratic_damping() {
+    let r = diagnose_independent("feric8_stick_asymmetric_viscous_boom_load_friction_q_delay.csv");
+    effect_covering(&r, "viscous", "stick", "viscous", 0.5 * (20000.0 + 7000.0));
+    effect_covering(
+        &r,
+        "viscous_asymmetry",
+        "stick",
+        "viscous_asymmetry",
+        0.5 * (20000.0 - 7000.0),
+    );
+    // angles read 4 ms late: the torques lead them by 4 ms
+    let delay = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tau_delay")
+        .map(|e| &e.parameters["delay"])
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    assert!(
+        delay.ci95[0] <= -0.004 && -0.004 <= delay.ci95[1],
+        "{delay:?}"
+    );
+    assert!(
+        !r.effects
+            .iter()
+            .any(|e| e.coordinate.as_deref() == Some("stick")
+                && ["quadratic_damping", "coulomb", "offset"].contains(&e.kind.as_str())),
+        "{:?}",
+        r.effects
+    );
+    let stick = r.coordinates.iter().find(|c| c.name == "stick").unwrap();
+    assert!(stick.rms_after <= 1.5 * stick.noise_floor, "{stick:?}");
+    // the load-dependent boom friction is not in the catalog: named, not fitted
+    let boom = r
+        .unexplained
+        .iter()
+        .find(|u| u.coordinate == "boom")
+        .unwrap_or_else(|| panic!("{:?}", r.unexplained));
+    assert!(
+        boom.hints.iter().any(|h| h.contains("grows with the load")),
+        "{:?}",
+        boom.hints
+    );
+}
+
+/// Regression (seventh blind round, case 1): boom Coulomb friction of
+/// 4500 N·m one way and 1500 the other, with a stick torque channel whose
+/// gain changes by 5 %/rad along the stroke. Tried with its companion, a
+/// viscous pair took the boom first and fell to nothing once the Coulomb
+/// level and the offset were in; an effect whose interval includes no
+/// change and without which the residual hardly moves is now dropped
+/// whatever its share at selection, its share handed to the effects on
+/// the same coordinate.
+#[test]
+fn direction_dependent_coulomb_friction_is_a_level_and_an_offset() {
+    let r = diagnose_independent("feric8_boom_asymmetric_coulomb_stick_gain_slope.csv");
+    // moving all the time, 4500 up and 1500 down is 3000·sign(q̇) + 1500
+    effect_covering(&r, "coulomb", "boom", "coulomb", 3000.0);
+    effect_covering(&r, "offset", "boom", "offset", 1500.0);
+    effect_covering(&r, "tau_gain_slope", "stick", "gain_slope", 0.05);
+    assert!(
+        !r.effects.iter().any(|e| e.kind.starts_with("viscous")),
+        "{:?}",
+        r.effects
+    );
+    assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
+    assert_at_floor(&r);
+    let explained: f64 = r.effects.iter().map(|e| e.explained_fraction).sum();
+    assert!(explained <= 1.0 + 1e-9, "{explained}");
+}
+
+/// Regression (seventh blind round, case 5): a 450 kg log gripped by the
+/// head at t = 17 s (over 0.8 s), one tyre 25 % soft and swing Coulomb
+/// friction of 2500 N·m, at 100 Hz with the round's highest noise
+/// (Pinocchio; the file's first line). With constant effects only, seven
+/// were fitted (tyre 0.79, base stiffness, a pillar tilt, offsets, a link
+/// offset, a drift), 20× the floor everywhere, and nothing named the load.
+#[test]
+fn load_picked_up_next_to_a_soft_tyre_and_friction_is_found_as_a_change() {
+    let r = diagnose_independent("feric8_head_load_picked_up_soft_tyre_swing_coulomb.csv");
+    assert!(
+        r.verdict.contains("changed during the record"),
+        "{}",
+        r.verdict
+    );
+    effect_covering(&r, "tyre_stiffness", "rear_left", "scale", 0.75);
+    effect_covering(&r, "payload_change", "head", "mass", 450.0);
+    let change = effect_covering(&r, "payload_change", "head", "com_x", 1.2);
+    let at = change.settings["from_s"];
+    assert!((17.0..17.8).contains(&at), "{change:?}");
+    effect_covering(&r, "coulomb", "swing", "coulomb", 2500.0);
+    assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
 }

@@ -162,7 +162,7 @@ fn residual_plots(
         .iter()
         .map(|e| e.estimate().clone())
         .collect();
-    let corrected = crate::diagnose::undo_recording_effects(&data, &estimates);
+    let corrected = crate::diagnose::undo_recording_effects(machine, &data, &estimates);
     let after =
         crate::diagnose::residuals(&Dynamics::new(fitted), corrected.as_ref().unwrap_or(&data));
     let mut plots = Vec::new();

@@ -247,6 +247,10 @@ fn applied_values(e: &Estimated) -> Vec<f64> {
 /// written by [`apply_to_toml`] will resolve.
 pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
     let Some(kind) = e.kind else { return };
+    // a load picked up during the record is undone on the data
+    if kind == EffectKind::PayloadChange {
+        return;
+    }
     let v = &applied_values(e);
     if kind == EffectKind::TerrainSlope {
         let g = tilted(&tilted(m, 0, v[0]), 1, v[1]).gravity;
@@ -634,7 +638,8 @@ pub fn apply_to_toml(
             | EffectKind::TauLag
             | EffectKind::DriveCompliance
             | EffectKind::TauDrift
-            | EffectKind::AngleGain => {}
+            | EffectKind::AngleGain
+            | EffectKind::PayloadChange => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -932,6 +937,28 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
     let v = &applied_values(e);
     let link = |body: &str| format!("[[link]]  # name = \"{}\"\n{body}", e.target);
     match kind {
+        EffectKind::PayloadChange => {
+            let from = e.setting.as_ref().map_or(0.0, |s| s.1);
+            let dm = v[0];
+            let c = |a: usize| if dm.abs() > 1e-12 { v[1 + a] / dm } else { 0.0 };
+            let load = format!(
+                "[[payload]]  link = \"{}\", mass = {}, com = [{}, {}, {}]",
+                body_name(machine, &e.target),
+                fmt(dm.abs()),
+                fmt(c(0)),
+                fmt(c(1)),
+                fmt(c(2))
+            );
+            format!(
+                "# not a model change: the machine {} a load at t = {} s ({load}); no one model \
+                 fits the record: diagnose the parts apart (--to {}, --from {}), the loaded \
+                 part with the payload in its model",
+                if v[0] >= 0.0 { "picked up" } else { "dropped" },
+                fmt(from),
+                fmt((from - 1.0).max(0.0)),
+                fmt(from + 1.0)
+            )
+        }
         EffectKind::TauGain => format!(
             "# not a model change: `tau.{}` reads {}x the generalized force (torque sensor, \
              area or lever arm); fix the conversion, or load with --tau-gain {}={}",

@@ -20,10 +20,75 @@ pub mod regressors;
 pub mod select;
 
 mod apply;
+mod change;
 mod report;
 
 #[cfg(test)]
 mod tests {
+    use super::{EffectKind, Estimated};
+    use crate::data::{Channel, Dataset, DerivativeSource};
+
+    fn estimated(kind: EffectKind, target: &str, value: f64) -> Estimated {
+        Estimated {
+            kind: Some(kind),
+            target: target.into(),
+            names: vec!["x".into()],
+            values: vec![value],
+            cov: vec![vec![0.0]],
+            setting: None,
+        }
+    }
+
+    #[test]
+    fn gain_slope_that_turns_non_positive_is_noted() {
+        // gain 1 − 0.5 − 0.4·q: zero at q = 1.25, so q = 1.5 and 2 are skipped
+        let q = vec![0.0, 1.0, 1.5, 2.0];
+        let channel = Channel {
+            name: "boom".into(),
+            measured: true,
+            q: q.clone(),
+            qd: vec![0.0; 4],
+            qdd: vec![0.0; 4],
+            tau: Some(vec![1.0; 4]),
+            qd_source: DerivativeSource::Measured,
+            qdd_source: DerivativeSource::Measured,
+            q_noise: 0.0,
+            tau_noise: 0.0,
+            qd_noise: 0.0,
+            qdd_noise: 0.0,
+            qd_bias: 0.0,
+            qdd_bias: 0.0,
+        };
+        let data = Dataset {
+            source: "x.csv".into(),
+            t: vec![0.0, 0.1, 0.2, 0.3],
+            dt: 0.1,
+            channels: vec![channel],
+            notes: Vec::new(),
+            edge: 0,
+            residual_sigma: 0.0,
+        };
+        let list = [
+            estimated(EffectKind::TauGain, "boom", -0.5),
+            estimated(EffectKind::TauGainSlope, "boom", -0.4),
+        ];
+        let notes = super::gain_slope_skips(&data, &list);
+        assert_eq!(notes.len(), 1, "{notes:?}");
+        assert!(
+            notes[0].contains("boom") && notes[0].contains("2 of 4"),
+            "{}",
+            notes[0]
+        );
+        let machine = crate::urdf::builtin_machine("feric5").unwrap().unwrap().0;
+        let undone = super::undo_recording_effects(&machine, &data, &list).unwrap();
+        // the skipped samples keep their torque (then the constant gain is undone)
+        let t = undone.channels[0].tau.as_ref().unwrap();
+        assert!((t[3] - t[2]).abs() < 1e-12);
+        // a slope that stays positive is not noted
+        let ok = [estimated(EffectKind::TauGainSlope, "boom", 0.1)];
+        assert!(super::gain_slope_skips(&data, &ok).is_empty());
+    }
+
     #[test]
     fn student_t_quantiles_match_tables() {
         // published two-sided 95 % critical values
@@ -321,6 +386,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         qdd: &qdd,
         smooth: &smooth,
         dt: data.dt,
+        t0: data.t.first().copied().unwrap_or(0.0),
     };
     let mut cands = catalog(dynamics, &traj, &layout, &y, opts);
     let m = dynamics.machine();
@@ -392,9 +458,20 @@ fn refit_options(
             stribeck_at.push((e.target.clone(), vs));
         }
     }
+    let mut change_at = copts.change_at.clone();
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::PayloadChange))
+    {
+        if let Some((_, at)) = e.setting {
+            change_at.retain(|x| x.0 != e.target);
+            change_at.push((e.target.clone(), at));
+        }
+    }
     CatalogOptions {
         only: Some(keys.to_vec()),
         stribeck_at,
+        change_at,
         ..copts.clone()
     }
 }
@@ -469,7 +546,7 @@ fn plausible(
                 machine_size(machine)
             ))
         }
-        EffectKind::Payload => {
+        EffectKind::Payload | EffectKind::PayloadChange => {
             let j = machine.joints.iter().find(|j| j.name == target);
             let m0 = j.map_or(0.0, |j| j.body.mass);
             // a COM farther from the link than the whole machine is long is not a payload
@@ -477,7 +554,8 @@ fn plausible(
             let m = values[0];
             let c = (values[1] * values[1] + values[2] * values[2] + values[3] * values[3]).sqrt()
                 / m.abs().max(1e-300);
-            if m0 + m <= 0.0 {
+            // (a load dropped during the record may be more than the link)
+            if kind == EffectKind::Payload && m0 + m <= 0.0 {
                 Err("the link would have no mass left".into())
             } else if c > size {
                 Err(format!(
@@ -998,8 +1076,8 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         }
         let list: Vec<Estimated> = carried.iter().map(|x| x.0.clone()).collect();
         let (d, r) = (
-            undo_recording_effects(data, &list),
-            undo_recording_effects(raw_data, &list),
+            undo_recording_effects(machine, data, &list),
+            undo_recording_effects(machine, raw_data, &list),
         );
         let fitted_floor = floor_of(
             &m,
@@ -1106,7 +1184,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // per-coordinate RMS of the residual with `list` (the data corrected
     // for its recording effects, the model for the others)
     let rms_with = |list: &[Estimated]| -> Vec<f64> {
-        let d = undo_recording_effects(data, list);
+        let d = undo_recording_effects(machine, data, list);
         let d = d.as_ref().unwrap_or(data);
         let r = smoothed(d, residuals(&Dynamics::new(fit_with(list)), d));
         (0..n).map(|c| rms(&r, c)).collect()
@@ -1166,8 +1244,8 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         cached
             .unwrap_or_else(|| {
                 let (d, r) = (
-                    undo_recording_effects(data, &estimates),
-                    undo_recording_effects(raw_data, &estimates),
+                    undo_recording_effects(machine, data, &estimates),
+                    undo_recording_effects(machine, raw_data, &estimates),
                 );
                 floor_of(
                     &fitted,
@@ -1187,7 +1265,11 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let mut k = 0;
     let kept = estimates.len();
     while k < estimates.len() {
-        if gains[k] >= 0.02 {
+        // (a large share at selection can fall to nothing in the final fit:
+        // a viscous pair taken first for what a Coulomb level and an offset
+        // taken after it explain better)
+        let small = gains[k] < 0.02;
+        if !small && !unresolved(&estimates[k]) {
             k += 1;
             continue;
         }
@@ -1203,7 +1285,8 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             let r_all = rms_with(&estimates);
             if used_rows.iter().all(|&c| r_without[c] <= 1.05 * r_all[c]) {
                 let e = estimates.remove(k);
-                gains.remove(k);
+                let g = gains.remove(k);
+                hand_on_share(&estimates, &mut gains, &e.target, g);
                 rejected.push(Rejected {
                     kind: e.kind.map_or("effect", |k| k.as_str()).into(),
                     coordinate: e.target.clone(),
@@ -1215,7 +1298,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
                 continue;
             }
         }
-        if estimates.len() == 1 {
+        if !small || estimates.len() == 1 {
             k += 1;
             continue;
         }
@@ -1238,10 +1321,15 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             k += 1;
         }
     }
+    // ranked again: a dropped effect's share went to others
+    let mut ranked: Vec<(Estimated, f64)> = estimates.into_iter().zip(gains).collect();
+    ranked.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let (estimates, gains): (Vec<Estimated>, Vec<f64>) = ranked.into_iter().unzip();
     let fitted = fit_with(&estimates);
+    notes.extend(gain_slope_skips(data, &estimates));
     let (data_fit, raw_fit) = (
-        undo_recording_effects(data, &estimates),
-        undo_recording_effects(raw_data, &estimates),
+        undo_recording_effects(machine, data, &estimates),
+        undo_recording_effects(machine, raw_data, &estimates),
     );
     let (data_fit, raw_fit) = (
         data_fit.as_ref().unwrap_or(data),
@@ -1307,7 +1395,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         opts.unexplained_ratio,
     );
     // the best few candidates never tried to the end are listed for context
-    let verdict = match (effects.is_empty(), unexplained.is_empty()) {
+    let verdict_of = match (effects.is_empty(), unexplained.is_empty()) {
         (true, true) => {
             "no missing effect found: the model explains the data to its noise floor".to_string()
         }
@@ -1333,6 +1421,19 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
                 .join(", ")
         ),
     };
+    // a load picked up or dropped during the record
+    let changed = estimates
+        .iter()
+        .find(|e| e.kind == Some(EffectKind::PayloadChange))
+        .and_then(|e| e.setting.as_ref())
+        .map(|s| s.1);
+    let verdict = match changed {
+        Some(at) => format!(
+            "the machine changed during the record (a load at t ≈ {at:.2} s: diagnose the \
+             parts apart); {verdict_of}"
+        ),
+        None => verdict_of,
+    };
     Report {
         model: machine.name.clone(),
         data: data.source.clone(),
@@ -1348,9 +1449,93 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     }
 }
 
+/// Takes a load picked up during the record (`e`, a `payload_change`) off
+/// the measured torques of `data` from its time on.
+fn take_off_load(machine: &Machine, data: &mut Dataset, e: &Estimated) {
+    let from = e.setting.as_ref().map_or(0.0, |s| s.1);
+    // (half a sample early: the catalog's step sample has t = from)
+    let Some(first) = data.t.iter().position(|&t| t >= from - 0.5 * data.dt) else {
+        return;
+    };
+    let nominal = Dynamics::new(machine.clone());
+    let mut loaded = machine.clone();
+    apply_to_machine(
+        &mut loaded,
+        &Estimated {
+            kind: Some(EffectKind::Payload),
+            ..e.clone()
+        },
+    );
+    let loaded = Dynamics::new(loaded);
+    // the preload of the loaded model is shifted to hold the load at home;
+    // the real machine's tyres are the same, so the shift is taken out
+    let shift: Vec<f64> = loaded
+        .preload()
+        .iter()
+        .zip(nominal.preload())
+        .map(|(a, b)| a - b)
+        .collect();
+    let (q, qd, qdd) = trajectory(data);
+    let n = data.t.len();
+    for (c, ch) in data.channels.iter_mut().enumerate() {
+        // a passive coordinate's force is zero: the load's is taken off it
+        // as off a measured one (an actuated one without a column stays so)
+        let passive = !matches!(machine.joints[nominal.free()[c]].role, Role::Actuated);
+        if ch.tau.is_none() && passive {
+            ch.tau = Some(vec![0.0; n]);
+        }
+    }
+    for k in first..n {
+        let t1 = loaded.inverse_dynamics(&q[k], &qd[k], &qdd[k]);
+        let t0 = nominal.inverse_dynamics(&q[k], &qd[k], &qdd[k]);
+        for (c, ch) in data.channels.iter_mut().enumerate() {
+            if let Some(t) = &mut ch.tau {
+                t[k] -= t1[c] - t0[c] - shift[c];
+            }
+        }
+    }
+}
+
+/// A note for each channel where an estimated stroke-dependent gain
+/// (gain + slope·q) is not positive on some samples: those samples keep
+/// their recorded torque when the effect is undone.
+fn gain_slope_skips(data: &Dataset, list: &[Estimated]) -> Vec<String> {
+    let sum = |kind: EffectKind, name: &str| -> f64 {
+        list.iter()
+            .filter(|e| e.kind == Some(kind) && e.target == name)
+            .map(|e| e.values[0])
+            .sum()
+    };
+    data.channels
+        .iter()
+        .filter_map(|ch| {
+            let slope = sum(EffectKind::TauGainSlope, &ch.name);
+            if slope == 0.0 || ch.tau.is_none() {
+                return None;
+            }
+            let gain = 1.0 + sum(EffectKind::TauGain, &ch.name);
+            let bad = ch.q.iter().filter(|&&q| gain + slope * q <= 0.0).count();
+            (bad > 0).then(|| {
+                format!(
+                    "the torque gain of {} estimated as {gain:.4} + {slope:.4}·q is not positive on {bad} of {} samples; those keep their recorded torque in the corrected residual",
+                    ch.name,
+                    ch.q.len()
+                )
+            })
+        })
+        .collect()
+}
+
 /// `data` with the torque-channel effects among `list` undone (what loading
-/// with `--tau-gain` / `--tau-delay` gives); `None` when there are none.
-pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Dataset> {
+/// with `--tau-gain` / `--tau-delay` gives), and a load picked up during
+/// the record taken off the torques from its time on (its generalized
+/// force in `machine`, without the preload it would shift: the machine
+/// sags under it); `None` when there are none.
+pub fn undo_recording_effects(
+    machine: &Machine,
+    data: &Dataset,
+    list: &[Estimated],
+) -> Option<Dataset> {
     let sensor: Vec<&Estimated> = list
         .iter()
         .filter(|e| e.kind.is_some_and(EffectKind::is_sensor))
@@ -1371,6 +1556,12 @@ pub fn undo_recording_effects(data: &Dataset, list: &[Estimated]) -> Option<Data
         of_kind(EffectKind::TauLag, None),
     );
     let mut out = data.clone();
+    for e in sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::PayloadChange))
+    {
+        take_off_load(machine, &mut out, e);
+    }
     for ch in &mut out.channels {
         let at = |kind| of_kind(kind, Some(&ch.name));
         let gain = 1.0 + at(EffectKind::TauGain);
@@ -1452,11 +1643,27 @@ fn select(
                 prob.cands[s].kind == EffectKind::Coulomb && prob.cands[s].target == c.target
             })
     };
+    // the companion candidate (a Coulomb level for its slope, a viscous
+    // coefficient for its asymmetry) of the same target, when none is taken
+    let companion_of = |ci: usize, selected: &[usize]| -> Option<usize> {
+        let c = &prob.cands[ci];
+        let wants = companions(c.kind);
+        if wants.is_empty()
+            || selected
+                .iter()
+                .any(|&s| wants.contains(&prob.cands[s].kind) && prob.cands[s].target == c.target)
+        {
+            return None;
+        }
+        prob.cands
+            .iter()
+            .position(|x| wants.contains(&x.kind) && x.target == c.target)
+    };
     while selected.len() < opts.max_effects {
         // rows are weighted by their noise floor: mean square 1 is noise.
         // Stop when every coordinate is within the unexplained ratio; what
         // an effect must remove is a share of the excess over the noise.
-        let idx_cur: Vec<usize> = selected.iter().flat_map(|&s| groups[s].clone()).collect();
+        let idx_cur = columns_of(&groups, &selected, &[]);
         let (theta_cur, _) = g.fit(&idx_cur);
         let sel_cols: Vec<&[f64]> = idx_cur.iter().map(|&i| cols[i]).collect();
         let r_cur = residual_after(&prob.y, &sel_cols, theta_cur.as_slice());
@@ -1473,23 +1680,24 @@ fn select(
             break;
         }
         let excess: f64 = ms.iter().map(|m| (m - 1.0).max(0.0)).sum::<f64>() * samples as f64;
-        let mut best: Option<(usize, f64)> = None;
-        for (ci, grp) in groups.iter().enumerate() {
-            if banned[ci] || selected.contains(&ci) || waits_for_coulomb(ci, &selected) {
+        let mut best: Option<(usize, f64, Option<usize>)> = None;
+        for (ci, &ban) in banned.iter().enumerate() {
+            if ban || selected.contains(&ci) || waits_for_coulomb(ci, &selected) {
                 continue;
             }
-            let idx: Vec<usize> = selected
-                .iter()
-                .flat_map(|&s| groups[s].clone())
-                .chain(grp.clone())
-                .collect();
-            let cv = g.cv(&idx);
+            // a slope or an asymmetry whose companion is not taken yet is
+            // tried with it: alone it stands for a level it cannot be
+            // (an asymmetric viscous friction otherwise passes for
+            // velocity-squared damping)
+            let comp = companion_of(ci, &selected).filter(|&cj| !banned[cj]);
+            let news: Vec<usize> = comp.into_iter().chain([ci]).collect();
+            let cv = g.cv(&columns_of(&groups, &selected, &news));
             // a singular candidate (a payload where nothing moves it) has no error
             if cv.is_finite() && best.is_none_or(|b| cv < b.1) {
-                best = Some((ci, cv));
+                best = Some((ci, cv, comp));
             }
         }
-        let Some((ci, cv)) = best else { break };
+        let Some((ci, cv, comp)) = best else { break };
         let gain = (cv_cur - cv) / cv_cur.max(1e-300);
         let cand = &prob.cands[ci];
         if cv_cur - cv < opts.min_excess_share * excess {
@@ -1524,7 +1732,13 @@ fn select(
                 prob, &g, &cols, &groups, &selected, news, machine, opts, bandwidth,
             )
         };
-        let mut verdict = judge(&[ci]).remove(0);
+        let mut verdict = match comp {
+            Some(cj) => judge(&[cj, ci])
+                .into_iter()
+                .find(|v| v.is_err())
+                .unwrap_or(Ok(())),
+            None => judge(&[ci]).remove(0),
+        };
         // Two large effects at once mask each other: the residual of either
         // alone holds the other's, and its HAC standard error with it (a
         // boom twist with swing orifice losses on 8 s: z = 4.7 and 4.8, so
@@ -1532,12 +1746,8 @@ fn select(
         // is taken with the partner that fits best with it when both are
         // significant together.
         let mut partner = None;
-        if matches!(&verdict, Err(Judged::Weak(_))) {
-            let idx: Vec<usize> = selected
-                .iter()
-                .chain(&[ci])
-                .flat_map(|&s| groups[s].clone())
-                .collect();
+        if comp.is_none() && matches!(&verdict, Err(Judged::Weak(_))) {
+            let idx = columns_of(&groups, &selected, &[ci]);
             let pick = (0..groups.len())
                 .filter(|&cj| {
                     let x = &prob.cands[cj];
@@ -1556,14 +1766,7 @@ fn select(
             // each of the two must explain a share alone and add one to the
             // other: two collinear columns with large opposite values are
             // significant together and explain nothing
-            let alone = |cj: usize| {
-                let idx: Vec<usize> = selected
-                    .iter()
-                    .chain(&[cj])
-                    .flat_map(|&s| groups[s].clone())
-                    .collect();
-                g.cv(&idx)
-            };
+            let alone = |cj: usize| g.cv(&columns_of(&groups, &selected, &[cj]));
             let share = opts.min_excess_share * excess;
             // and the partner must be masked too: one that passes alone is
             // taken on its own in a later round
@@ -1585,8 +1788,19 @@ fn select(
         let same = |x: &Candidate| x.kind == cand.kind && x.target == cand.target;
         match verdict {
             Ok(()) => {
+                if let Some(cj) = comp {
+                    // the companion first, with what it explains alone
+                    let cv_c = g.cv(&columns_of(&groups, &selected, &[cj])).min(cv_cur);
+                    selected.push(cj);
+                    gains.push((cv_cur - cv_c) / total0.max(1e-300));
+                    cv_cur = cv_c;
+                    let other = &prob.cands[cj];
+                    for (b, x) in banned.iter_mut().zip(&prob.cands) {
+                        *b |= x.kind == other.kind && x.target == other.target;
+                    }
+                }
                 selected.push(ci);
-                gains.push((cv_cur - cv) / total0.max(1e-300));
+                gains.push((cv_cur - cv).max(0.0) / total0.max(1e-300));
                 cv_cur = cv;
                 for (b, x) in banned.iter_mut().zip(&prob.cands) {
                     *b |= same(x);
@@ -1635,6 +1849,15 @@ fn select(
     }
 }
 
+/// The flat column indices of the candidates `selected` and then `news`.
+fn columns_of(groups: &[Vec<usize>], selected: &[usize], news: &[usize]) -> Vec<usize> {
+    selected
+        .iter()
+        .chain(news)
+        .flat_map(|&s| groups[s].iter().copied())
+        .collect()
+}
+
 /// Why a candidate was not taken.
 enum Judged {
     /// Its largest parameter is within `min_z` standard errors of zero.
@@ -1661,7 +1884,7 @@ fn judge_new(
 ) -> Vec<Result<(), Judged>> {
     let rows = prob.layout.rows.len();
     let set: Vec<usize> = selected.iter().chain(news).copied().collect();
-    let idx: Vec<usize> = set.iter().flat_map(|&s| groups[s].clone()).collect();
+    let idx = columns_of(groups, selected, news);
     let (theta, _) = g.fit(&idx);
     let sel_cols: Vec<&[f64]> = idx.iter().map(|&i| cols[i]).collect();
     let resid = residual_after(&prob.y, &sel_cols, theta.as_slice());
@@ -1813,7 +2036,7 @@ fn refine(
         // the recording's own effects (gain, delay, lag, compliance) are
         // undone in the data, as the model effects are applied to the model:
         // else each pass would add their whole value again
-        let undone = undo_recording_effects(data, &estimates);
+        let undone = undo_recording_effects(machine, data, &estimates);
         let p2 = build(&d2, undone.as_ref().unwrap_or(data), noise, &copts);
         let rows = p2.layout.rows.len();
         let (c2, g2) = flat_cols(&p2.cands);
@@ -1827,12 +2050,34 @@ fn refine(
             }
             // a payload's covariance is over its point mass (m, c): the
             // correction's (m ≈ 0) says nothing about the payload's c
-            if e.kind != Some(EffectKind::Payload) {
+            if !e.kind.is_some_and(EffectKind::is_mass) {
                 e.cov = d.cov;
             }
         }
     }
     estimates
+}
+
+/// The share `g` of an effect dropped from the final fit handed on to the
+/// remaining ones on the same `target` (that took its place), in
+/// proportion to theirs; to all of them when none is on that target.
+fn hand_on_share(estimates: &[Estimated], gains: &mut [f64], target: &str, g: f64) {
+    let same: Vec<usize> = (0..estimates.len())
+        .filter(|&i| estimates[i].target == target)
+        .collect();
+    let to: Vec<usize> = if same.is_empty() {
+        (0..estimates.len()).collect()
+    } else {
+        same
+    };
+    let sum: f64 = to.iter().map(|&i| gains[i].max(0.0)).sum();
+    for &i in &to {
+        gains[i] += if sum > 0.0 {
+            g * gains[i].max(0.0) / sum
+        } else {
+            g / to.len() as f64
+        };
+    }
 }
 
 /// Whether every parameter's 95 % interval includes no change (for a
@@ -1851,7 +2096,7 @@ fn unresolved(e: &Estimated) -> bool {
 /// its difference is taken in that basis.
 fn add_systematic(e: &mut Estimated, other: &Estimated) {
     let basis = |x: &Estimated| -> Vec<f64> {
-        if x.kind == Some(EffectKind::Payload) && x.values.len() >= 4 {
+        if x.kind.is_some_and(EffectKind::is_mass) && x.values.len() >= 4 {
             let m = x.values[0];
             let inv = if m.abs() > 1e-12 { 1.0 / m } else { 0.0 };
             vec![m, x.values[1] * inv, x.values[2] * inv, x.values[3] * inv]
@@ -1889,7 +2134,7 @@ fn estimate(
     if idx.is_empty() {
         return Vec::new();
     }
-    let is_payload = |s: usize| prob.cands[s].kind == EffectKind::Payload;
+    let is_payload = |s: usize| prob.cands[s].kind.is_mass();
     // linear effects and the payloads' linearised screening columns together
     let g = grams(
         &idx.iter().map(|&i| cols[i]).collect::<Vec<_>>(),

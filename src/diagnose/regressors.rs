@@ -38,6 +38,11 @@ pub enum EffectKind {
     JointSpring,
     /// Extra rigid mass fixed to a link (payload, or the link's own mass/COM error).
     Payload,
+    /// A payload picked up (or dropped) during the record: on from a time
+    /// on (the setting `from_s`, the data's time `t`, s). The
+    /// machine changed while it was recorded; undone on the data, not
+    /// built into the model.
+    PayloadChange,
     /// Gravity direction: ground roll and pitch.
     TerrainSlope,
     /// Gravity magnitude: the model's `g` off by a factor (a wrong site
@@ -132,6 +137,7 @@ impl EffectKind {
             EffectKind::Offset => "offset",
             EffectKind::JointSpring => "joint_spring",
             EffectKind::Payload => "payload",
+            EffectKind::PayloadChange => "payload_change",
             EffectKind::TerrainSlope => "terrain_slope",
             EffectKind::GravityScale => "gravity_scale",
             EffectKind::BaseStiffness => "base_stiffness",
@@ -177,7 +183,16 @@ impl EffectKind {
     /// mass, a joint spring's stiffness): the others (first moments, the
     /// force at q = 0) are what small model errors look like alone.
     pub fn judged_on_first(self) -> bool {
-        matches!(self, EffectKind::Payload | EffectKind::JointSpring)
+        matches!(
+            self,
+            EffectKind::Payload | EffectKind::PayloadChange | EffectKind::JointSpring
+        )
+    }
+
+    /// Whether the effect is a rigid mass (its values the ten inertial
+    /// parameters δπ, its covariance over the point mass (m, c)).
+    pub fn is_mass(self) -> bool {
+        matches!(self, EffectKind::Payload | EffectKind::PayloadChange)
     }
 
     /// Whether the effect is a property of the recording (corrected when
@@ -192,6 +207,7 @@ impl EffectKind {
                 | EffectKind::TauLag
                 | EffectKind::DriveCompliance
                 | EffectKind::AngleGain
+                | EffectKind::PayloadChange
         )
     }
 }
@@ -363,6 +379,8 @@ pub struct Trajectory<'a> {
     pub smooth: &'a [crate::data::DerivativeSource],
     /// Sample period, s.
     pub dt: f64,
+    /// Time of the first sample, s.
+    pub t0: f64,
 }
 
 impl Trajectory<'_> {
@@ -805,6 +823,9 @@ pub struct CatalogOptions {
     pub stribeck_at: Vec<(String, f64)>,
     /// Build only these candidates (kind, target); `None` builds them all.
     pub only: Option<Vec<(EffectKind, String)>>,
+    /// Links whose load change is settled (a fitted one): its time (the
+    /// data's `t`, s), instead of the best step for the residual.
+    pub change_at: Vec<(String, f64)>,
 }
 
 impl CatalogOptions {
@@ -821,6 +842,7 @@ impl Default for CatalogOptions {
             stribeck_velocities: vec![0.01, 0.02, 0.05, 0.1, 0.2],
             stribeck_at: Vec::new(),
             only: None,
+            change_at: Vec::new(),
         }
     }
 }
@@ -1163,7 +1185,9 @@ pub fn catalog(
     let bodies: Vec<usize> = (0..m.joints.len())
         .filter(|&b| {
             let j = &m.joints[b];
-            j.body.mass > 0.0 && opts.wants(EffectKind::Payload, &j.name)
+            j.body.mass > 0.0
+                && (opts.wants(EffectKind::Payload, &j.name)
+                    || opts.wants(EffectKind::PayloadChange, &j.name))
         })
         .collect();
     let home = body_regressors(m, &free, &bodies, &zeros, &zeros, &zeros);
@@ -1217,6 +1241,52 @@ pub fn catalog(
             })
         })
         .collect();
+    // the same columns switched on at one time, without the preload's
+    // share (a load picked up makes the machine sag: its tyres are the same)
+    let rows = layout.rows.len();
+    let changes: Vec<Option<Candidate>> = bodies
+        .par_iter()
+        .enumerate()
+        .map(|(bi, &b)| {
+            let name = &m.joints[b].name;
+            if !opts.wants(EffectKind::PayloadChange, name) {
+                return None;
+            }
+            let raw = |from: usize, p: usize| {
+                layout.stack_fn(layout.samples, |k, c| {
+                    if k >= from {
+                        series[(bi * 10 + p) * n + c][k]
+                    } else {
+                        0.0
+                    }
+                })
+            };
+            let from = match opts.change_at.iter().find(|(t, _)| t == name) {
+                Some(&(_, at)) => ((at - traj.t0) / traj.dt).round().max(0.0) as usize,
+                None => {
+                    let cols: Vec<Vec<f64>> = (0..4).map(|p| raw(0, p)).collect();
+                    let at = super::change::best_step(&cols, residual, rows)?;
+                    if !super::change::is_change(&cols, residual, rows, at) {
+                        return None;
+                    }
+                    layout.input_index(at)
+                }
+            };
+            let cols: Vec<Vec<f64>> = (0..10).map(|p| raw(from, p)).collect();
+            if cols.iter().all(|c| c.iter().all(|x| x.abs() < 1e-300)) {
+                return None;
+            }
+            Some(Candidate {
+                kind: EffectKind::PayloadChange,
+                target: name.clone(),
+                params: PAYLOAD_PARAMS.iter().map(|s| s.to_string()).collect(),
+                cols,
+                setting: Some(("from_s".into(), traj.t0 + from as f64 * traj.dt)),
+                coords: Vec::new(),
+                extra: Vec::new(),
+            })
+        })
+        .collect();
     drop(series);
     let mut payload_cols = payload_cols.into_iter();
     for &b in &bodies {
@@ -1238,6 +1308,7 @@ pub fn catalog(
             extra,
         });
     }
+    out.extend(changes.into_iter().flatten());
     // gravity magnitude: the model is linear in g (the preload follows it),
     // so a central difference is exact
     if opts.wants(EffectKind::GravityScale, "world") && m.gravity.iter().any(|g| *g != 0.0) {
@@ -1352,14 +1423,9 @@ pub fn catalog(
             }
         }
         if opts.wants(EffectKind::AxisTilt, &j.name) {
-            let cols: Vec<Vec<f64>> = [[h, 0.0], [0.0, h]]
-                .iter()
-                .map(|&[x, y]| {
-                    let per =
-                        model_derivative(layout, traj, nominal(), tilted_axis(m, index, x, y), h);
-                    layout.stack(&per)
-                })
-                .collect();
+            let cols = turned_cols(layout, traj, nominal(), h, |x, y| {
+                tilted_axis(m, index, x, y)
+            });
             if cols.iter().any(|c| visible(c)) {
                 out.push(Candidate {
                     kind: EffectKind::AxisTilt,
@@ -1384,14 +1450,9 @@ pub fn catalog(
             continue;
         }
         let h = 1e-4;
-        let cols: Vec<Vec<f64>> = [[h, 0.0], [0.0, h]]
-            .iter()
-            .map(|&[r, p]| {
-                let per =
-                    model_derivative(layout, traj, nominal(), mount_tilted(m, index, r, p), h);
-                layout.stack(&per)
-            })
-            .collect();
+        let cols = turned_cols(layout, traj, nominal(), h, |r, p| {
+            mount_tilted(m, index, r, p)
+        });
         out.push(Candidate {
             kind: EffectKind::MountTilt,
             target: j.name.clone(),
@@ -1404,6 +1465,22 @@ pub fn catalog(
     }
     out.retain(|c| opts.wants(c.kind, &c.target));
     out
+}
+
+/// The two stacked columns of a two-angle turn (an axis or a mount tilted
+/// about x, then about y): central differences of the whole model turned
+/// by `h` in each angle alone.
+fn turned_cols(
+    layout: &Layout,
+    traj: &Trajectory<'_>,
+    nominal: &[Vec<f64>],
+    h: f64,
+    turned: impl Fn(f64, f64) -> Machine,
+) -> Vec<Vec<f64>> {
+    [[h, 0.0], [0.0, h]]
+        .iter()
+        .map(|&[x, y]| layout.stack(&model_derivative(layout, traj, nominal, turned(x, y), h)))
+        .collect()
 }
 
 /// The machine with joint `index`'s frame twisted by `angle` about its

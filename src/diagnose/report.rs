@@ -70,6 +70,16 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
     };
     let mut kind_name = kind.as_str().to_string();
     match kind {
+        EffectKind::PayloadChange => {
+            link = Some(super::apply::body_name(machine, &e.target).to_string());
+            // the covariance is over the point mass (m, cx, cy, cz)
+            let m = v[0];
+            parameters.insert("mass".into(), param(m, var(0)));
+            for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+                let c = if m.abs() > 1e-12 { v[1 + a] / m } else { 0.0 };
+                parameters.insert(format!("com_{axis}"), param(c, var(1 + a)));
+            }
+        }
         EffectKind::Payload => {
             link = Some(super::apply::body_name(machine, &e.target).to_string());
             let m = v[0];
