@@ -2104,6 +2104,26 @@ fn load_picked_up_during_the_record_is_named_and_found_after_it() {
     assert_at_floor(&after);
 }
 
+/// Viscous friction of `[one way, the other]` on `coord` found as its mean
+/// and half-difference, and a torque delay whose interval holds `delay`.
+fn assert_viscous_by_direction_and_delay(r: &Report, coord: &str, by: [f64; 2], delay: f64) {
+    effect_covering(r, "viscous", coord, "viscous", 0.5 * (by[0] + by[1]));
+    effect_covering(
+        r,
+        "viscous_asymmetry",
+        coord,
+        "viscous_asymmetry",
+        0.5 * (by[0] - by[1]),
+    );
+    let d = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tau_delay")
+        .map(|e| &e.parameters["delay"])
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    assert!(d.ci95[0] <= delay && delay <= d.ci95[1], "{d:?}");
+}
+
 /// Regression (fifth blind round): swing viscous friction of 32070 N·m·s/rad
 /// one way and 7178 the other (a circuit throttled more one way), with a
 /// 14.6 ms torque delay (Pinocchio; the file's first line). Before
@@ -2112,24 +2132,7 @@ fn load_picked_up_during_the_record_is_named_and_found_after_it() {
 #[test]
 fn direction_dependent_viscous_friction_of_another_engine_found() {
     let r = diagnose_independent("feric8_swing_asymmetric_viscous_tau_delay.csv");
-    effect_covering(&r, "viscous", "swing", "viscous", 0.5 * (32070.0 + 7178.0));
-    effect_covering(
-        &r,
-        "viscous_asymmetry",
-        "swing",
-        "viscous_asymmetry",
-        0.5 * (32070.0 - 7178.0),
-    );
-    let delay = r
-        .effects
-        .iter()
-        .find(|e| e.kind == "tau_delay")
-        .map(|e| &e.parameters["delay"])
-        .unwrap_or_else(|| panic!("{:?}", r.effects));
-    assert!(
-        delay.ci95[0] <= 0.0146 && 0.0146 <= delay.ci95[1],
-        "{delay:?}"
-    );
+    assert_viscous_by_direction_and_delay(&r, "swing", [32070.0, 7178.0], 0.0146);
     assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
     assert_at_floor(&r);
 }
@@ -2281,25 +2284,8 @@ fn stribeck_velocity_of_another_engine_estimated_with_the_friction() {
 #[test]
 fn direction_dependent_viscous_friction_is_not_taken_for_quadratic_damping() {
     let r = diagnose_independent("feric8_stick_asymmetric_viscous_boom_load_friction_q_delay.csv");
-    effect_covering(&r, "viscous", "stick", "viscous", 0.5 * (20000.0 + 7000.0));
-    effect_covering(
-        &r,
-        "viscous_asymmetry",
-        "stick",
-        "viscous_asymmetry",
-        0.5 * (20000.0 - 7000.0),
-    );
     // angles read 4 ms late: the torques lead them by 4 ms
-    let delay = r
-        .effects
-        .iter()
-        .find(|e| e.kind == "tau_delay")
-        .map(|e| &e.parameters["delay"])
-        .unwrap_or_else(|| panic!("{:?}", r.effects));
-    assert!(
-        delay.ci95[0] <= -0.004 && -0.004 <= delay.ci95[1],
-        "{delay:?}"
-    );
+    assert_viscous_by_direction_and_delay(&r, "stick", [20000.0, 7000.0], -0.004);
     assert!(
         !r.effects
             .iter()
