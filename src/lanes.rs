@@ -119,6 +119,10 @@ pub trait Real:
     fn exp(x: Self) -> Self;
     /// tanh x.
     fn tanh(x: Self) -> Self;
+    /// |x|.
+    fn abs(x: Self) -> Self;
+    /// The sign of x (1, −1, 0 at 0).
+    fn sign(x: Self) -> Self;
 }
 
 macro_rules! lanewise {
@@ -222,6 +226,22 @@ macro_rules! real {
                 }
                 $make(a)
             }
+            #[cfg_attr(not(debug_assertions), inline(always))]
+            fn abs(x: Self) -> Self {
+                let mut a = $get(x);
+                for x in &mut a {
+                    *x = math::abs(*x);
+                }
+                $make(a)
+            }
+            #[cfg_attr(not(debug_assertions), inline(always))]
+            fn sign(x: Self) -> Self {
+                let mut a = $get(x);
+                for x in &mut a {
+                    *x = math::sign(*x);
+                }
+                $make(a)
+            }
         }
     };
 }
@@ -255,5 +275,13 @@ impl Real for f64 {
     #[cfg_attr(not(debug_assertions), inline(always))]
     fn tanh(x: Self) -> Self {
         math::tanh(x)
+    }
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    fn abs(x: Self) -> Self {
+        math::abs(x)
+    }
+    #[cfg_attr(not(debug_assertions), inline(always))]
+    fn sign(x: Self) -> Self {
+        math::sign(x)
     }
 }

@@ -306,6 +306,26 @@ pub fn exp(x: f64) -> f64 {
     }
 }
 
+/// |x| (core only: clears the sign bit).
+#[inline(always)]
+pub fn abs(x: f64) -> f64 {
+    f64::from_bits(x.to_bits() & !(1u64 << 63))
+}
+
+/// The sign of x: 1, −1, or 0 at 0 (NaN for NaN).
+#[inline(always)]
+pub fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else if x.is_nan() {
+        x
+    } else {
+        0.0
+    }
+}
+
 /// tanh x.
 #[inline]
 pub fn tanh(x: f64) -> f64 {

@@ -256,6 +256,7 @@ fn header_comment(m: &Machine, source: &str) -> String {
             || fx.quadratic_damping != 0.0
             || fx.coulomb != 0.0
             || fx.coulomb_slope != 0.0
+            || fx.coulomb_load != 0.0
             || fx.stribeck.is_some()
         {
             let mut s = format!("    {}: viscous = {} {f} s/{v}", j.name, num(fx.viscous));
@@ -284,6 +285,15 @@ fn header_comment(m: &Machine, source: &str) -> String {
                 s += &format!(
                     ", coulomb level + {} {f}/{v} times q (changes along the stroke)",
                     num(fx.coulomb_slope)
+                );
+            }
+            if fx.coulomb_load != 0.0 {
+                s += &format!(
+                    ", coulomb level + {} times |tau| (grows with the drive force; \
+                     tau = (u + a |u|) / (1 - a^2), a = {} tanh(qd/{}))",
+                    num(fx.coulomb_load),
+                    num(fx.coulomb_load),
+                    num(fx.coulomb_smoothing)
                 );
             }
             if let Some(st) = fx.stribeck {

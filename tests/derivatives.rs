@@ -74,6 +74,14 @@ impl Scalar for D {
     fn tanh(self) -> Self {
         D(self.0.tanh())
     }
+    fn abs(self) -> Self {
+        // d|x| = sign(x) dx
+        let s = sylva_codegen::sign(self.0.re);
+        D(Dual64::new(self.0.re.abs(), s * self.0.eps))
+    }
+    fn sign(self) -> Self {
+        D(Dual64::from_re(sylva_codegen::sign(self.0.re)))
+    }
     fn as_const(self) -> Option<f64> {
         None
     }

@@ -1114,6 +1114,40 @@ fn stroke_dependent_friction_found_with_its_slope() {
     assert_at_floor(&r);
 }
 
+/// Boom friction that grows with its drive force (seals pressed by the
+/// cylinder pressure), 1500 N·m + 2 % of |τ|, on sylva's own recording:
+/// found with its Coulomb level; the TOML `--apply` writes holds it
+/// (`coulomb_load`), and the diagnosis of the same data against the edited
+/// model finds nothing left.
+#[test]
+fn load_dependent_friction_found_applied_and_gone() {
+    use sylva::diagnose::apply_to_toml;
+    let nominal = feric();
+    let mut truth = nominal.clone();
+    let j = joint_mut(&mut truth, "boom");
+    j.effects.coulomb = 1500.0;
+    j.effects.coulomb_load = 0.02;
+    j.effects.coulomb_smoothing = 1e-3;
+    let csv = record(&truth, &Record::default());
+    let r = diagnose_csv(&nominal, &csv, &Default::default());
+    effect_covering(&r, "coulomb", "boom", "coulomb", 1500.0);
+    effect_covering(&r, "coulomb_load", "boom", "coulomb_load", 0.02);
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml");
+    let found: Vec<_> = r.effects.iter().map(|e| e.estimate().clone()).collect();
+    let edited = apply_to_toml(&text, &nominal, &found).expect("applies");
+    assert!(edited.contains("coulomb_load = 0.0"), "{edited}");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, &edited).expect("write");
+    let fitted = sylva_codegen::load_machine(&p).expect("edited TOML parses");
+    let again = diagnose_csv(&fitted, &csv, &Default::default());
+    assert!(again.effects.is_empty(), "{:?}", again.effects);
+    assert_at_floor(&again);
+}
+
 /// A Stribeck bump on a joint without friction in the model: the
 /// selection must take the Coulomb level and the bump together (a broad
 /// bump alone looks like a Coulomb level, and the smooth sign's error near
@@ -2281,6 +2315,8 @@ fn stribeck_velocity_of_another_engine_estimated_with_the_friction() {
 /// coefficient one way and was rejected, so velocity-squared damping, a
 /// stick offset and a stick Coulomb level stood in for it (the stick 13×
 /// its floor); now a slope or an asymmetry is tried with its companion.
+/// The boom's friction, 900 N·m + 1.5 % of |τ|, had no catalog entry (the
+/// boom stayed 12× its floor, named by a hint): now `coulomb_load`.
 #[test]
 fn direction_dependent_viscous_friction_is_not_taken_for_quadratic_damping() {
     let r = diagnose_independent("feric8_stick_asymmetric_viscous_boom_load_friction_q_delay.csv");
@@ -2294,19 +2330,10 @@ fn direction_dependent_viscous_friction_is_not_taken_for_quadratic_damping() {
         "{:?}",
         r.effects
     );
-    let stick = r.coordinates.iter().find(|c| c.name == "stick").unwrap();
-    assert!(stick.rms_after <= 1.5 * stick.noise_floor, "{stick:?}");
-    // the load-dependent boom friction is not in the catalog: named, not fitted
-    let boom = r
-        .unexplained
-        .iter()
-        .find(|u| u.coordinate == "boom")
-        .unwrap_or_else(|| panic!("{:?}", r.unexplained));
-    assert!(
-        boom.hints.iter().any(|h| h.contains("grows with the load")),
-        "{:?}",
-        boom.hints
-    );
+    effect_covering(&r, "coulomb", "boom", "coulomb", 900.0);
+    effect_covering(&r, "coulomb_load", "boom", "coulomb_load", 0.015);
+    assert_eq!(r.effects.len(), 5, "{:?}", r.effects);
+    assert_at_floor(&r);
 }
 
 /// Regression (seventh blind round, case 1): boom Coulomb friction of

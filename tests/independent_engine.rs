@@ -197,7 +197,10 @@ fn check(case: &Case, states: usize, seed: u64) {
         for k in 0..n {
             m[k][k] -= armature[k];
         }
-        let id = (f.inverse_dynamics)(&st.q, &st.qd, &st.qdd);
+        // τ net of the friction that grows with it (closed form inverted)
+        let id = im
+            .dynamics()
+            .net_of_load_friction(&st.qd, &(f.inverse_dynamics)(&st.q, &st.qd, &st.qdd));
         let jf = (f.joint_forces)(&st.q, &st.qd);
         let rigid: Vec<f64> = (0..n)
             .map(|k| id[k] - jf[k] - armature[k] * st.qdd[k])

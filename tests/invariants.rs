@@ -32,6 +32,26 @@ fn for_each_state(states: usize, f: impl Fn(&Case, &sylva_codegen::Dynamics, &St
     }
 }
 
+/// Friction that grows with the drive force, μ tanh(q̇/ε) |τ| per free
+/// coordinate, from the machine's `coulomb_load` (the model's definition,
+/// written out here rather than taken from the code under test).
+fn load_friction(d: &sylva_codegen::Dynamics, qd: &[f64], tau: &[f64]) -> Vec<f64> {
+    d.free()
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| {
+            let fx = &d.machine().joints[i].effects;
+            fx.coulomb_load * (qd[k] / fx.coulomb_smoothing).tanh() * tau[k].abs()
+        })
+        .collect()
+}
+
+/// τ net of the friction that grows with it: M q̈ + V + G + F.
+fn net(d: &sylva_codegen::Dynamics, qd: &[f64], tau: &[f64]) -> Vec<f64> {
+    let f = load_friction(d, qd, tau);
+    tau.iter().zip(f).map(|(t, f)| t - f).collect()
+}
+
 /// ∂M/∂q_k by central differences, for every k.
 fn dm_dq(case: &Case, q: &[f64], h: f64) -> Vec<Vec<Vec<f64>>> {
     let n = case.dof();
@@ -224,9 +244,12 @@ fn mdot_minus_two_c_is_skew_symmetric() {
 
 #[test]
 fn inverse_dynamics_has_slope_m_in_qdd() {
-    for_each_state(STATES, |case, _, st, s| {
+    for_each_state(STATES, |case, d, st, s| {
         let n = case.dof();
-        let id = case.fixed.inverse_dynamics;
+        // the drive force net of load-dependent friction is linear in q̈
+        let id = |q: &[f64], qd: &[f64], qdd: &[f64]| {
+            net(d, qd, &(case.fixed.inverse_dynamics)(q, qd, qdd))
+        };
         let t0 = id(&st.q, &st.qd, &st.qdd);
         let m = (case.fixed.mass_matrix)(&st.q);
         let scale = norm(&t0) + norm_m(&m);
@@ -290,7 +313,8 @@ fn forward_dynamics_inverts_inverse_dynamics() {
 }
 
 /// d/dt (T + U) along the motion q̈ = FD(q, q̇, τ) equals the power of τ minus
-/// the power of the dissipative joint forces F(q, q̇) − F(q, 0).
+/// the power of the dissipative joint forces F(q, q̇) − F(q, 0) and of the
+/// friction that grows with τ.
 #[test]
 fn instantaneous_power_balance() {
     for_each_state(STATES, |case, d, st, s| {
@@ -311,7 +335,8 @@ fn instantaneous_power_balance() {
             (energy(-2.0 * h) - 8.0 * energy(-h) + 8.0 * energy(h) - energy(2.0 * h)) / (12.0 * h);
         let fq = (f.joint_forces)(q, qd);
         let f0 = (f.joint_forces)(q, &vec![0.0; n]);
-        let diss: Vec<f64> = fq.iter().zip(&f0).map(|(x, y)| x - y).collect();
+        let load = load_friction(d, qd, tau);
+        let diss: Vec<f64> = (0..n).map(|i| fq[i] - f0[i] + load[i]).collect();
         let power = dotv(qd, tau) - dotv(qd, &diss);
         // scale: the individual power flows, and rounding of E / h
         let g = (f.gravity)(q);

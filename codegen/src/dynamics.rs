@@ -148,7 +148,9 @@ impl Dynamics {
         self.rnea_free(q, &z, &z, true)
     }
 
-    /// Joint forces F(q, q̇): springs, dampers (with preload), friction, offsets.
+    /// Joint forces F(q, q̇): springs, dampers (with preload), friction,
+    /// offsets; not the friction that grows with the drive force (it needs
+    /// τ: [`Dynamics::with_load_friction`]).
     pub fn joint_forces<S: Scalar>(&self, q: &[S], qd: &[S]) -> Vec<S> {
         let mut out: Vec<S> = self
             .free
@@ -245,7 +247,8 @@ impl Dynamics {
         ))
     }
 
-    /// Everything but inertia: V + G + F = τ(q, q̇, q̈ = 0).
+    /// Everything but inertia: V + G + F (τ(q, q̇, q̈ = 0) unless a joint has
+    /// load-dependent friction).
     pub fn bias<S: Scalar>(&self, q: &[S], qd: &[S]) -> Vec<S> {
         let z = self.zeros::<S>();
         let rigid = self.rnea_free(q, qd, &z, true);
@@ -253,12 +256,14 @@ impl Dynamics {
         rigid.into_iter().zip(f).map(|(a, b)| a + b).collect()
     }
 
-    /// Inverse dynamics τ = M q̈ + V + G + F in one recursion.
+    /// Inverse dynamics τ = M q̈ + V + G + F in one recursion, with the
+    /// friction that grows with the drive force in closed form
+    /// ([`Dynamics::with_load_friction`]).
     pub fn inverse_dynamics<S: Scalar>(&self, q: &[S], qd: &[S], qdd: &[S]) -> Vec<S> {
         let rigid = self.rnea_free(q, qd, qdd, true);
         let f = self.joint_forces(q, qd);
         S::section("armature");
-        rigid
+        let u = rigid
             .into_iter()
             .zip(f)
             .enumerate()
@@ -266,15 +271,64 @@ impl Dynamics {
                 let arm = self.machine.joints[self.free[k]].effects.armature;
                 a + b + S::from_f64(arm) * qdd[k]
             })
+            .collect();
+        self.with_load_friction(qd, u)
+    }
+
+    /// a = μ tanh(q̇/ε) of free coordinate `k`, or `None` without
+    /// load-dependent friction (`coulomb_load`).
+    fn load_share<S: Scalar>(&self, k: usize, qd: &[S]) -> Option<S> {
+        let fx = &self.machine.joints[self.free[k]].effects;
+        (fx.coulomb_load != 0.0).then(|| {
+            let sign = (qd[k] * S::from_f64(1.0 / fx.coulomb_smoothing)).tanh();
+            S::from_f64(fx.coulomb_load) * sign
+        })
+    }
+
+    /// Whether any coordinate has friction that grows with its drive force.
+    pub fn has_load_friction(&self) -> bool {
+        self.free
+            .iter()
+            .any(|&i| self.machine.joints[i].effects.coulomb_load != 0.0)
+    }
+
+    /// The drive forces τ that make u = M q̈ + V + G + F: τ = u + a |τ| on
+    /// a joint with load-dependent friction (a = μ tanh(q̇/ε), |a| < 1), in
+    /// closed form τ = (u + a |u|) / (1 − a²) (τ has the sign of u).
+    pub fn with_load_friction<S: Scalar>(&self, qd: &[S], u: Vec<S>) -> Vec<S> {
+        u.into_iter()
+            .enumerate()
+            .map(|(k, u)| match self.load_share(k, qd) {
+                Some(a) => {
+                    S::section_with(|| {
+                        format!("load friction {}", self.machine.joints[self.free[k]].name)
+                    });
+                    (u + a * u.abs()) / (S::one() - a * a)
+                }
+                None => u,
+            })
             .collect()
     }
 
-    /// Forward dynamics q̈ = M⁻¹ (τ − V − G − F) by an LDLᵀ factorisation
-    /// of M (exact zeros of M fold away in generated code).
+    /// The drive forces net of load-dependent friction, τ − a |τ| (what
+    /// accelerates the machine against M q̈ + V + G + F).
+    pub fn net_of_load_friction<S: Scalar>(&self, qd: &[S], tau: &[S]) -> Vec<S> {
+        tau.iter()
+            .enumerate()
+            .map(|(k, &t)| match self.load_share(k, qd) {
+                Some(a) => t - a * t.abs(),
+                None => t,
+            })
+            .collect()
+    }
+
+    /// Forward dynamics q̈ = M⁻¹ (τ − a |τ| − V − G − F) by an LDLᵀ
+    /// factorisation of M (exact zeros of M fold away in generated code).
     pub fn forward_dynamics<S: Scalar>(&self, q: &[S], qd: &[S], tau: &[S]) -> Vec<S> {
         let m = self.mass_matrix(q);
         let b = self.bias(q, qd);
         S::section("LDLt solve");
+        let tau = self.net_of_load_friction(qd, tau);
         let rhs: Vec<S> = tau.iter().zip(b).map(|(&t, b)| t - b).collect();
         ldlt_solve(m, rhs)
     }

@@ -351,6 +351,11 @@ impl Body<'_, '_> {
     ) -> (Vec<TokenStream>, TokenStream, TokenStream, Vec<TokenStream>) {
         let rt = self.rt;
         // the lane type's functions, or the runtime's f64 ones
+        let (abs, sign) = if lanes {
+            (quote!(L::abs), quote!(L::sign))
+        } else {
+            (quote!(#rt::math::abs), quote!(#rt::math::sign))
+        };
         let (fma, trig_n, trig, sin, cos, exp, tanh, elem) = if lanes {
             (
                 quote!(L::mul_add),
@@ -562,6 +567,14 @@ impl Body<'_, '_> {
                         let a = o(a);
                         quote!(#tanh(#a))
                     }
+                    Node::Abs(a) => {
+                        let a = o(a);
+                        quote!(#abs(#a))
+                    }
+                    Node::Sign(a) => {
+                        let a = o(a);
+                        quote!(#sign(#a))
+                    }
                     Node::Const(_) | Node::Var(_) => continue,
                 }
             };
@@ -597,7 +610,13 @@ impl Body<'_, '_> {
 fn operands(e: Expr) -> Vec<Expr> {
     match expr::node(e) {
         Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => vec![a, b],
-        Node::Neg(a) | Node::Sin(a) | Node::Cos(a) | Node::Exp(a) | Node::Tanh(a) => vec![a],
+        Node::Neg(a)
+        | Node::Sin(a)
+        | Node::Cos(a)
+        | Node::Exp(a)
+        | Node::Tanh(a)
+        | Node::Abs(a)
+        | Node::Sign(a) => vec![a],
         Node::Const(_) | Node::Var(_) => Vec::new(),
     }
 }

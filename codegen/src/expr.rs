@@ -41,6 +41,10 @@ pub enum Node {
     Exp(Expr),
     /// tanh a.
     Tanh(Expr),
+    /// |a|.
+    Abs(Expr),
+    /// sign a (1, −1, 0 at 0).
+    Sign(Expr),
 }
 
 #[derive(Default)]
@@ -424,6 +428,18 @@ impl Scalar for Expr {
     fn tanh(self) -> Self {
         mk_unary(self, f64::tanh, Node::Tanh)
     }
+    fn abs(self) -> Self {
+        match neg_inner(self) {
+            Some(x) => x.abs(),
+            None => mk_unary(self, f64::abs, Node::Abs),
+        }
+    }
+    fn sign(self) -> Self {
+        match neg_inner(self) {
+            Some(x) => mk_neg(x.sign()),
+            None => mk_unary(self, crate::scalar::sign, Node::Sign),
+        }
+    }
     fn as_const(self) -> Option<f64> {
         cval(self)
     }
@@ -466,6 +482,8 @@ pub fn eval(outputs: &[Expr], vars: &[f64]) -> Vec<f64> {
             Node::Cos(a) => g(a).cos(),
             Node::Exp(a) => g(a).exp(),
             Node::Tanh(a) => g(a).tanh(),
+            Node::Abs(a) => g(a).abs(),
+            Node::Sign(a) => crate::scalar::sign(g(a)),
         };
     }
     outputs.iter().map(|e| val[e.0 as usize]).collect()
@@ -510,6 +528,9 @@ pub fn diff(outputs: &[Expr], wrt: &[Expr]) -> Vec<Vec<Expr>> {
                 Node::Cos(a) => mk_neg(mk_mul(mk_unary(a, f64::sin, Node::Sin), g(a))),
                 Node::Exp(a) => mk_mul(e, g(a)),
                 Node::Tanh(a) => mk_mul(mk_sub(one, mk_mul(e, e)), g(a)),
+                // |a|' = sign(a) a' (0 at a = 0, a subgradient)
+                Node::Abs(a) => mk_mul(a.sign(), g(a)),
+                Node::Sign(_) => zero,
             };
             if de != zero {
                 d.insert(e, de);
@@ -536,7 +557,7 @@ pub struct OpCount {
     pub add: usize,
     /// Divisions.
     pub div: usize,
-    /// Negations.
+    /// Negations, absolute values and signs (sign-bit operations).
     pub neg: usize,
     /// sin/cos evaluations (a `sin_cos` pair counts once).
     pub trig: usize,
@@ -557,9 +578,13 @@ pub fn reachable(outputs: &[Expr]) -> Vec<Expr> {
                 stack.push(a);
                 stack.push(b);
             }
-            Node::Neg(a) | Node::Sin(a) | Node::Cos(a) | Node::Exp(a) | Node::Tanh(a) => {
-                stack.push(a)
-            }
+            Node::Neg(a)
+            | Node::Sin(a)
+            | Node::Cos(a)
+            | Node::Exp(a)
+            | Node::Tanh(a)
+            | Node::Abs(a)
+            | Node::Sign(a) => stack.push(a),
             Node::Const(_) | Node::Var(_) => {}
         }
     }
@@ -577,7 +602,7 @@ pub fn count_ops(outputs: &[Expr]) -> OpCount {
             Node::Add(..) | Node::Sub(..) => c.add += 1,
             Node::Mul(..) => c.mul += 1,
             Node::Div(..) => c.div += 1,
-            Node::Neg(_) => c.neg += 1,
+            Node::Neg(_) | Node::Abs(_) | Node::Sign(_) => c.neg += 1,
             Node::Sin(a) | Node::Cos(a) => {
                 trig_args.insert(a);
             }

@@ -247,6 +247,7 @@ fn forward_dynamics(d: &Dynamics, q: &[Expr], qd: &[Expr], tau: &[Expr]) -> Vec<
     expr::begin_section("LDLt factorisation");
     let f = Ldlt::factor(&reversed);
     let b = d.bias(q, qd);
+    let tau = d.net_of_load_friction(qd, tau);
     expr::begin_section("LDLt solve");
     let rhs: Vec<Expr> = tau.iter().zip(b).rev().map(|(&t, b)| t - b).collect();
     let mut x = f.solve(&rhs);

@@ -87,6 +87,14 @@ pub struct JointEffects {
     /// cylinder's seal load changing with its lever arm). The parser checks
     /// it stays ≥ 0 between the joint's limits.
     pub coulomb_slope: f64,
+    /// Friction that grows with the drive force, μ (dimensionless): the
+    /// Coulomb level is Fc + μ |τ|, τ the joint's actuator force (seals
+    /// pressed by the cylinder pressure; gear friction under load). Not in
+    /// F(q, q̇): it enters inverse dynamics in closed form,
+    /// τ = (u + a |u|) / (1 − a²) with a = μ tanh(q̇/ε) and u the τ without
+    /// it, and forward dynamics as τ − a |τ|. 0 ≤ μ < 1 on an actuated
+    /// joint, checked by the parser.
+    pub coulomb_load: f64,
     /// Optional Stribeck term: F += (Fs − Fc) exp(−(q̇/vs)²) tanh(q̇/ε).
     pub stribeck: Option<Stribeck>,
     /// Reflected rotor inertia added to M_ii, kg·m² or kg.

@@ -23,6 +23,10 @@ pub trait Scalar:
     fn exp(self) -> Self;
     /// tanh(x).
     fn tanh(self) -> Self;
+    /// |x|.
+    fn abs(self) -> Self;
+    /// The sign of x: 1, −1, or 0 at 0 (the derivative of |x|).
+    fn sign(self) -> Self;
     /// The constant value, when known at generation time.
     fn as_const(self) -> Option<f64>;
     /// Attach a human name to a value (a hint for generated code).
@@ -64,6 +68,12 @@ impl Scalar for f64 {
     fn tanh(self) -> Self {
         f64::tanh(self)
     }
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    fn sign(self) -> Self {
+        sign(self)
+    }
     fn as_const(self) -> Option<f64> {
         Some(self)
     }
@@ -73,6 +83,19 @@ impl Scalar for f64 {
     }
     #[inline(always)]
     fn section_with(_name: impl FnOnce() -> String) {}
+}
+
+/// The sign of x: 1, −1, or 0 at 0 (and NaN for NaN).
+pub fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else if x.is_nan() {
+        x
+    } else {
+        0.0
+    }
 }
 
 /// 3-vector over a scalar.

@@ -874,6 +874,61 @@ fn viscous_asymmetry_reaches_the_joint_force_and_stays_within_viscous() {
 }
 
 #[test]
+fn coulomb_load_solves_tau_equals_u_plus_mu_abs_tau() {
+    // a link swinging about a horizontal axis, so that u changes sign
+    let body = "alpha_deg = 90.0\ncom = [0.5, 0.0, 0.0]\ncoulomb = 2.0\ncoulomb_smoothing = 0.02";
+    let plain = parse_machine(&one_link(body), "t.toml").expect("parses");
+    let src = one_link(&format!("{body}\ncoulomb_load = 0.08"));
+    let m = parse_machine(&src, "t.toml").expect("parses");
+    assert_eq!(m.joints[0].effects.coulomb_load, 0.08);
+    let (d0, d) = (
+        sylva_codegen::Dynamics::new(plain),
+        sylva_codegen::Dynamics::new(m),
+    );
+    assert!(d.has_load_friction() && !d0.has_load_friction());
+    for (q, qd, qdd) in [
+        (0.3, 0.05, 2.0),
+        (-1.1, -0.4, -3.0),
+        (0.9, 0.2, -40.0),
+        (0.2, 0.0, 1.0),
+    ] {
+        let u = d0.inverse_dynamics(&[q], &[qd], &[qdd])[0];
+        let tau = d.inverse_dynamics(&[q], &[qd], &[qdd])[0];
+        // τ = u + μ tanh(q̇/ε) |τ|, with τ of the sign of u
+        assert_close(tau, u + 0.08 * (qd / 0.02f64).tanh() * tau.abs());
+        assert!(tau * u >= 0.0, "τ {tau} and u {u} of one sign");
+        // forward dynamics takes the friction off τ again
+        let a = d.forward_dynamics(&[q], &[qd], &[tau])[0];
+        assert_close(a, qdd);
+    }
+}
+
+#[test]
+fn coulomb_load_errors_name_the_key_and_the_fix() {
+    expect_err(
+        &one_link("coulomb_load = -0.1"),
+        "coulomb_load",
+        "must not be negative",
+        "give a value >= 0",
+    );
+    expect_err(
+        &one_link("coulomb_load = 1.2"),
+        "coulomb_load",
+        "hold the joint whatever the actuator does",
+        "0 ≤ coulomb_load < 1",
+    );
+    let src = format!(
+        "{HEADER}\n[[link]]\nname = \"a\"\njoint = \"revolute\"\nrole = \"passive\"\nmass = 1.0\ncoulomb_load = 0.1\n"
+    );
+    expect_err(
+        &src,
+        "coulomb_load",
+        "has no actuator",
+        "put the friction in `coulomb`",
+    );
+}
+
+#[test]
 fn coulomb_slope_negative_within_the_limits() {
     let src = one_link("limits = [-0.5, 1.0]\ncoulomb = 10.0\ncoulomb_slope = -12.0");
     expect_err(

@@ -334,6 +334,12 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
             }
         }
         EffectKind::ViscousAsymmetry => fx.viscous_asymmetry += v[0],
+        EffectKind::CoulombLoad => {
+            if fx.coulomb == 0.0 && fx.coulomb_slope == 0.0 && fx.coulomb_load == 0.0 {
+                fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
+            }
+            fx.coulomb_load += v[0];
+        }
         EffectKind::CoulombSlope => {
             if fx.coulomb == 0.0 && fx.coulomb_slope == 0.0 {
                 fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
@@ -705,11 +711,12 @@ pub fn apply_to_toml(
             EffectKind::ViscousAsymmetry => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous_asymmetry", v[0])
             }
-            EffectKind::CoulombSlope => {
+            EffectKind::CoulombSlope | EffectKind::CoulombLoad => {
                 let t = link_table(&mut doc, &e.target)?;
-                let had = t.get("coulomb").and_then(number).unwrap_or(0.0) != 0.0
-                    || t.get("coulomb_slope").and_then(number).unwrap_or(0.0) != 0.0;
-                add_to(t, "coulomb_slope", v[0]);
+                let had = ["coulomb", "coulomb_slope", "coulomb_load"]
+                    .iter()
+                    .any(|k| t.get(k).and_then(number).unwrap_or(0.0) != 0.0);
+                add_to(t, kind.as_str(), v[0]);
                 if (!had || t.get("coulomb_smoothing").is_none())
                     && let Some((_, eps)) = &e.setting
                 {
@@ -1050,6 +1057,10 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         )),
         EffectKind::CoulombSlope => link(&format!(
             "coulomb_slope = {}  # added: the Coulomb level is coulomb + coulomb_slope·q",
+            fmt(v[0])
+        )),
+        EffectKind::CoulombLoad => link(&format!(
+            "coulomb_load = {}  # added: the Coulomb level is coulomb + coulomb_load·|τ|",
             fmt(v[0])
         )),
         EffectKind::Stribeck => {

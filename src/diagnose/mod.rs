@@ -628,16 +628,34 @@ fn plausible(
         EffectKind::Stribeck if values[0] < 0.0 => {
             Err("the break-away level would be below the Coulomb level".into())
         }
+        EffectKind::CoulombLoad => {
+            let mu0 = machine
+                .joints
+                .iter()
+                .find(|j| j.name == target)
+                .map_or(0.0, |j| j.effects.coulomb_load);
+            let mu = mu0 + values[0];
+            if mu < 0.0 {
+                neg("friction growing with the drive force")
+            } else if mu > 0.5 {
+                Err(format!(
+                    "friction of {mu:.2} × the drive force is not a seal or gear loss"
+                ))
+            } else {
+                Ok(())
+            }
+        }
         _ => Ok(()),
     }
 }
 
 /// The effects an effect of `kind` is judged with at its joint (a level
-/// that must stay ≥ 0 with it): the Coulomb level for its slope, the
-/// viscous coefficient for its asymmetry.
+/// that must stay ≥ 0 with it, or a level alone would be mistaken for it):
+/// the Coulomb level for its slope and for the part that grows with the
+/// load, the viscous coefficient for its asymmetry.
 fn companions(kind: EffectKind) -> &'static [EffectKind] {
     match kind {
-        EffectKind::CoulombSlope => &[EffectKind::Coulomb],
+        EffectKind::CoulombSlope | EffectKind::CoulombLoad => &[EffectKind::Coulomb],
         EffectKind::ViscousAsymmetry => &[EffectKind::Viscous, EffectKind::PassiveDamping],
         _ => &[],
     }
@@ -829,7 +847,12 @@ fn refine_smoothing(
         .filter(|e| {
             matches!(
                 e.kind,
-                Some(EffectKind::Coulomb | EffectKind::Stribeck | EffectKind::CoulombSlope)
+                Some(
+                    EffectKind::Coulomb
+                        | EffectKind::Stribeck
+                        | EffectKind::CoulombSlope
+                        | EffectKind::CoulombLoad
+                )
             )
         })
         .filter(|e| fresh(&e.target))
@@ -1818,9 +1841,13 @@ fn select(
                 // pass with it
                 let waits = |kind: &str, target: &str| {
                     target == cand.target
-                        && [EffectKind::CoulombSlope, EffectKind::ViscousAsymmetry]
-                            .iter()
-                            .any(|k| k.as_str() == kind && companions(*k).contains(&cand.kind))
+                        && [
+                            EffectKind::CoulombSlope,
+                            EffectKind::CoulombLoad,
+                            EffectKind::ViscousAsymmetry,
+                        ]
+                        .iter()
+                        .any(|k| k.as_str() == kind && companions(*k).contains(&cand.kind))
                 };
                 for (b, x) in banned.iter_mut().zip(&prob.cands) {
                     *b &= !waits(x.kind.as_str(), &x.target);

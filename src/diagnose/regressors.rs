@@ -28,6 +28,10 @@ pub enum EffectKind {
     CoulombSlope,
     /// Viscous friction that differs by direction: a·|q̇| (a·q̇·tanh(q̇/ε)).
     ViscousAsymmetry,
+    /// Friction that grows with the drive force: μ·|τ|·tanh(q̇/ε) on an
+    /// actuated joint (seals pressed by the cylinder pressure, gears under
+    /// load), fitted with the Coulomb level.
+    CoulombLoad,
     /// Reflected rotor inertia on the diagonal of M.
     Armature,
     /// Constant generalized-force offset.
@@ -133,6 +137,7 @@ impl EffectKind {
             EffectKind::Stribeck => "stribeck",
             EffectKind::CoulombSlope => "coulomb_slope",
             EffectKind::ViscousAsymmetry => "viscous_asymmetry",
+            EffectKind::CoulombLoad => "coulomb_load",
             EffectKind::Armature => "armature",
             EffectKind::Offset => "offset",
             EffectKind::JointSpring => "joint_spring",
@@ -958,6 +963,26 @@ pub fn catalog(
                         Some(("coulomb_smoothing", eps)),
                         c,
                     ));
+                }
+                // a Coulomb level that grows with the drive force: ∂τ/∂μ of
+                // τ = u / (1 − μ s sign u) is |τ| s / (1 − μ s sign τ)
+                if !passive {
+                    let mu = j.effects.coulomb_load;
+                    let tau = nominal();
+                    let load = signal(&|k| {
+                        let (s, t) = ((qd(k) / eps).tanh(), tau[k][c]);
+                        t.abs() * s / (1.0 - mu * s * t.signum())
+                    });
+                    if let Some(col) = layout.single(c, |k| load[k]) {
+                        out.push(Candidate::single(
+                            EffectKind::CoulombLoad,
+                            name.clone(),
+                            "coulomb_load",
+                            col,
+                            Some(("coulomb_smoothing", eps)),
+                            c,
+                        ));
+                    }
                 }
                 // Stribeck: a settled velocity, else one candidate per velocity
                 // of the grid (the selection's cross-validation picks, with

@@ -412,7 +412,7 @@ fn shape_hints(r: &[f64], ch: &crate::data::Channel) -> Vec<(f64, String)> {
             ],
             format!(
                 "friction that grows with the load on {name} (sign(q̇)·(a + μ·|τ|), seals pressed \
-                 by the cylinder pressure); not in the catalog"
+                 by the cylinder pressure: `coulomb` and `coulomb_load` in its [[link]])"
             ),
         );
     }

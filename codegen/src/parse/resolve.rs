@@ -880,6 +880,25 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         Some(v) => finite(ctx, &join(t, "coulomb_slope"), v)?,
         None => 0.0,
     };
+    let coulomb_load = match l.coulomb_load {
+        Some(v) => {
+            let key = join(t, "coulomb_load");
+            let v = non_negative(ctx, &key, v, "(dimensionless)")?;
+            if v >= 1.0 {
+                return Err(ctx.err(
+                    &key,
+                    format!(
+                        "`coulomb_load` = {v}: friction of {v} × the drive force would \
+                         hold the joint whatever the actuator does"
+                    ),
+                    "give the share of the drive force that the seals or gears lose to \
+                     friction, 0 ≤ coulomb_load < 1 (typically 0.005–0.1)",
+                ));
+            }
+            v
+        }
+        None => 0.0,
+    };
     let stribeck = match (l.stribeck_static, l.stribeck_velocity) {
         (None, None) => None,
         (Some(_), None) | (None, Some(_)) => {
@@ -930,6 +949,7 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         coulomb,
         coulomb_smoothing,
         coulomb_slope,
+        coulomb_load,
         stribeck,
         armature,
         offset,
@@ -1044,6 +1064,16 @@ fn link(ctx: &Ctx<'_>, i: usize, l: &RawLink, scope: &LinkScope<'_>) -> R<Joint>
     let role = role(ctx, &t, l, &what)?;
     let effects = effects(ctx, &t, l)?;
     check_coulomb_slope(ctx, &t, &effects, limits, l.joint)?;
+    if effects.coulomb_load != 0.0 && role != Role::Actuated {
+        return Err(ctx.err(
+            &join(&t, "coulomb_load"),
+            format!(
+                "`coulomb_load` on {what}, which has no actuator: friction that grows with the \
+                 drive force needs a drive force (τ is zero on a passive or spring-damper joint)"
+            ),
+            "remove `coulomb_load`, or put the friction in `coulomb` (a constant level)",
+        ));
+    }
     Ok(Joint {
         name: l.name.clone(),
         parent,
