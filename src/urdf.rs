@@ -281,6 +281,13 @@ fn header_comment(m: &Machine, source: &str) -> String {
                     num(fx.coulomb_smoothing)
                 );
             }
+            if fx.coulomb_asymmetry != 0.0 {
+                s += &format!(
+                    ", plus {} {f} tanh(qd/{})^2 (the Coulomb levels of the two directions differ)",
+                    num(fx.coulomb_asymmetry),
+                    num(fx.coulomb_smoothing)
+                );
+            }
             if fx.coulomb_slope != 0.0 {
                 s += &format!(
                     ", coulomb level + {} {f}/{v} times q (changes along the stroke)",

@@ -1348,6 +1348,13 @@ fn applied_friction_adds_the_estimated_terms_in_either_order() {
             0.08,
             None,
         ),
+        est(
+            EffectKind::CoulombAsymmetry,
+            "wrist",
+            "coulomb_asymmetry",
+            0.05,
+            None,
+        ),
     ];
     let dir = tempfile::tempdir().expect("tempdir");
     for (file, effects, coord, q0, want) in [
@@ -1368,7 +1375,7 @@ fn applied_friction_adds_the_estimated_terms_in_either_order() {
             0.3,
             (|_q: f64, qd: f64| {
                 let s = (qd / 0.01f64).tanh();
-                0.1 * s + 0.05 * qd + 0.08 * qd * s
+                0.1 * s + 0.05 * qd + 0.08 * qd * s + 0.05 * s * s
             }) as fn(f64, f64) -> f64,
         ),
     ] {
@@ -2344,12 +2351,18 @@ fn direction_dependent_viscous_friction_is_not_taken_for_quadratic_damping() {
 /// change and without which the residual hardly moves is now dropped
 /// whatever its share at selection, its share handed to the effects on
 /// the same coordinate.
+///
+/// Since session 11 the catalog has `coulomb_asymmetry` (4500 up and 1500
+/// down is 3000·sign(q̇) + 1500·|sign(q̇)|): it and an offset at one joint
+/// exclude each other (taken together, −1029 and 2498 stood in for a wrong
+/// smoothing), and the smoothing is estimated with a stick gain slope in
+/// the fit (the refit had no gain-slope column without a gain, so the
+/// estimation gave up and left the boom 2× its floor).
 #[test]
-fn direction_dependent_coulomb_friction_is_a_level_and_an_offset() {
+fn direction_dependent_coulomb_friction_is_a_level_and_an_asymmetry() {
     let r = diagnose_independent("feric8_boom_asymmetric_coulomb_stick_gain_slope.csv");
-    // moving all the time, 4500 up and 1500 down is 3000·sign(q̇) + 1500
     effect_covering(&r, "coulomb", "boom", "coulomb", 3000.0);
-    effect_covering(&r, "offset", "boom", "offset", 1500.0);
+    effect_covering(&r, "coulomb_asymmetry", "boom", "coulomb_asymmetry", 1500.0);
     effect_covering(&r, "tau_gain_slope", "stick", "gain_slope", 0.05);
     assert!(
         !r.effects.iter().any(|e| e.kind.starts_with("viscous")),

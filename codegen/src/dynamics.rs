@@ -190,8 +190,16 @@ impl Dynamics {
                     let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();
                     f = f + c(fx.quadratic_damping) * qd[k] * qd[k] * sign;
                 }
-                if fx.coulomb != 0.0 || fx.coulomb_slope != 0.0 || fx.stribeck.is_some() {
+                if fx.coulomb != 0.0
+                    || fx.coulomb_slope != 0.0
+                    || fx.coulomb_asymmetry != 0.0
+                    || fx.stribeck.is_some()
+                {
                     let sign = (qd[k] * c(1.0 / fx.coulomb_smoothing)).tanh();
+                    if fx.coulomb_asymmetry != 0.0 {
+                        // c |sign|, smooth: c sign²
+                        f = f + c(fx.coulomb_asymmetry) * sign * sign;
+                    }
                     let mut level = c(fx.coulomb);
                     if fx.coulomb_slope != 0.0 {
                         level = level + c(fx.coulomb_slope) * q[k];

@@ -80,6 +80,11 @@ pub struct JointEffects {
     pub quadratic_damping: f64,
     /// Coulomb friction level Fc: F += Fc tanh(q̇ / ε) (smooth).
     pub coulomb: f64,
+    /// Half the difference of the Coulomb levels moving up and down,
+    /// (F₊ − F₋)/2: F += c tanh²(q̇/ε), a force while the joint moves either
+    /// way, none at rest (a cylinder's seals that grip harder one way).
+    /// |c| ≤ Fc, checked by the parser.
+    pub coulomb_asymmetry: f64,
     /// Regularisation velocity ε of the smooth sign, m/s or rad/s.
     pub coulomb_smoothing: f64,
     /// Change of the Coulomb level along the stroke, N·m/rad or N/m: the

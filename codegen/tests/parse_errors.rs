@@ -874,6 +874,27 @@ fn viscous_asymmetry_reaches_the_joint_force_and_stays_within_viscous() {
 }
 
 #[test]
+fn coulomb_asymmetry_reaches_the_joint_force_and_stays_within_coulomb() {
+    let src = one_link("coulomb = 10.0\ncoulomb_asymmetry = -4.0\ncoulomb_smoothing = 0.02");
+    let m = parse_machine(&src, "test.toml").expect("parses");
+    let d = sylva_codegen::Dynamics::new(m);
+    for qd in [0.5, -0.5, 0.01, 0.0] {
+        let f = d.joint_forces(&[0.0], &[qd])[0];
+        let s = (qd / 0.02f64).tanh();
+        assert_close(f, 10.0 * s - 4.0 * s * s);
+    }
+    // moving fast: 6 one way, 14 the other
+    assert_close(d.joint_forces(&[0.0], &[1.0])[0], 6.0);
+    assert_close(d.joint_forces(&[0.0], &[-1.0])[0], -14.0);
+    expect_err(
+        &one_link("coulomb = 3.0\ncoulomb_asymmetry = 4.0"),
+        "coulomb_asymmetry",
+        "larger than `coulomb`",
+        "half their difference",
+    );
+}
+
+#[test]
 fn coulomb_load_solves_tau_equals_u_plus_mu_abs_tau() {
     // a link swinging about a horizontal axis, so that u changes sign
     let body = "alpha_deg = 90.0\ncom = [0.5, 0.0, 0.0]\ncoulomb = 2.0\ncoulomb_smoothing = 0.02";

@@ -334,6 +334,7 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
             }
         }
         EffectKind::ViscousAsymmetry => fx.viscous_asymmetry += v[0],
+        EffectKind::CoulombAsymmetry => fx.coulomb_asymmetry += v[0],
         EffectKind::CoulombLoad => {
             if fx.coulomb == 0.0 && fx.coulomb_slope == 0.0 && fx.coulomb_load == 0.0 {
                 fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
@@ -708,8 +709,8 @@ pub fn apply_to_toml(
                     t["coulomb_smoothing"] = value(fmt(*eps));
                 }
             }
-            EffectKind::ViscousAsymmetry => {
-                add_to(link_table(&mut doc, &e.target)?, "viscous_asymmetry", v[0])
+            EffectKind::ViscousAsymmetry | EffectKind::CoulombAsymmetry => {
+                add_to(link_table(&mut doc, &e.target)?, kind.as_str(), v[0])
             }
             EffectKind::CoulombSlope | EffectKind::CoulombLoad => {
                 let t = link_table(&mut doc, &e.target)?;
@@ -1057,6 +1058,11 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         )),
         EffectKind::CoulombSlope => link(&format!(
             "coulomb_slope = {}  # added: the Coulomb level is coulomb + coulomb_slope·q",
+            fmt(v[0])
+        )),
+        EffectKind::CoulombAsymmetry => link(&format!(
+            "coulomb_asymmetry = {}  # added: the Coulomb level is coulomb ± this one way and \
+             the other, (F₊ − F₋)/2",
             fmt(v[0])
         )),
         EffectKind::CoulombLoad => link(&format!(

@@ -602,6 +602,24 @@ fn plausible(
                 Ok(())
             }
         }
+        // values: the asymmetry, then the Coulomb level fitted with it
+        EffectKind::CoulombAsymmetry => {
+            let (f0, c0) = machine
+                .joints
+                .iter()
+                .find(|j| j.name == target)
+                .map_or((0.0, 0.0), |j| {
+                    (j.effects.coulomb, j.effects.coulomb_asymmetry)
+                });
+            let (c, f) = (c0 + values[0], f0 + values.get(1).copied().unwrap_or(0.0));
+            if c.abs() > f {
+                Err(format!(
+                    "the Coulomb level one way, {f:.4} − |{c:.4}|, would be negative"
+                ))
+            } else {
+                Ok(())
+            }
+        }
         // values: the slope, then the Coulomb level fitted with it (if any)
         EffectKind::CoulombSlope => {
             let Some(j) = machine.joints.iter().find(|j| j.name == target) else {
@@ -655,10 +673,21 @@ fn plausible(
 /// load, the viscous coefficient for its asymmetry.
 fn companions(kind: EffectKind) -> &'static [EffectKind] {
     match kind {
-        EffectKind::CoulombSlope | EffectKind::CoulombLoad => &[EffectKind::Coulomb],
+        EffectKind::CoulombSlope | EffectKind::CoulombLoad | EffectKind::CoulombAsymmetry => {
+            &[EffectKind::Coulomb]
+        }
         EffectKind::ViscousAsymmetry => &[EffectKind::Viscous, EffectKind::PassiveDamping],
         _ => &[],
     }
+}
+
+/// Whether taking `a` rules out `b`: the same effect at the same place (at
+/// another setting), or an offset and a Coulomb level that differs by
+/// direction at one joint (the same force while it moves: the data seldom
+/// tells both apart, and a pair of them fits a wrong smoothing).
+fn excludes(a: &Candidate, b: &Candidate) -> bool {
+    let pair = [EffectKind::Offset, EffectKind::CoulombAsymmetry];
+    a.target == b.target && (a.kind == b.kind || (pair.contains(&a.kind) && pair.contains(&b.kind)))
 }
 
 /// Whether every estimate of a refit is physically plausible (a slope or
@@ -1253,6 +1282,25 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             ));
         }
     }
+    // an offset at a joint that never rests is also a Coulomb level that
+    // differs by direction: name the other reading
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::Offset))
+    {
+        let Some(c) = data.channels.iter().position(|ch| ch.name == e.target) else {
+            continue;
+        };
+        if regressors::never_rests(&data.channels[c].qd) {
+            notes.push(format!(
+                "{} moves all the time: its offset of {:.4} is also friction whose Coulomb \
+                 level differs by direction (`coulomb_asymmetry` = {:.4}, the level ± it one \
+                 way and the other); the two differ only where the joint rests, so a \
+                 recording with pauses tells them apart",
+                e.target, e.values[0], e.values[0]
+            ));
+        }
+    }
     // The floor's filtering-bias part depends on the model it is measured
     // with; the fitted model's is the better estimate of what a right model
     // leaves (a heavy payload makes the head's nonlinear terms larger). The
@@ -1808,7 +1856,6 @@ fn select(
         });
         // the same effect at another setting (a Stribeck velocity of the
         // grid) is an alternative to this one, not another effect
-        let same = |x: &Candidate| x.kind == cand.kind && x.target == cand.target;
         match verdict {
             Ok(()) => {
                 if let Some(cj) = comp {
@@ -1819,14 +1866,14 @@ fn select(
                     cv_cur = cv_c;
                     let other = &prob.cands[cj];
                     for (b, x) in banned.iter_mut().zip(&prob.cands) {
-                        *b |= x.kind == other.kind && x.target == other.target;
+                        *b |= excludes(x, other);
                     }
                 }
                 selected.push(ci);
                 gains.push((cv_cur - cv).max(0.0) / total0.max(1e-300));
                 cv_cur = cv;
                 for (b, x) in banned.iter_mut().zip(&prob.cands) {
-                    *b |= same(x);
+                    *b |= excludes(x, cand);
                 }
                 if let Some((cj, cv2)) = partner {
                     selected.push(cj);
@@ -1834,7 +1881,7 @@ fn select(
                     cv_cur = cv_cur.min(cv2);
                     let other = &prob.cands[cj];
                     for (b, x) in banned.iter_mut().zip(&prob.cands) {
-                        *b |= x.kind == other.kind && x.target == other.target;
+                        *b |= excludes(x, other);
                     }
                 }
                 // a slope or asymmetry judged without this companion may
@@ -1844,6 +1891,7 @@ fn select(
                         && [
                             EffectKind::CoulombSlope,
                             EffectKind::CoulombLoad,
+                            EffectKind::CoulombAsymmetry,
                             EffectKind::ViscousAsymmetry,
                         ]
                         .iter()

@@ -26,6 +26,9 @@ pub enum EffectKind {
     Stribeck,
     /// Coulomb level that changes along the stroke: s·q·tanh(q̇/ε).
     CoulombSlope,
+    /// Coulomb levels that differ by direction: c·|tanh(q̇/ε)| (computed
+    /// c·tanh²(q̇/ε)), a force while moving either way, none at rest.
+    CoulombAsymmetry,
     /// Viscous friction that differs by direction: a·|q̇| (a·q̇·tanh(q̇/ε)).
     ViscousAsymmetry,
     /// Friction that grows with the drive force: μ·|τ|·tanh(q̇/ε) on an
@@ -136,6 +139,7 @@ impl EffectKind {
             EffectKind::Coulomb => "coulomb",
             EffectKind::Stribeck => "stribeck",
             EffectKind::CoulombSlope => "coulomb_slope",
+            EffectKind::CoulombAsymmetry => "coulomb_asymmetry",
             EffectKind::ViscousAsymmetry => "viscous_asymmetry",
             EffectKind::CoulombLoad => "coulomb_load",
             EffectKind::Armature => "armature",
@@ -258,6 +262,26 @@ impl Candidate {
             extra: Vec::new(),
         }
     }
+}
+
+/// Whether a joint moves all the time: a direction-dependent Coulomb
+/// column tanh²(q̇/ε) is then nearly a constant, an offset; the two differ
+/// only where the joint rests. Rest is |q̇| below 2 % of its RMS (ε of the
+/// motion, not of a friction model: a smooth sign that is too wide sees
+/// every reversal as a rest), and "all the time" a cos² ≥ 0.98 of that
+/// column with a constant.
+pub(crate) fn never_rests(qd: &[f64]) -> bool {
+    let n = qd.len() as f64;
+    let rms = (qd.iter().map(|v| v * v).sum::<f64>() / n.max(1.0)).sqrt();
+    if rms <= 0.0 {
+        return false;
+    }
+    let eps = 0.02 * rms;
+    let (m1, m2) = qd.iter().fold((0.0, 0.0), |(a, b), v| {
+        let s2 = (v / eps).tanh().powi(2);
+        (a + s2, b + s2 * s2)
+    });
+    m2 > 0.0 && m1 * m1 / (n * m2) >= 0.98
 }
 
 /// Stacked layout of the least-squares problem.
@@ -570,10 +594,10 @@ pub fn sensor_candidates(
         .filter(|&c| actuated[c] && tau[c].is_some() && layout.row_of(c).is_some())
         .collect();
     for &c in &measured {
-        if !opts.wants(EffectKind::TauGain, &names[c]) {
-            continue;
-        }
-        if let Some(col) = layout.single(c, |k| tau_model[k][c]) {
+        // (each on its own: a refit may want the slope without the gain)
+        if opts.wants(EffectKind::TauGain, &names[c])
+            && let Some(col) = layout.single(c, |k| tau_model[k][c])
+        {
             out.push(Candidate::single(
                 EffectKind::TauGain,
                 names[c].clone(),
@@ -934,6 +958,21 @@ pub fn catalog(
                         EffectKind::Coulomb,
                         name.clone(),
                         "coulomb",
+                        col,
+                        Some(("coulomb_smoothing", eps)),
+                        c,
+                    ));
+                }
+                // Coulomb levels that differ by direction: c |sign| (while
+                // the joint always moves, an offset: left to it, and named)
+                let asym_c = signal(&|k| (qd(k) / eps).tanh().powi(2));
+                if !never_rests(&traj.qd.iter().map(|v| v[c]).collect::<Vec<f64>>())
+                    && let Some(col) = layout.single(c, |k| asym_c[k])
+                {
+                    out.push(Candidate::single(
+                        EffectKind::CoulombAsymmetry,
+                        name.clone(),
+                        "coulomb_asymmetry",
                         col,
                         Some(("coulomb_smoothing", eps)),
                         c,

@@ -153,6 +153,7 @@ pub(crate) struct RawLink {
     pub viscous_asymmetry: Option<f64>,
     pub quadratic_damping: Option<f64>,
     pub coulomb: Option<f64>,
+    pub coulomb_asymmetry: Option<f64>,
     pub coulomb_smoothing: Option<f64>,
     pub coulomb_slope: Option<f64>,
     pub coulomb_load: Option<f64>,

@@ -872,6 +872,27 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
     };
     let quadratic_damping = opt_nonneg("quadratic_damping", l.quadratic_damping, qu)?;
     let coulomb = opt_nonneg("coulomb", l.coulomb, fu)?;
+    let coulomb_asymmetry = match l.coulomb_asymmetry {
+        Some(v) => {
+            let key = join(t, "coulomb_asymmetry");
+            let v = finite(ctx, &key, v)?;
+            if v.abs() > coulomb {
+                return Err(ctx.err(
+                    &key,
+                    format!(
+                        "`coulomb_asymmetry` = {v} {fu} is larger than `coulomb` = {coulomb} {fu}: \
+                         the Coulomb level one way, coulomb − |coulomb_asymmetry|, would be negative"
+                    ),
+                    format!(
+                        "give `coulomb` the mean of the two levels and `coulomb_asymmetry` half \
+                         their difference (|coulomb_asymmetry| ≤ coulomb, {fu})"
+                    ),
+                ));
+            }
+            v
+        }
+        None => 0.0,
+    };
     let coulomb_smoothing = match l.coulomb_smoothing {
         Some(v) => positive(ctx, &join(t, "coulomb_smoothing"), v, vu)?,
         None => DEFAULT_COULOMB_SMOOTHING,
@@ -947,6 +968,7 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         viscous_asymmetry,
         quadratic_damping,
         coulomb,
+        coulomb_asymmetry,
         coulomb_smoothing,
         coulomb_slope,
         coulomb_load,
