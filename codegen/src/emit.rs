@@ -158,7 +158,7 @@ pub fn emit_fn(spec: &FnSpec<'_>, n: usize, rt: &syn::Path) -> (TokenStream, OpC
     for e in outs
         .iter()
         .copied()
-        .chain(nodes.iter().flat_map(|&e| operands(e)))
+        .chain(nodes.iter().flat_map(|&e| expr::operands(e)))
     {
         *uses.entry(e).or_default() += 1;
     }
@@ -603,21 +603,6 @@ impl Body<'_, '_> {
         let stmts: Vec<TokenStream> = decls.chain(stmts).collect();
         let (ret_ty, ret) = self.spec.output.tokens(&elem, &|e| operand(e, &names));
         (stmts, ret_ty, ret, args)
-    }
-}
-
-/// Operands of a node.
-fn operands(e: Expr) -> Vec<Expr> {
-    match expr::node(e) {
-        Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => vec![a, b],
-        Node::Neg(a)
-        | Node::Sin(a)
-        | Node::Cos(a)
-        | Node::Exp(a)
-        | Node::Tanh(a)
-        | Node::Abs(a)
-        | Node::Sign(a) => vec![a],
-        Node::Const(_) | Node::Var(_) => Vec::new(),
     }
 }
 

@@ -565,6 +565,21 @@ pub struct OpCount {
     pub transcendental: usize,
 }
 
+/// Operands of a node (none for constants and variables).
+pub fn operands(e: Expr) -> Vec<Expr> {
+    match node(e) {
+        Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => vec![a, b],
+        Node::Neg(a)
+        | Node::Sin(a)
+        | Node::Cos(a)
+        | Node::Exp(a)
+        | Node::Tanh(a)
+        | Node::Abs(a)
+        | Node::Sign(a) => vec![a],
+        Node::Const(_) | Node::Var(_) => Vec::new(),
+    }
+}
+
 /// Every node reachable from `outputs`, sorted by id (a topological order).
 pub fn reachable(outputs: &[Expr]) -> Vec<Expr> {
     let mut seen = std::collections::HashSet::new();
@@ -573,20 +588,7 @@ pub fn reachable(outputs: &[Expr]) -> Vec<Expr> {
         if !seen.insert(e) {
             continue;
         }
-        match node(e) {
-            Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) => {
-                stack.push(a);
-                stack.push(b);
-            }
-            Node::Neg(a)
-            | Node::Sin(a)
-            | Node::Cos(a)
-            | Node::Exp(a)
-            | Node::Tanh(a)
-            | Node::Abs(a)
-            | Node::Sign(a) => stack.push(a),
-            Node::Const(_) | Node::Var(_) => {}
-        }
+        stack.extend(operands(e));
     }
     let mut v: Vec<Expr> = seen.into_iter().collect();
     v.sort();

@@ -584,37 +584,31 @@ fn plausible(
             "a torque delay of {:.0} ms is not a logging lag",
             values[0] * 1e3
         )),
-        // values: the asymmetry, then the viscous coefficient fitted with it
-        EffectKind::ViscousAsymmetry => {
-            let (b0, a0) = machine
-                .joints
-                .iter()
-                .find(|j| j.name == target)
-                .map_or((0.0, 0.0), |j| {
-                    (j.effects.viscous, j.effects.viscous_asymmetry)
-                });
-            let (a, b) = (a0 + values[0], b0 + values.get(1).copied().unwrap_or(0.0));
-            if a.abs() > b {
-                Err(format!(
-                    "the viscous coefficient one way, {b:.4} − |{a:.4}|, would be negative"
-                ))
+        // values: the asymmetry, then the level fitted with it
+        EffectKind::ViscousAsymmetry | EffectKind::CoulombAsymmetry => {
+            let viscous = kind == EffectKind::ViscousAsymmetry;
+            let (l0, a0) =
+                machine
+                    .joints
+                    .iter()
+                    .find(|j| j.name == target)
+                    .map_or((0.0, 0.0), |j| {
+                        let fx = &j.effects;
+                        if viscous {
+                            (fx.viscous, fx.viscous_asymmetry)
+                        } else {
+                            (fx.coulomb, fx.coulomb_asymmetry)
+                        }
+                    });
+            let (a, l) = (a0 + values[0], l0 + values.get(1).copied().unwrap_or(0.0));
+            let what = if viscous {
+                "viscous coefficient"
             } else {
-                Ok(())
-            }
-        }
-        // values: the asymmetry, then the Coulomb level fitted with it
-        EffectKind::CoulombAsymmetry => {
-            let (f0, c0) = machine
-                .joints
-                .iter()
-                .find(|j| j.name == target)
-                .map_or((0.0, 0.0), |j| {
-                    (j.effects.coulomb, j.effects.coulomb_asymmetry)
-                });
-            let (c, f) = (c0 + values[0], f0 + values.get(1).copied().unwrap_or(0.0));
-            if c.abs() > f {
+                "Coulomb level"
+            };
+            if a.abs() > l {
                 Err(format!(
-                    "the Coulomb level one way, {f:.4} − |{c:.4}|, would be negative"
+                    "the {what} one way, {l:.4} − |{a:.4}|, would be negative"
                 ))
             } else {
                 Ok(())

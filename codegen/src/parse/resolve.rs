@@ -843,56 +843,48 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         None => Ok(0.0),
     };
     let viscous = opt_nonneg("viscous", l.viscous, bu)?;
-    let viscous_asymmetry = match l.viscous_asymmetry {
-        Some(v) => {
-            let key = join(t, "viscous_asymmetry");
-            let v = finite(ctx, &key, v)?;
-            if v.abs() > viscous {
-                return Err(ctx.err(
-                    &key,
-                    format!(
-                        "`viscous_asymmetry` = {v} {bu} is larger than `viscous` = {viscous} {bu}: \
-                         the viscous coefficient one way, viscous − |viscous_asymmetry|, would be \
-                         negative"
-                    ),
-                    format!(
-                        "give `viscous` the mean of the two coefficients and \
-                         `viscous_asymmetry` half their difference (|viscous_asymmetry| ≤ \
-                         viscous, {bu})"
-                    ),
-                ));
-            }
-            v
+    // half the difference of a level moving up and down, within the level
+    let asymmetry = |key: &str, v: Option<f64>, of: &str, level: f64, unit: &str, what: &str| {
+        let Some(v) = v else { return Ok(0.0) };
+        let p = join(t, key);
+        let v = finite(ctx, &p, v)?;
+        if v.abs() > level {
+            return Err(ctx.err(
+                &p,
+                format!(
+                    "`{key}` = {v} {unit} is larger than `{of}` = {level} {unit}: the {what} one \
+                     way, {of} − |{key}|, would be negative"
+                ),
+                format!(
+                    "give `{of}` the mean of the two and `{key}` half their difference \
+                     (|{key}| ≤ {of}, {unit})"
+                ),
+            ));
         }
-        None => 0.0,
+        Ok(v)
     };
+    let viscous_asymmetry = asymmetry(
+        "viscous_asymmetry",
+        l.viscous_asymmetry,
+        "viscous",
+        viscous,
+        bu,
+        "viscous coefficient",
+    )?;
     let qu = match l.joint {
         RawKind::Revolute => "N·m·s²/rad²",
         RawKind::Prismatic => "N·s²/m²",
     };
     let quadratic_damping = opt_nonneg("quadratic_damping", l.quadratic_damping, qu)?;
     let coulomb = opt_nonneg("coulomb", l.coulomb, fu)?;
-    let coulomb_asymmetry = match l.coulomb_asymmetry {
-        Some(v) => {
-            let key = join(t, "coulomb_asymmetry");
-            let v = finite(ctx, &key, v)?;
-            if v.abs() > coulomb {
-                return Err(ctx.err(
-                    &key,
-                    format!(
-                        "`coulomb_asymmetry` = {v} {fu} is larger than `coulomb` = {coulomb} {fu}: \
-                         the Coulomb level one way, coulomb − |coulomb_asymmetry|, would be negative"
-                    ),
-                    format!(
-                        "give `coulomb` the mean of the two levels and `coulomb_asymmetry` half \
-                         their difference (|coulomb_asymmetry| ≤ coulomb, {fu})"
-                    ),
-                ));
-            }
-            v
-        }
-        None => 0.0,
-    };
+    let coulomb_asymmetry = asymmetry(
+        "coulomb_asymmetry",
+        l.coulomb_asymmetry,
+        "coulomb",
+        coulomb,
+        fu,
+        "Coulomb level",
+    )?;
     let coulomb_smoothing = match l.coulomb_smoothing {
         Some(v) => positive(ctx, &join(t, "coulomb_smoothing"), v, vu)?,
         None => DEFAULT_COULOMB_SMOOTHING,
