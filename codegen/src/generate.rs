@@ -85,7 +85,7 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
     // nodes created first put the factorisation ahead of the bias (which
     // `bias` would otherwise create), so that the two overlap
     let fd = forward_dynamics(&fast, &q, &qd, &tau);
-    let specs: Vec<FnSpec<'_>> = vec![
+    let mut specs: Vec<FnSpec<'_>> = vec![
         FnSpec {
             name: "mass_matrix",
             doc: " Mass matrix M(q), armature included (symmetric), by the composite-rigid-body algorithm.".into(),
@@ -205,6 +205,22 @@ pub fn generate(machine: &Machine, config: &Config) -> Result<Generated, Generat
             lanes: true,
         },
     ];
+    // friction that grows with the drive force is in τ, not in F
+    if fast.has_load_friction() {
+        for s in &mut specs {
+            s.doc += match s.name {
+                "joint_forces" | "bias" => {
+                    " Without the friction that grows with the drive force (`coulomb_load`)."
+                }
+                "inverse_dynamics" | "inverse_dynamics_derivatives" => {
+                    " With `coulomb_load`: τ = (u + a|u|)/(1 − a²), u the τ without it, \
+                     a = μ tanh(q̇/ε) (so ∂τ/∂q̈ is M scaled per row)."
+                }
+                "forward_dynamics" => " With `coulomb_load`: τ − a|τ| in place of τ.",
+                _ => "",
+            };
+        }
+    }
     let rt: syn::Path = syn::parse_str(&config.runtime_crate).map_err(|e| GenerateError {
         model: machine.name.clone(),
         message: format!("bad runtime crate path `{}`: {e}", config.runtime_crate),
