@@ -965,18 +965,21 @@ pub fn catalog(
                 }
                 // Coulomb levels that differ by direction: c |sign| (while
                 // the joint always moves, an offset: left to it, and named)
-                let asym_c = signal(&|k| (qd(k) / eps).tanh().powi(2));
-                if !never_rests(&traj.qd.iter().map(|v| v[c]).collect::<Vec<f64>>())
-                    && let Some(col) = layout.single(c, |k| asym_c[k])
+                // (only where wanted: a refit of other effects skips the test)
+                if opts.wants(EffectKind::CoulombAsymmetry, &name)
+                    && !never_rests(&traj.qd.iter().map(|v| v[c]).collect::<Vec<f64>>())
                 {
-                    out.push(Candidate::single(
-                        EffectKind::CoulombAsymmetry,
-                        name.clone(),
-                        "coulomb_asymmetry",
-                        col,
-                        Some(("coulomb_smoothing", eps)),
-                        c,
-                    ));
+                    let asym_c = signal(&|k| (qd(k) / eps).tanh().powi(2));
+                    if let Some(col) = layout.single(c, |k| asym_c[k]) {
+                        out.push(Candidate::single(
+                            EffectKind::CoulombAsymmetry,
+                            name.clone(),
+                            "coulomb_asymmetry",
+                            col,
+                            Some(("coulomb_smoothing", eps)),
+                            c,
+                        ));
+                    }
                 }
                 // viscous friction that differs by direction: a |q̇|
                 let asym = signal(&|k| qd(k) * (qd(k) / eps).tanh());
@@ -1005,7 +1008,8 @@ pub fn catalog(
                 }
                 // a Coulomb level that grows with the drive force: ∂τ/∂μ of
                 // τ = u / (1 − μ s sign u) is |τ| s / (1 − μ s sign τ)
-                if !passive {
+                // (only where wanted: the nominal τ is a pass over every sample)
+                if !passive && opts.wants(EffectKind::CoulombLoad, &name) {
                     let mu = j.effects.coulomb_load;
                     let tau = nominal();
                     let load = signal(&|k| {
