@@ -495,6 +495,7 @@ fn applied_tyre_stiffness_resolves_to_the_fitted_machine() {
             values: vec![-0.25],
             cov: vec![vec![0.0]],
             setting: None,
+            take_up_s: None,
         };
         let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
         assert!(edited.contains(&format!("{key} = 0.675")), "{edited}");
@@ -712,6 +713,7 @@ fn applied_joint_spring_resolves_to_the_fitted_machine() {
             values: values.to_vec(),
             cov: vec![vec![0.0; 2]; 2],
             setting: None,
+            take_up_s: None,
         };
         let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
         assert!(edited.contains(want), "{link}: {edited}");
@@ -840,6 +842,7 @@ fn applied_link_geometry_resolves_to_the_fitted_machine() {
             values: values.to_vec(),
             cov: vec![vec![0.0; values.len()]; values.len()],
             setting: None,
+            take_up_s: None,
         };
         let edited = apply_to_toml(text, &nominal, std::slice::from_ref(&e)).expect("applies");
         assert!(edited.contains(want), "{kind:?} {link}: {edited}");
@@ -910,6 +913,7 @@ fn applied_mount_tilt_and_sensor_offset_compose() {
         cov: vec![vec![0.0; values.len()]; values.len()],
         values,
         setting: None,
+        take_up_s: None,
     };
     let tilt = one(EffectKind::MountTilt, vec![-0.06, 0.04]);
     let offset = one(EffectKind::SensorOffset, vec![0.02]);
@@ -1204,6 +1208,7 @@ fn applied_base_offset_resolves_to_the_fitted_machine() {
         values: vec![4903.0, -43496.0],
         cov: vec![vec![0.0; 2]; 2],
         setting: None,
+        take_up_s: None,
     };
     let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
     assert!(edited.contains("offset = {"), "{edited}");
@@ -1255,6 +1260,7 @@ fn applied_quadratic_damping_and_cubic_stiffness_resolve_to_the_fitted_machine()
         values: vec![2.5e5],
         cov: vec![vec![0.0]],
         setting: None,
+        take_up_s: None,
     };
     let cubic = Estimated {
         kind: Some(EffectKind::BaseCubicStiffness),
@@ -1266,6 +1272,7 @@ fn applied_quadratic_damping_and_cubic_stiffness_resolve_to_the_fitted_machine()
         values: vec![4.0e9, 6.0e8],
         cov: vec![vec![0.0; 2]; 2],
         setting: None,
+        take_up_s: None,
     };
     let effects = [quad.clone(), cubic.clone()];
     let edited = apply_to_toml(&text, &nominal, &effects).expect("applies");
@@ -1319,6 +1326,7 @@ fn applied_friction_adds_the_estimated_terms_in_either_order() {
         values: vec![v],
         cov: vec![vec![0.0]],
         setting: setting.map(|(k, x)| (k.to_string(), x)),
+        take_up_s: None,
     };
     let eps = ("coulomb_smoothing", 2e-3);
     let boom = [
@@ -1787,6 +1795,7 @@ fn apply_adds_to_an_integer_base_entry_the_user_wrote() {
         values: vec![-1000.0],
         cov: vec![vec![0.0]],
         setting: None,
+        take_up_s: None,
     };
     let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
     let dir = tempfile::tempdir().expect("tempdir");
@@ -2112,9 +2121,13 @@ fn load_picked_up_during_the_record_is_named_and_found_after_it() {
         .iter()
         .find(|e| e.kind == "payload_change" && e.link.as_deref() == Some("head"))
         .unwrap_or_else(|| panic!("{:?}", r.effects));
-    // picked up over 0.59 s from t = 8.64 s: the step sits in the ramp
-    let at = change.settings["from_s"];
-    assert!((8.6..9.3).contains(&at), "{change:?}");
+    // picked up over 0.59 s from t = 8.64 s (a raised cosine): found with
+    // its length, which leaves the whole record at its floor (a step left
+    // 2.5-3.8x on six coordinates, in the window of the pick-up)
+    let (at, over) = (change.settings["from_s"], change.settings["take_up_s"]);
+    assert!((8.5..8.75).contains(&at), "{change:?}");
+    assert!((0.45..0.85).contains(&over), "{change:?}");
+    assert_at_floor(&r);
     let mass = change.parameters["mass"].value;
     assert!((mass / 707.8 - 1.0).abs() < 0.02, "mass {mass}");
     assert!(
@@ -2392,8 +2405,10 @@ fn load_picked_up_next_to_a_soft_tyre_and_friction_is_found_as_a_change() {
     effect_covering(&r, "tyre_stiffness", "rear_left", "scale", 0.75);
     effect_covering(&r, "payload_change", "head", "mass", 450.0);
     let change = effect_covering(&r, "payload_change", "head", "com_x", 1.2);
-    let at = change.settings["from_s"];
-    assert!((17.0..17.8).contains(&at), "{change:?}");
+    // gripped over 17-17.8 s: the middle of the change
+    let (at, over) = (change.settings["from_s"], change.settings["take_up_s"]);
+    assert!((17.2..17.6).contains(&(at + 0.5 * over)), "{change:?}");
+    assert!((0.4..1.2).contains(&over), "{change:?}");
     effect_covering(&r, "coulomb", "swing", "coulomb", 2500.0);
     assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
 }

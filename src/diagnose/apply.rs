@@ -957,14 +957,20 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 fmt(c(1)),
                 fmt(c(2))
             );
+            let over = e.take_up_s.unwrap_or(0.0);
             format!(
-                "# not a model change: the machine {} a load at t = {} s ({load}); no one model \
-                 fits the record: diagnose the parts apart (--to {}, --from {}), the loaded \
-                 part with the payload in its model",
+                "# not a model change: the machine {} a load at t = {} s{} ({load}); no one \
+                 model fits the record: diagnose the parts apart (--to {}, --from {}), the \
+                 loaded part with the payload in its model",
                 if v[0] >= 0.0 { "picked up" } else { "dropped" },
                 fmt(from),
+                if over > 0.0 {
+                    format!(" over {} s", fmt(over))
+                } else {
+                    String::new()
+                },
                 fmt((from - 1.0).max(0.0)),
-                fmt(from + 1.0)
+                fmt(from + over + 1.0)
             )
         }
         EffectKind::TauGain => format!(

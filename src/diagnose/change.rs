@@ -4,20 +4,53 @@
 //! half way through a record is fitted, badly, by whatever constant effects
 //! soak up most of its weight (tyre stiffness, offsets, tilts). The
 //! catalog's `payload_change` candidate of a link is its payload columns
-//! switched on at one time; [`best_step`] picks that time: the step that,
-//! next to the same columns constant, explains most of the residual.
+//! switched on at one time, taken up over a while (a log lifted off the
+//! ground takes its weight gradually); [`best_change`] picks the start and
+//! the length: the change that, next to the same columns constant,
+//! explains most of the residual.
 
 use nalgebra::{DMatrix, DVector};
 
-/// Columns used to place the step: the mass and its first moments.
+/// Columns used to place the change: the mass and its first moments.
 const COLS: usize = 4;
 
-/// The output sample from which `cols` (the first four stacked payload
-/// columns of a link, `rows` rows per sample) switched on, next to the same
-/// columns constant, explain most of `y`; searched between a tenth and
-/// nine tenths of the record, in hundredths. `None` when the columns are
-/// degenerate or the record too short.
-pub fn best_step(cols: &[Vec<f64>], y: &[f64], rows: usize) -> Option<usize> {
+/// Share of a load taken up `x` after it started, taken up over `over`
+/// (the same unit): a raised cosine from 0 to 1, smooth at both ends; a
+/// step when `over` is 0.
+pub fn taken_up(x: f64, over: f64) -> f64 {
+    if x < 0.0 {
+        0.0
+    } else if x >= over {
+        1.0
+    } else {
+        0.5 - 0.5 * (std::f64::consts::PI * x / over).cos()
+    }
+}
+
+/// A load change on the output samples: it starts at sample `at` and is
+/// taken up over `len` samples (0: a step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Change {
+    /// First output sample of the change.
+    pub at: usize,
+    /// Samples over which it is taken up.
+    pub len: usize,
+}
+
+impl Change {
+    /// Share of the load at output sample `k`.
+    pub fn share(&self, k: usize) -> f64 {
+        taken_up(k as f64 - self.at as f64, self.len as f64)
+    }
+}
+
+/// The change of `cols` (the first four stacked payload columns of a link,
+/// `rows` rows per sample) that, next to the same columns constant,
+/// explains most of `y`: its start searched between a tenth and nine
+/// tenths of the record in hundredths, its length (up to `max_len`
+/// samples) on a grid 1.5× apart, then both refined to single samples.
+/// `None` when the columns are degenerate or the record too short.
+pub fn best_change(cols: &[Vec<f64>], y: &[f64], rows: usize, max_len: usize) -> Option<Change> {
     if rows == 0 || cols.len() < COLS {
         return None;
     }
@@ -25,105 +58,153 @@ pub fn best_step(cols: &[Vec<f64>], y: &[f64], rows: usize) -> Option<usize> {
     if samples < 40 || cols[..COLS].iter().any(|c| c.len() < samples * rows) {
         return None;
     }
-    // per-sample products summed from the end: the Gram of the columns and
-    // their moments with y over the samples from k on
-    let mut tail_g = vec![[[0.0; COLS]; COLS]; samples + 1];
-    let mut tail_b = vec![[0.0; COLS]; samples + 1];
-    for k in (0..samples).rev() {
-        let (mut g, mut b) = (tail_g[k + 1], tail_b[k + 1]);
-        for r in 0..rows {
-            let e = k * rows + r;
-            for i in 0..COLS {
-                b[i] += cols[i][e] * y[e];
-                for j in 0..COLS {
-                    g[i][j] += cols[i][e] * cols[j][e];
-                }
-            }
-        }
-        tail_g[k] = g;
-        tail_b[k] = b;
-    }
-    let step = (samples / 100).max(1);
-    let mut best: Option<(usize, f64)> = None;
-    for at in (samples / 10..=samples - samples / 10).step_by(step) {
-        let Some(e) = explained(&tail_g[0], &tail_b[0], &tail_g[at], &tail_b[at]) else {
-            continue;
-        };
-        if best.is_none_or(|b| e > b.1) {
-            best = Some((at, e));
-        }
-    }
-    // refined to single samples around the best hundredth
-    let (coarse, _) = best?;
-    let (lo, hi) = (
-        coarse.saturating_sub(step).max(1),
-        (coarse + step).min(samples - 1),
-    );
-    (lo..=hi)
-        .filter_map(|at| {
-            Some((
-                at,
-                explained(&tail_g[0], &tail_b[0], &tail_g[at], &tail_b[at])?,
-            ))
-        })
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(at, _)| at)
-}
-
-/// Whether the load of `cols` switched on at output sample `at` explains
-/// `y` clearly better (1.5×) than the same load there all along: a load
-/// present all along, which a step early in the record could stand for
-/// (its sag, without the preload's shift), is no change.
-pub fn is_change(cols: &[Vec<f64>], y: &[f64], rows: usize, at: usize) -> bool {
-    let samples = y.len() / rows.max(1);
-    if cols.len() < COLS || at >= samples {
-        return false;
-    }
-    let fit = |from: usize| -> f64 {
-        let mut a = DMatrix::<f64>::zeros(COLS, COLS);
-        let mut v = DVector::<f64>::zeros(COLS);
-        for e in from * rows..samples * rows {
-            for i in 0..COLS {
-                v[i] += cols[i][e] * y[e];
-                for j in 0..COLS {
-                    a[(i, j)] += cols[i][e] * cols[j][e];
-                }
-            }
-        }
-        let scale = (0..COLS).map(|i| a[(i, i)]).fold(0.0f64, f64::max);
-        if scale <= 0.0 {
-            return 0.0;
-        }
-        for i in 0..COLS {
-            a[(i, i)] += 1e-12 * scale;
-        }
-        a.cholesky().map_or(0.0, |c| c.solve(&v).dot(&v))
+    let (first, last) = (samples / 10, samples - samples / 10);
+    let max_len = max_len.min((last - first) / 2);
+    let mut s = Search {
+        sums: Sums::new(cols, y, rows, samples),
+        best: None,
     };
-    fit(at) >= 1.5 * fit(0)
-}
-
-/// Energy of `y` explained by the columns (Gram `g`, moments `b`) and the
-/// same columns from a sample on (their Gram `gt` and moments `bt`).
-fn explained(
-    g: &[[f64; COLS]; COLS],
-    b: &[f64; COLS],
-    gt: &[[f64; COLS]; COLS],
-    bt: &[f64; COLS],
-) -> Option<f64> {
-    let n = 2 * COLS;
-    let mut a = DMatrix::<f64>::zeros(n, n);
-    let mut v = DVector::<f64>::zeros(n);
-    for i in 0..COLS {
-        v[i] = b[i];
-        v[COLS + i] = bt[i];
-        for j in 0..COLS {
-            // [c, c·H] with H the step: the cross terms are the tail's Gram
-            a[(i, j)] = g[i][j];
-            a[(COLS + i, COLS + j)] = gt[i][j];
-            a[(i, COLS + j)] = gt[i][j];
-            a[(COLS + i, j)] = gt[i][j];
+    let mut lens = vec![0];
+    let mut l = 2.0f64;
+    while (l as usize) <= max_len {
+        lens.push(l as usize);
+        l *= 1.5;
+    }
+    lens.dedup();
+    let step = (samples / 100).max(1);
+    for &len in &lens {
+        for at in (first..=last.saturating_sub(len)).step_by(step) {
+            s.consider(Change { at, len });
         }
     }
+    s.refine_start(step);
+    let c = s.best?.0;
+    if c.len > 0 {
+        // the length between its grid neighbours (or none), the middle
+        // held to within the coarse step
+        let mid = (2 * c.at + c.len) / 2;
+        let (lo, hi) = (c.len * 2 / 3, (c.len * 3).div_ceil(2).min(max_len));
+        for len in std::iter::once(0).chain(lo..=hi) {
+            let centre = mid.saturating_sub(len / 2);
+            for at in centre.saturating_sub(step)..=centre + step {
+                s.consider(Change { at, len });
+            }
+        }
+    }
+    s.best.map(|b| b.0)
+}
+
+/// The best change so far of a search.
+struct Search {
+    sums: Sums,
+    best: Option<(Change, f64)>,
+}
+
+impl Search {
+    fn consider(&mut self, c: Change) {
+        if c.at < 1 || c.at + c.len >= self.sums.samples {
+            return;
+        }
+        if let Some(e) = self.sums.explained(c)
+            && self.best.is_none_or(|b| e > b.1)
+        {
+            self.best = Some((c, e));
+        }
+    }
+
+    /// The best change's start moved by up to `by` samples.
+    fn refine_start(&mut self, by: usize) {
+        let Some((c, _)) = self.best else { return };
+        for at in c.at.saturating_sub(by)..=c.at + by {
+            self.consider(Change { at, ..c });
+        }
+    }
+}
+
+/// Per-sample products of the columns with themselves and with `y`, and
+/// their sums from each sample to the end.
+struct Sums {
+    samples: usize,
+    g: Vec<[[f64; COLS]; COLS]>,
+    b: Vec<[f64; COLS]>,
+    tail_g: Vec<[[f64; COLS]; COLS]>,
+    tail_b: Vec<[f64; COLS]>,
+}
+
+impl Sums {
+    fn new(cols: &[Vec<f64>], y: &[f64], rows: usize, samples: usize) -> Sums {
+        let mut g = vec![[[0.0; COLS]; COLS]; samples];
+        let mut b = vec![[0.0; COLS]; samples];
+        for k in 0..samples {
+            for r in 0..rows {
+                let e = k * rows + r;
+                for i in 0..COLS {
+                    b[k][i] += cols[i][e] * y[e];
+                    for j in 0..COLS {
+                        g[k][i][j] += cols[i][e] * cols[j][e];
+                    }
+                }
+            }
+        }
+        let mut tail_g = vec![[[0.0; COLS]; COLS]; samples + 1];
+        let mut tail_b = vec![[0.0; COLS]; samples + 1];
+        for k in (0..samples).rev() {
+            tail_g[k] = tail_g[k + 1];
+            tail_b[k] = tail_b[k + 1];
+            for i in 0..COLS {
+                tail_b[k][i] += b[k][i];
+                for j in 0..COLS {
+                    tail_g[k][i][j] += g[k][i][j];
+                }
+            }
+        }
+        Sums {
+            samples,
+            g,
+            b,
+            tail_g,
+            tail_b,
+        }
+    }
+
+    /// Energy of `y` explained by the columns and the same columns
+    /// weighted by the share `h` of change `c`: the normal equations of
+    /// [c, c·h] from the sums.
+    fn explained(&self, c: Change) -> Option<f64> {
+        let end = c.at + c.len;
+        let (mut g1, mut g2, mut b1) = (self.tail_g[end], self.tail_g[end], self.tail_b[end]);
+        for k in c.at..end {
+            let h = c.share(k);
+            for i in 0..COLS {
+                b1[i] += h * self.b[k][i];
+                for j in 0..COLS {
+                    g1[i][j] += h * self.g[k][i][j];
+                    g2[i][j] += h * h * self.g[k][i][j];
+                }
+            }
+        }
+        let (g0, b0) = (&self.tail_g[0], &self.tail_b[0]);
+        let n = 2 * COLS;
+        let mut a = DMatrix::<f64>::zeros(n, n);
+        let mut v = DVector::<f64>::zeros(n);
+        for i in 0..COLS {
+            v[i] = b0[i];
+            v[COLS + i] = b1[i];
+            for j in 0..COLS {
+                a[(i, j)] = g0[i][j];
+                a[(COLS + i, COLS + j)] = g2[i][j];
+                a[(i, COLS + j)] = g1[i][j];
+                a[(COLS + i, j)] = g1[i][j];
+            }
+        }
+        solve_energy(a, v)
+    }
+}
+
+/// vᵀ A⁻¹ v for a Gram `a` (a tiny ridge keeps it definite); `None` when
+/// it is zero or not definite.
+fn solve_energy(mut a: DMatrix<f64>, v: DVector<f64>) -> Option<f64> {
+    let n = a.nrows();
     let scale = (0..n).map(|i| a[(i, i)]).fold(0.0f64, f64::max);
     if scale <= 0.0 {
         return None;
@@ -131,8 +212,57 @@ fn explained(
     for i in 0..n {
         a[(i, i)] += 1e-12 * scale;
     }
-    let theta = a.cholesky()?.solve(&v);
-    Some(theta.dot(&v))
+    Some(a.cholesky()?.solve(&v).dot(&v))
+}
+
+/// Energy of `y` explained by the columns `base` and `changed` together
+/// (a load there all along and one that changes, each its first four
+/// columns); `None` when degenerate.
+pub fn explained_by(base: &[Vec<f64>], changed: &[Vec<f64>], y: &[f64]) -> Option<f64> {
+    let all: Vec<&Vec<f64>> = base.iter().chain(changed).collect();
+    let n = all.len();
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    let mut v = DVector::<f64>::zeros(n);
+    for i in 0..n {
+        v[i] = all[i].iter().zip(y).map(|(c, y)| c * y).sum();
+        for j in 0..=i {
+            let g: f64 = all[i].iter().zip(all[j]).map(|(a, b)| a * b).sum();
+            a[(i, j)] = g;
+            a[(j, i)] = g;
+        }
+    }
+    solve_energy(a, v)
+}
+
+/// Whether the load of `cols` changing as `c` explains `y` clearly better
+/// (1.5×) than the same load there all along: a load present all along,
+/// which a change early in the record could stand for (its sag, without
+/// the preload's shift), is no change.
+pub fn is_change(cols: &[Vec<f64>], y: &[f64], rows: usize, c: Change) -> bool {
+    let samples = y.len() / rows.max(1);
+    if cols.len() < COLS || c.at >= samples {
+        return false;
+    }
+    let fit = |share: &dyn Fn(usize) -> f64| -> f64 {
+        let mut a = DMatrix::<f64>::zeros(COLS, COLS);
+        let mut v = DVector::<f64>::zeros(COLS);
+        for k in 0..samples {
+            let h = share(k);
+            if h == 0.0 {
+                continue;
+            }
+            for e in k * rows..(k + 1) * rows {
+                for i in 0..COLS {
+                    v[i] += h * cols[i][e] * y[e];
+                    for j in 0..COLS {
+                        a[(i, j)] += h * h * cols[i][e] * cols[j][e];
+                    }
+                }
+            }
+        }
+        solve_energy(a, v).unwrap_or(0.0)
+    };
+    fit(&|k| c.share(k)) >= 1.5 * fit(&|_| 1.0)
 }
 
 #[cfg(test)]
@@ -155,24 +285,70 @@ mod tests {
             .collect()
     }
 
+    fn at(at: usize) -> Option<Change> {
+        Some(Change { at, len: 0 })
+    }
+
     #[test]
     fn the_step_of_a_mass_switched_on_is_found_at_its_sample() {
         let n = 2000;
         let cols = columns(n);
-        for at in [300, 1234, 1700] {
-            // a constant load, and 30 more from `at` on, noise of unit size
+        for s in [300, 1234, 1700] {
+            // a constant load, and 30 more from `s` on, noise of unit size
             let y: Vec<f64> = (0..n)
                 .map(|k| {
-                    20.0 * cols[1][k] + if k >= at { 30.0 * cols[0][k] } else { 0.0 } + noise(k)
+                    20.0 * cols[1][k] + if k >= s { 30.0 * cols[0][k] } else { 0.0 } + noise(k)
                 })
                 .collect();
-            assert_eq!(best_step(&cols, &y, 1), Some(at));
+            assert_eq!(best_change(&cols, &y, 1, 0), at(s));
+            // allowed to take it up over a while, it still takes it at once
+            let c = best_change(&cols, &y, 1, 300).unwrap();
+            assert!(c.len <= 2 && c.at.abs_diff(s) <= 1, "{c:?}");
         }
         // a load dropped: the step is negative
         let y: Vec<f64> = (0..n)
             .map(|k| if k < 900 { 30.0 * cols[0][k] } else { 0.0 } + noise(k))
             .collect();
-        assert_eq!(best_step(&cols, &y, 1), Some(900));
+        assert_eq!(best_change(&cols, &y, 1, 0), at(900));
+    }
+
+    #[test]
+    fn a_load_taken_up_over_a_while_is_found_with_its_length() {
+        let n = 3000;
+        let cols = columns(n);
+        for (s, len) in [(1300, 150), (1900, 37)] {
+            let h = |k: usize| taken_up(k as f64 - s as f64, len as f64);
+            let y: Vec<f64> = (0..n)
+                .map(|k| 30.0 * (cols[0][k] + 0.5 * cols[2][k]) * h(k) + noise(k))
+                .collect();
+            let c = best_change(&cols, &y, 1, 400).unwrap();
+            assert!(c.at.abs_diff(s) <= 2, "{c:?}");
+            assert!((c.len as f64 / len as f64 - 1.0).abs() < 0.05, "{c:?}");
+            assert!(is_change(&cols, &y, 1, c));
+            // a step in the middle of it explains less
+            let step = Change {
+                at: s + len / 2,
+                len: 0,
+            };
+            assert!(
+                Sums::new(&cols, &y, 1, n).explained(step)
+                    < Sums::new(&cols, &y, 1, n).explained(c)
+            );
+        }
+    }
+
+    #[test]
+    fn the_share_rises_smoothly_from_zero_to_one() {
+        assert_eq!(taken_up(-0.1, 2.0), 0.0);
+        assert_eq!(taken_up(0.0, 2.0), 0.0);
+        assert!((taken_up(1.0, 2.0) - 0.5).abs() < 1e-15);
+        assert_eq!(taken_up(2.0, 2.0), 1.0);
+        // a step: all of it at once
+        assert_eq!(taken_up(0.0, 0.0), 1.0);
+        assert_eq!(taken_up(-1e-9, 0.0), 0.0);
+        // smooth at the ends: the slope at both is zero
+        let d = 1e-4;
+        assert!(taken_up(d, 2.0) < 1e-7 && 1.0 - taken_up(2.0 - d, 2.0) < 1e-7);
     }
 
     #[test]
@@ -182,11 +358,11 @@ mod tests {
         let step: Vec<f64> = (0..n)
             .map(|k| if k >= 1100 { 30.0 * cols[0][k] } else { 0.0 } + noise(k))
             .collect();
-        assert!(is_change(&cols, &step, 1, 1100));
+        assert!(is_change(&cols, &step, 1, Change { at: 1100, len: 0 }));
         let constant: Vec<f64> = (0..n).map(|k| 30.0 * cols[0][k] + noise(k)).collect();
-        // the best step of a constant load is as early as the search goes
-        let at = best_step(&cols, &constant, 1).unwrap();
-        assert!(!is_change(&cols, &constant, 1, at), "{at}");
+        // the best change of a constant load is as early as the search goes
+        let c = best_change(&cols, &constant, 1, 200).unwrap();
+        assert!(!is_change(&cols, &constant, 1, c), "{c:?}");
     }
 
     #[test]
@@ -196,10 +372,10 @@ mod tests {
         let y: Vec<f64> = (0..2 * n)
             .map(|e| if e / 2 >= 640 { 10.0 * cols[2][e] } else { 0.0 } + noise(e))
             .collect();
-        assert_eq!(best_step(&cols, &y, 2), Some(640));
+        assert_eq!(best_change(&cols, &y, 2, 0), at(640));
         let zero = vec![vec![0.0; 2 * n]; COLS];
-        assert_eq!(best_step(&zero, &y, 2), None);
-        assert_eq!(best_step(&cols[..2], &y, 2), None);
-        assert_eq!(best_step(&cols, &y[..20], 2), None);
+        assert_eq!(best_change(&zero, &y, 2, 50), None);
+        assert_eq!(best_change(&cols[..2], &y, 2, 50), None);
+        assert_eq!(best_change(&cols, &y[..20], 2, 50), None);
     }
 }

@@ -35,7 +35,7 @@ mod tests {
             names: vec!["x".into()],
             values: vec![value],
             cov: vec![vec![0.0]],
-            setting: None,
+            ..Default::default()
         }
     }
 
@@ -220,6 +220,9 @@ pub struct Estimated {
     pub cov: Vec<Vec<f64>>,
     /// Setting (Stribeck velocity …).
     pub setting: Option<(String, f64)>,
+    /// Seconds a `payload_change` takes its load up over (0: at once).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub take_up_s: Option<f64>,
 }
 
 impl Estimated {
@@ -465,7 +468,7 @@ fn refit_options(
     {
         if let Some((_, at)) = e.setting {
             change_at.retain(|x| x.0 != e.target);
-            change_at.push((e.target.clone(), at));
+            change_at.push((e.target.clone(), at, e.take_up_s.unwrap_or(0.0)));
         }
     }
     CatalogOptions {
@@ -1490,12 +1493,16 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let changed = estimates
         .iter()
         .find(|e| e.kind == Some(EffectKind::PayloadChange))
-        .and_then(|e| e.setting.as_ref())
-        .map(|s| s.1);
+        .and_then(|e| Some((e.setting.as_ref()?.1, e.take_up_s.unwrap_or(0.0))));
     let verdict = match changed {
-        Some(at) => format!(
-            "the machine changed during the record (a load at t ≈ {at:.2} s: diagnose the \
-             parts apart); {verdict_of}"
+        Some((at, over)) => format!(
+            "the machine changed during the record (a load at t ≈ {at:.2} s{}: diagnose the \
+             parts apart); {verdict_of}",
+            if over > 0.0 {
+                format!(", taken up over {over:.2} s")
+            } else {
+                String::new()
+            }
         ),
         None => verdict_of,
     };
@@ -1515,7 +1522,8 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
 }
 
 /// Takes a load picked up during the record (`e`, a `payload_change`) off
-/// the measured torques of `data` from its time on.
+/// the measured torques of `data` from its time on, in the share it has
+/// taken up.
 fn take_off_load(machine: &Machine, data: &mut Dataset, e: &Estimated) {
     let from = e.setting.as_ref().map_or(0.0, |s| s.1);
     // (half a sample early: the catalog's step sample has t = from)
@@ -1550,12 +1558,16 @@ fn take_off_load(machine: &Machine, data: &mut Dataset, e: &Estimated) {
             ch.tau = Some(vec![0.0; n]);
         }
     }
+    // the share taken up so far (from the catalog's start sample on)
+    let over = e.take_up_s.unwrap_or(0.0);
+    let start = data.t[first];
     for k in first..n {
+        let h = change::taken_up(data.t[k] - start, over);
         let t1 = loaded.inverse_dynamics(&q[k], &qd[k], &qdd[k]);
         let t0 = nominal.inverse_dynamics(&q[k], &qd[k], &qdd[k]);
         for (c, ch) in data.channels.iter_mut().enumerate() {
             if let Some(t) = &mut ch.tau {
-                t[k] -= t1[c] - t0[c] - shift[c];
+                t[k] -= h * (t1[c] - t0[c] - shift[c]);
             }
         }
     }
@@ -2407,6 +2419,7 @@ fn estimate(
                 .map(|i| (off..off + kc).map(|j| cov[(i, j)]).collect())
                 .collect(),
             setting: c.setting.clone(),
+            take_up_s: c.take_up_s,
         });
         off += kc;
     }

@@ -239,6 +239,9 @@ pub struct Candidate {
     /// Columns used only to refine the estimate (a payload's six inertia
     /// columns: the point-mass fit is nonlinear in the COM).
     pub extra: Vec<Vec<f64>>,
+    /// Seconds a `payload_change` takes its load up over (0: at once);
+    /// `None` for every other kind.
+    pub take_up_s: Option<f64>,
 }
 
 impl Candidate {
@@ -260,6 +263,7 @@ impl Candidate {
             setting: setting.map(|(k, v)| (k.into(), v)),
             coords: vec![coord],
             extra: Vec::new(),
+            take_up_s: None,
         }
     }
 }
@@ -645,6 +649,7 @@ pub fn sensor_candidates(
             setting: None,
             coords: measured,
             extra: Vec::new(),
+            take_up_s: None,
         });
     }
     out
@@ -852,9 +857,10 @@ pub struct CatalogOptions {
     pub stribeck_at: Vec<(String, f64)>,
     /// Build only these candidates (kind, target); `None` builds them all.
     pub only: Option<Vec<(EffectKind, String)>>,
-    /// Links whose load change is settled (a fitted one): its time (the
-    /// data's `t`, s), instead of the best step for the residual.
-    pub change_at: Vec<(String, f64)>,
+    /// Links whose load change is settled (a fitted one): its start (the
+    /// data's `t`, s) and the seconds it takes up the load over, instead
+    /// of the best change for the residual.
+    pub change_at: Vec<(String, f64, f64)>,
 }
 
 impl CatalogOptions {
@@ -875,6 +881,60 @@ impl Default for CatalogOptions {
         }
     }
 }
+
+/// A load change's start (input sample) and length (s) moved, from
+/// `(from, over)` found on a grid of `spacing` seconds, to where `explained`
+/// is largest: a pattern search whose steps halve down to one sample of
+/// `dt`, with the start kept in `bounds`.
+fn refine_change(
+    explained: impl Fn(usize, f64) -> Option<f64>,
+    from: usize,
+    over: f64,
+    spacing: f64,
+    dt: f64,
+    bounds: (usize, usize),
+) -> (usize, f64) {
+    let mut best = (
+        from,
+        over,
+        explained(from, over).unwrap_or(f64::NEG_INFINITY),
+    );
+    let (mut step_t, mut step_l) = (spacing, 0.2 * over + spacing);
+    while step_t >= dt || step_l >= dt {
+        let di = ((step_t / dt).round() as usize).max(1);
+        let (f, o, _) = best;
+        let tries = [
+            (f + di, o),
+            (f.saturating_sub(di), o),
+            (f, o + step_l),
+            (f, (o - step_l).max(0.0)),
+            // longer or shorter about the same middle
+            (f.saturating_sub(di), o + 2.0 * di as f64 * dt),
+            (f + di, (o - 2.0 * di as f64 * dt).max(0.0)),
+        ];
+        let mut moved = false;
+        for (f, o) in tries {
+            if f < bounds.0 || f >= bounds.1 {
+                continue;
+            }
+            if let Some(e) = explained(f, o)
+                && e > best.2
+            {
+                best = (f, o, e);
+                moved = true;
+            }
+        }
+        if !moved {
+            step_t /= 2.0;
+            step_l /= 2.0;
+        }
+    }
+    (best.0, best.1)
+}
+
+/// The longest a load change may take its load up over, s (a log lifted
+/// off the ground; a slower change is no longer a load taken up but a drift).
+const MAX_TAKE_UP_S: f64 = 5.0;
 
 /// Builds every catalog candidate for a machine along a trajectory.
 pub fn catalog(
@@ -933,6 +993,7 @@ pub fn catalog(
                         setting: None,
                         coords: vec![c],
                         extra: Vec::new(),
+                        take_up_s: None,
                     });
                 }
                 let eps = if j.effects.coulomb_smoothing > 0.0 {
@@ -1090,6 +1151,7 @@ pub fn catalog(
                         setting: None,
                         coords: vec![c, c],
                         extra: Vec::new(),
+                        take_up_s: None,
                     });
                 }
                 if !passive {
@@ -1150,6 +1212,7 @@ pub fn catalog(
             setting: None,
             coords: springs.clone(),
             extra: Vec::new(),
+            take_up_s: None,
         });
         // one tyre's stiffness: Δk (∂z/∂q)(∂z/∂q)ᵀ q, as a share of its k;
         // its damping: Δb (∂z/∂q)(∂z/∂q)ᵀ q̇, as a share of its b
@@ -1204,6 +1267,7 @@ pub fn catalog(
                     setting: None,
                     coords: lever.iter().map(|x| x.0).collect(),
                     extra: Vec::new(),
+                    take_up_s: None,
                 });
             }
         }
@@ -1215,6 +1279,7 @@ pub fn catalog(
             setting: None,
             coords: springs.clone(),
             extra: Vec::new(),
+            take_up_s: None,
         });
         out.push(Candidate {
             kind: EffectKind::BaseDamping,
@@ -1224,6 +1289,7 @@ pub fn catalog(
             setting: None,
             coords: springs.clone(),
             extra: Vec::new(),
+            take_up_s: None,
         });
         out.push(Candidate {
             kind: EffectKind::BaseOffset,
@@ -1233,6 +1299,7 @@ pub fn catalog(
             setting: None,
             coords: springs.clone(),
             extra: Vec::new(),
+            take_up_s: None,
         });
     }
     // payload (ten inertial parameters) on every body with mass
@@ -1320,27 +1387,52 @@ pub fn catalog(
             if !opts.wants(EffectKind::PayloadChange, name) {
                 return None;
             }
-            let raw = |from: usize, p: usize| {
+            // the columns of a load taken up from input sample `from` over
+            // `over` seconds
+            let raw = |from: usize, over: f64, p: usize| {
                 layout.stack_fn(layout.samples, |k, c| {
-                    if k >= from {
-                        series[(bi * 10 + p) * n + c][k]
+                    let h = super::change::taken_up((k as f64 - from as f64) * traj.dt, over);
+                    if h > 0.0 {
+                        h * series[(bi * 10 + p) * n + c][k]
                     } else {
                         0.0
                     }
                 })
             };
-            let from = match opts.change_at.iter().find(|(t, _)| t == name) {
-                Some(&(_, at)) => ((at - traj.t0) / traj.dt).round().max(0.0) as usize,
+            let (from, over) = match opts.change_at.iter().find(|x| x.0 == *name) {
+                Some(&(_, at, over)) => {
+                    (((at - traj.t0) / traj.dt).round().max(0.0) as usize, over)
+                }
                 None => {
-                    let cols: Vec<Vec<f64>> = (0..4).map(|p| raw(0, p)).collect();
-                    let at = super::change::best_step(&cols, residual, rows)?;
-                    if !super::change::is_change(&cols, residual, rows, at) {
+                    let cols: Vec<Vec<f64>> = (0..4).map(|p| raw(0, 0.0, p)).collect();
+                    // spacing of the output samples, s
+                    let spacing = layout.stride.max(1) as f64 * traj.dt;
+                    let longest = (MAX_TAKE_UP_S.min(layout.samples as f64 * traj.dt / 5.0)
+                        / spacing) as usize;
+                    let c = super::change::best_change(&cols, residual, rows, longest)?;
+                    if !super::change::is_change(&cols, residual, rows, c) {
                         return None;
                     }
-                    layout.input_index(at)
+                    // the scan weights filtered columns, which blurs the
+                    // change by the filter: refined on exact columns
+                    let exact = |from: usize, over: f64| {
+                        let changed: Vec<Vec<f64>> = (0..4).map(|p| raw(from, over, p)).collect();
+                        super::change::explained_by(&cols, &changed, residual)
+                    };
+                    refine_change(
+                        exact,
+                        layout.input_index(c.at),
+                        c.len as f64 * spacing,
+                        spacing,
+                        traj.dt,
+                        (
+                            layout.input_index(0),
+                            layout.input_index(layout.out_samples()),
+                        ),
+                    )
                 }
             };
-            let cols: Vec<Vec<f64>> = (0..10).map(|p| raw(from, p)).collect();
+            let cols: Vec<Vec<f64>> = (0..10).map(|p| raw(from, over, p)).collect();
             if cols.iter().all(|c| c.iter().all(|x| x.abs() < 1e-300)) {
                 return None;
             }
@@ -1349,6 +1441,7 @@ pub fn catalog(
                 target: name.clone(),
                 params: PAYLOAD_PARAMS.iter().map(|s| s.to_string()).collect(),
                 cols,
+                take_up_s: Some(over),
                 setting: Some(("from_s".into(), traj.t0 + from as f64 * traj.dt)),
                 coords: Vec::new(),
                 extra: Vec::new(),
@@ -1374,6 +1467,7 @@ pub fn catalog(
             setting: None,
             coords: Vec::new(),
             extra,
+            take_up_s: None,
         });
     }
     out.extend(changes.into_iter().flatten());
@@ -1390,6 +1484,7 @@ pub fn catalog(
             setting: None,
             coords: Vec::new(),
             extra: Vec::new(),
+            take_up_s: None,
         });
     }
     // terrain slope: finite differences of the whole model in the gravity direction
@@ -1410,6 +1505,7 @@ pub fn catalog(
             setting: None,
             coords: Vec::new(),
             extra: Vec::new(),
+            take_up_s: None,
         });
     }
     // sensor offsets of revolute link coordinates: Δτ = −∂τ/∂q_c · δ
@@ -1503,6 +1599,7 @@ pub fn catalog(
                     setting: None,
                     coords: vec![c],
                     extra: Vec::new(),
+                    take_up_s: None,
                 });
             }
         }
@@ -1529,6 +1626,7 @@ pub fn catalog(
             setting: None,
             coords: Vec::new(),
             extra: Vec::new(),
+            take_up_s: None,
         });
     }
     out.retain(|c| opts.wants(c.kind, &c.target));

@@ -59,6 +59,9 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
     if let Some((k, s)) = &e.setting {
         settings.insert(k.clone(), *s);
     }
+    if let Some(over) = e.take_up_s {
+        settings.insert("take_up_s".into(), over);
+    }
     let (mut coordinate, mut link) = (None, None);
     // inertia about the COM, when fitted (the TOML keys: products of
     // inertia with the opposite sign of the tensor entries); the variances
