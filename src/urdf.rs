@@ -290,8 +290,13 @@ fn header_comment(m: &Machine, source: &str) -> String {
             }
             if fx.coulomb_slope != 0.0 {
                 s += &format!(
-                    ", coulomb level + {} {f}/{v} times q (changes along the stroke)",
-                    num(fx.coulomb_slope)
+                    ", coulomb level + {} {f}/{v} times q (changes along the stroke{})",
+                    num(fx.coulomb_slope),
+                    if j.coulomb_level_can_vanish() {
+                        "; held at 0 where negative"
+                    } else {
+                        ""
+                    }
                 );
             }
             if fx.coulomb_load != 0.0 {

@@ -673,6 +673,60 @@ fn angle_gain_divides_the_position_and_its_rates() {
     assert!(e.to_string().contains("no `q.elbow` column"), "{e}");
 }
 
+/// `--tau-crosstalk`: the share of the other column, as read, is taken
+/// off exactly, and only off the column it names; the same channel twice,
+/// an unknown coordinate or a missing torque column is an error naming
+/// the flag.
+#[test]
+fn tau_crosstalk_takes_the_other_columns_share_off() {
+    let mut text = String::from("t,q.shoulder,q.elbow,tau.shoulder,tau.elbow\n");
+    let (a, b) = (|t: f64| 10.0 * t.sin(), |t: f64| 3.0 + t.cos());
+    for k in 0..300 {
+        let t = k as f64 * 0.01;
+        let (ta, tb) = (a(t), b(t));
+        text += &format!(
+            "{t},{},{},{},{tb}\n",
+            0.1 * t.sin(),
+            0.2 * t,
+            ta + 0.05 * tb
+        );
+    }
+    let with = |to: &str, from: &str| LoadOptions {
+        tau_crosstalk: vec![(to.into(), from.into(), 0.05)],
+        ..LoadOptions::default()
+    };
+    let d = load_csv_reader(
+        text.as_bytes(),
+        "x.csv",
+        &planar2(),
+        &with("shoulder", "elbow"),
+    )
+    .expect("loads");
+    let (sh, el) = (d.channel("shoulder").unwrap(), d.channel("elbow").unwrap());
+    for k in 0..300 {
+        let t = d.t[k];
+        assert!((sh.tau.as_ref().unwrap()[k] - a(t)).abs() < 1e-9, "at {k}");
+        assert!((el.tau.as_ref().unwrap()[k] - b(t)).abs() < 1e-9, "at {k}");
+    }
+    for (to, from, says) in [
+        ("shoulder", "shoulder", "two different channels"),
+        ("shoulder", "wrist", "--tau-crosstalk names `wrist`"),
+    ] {
+        let e = load_csv_reader(text.as_bytes(), "x.csv", &planar2(), &with(to, from))
+            .expect_err("bad cross-talk");
+        assert!(e.to_string().contains(says), "{e}");
+    }
+    let no_tau = text.replace("tau.elbow", "qd.elbow");
+    let e = load_csv_reader(
+        no_tau.as_bytes(),
+        "x.csv",
+        &planar2(),
+        &with("shoulder", "elbow"),
+    )
+    .expect_err("no torque column");
+    assert!(e.to_string().contains("no `tau.elbow` column"), "{e}");
+}
+
 /// `--from` / `--to`: only the rows inside the window are kept (the first
 /// and last kept time stamps are the window's, the count is exact); a
 /// window that is empty, reversed or shorter than the minimum is an error

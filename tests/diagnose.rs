@@ -1054,9 +1054,9 @@ fn effect_outside_the_catalog_is_reported_unexplained_at_its_coordinate() {
 }
 
 /// Boom friction whose Coulomb level falls along the stroke: 3 kN·m at
-/// q = 0, 1.5 kN·m less per 0.1 rad, none past q = 0.2 rad. Within the
-/// recorded stroke (±0.12 rad) it is linear, but a linear level would be
-/// negative at the boom's upper limit (0.436 rad), so no TOML holds it.
+/// q = 0, 1.5 kN·m less per 0.1 rad, none past q = 0.2 rad, which the
+/// record passes (it reaches 0.219 rad): the line is not the level over
+/// the whole stroke, so the linear column is not the model's.
 fn boom_stroke_friction(q: &[f64], qd: &[f64]) -> Vec<f64> {
     let mut f = vec![0.0; q.len()];
     // the truth feels τ − F: friction opposes the motion
@@ -1072,17 +1072,22 @@ fn position_dependent_friction_is_named_in_the_hints() {
         ..Record::default()
     };
     let r = run(&nominal, &nominal, &rec);
-    // the slope is rejected for its sign at the limit, and says so
+    // the slope is rejected for its sign within the stroke, and says so
     let slope = r
         .rejected
         .iter()
         .find(|x| x.kind == "coulomb_slope" && x.coordinate == "boom")
         .unwrap_or_else(|| panic!("{:?}", r.rejected));
     assert!(
-        slope.reason.contains("negative at the limit"),
+        slope.reason.contains("within the recorded stroke"),
         "{}",
         slope.reason
     );
+    // nor is a negative level under no load taken with load-dependent
+    // friction instead (it was: −1345 and 0.031|τ|)
+    for e in r.effects.iter().filter(|e| e.kind == "coulomb") {
+        assert!(e.parameters["coulomb"].value >= 0.0, "{e:?}");
+    }
     let boom = r
         .unexplained
         .iter()
@@ -1095,6 +1100,37 @@ fn position_dependent_friction_is_named_in_the_hints() {
         "{:?}",
         boom.hints
     );
+}
+
+/// Regression (eighth blind round: a stick at max(0, 2000 + 5000 q)): a
+/// Coulomb level linear over the recorded stroke whose line turns negative
+/// before a limit was rejected "negative at the limit", 2.6× the floor
+/// left. The TOML now holds the level at zero there, so the slope is found.
+/// Here 3000 − 10000 q N·m: zero at 0.3 rad, beyond the record's 0.22, and
+/// negative at the boom's upper limit (0.436 rad).
+#[test]
+fn stroke_friction_vanishing_before_a_limit_is_found_with_its_slope() {
+    fn friction(q: &[f64], qd: &[f64]) -> Vec<f64> {
+        let mut f = vec![0.0; q.len()];
+        f[4] = -(3000.0 - 10000.0 * q[4]).max(0.0) * (qd[4] / 1e-3).tanh();
+        f
+    }
+    let nominal = feric();
+    let rec = Record {
+        disturbance: Some(friction),
+        ..Record::default()
+    };
+    let r = run(&nominal, &nominal, &rec);
+    effect_covering(&r, "coulomb", "boom", "coulomb", 3000.0);
+    effect_covering(&r, "coulomb_slope", "boom", "coulomb_slope", -10000.0);
+    assert_at_floor(&r);
+    // the TOML holds it, and the model with it clamps the level at zero
+    let mut m = nominal.clone();
+    for e in &r.effects {
+        sylva::diagnose::apply_to_machine(&mut m, e.estimate());
+    }
+    let j = m.joints.iter().find(|j| j.name == "boom").unwrap();
+    assert!(j.coulomb_level_can_vanish());
 }
 
 /// The nominal machine whose boom Coulomb level falls along the stroke
@@ -1585,6 +1621,39 @@ fn torque_channel_gain_found_and_undone_by_loading_with_it() {
     };
     let (kind, at) = ("tau_gain", Some("boom"));
     assert_found_and_undone_by_loading(&m, &csv, kind, at, "gain", 1.04, "--tau-gain boom=", load);
+}
+
+/// The boom's torque column reads 4 % of the stick's force as well (a
+/// calibration matrix with an off-diagonal term; eighth blind round, where
+/// it came out as a boom gain of 1.021 and a joint spring, 1.39× the
+/// floor): found as cross-talk from the stick, at the boom; loading with
+/// it leaves nothing to find.
+#[test]
+fn torque_crosstalk_found_and_undone_by_loading_with_it() {
+    let m = feric();
+    let csv = record(&m, &Record::default());
+    let csv = edit_columns(&csv, |h, cols| {
+        let at = |name: &str| h.iter().position(|x| x == name).expect(name);
+        let stick = cols[at("tau.stick")].clone();
+        for (v, s) in cols[at("tau.boom")].iter_mut().zip(stick) {
+            *v += 0.04 * s;
+        }
+    });
+    let load = |c| sylva::data::LoadOptions {
+        tau_crosstalk: vec![("boom".into(), "stick".into(), c)],
+        ..Default::default()
+    };
+    let (kind, at) = ("tau_crosstalk", Some("boom"));
+    assert_found_and_undone_by_loading(
+        &m,
+        &csv,
+        kind,
+        at,
+        "crosstalk_from_stick",
+        0.04,
+        "--tau-crosstalk boom:stick=",
+        load,
+    );
 }
 
 /// Torque columns logged 8 ms late: one delay shared by the channels, found
@@ -2411,4 +2480,34 @@ fn load_picked_up_next_to_a_soft_tyre_and_friction_is_found_as_a_change() {
     assert!((0.4..1.2).contains(&over), "{change:?}");
     effect_covering(&r, "coulomb", "swing", "coulomb", 2500.0);
     assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
+}
+
+/// Regression (eighth blind round, case 7, Pinocchio, trimmed to 20 s): the
+/// boom channel reads τ_boom + 0.04 τ_stick next to swing Coulomb friction
+/// of 1800 N·m. It came out as a boom torque gain of 1.021 and a spurious
+/// boom spring, 1.39× the floor; it is cross-talk from the stick.
+#[test]
+fn crosstalk_between_torque_channels_found_by_another_engine() {
+    let nominal = feric().variant("feric3").expect("feric3");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric3_boom_crosstalk_from_stick_swing_coulomb.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    effect_covering(&r, "tau_crosstalk", "boom", "crosstalk_from_stick", 0.04);
+    effect_covering(&r, "coulomb", "swing", "coulomb", 1800.0);
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+}
+
+/// Regression (eighth blind round, case 8, Pinocchio, trimmed to 14 s):
+/// stick Coulomb friction max(0, 2000 + 5000 q) over a stroke where it stays
+/// positive. The slope was rejected as negative at the stick's −90° limit
+/// (Coulomb 2184 and a spurious pin payload, 2.6× the floor); the TOML now
+/// holds the level at zero where the line turns negative.
+#[test]
+fn stroke_dependent_friction_negative_at_a_limit_found_by_another_engine() {
+    let r = diagnose_independent("feric8_stick_coulomb_along_the_stroke.csv");
+    effect_covering(&r, "coulomb", "stick", "coulomb", 2000.0);
+    effect_covering(&r, "coulomb_slope", "stick", "coulomb_slope", 5000.0);
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
 }

@@ -112,6 +112,21 @@ More kinds (added for session 9):
                                tau (1 + S q), q the true joint position (no
                                noise, offset or scale) at that sample; applied
                                with scale_tau, after delay_tau. Recording only
+More kinds (added for the eighth blind round):
+  ripple:JOINT:A:PERIOD:PHASE  a torque ripple periodic in the joint angle
+                               (cogging / pinion eccentricity of a slewing
+                               drive, uneven tooth mesh): generalized force
+                               A sin(2 pi q / PERIOD + PHASE) added to the
+                               truth's joint force (A in N m, PERIOD in rad,
+                               PHASE in rad, q the true angle from the home
+                               zero); conservative, no velocity dependence
+  xtalk_tau:TO:FROM:C          cross-talk between torque channels (a
+                               calibration matrix with an off-diagonal term,
+                               a shared pressure line): channel TO reads
+                               tau_TO + C tau_FROM, both the true actuator
+                               torques of that sample; applied first, before
+                               delay_tau / scale_tau / gainslope / offsets and
+                               before noise. Recording only
 The spring-dampers, friction and preload of the URDF comment are applied
 (F = k (q - rest) + b qd + preload on the left side of M qdd + ... = tau).
 """
@@ -187,6 +202,8 @@ def main():
     psteps = []  # (jid, M, c, t0, tr)
     jspring = {}  # joint -> (K, Q0)
     gain_slope = {}  # joint -> S
+    ripple = {}  # joint -> (A, period, phase)
+    xtalk = []  # (to, from, C)
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -287,6 +304,19 @@ def main():
             if p[1] not in ("swing", "boom", "stick"):
                 sys.exit(f"gainslope_tau: {p[1]} has no torque channel")
             gain_slope[p[1]] = float(p[2])
+        elif kind == "ripple":
+            if len(p) != 5:
+                sys.exit(f"ripple needs JOINT:A:PERIOD:PHASE: {e}")
+            if p[1] not in idx:
+                sys.exit(f"{p[1]} is not a coordinate of this model")
+            ripple[p[1]] = (float(p[2]), float(p[3]), float(p[4]))
+        elif kind == "xtalk_tau":
+            if len(p) != 4:
+                sys.exit(f"xtalk_tau needs TO:FROM:C: {e}")
+            for j in (p[1], p[2]):
+                if j not in ("swing", "boom", "stick") or j not in idx:
+                    sys.exit(f"xtalk_tau: {j} has no torque channel")
+            xtalk.append((p[1], p[2], float(p[3])))
         else:
             sys.exit(f"unknown effect {e}")
     for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
@@ -380,6 +410,8 @@ def main():
         for name, (bp, bn) in asymv.items():
             v = qd[idx[name]]
             f[idx[name]] += 0.5 * (bp + bn) * v + 0.5 * (bp - bn) * abs(v)
+        for name, (ra, rp, rph) in ripple.items():
+            f[idx[name]] += ra * math.sin(2.0 * math.pi * q[idx[name]] / rp + rph)
         for name, c in quad.items():
             v = qd[idx[name]]
             f[idx[name]] += c * v * abs(v)
@@ -492,6 +524,10 @@ def main():
         Q[:, idx[j]] *= sc
     Q = Q + q_offset
     TAU = np.array([r[2] for r in rows])
+    if xtalk:
+        TAU0 = TAU.copy()
+        for (jt, jf, cx) in xtalk:
+            TAU[:, idx[jt]] += cx * TAU0[:, idx[jf]]
     if delay > 0:
         for i in act:
             TAU[:, i] = np.interp(ts - delay, ts, TAU[:, i])

@@ -203,6 +203,11 @@ impl Dynamics {
                     let mut level = c(fx.coulomb);
                     if fx.coulomb_slope != 0.0 {
                         level = level + c(fx.coulomb_slope) * q[k];
+                        if j.coulomb_level_can_vanish() {
+                            // held at zero where the line turns negative:
+                            // max(0, x) = (x + |x|)/2
+                            level = (level + level.abs()) * c(0.5);
+                        }
                     }
                     if let Some(st) = fx.stribeck {
                         let r = qd[k] * c(1.0 / st.velocity);

@@ -88,9 +88,11 @@ pub struct JointEffects {
     /// Regularisation velocity ε of the smooth sign, m/s or rad/s.
     pub coulomb_smoothing: f64,
     /// Change of the Coulomb level along the stroke, N·m/rad or N/m: the
-    /// level is Fc + s q (friction that depends on the position, e.g. a
-    /// cylinder's seal load changing with its lever arm). The parser checks
-    /// it stays ≥ 0 between the joint's limits.
+    /// level is max(0, Fc + s q) (friction that depends on the position,
+    /// e.g. a cylinder's seal load changing with its lever arm; where the
+    /// line would turn negative the friction is zero, since friction cannot
+    /// push). The clamp is emitted only where it can act: for a joint
+    /// without limits, or with the line negative at one of them.
     pub coulomb_slope: f64,
     /// Friction that grows with the drive force, μ (dimensionless): the
     /// Coulomb level is Fc + μ |τ|, τ the joint's actuator force (seals
@@ -177,6 +179,21 @@ pub struct Joint {
     pub body: Body,
     /// Locked value when this coordinate is removed in a variant.
     pub locked: Option<f64>,
+}
+
+impl Joint {
+    /// Whether the Coulomb level Fc + s q (`coulomb_slope`) can reach zero
+    /// somewhere the joint may go: it has no limits, or the line is
+    /// negative at one of them. Only then is the level clamped at zero.
+    pub fn coulomb_level_can_vanish(&self) -> bool {
+        let fx = &self.effects;
+        fx.coulomb_slope != 0.0
+            && self.limits.is_none_or(|(lo, hi)| {
+                [lo, hi]
+                    .iter()
+                    .any(|q| fx.coulomb + fx.coulomb_slope * q < 0.0)
+            })
+    }
 }
 
 /// A named reduced model: the same machine with some coordinates locked.

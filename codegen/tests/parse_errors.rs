@@ -848,6 +848,8 @@ fn coulomb_slope_reaches_the_joint_force() {
     );
     let m = parse_machine(&src, "test.toml").expect("parses");
     assert_eq!(m.joints[0].effects.coulomb_slope, -8.0);
+    // 10 − 8 q stays positive over the limits: no clamp
+    assert!(!m.joints[0].coulomb_level_can_vanish());
     let d = sylva_codegen::Dynamics::new(m);
     for (q, qd) in [(0.3, 0.05), (-0.4, -0.01), (0.9, 0.2)] {
         let f = d.joint_forces(&[q], &[qd])[0];
@@ -949,22 +951,30 @@ fn coulomb_load_errors_name_the_key_and_the_fix() {
     );
 }
 
+/// Friction cannot push: where coulomb + coulomb_slope·q would turn
+/// negative (within the limits, or anywhere on a joint without limits)
+/// the level is zero, and the line elsewhere.
 #[test]
-fn coulomb_slope_negative_within_the_limits() {
-    let src = one_link("limits = [-0.5, 1.0]\ncoulomb = 10.0\ncoulomb_slope = -12.0");
-    expect_err(
-        &src,
-        "coulomb_slope",
-        "negative at the limit q = 1",
-        "raise `coulomb` to at least 12",
-    );
-    let src = one_link("coulomb = 10.0\ncoulomb_slope = 2.0");
-    expect_err(
-        &src,
-        "coulomb_slope",
-        "needs the joint's `limits`",
-        "add `limits",
-    );
+fn coulomb_slope_level_is_held_at_zero_where_the_line_turns_negative() {
+    let tanh = |qd: f64| (qd / 0.02f64).tanh();
+    for (extra, fc, s, at) in [
+        ("limits = [-0.5, 1.0]\n", 10.0, -12.0, [0.5, 0.9, 1.0, -0.5]),
+        ("", 10.0, 2.0, [1.0, -6.0, -5.0, 3.0]),
+    ] {
+        let src = one_link(&format!(
+            "{extra}coulomb = {fc}\ncoulomb_slope = {s}\ncoulomb_smoothing = 0.02"
+        ));
+        let m = parse_machine(&src, "test.toml").expect("parses");
+        assert!(m.joints[0].coulomb_level_can_vanish());
+        let d = sylva_codegen::Dynamics::new(m);
+        for q in at {
+            for qd in [0.05, -0.3] {
+                let f = d.joint_forces(&[q], &[qd])[0];
+                let level = fc + s * q;
+                assert_close(f, if level > 0.0 { level * tanh(qd) } else { 0.0 });
+            }
+        }
+    }
 }
 
 #[test]

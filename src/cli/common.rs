@@ -370,6 +370,11 @@ pub struct LoadArgs {
     /// diagnose` reports as `tau_drift`).
     #[arg(long, value_name = "COORD=RATE,...", allow_hyphen_values = true)]
     pub tau_drift: Option<String>,
+    /// Cross-talk between torque columns, `TO:FROM=SHARE,…`: the column of
+    /// TO reads its force plus SHARE × FROM's, and SHARE × the FROM column
+    /// is subtracted (what `sylva diagnose` reports as `tau_crosstalk`).
+    #[arg(long, value_name = "TO:FROM=SHARE,...", allow_hyphen_values = true)]
+    pub tau_crosstalk: Option<String>,
     /// Use only the rows from this time on, s (a part of the record: the
     /// machine changed during it).
     #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
@@ -442,6 +447,22 @@ impl LoadArgs {
             "COORD=GAIN with a positive number, e.g. boom=1.02",
             |v| v > 0.0,
         )?;
+        let tau_crosstalk = named_values(
+            "--tau-crosstalk",
+            self.tau_crosstalk.as_deref(),
+            "TO:FROM=SHARE with two channel names and a number, e.g. boom:stick=0.04",
+            |_| true,
+        )?
+        .into_iter()
+        .map(|(pair, c)| match pair.split_once(':') {
+            Some((to, from)) if !to.trim().is_empty() && !from.trim().is_empty() => {
+                Ok((to.trim().to_string(), from.trim().to_string(), c))
+            }
+            _ => Err(CliError::usage(format!(
+                "--tau-crosstalk `{pair}={c}`: expected TO:FROM=SHARE, e.g. boom:stick=0.04"
+            ))),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
         if !(self.tau_lag.is_finite() && self.tau_lag >= 0.0) {
             return Err(CliError::usage(
                 "--tau-lag: expected a time constant in seconds, ≥ 0",
@@ -464,6 +485,7 @@ impl LoadArgs {
             joint_compliance,
             angle_gain,
             tau_drift,
+            tau_crosstalk,
             from: self.from,
             to: self.to,
             ..LoadOptions::default()

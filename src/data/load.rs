@@ -595,6 +595,35 @@ pub fn load_csv_reader<R: Read>(
                 )
             })
     };
+    // cross-talk first: the other column as read
+    let crosstalk: Vec<(usize, Vec<f64>, f64)> = opts
+        .tau_crosstalk
+        .iter()
+        .map(|(to, from, c)| {
+            let flag = "--tau-crosstalk";
+            let ct = coordinate_of(flag, to, &names)?;
+            let cf = coordinate_of(flag, from, &names)?;
+            if ct == cf || !c.is_finite() {
+                return Err(err(
+                    None,
+                    None,
+                    format!(
+                        "{flag} {to}:{from}={c}: expected two different channels and a finite \
+                         share, e.g. boom:stick=0.04"
+                    ),
+                ));
+            }
+            let i = tau_column(&cols, ct, flag, to)?;
+            let source = cols[tau_column(&cols, cf, flag, from)?].values.clone();
+            notes.push(format!("`tau.{to}` less {c} × `tau.{from}` (cross-talk)"));
+            Ok((i, source, *c))
+        })
+        .collect::<Result<_, _>>()?;
+    for (i, source, c) in crosstalk {
+        for (v, s) in cols[i].values.iter_mut().zip(&source) {
+            *v -= c * s;
+        }
+    }
     for (name, rate) in &opts.tau_drift {
         let c = coordinate_of("--tau-drift", name, &names)?;
         let i = tau_column(&cols, c, "--tau-drift", name)?;

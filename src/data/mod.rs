@@ -266,6 +266,11 @@ pub struct LoadOptions {
     /// corrections
     /// (`--tau-drift`, from a `tau_drift` of `sylva diagnose`).
     pub tau_drift: Vec<(String, f64)>,
+    /// Cross-talk between torque columns, (to, from, c): the column of
+    /// `to` reads τ_to + c·τ_from, so c times the `from` column as read
+    /// is subtracted on loading, before every other torque correction
+    /// (`--tau-crosstalk`, from a `tau_crosstalk` of `sylva diagnose`).
+    pub tau_crosstalk: Vec<(String, String, f64)>,
     /// Only the rows with t ≥ this, s (`--from`).
     pub from: Option<f64>,
     /// Only the rows with t ≤ this, s (`--to`).
@@ -287,6 +292,7 @@ impl Default for LoadOptions {
             joint_compliance: Vec::new(),
             angle_gain: Vec::new(),
             tau_drift: Vec::new(),
+            tau_crosstalk: Vec::new(),
             from: None,
             to: None,
         }

@@ -641,6 +641,7 @@ pub fn apply_to_toml(
             // properties of the recording: corrected when it is loaded
             EffectKind::TauGain
             | EffectKind::TauGainSlope
+            | EffectKind::TauCrosstalk
             | EffectKind::TauDelay
             | EffectKind::TauLag
             | EffectKind::DriveCompliance
@@ -988,6 +989,15 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             t = e.target,
             s = fmt(v[0])
         ),
+        EffectKind::TauCrosstalk => {
+            let (to, from) = super::regressors::crosstalk_channels(&e.target).unwrap_or_default();
+            format!(
+                "# not a model change: `tau.{to}` reads {c} × the force of {from} as well \
+                 (cross-talk: a calibration matrix with an off-diagonal term); fix the \
+                 calibration, or load with --tau-crosstalk {to}:{from}={c}",
+                c = fmt(v[0])
+            )
+        }
         EffectKind::TauDelay => format!(
             "# not a model change: the torque columns lag the angles by {} ms; align the \
              logger, or load with --tau-delay {}",
@@ -1063,7 +1073,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             fmt(v[0])
         )),
         EffectKind::CoulombSlope => link(&format!(
-            "coulomb_slope = {}  # added: the Coulomb level is coulomb + coulomb_slope·q",
+            "coulomb_slope = {}  # added: the Coulomb level is max(0, coulomb + coulomb_slope·q)",
             fmt(v[0])
         )),
         EffectKind::CoulombAsymmetry => link(&format!(

@@ -318,6 +318,31 @@ struct Problem {
     resid_raw: Vec<Vec<f64>>,
     /// Each joint's body in the model the problem is linearised around.
     bodies: Vec<(String, sylva_codegen::Body)>,
+    /// The recorded stroke of each coordinate.
+    strokes: Strokes,
+}
+
+/// The stroke (lowest, highest position) each coordinate covers in a
+/// record, by name.
+type Strokes = Vec<(String, f64, f64)>;
+
+fn strokes(data: &Dataset) -> Strokes {
+    data.channels
+        .iter()
+        .filter(|c| c.measured && !c.q.is_empty())
+        .map(|c| {
+            let lo = c.q.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = c.q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            (c.name.clone(), lo, hi)
+        })
+        .collect()
+}
+
+fn stroke_of(strokes: &Strokes, name: &str) -> Option<(f64, f64)> {
+    strokes
+        .iter()
+        .find(|s| s.0 == name)
+        .map(|&(_, lo, hi)| (lo, hi))
 }
 
 /// Per-sample vectors (sample-major) of one quantity.
@@ -423,6 +448,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         dynamics, &traj, &layout, opts,
     ));
     Problem {
+        strokes: strokes(data),
         layout,
         y,
         cands,
@@ -516,6 +542,7 @@ fn plausible(
     values: &[f64],
     machine: &Machine,
     target: &str,
+    stroke: Option<(f64, f64)>,
 ) -> Result<(), String> {
     let neg = |what: &str| {
         Err(format!(
@@ -618,24 +645,22 @@ fn plausible(
             }
         }
         // values: the slope, then the Coulomb level fitted with it (if any)
+        // the model holds the level at zero where the line turns negative,
+        // so the line must be the level over the recorded stroke (where the
+        // column, linear in the slope, was taken)
         EffectKind::CoulombSlope => {
             let Some(j) = machine.joints.iter().find(|j| j.name == target) else {
                 return Ok(());
             };
-            let Some((lo, hi)) = j.limits else {
-                return Err(
-                    "the joint has no `limits`, over which a Coulomb level that changes along \
-                     the stroke must stay ≥ 0; add them to its [[link]] to test this effect"
-                        .into(),
-                );
+            let Some((lo, hi)) = stroke else {
+                return Ok(());
             };
             let fc = j.effects.coulomb + values.get(1).copied().unwrap_or(0.0);
             let s = j.effects.coulomb_slope + values[0];
             match [lo, hi].into_iter().find(|q| fc + s * q < 0.0) {
                 Some(q) => Err(format!(
-                    "the Coulomb level {fc:.4} + {s:.4}·q would be negative at the limit \
-                     q = {q} (if the joint never goes there, narrow its `limits` to the stroke \
-                     used)"
+                    "the Coulomb level {fc:.4} + {s:.4}·q would be negative at q = {q:.4}, \
+                     within the recorded stroke [{lo:.4}, {hi:.4}]"
                 )),
                 None => Ok(()),
             }
@@ -650,8 +675,16 @@ fn plausible(
                 .find(|j| j.name == target)
                 .map_or(0.0, |j| j.effects.coulomb_load);
             let mu = mu0 + values[0];
+            let fc = machine
+                .joints
+                .iter()
+                .find(|j| j.name == target)
+                .map_or(0.0, |j| j.effects.coulomb)
+                + values.get(1).copied().unwrap_or(0.0);
             if mu < 0.0 {
                 neg("friction growing with the drive force")
+            } else if fc < 0.0 {
+                neg("Coulomb level under no load (fitted with the load's share)")
             } else if mu > 0.5 {
                 Err(format!(
                     "friction of {mu:.2} × the drive force is not a seal or gear loss"
@@ -689,7 +722,7 @@ fn excludes(a: &Candidate, b: &Candidate) -> bool {
 
 /// Whether every estimate of a refit is physically plausible (a slope or
 /// an asymmetry judged with its companion refitted with it).
-fn all_plausible(machine: &Machine, estimates: &[Estimated]) -> bool {
+fn all_plausible(machine: &Machine, strokes: &Strokes, estimates: &[Estimated]) -> bool {
     estimates.iter().all(|e| {
         let Some(kind) = e.kind else { return true };
         let mut values = e.values.clone();
@@ -700,7 +733,14 @@ fn all_plausible(machine: &Machine, estimates: &[Estimated]) -> bool {
                 .filter(|x| x.target == e.target)
                 .map(|x| x.values[0]),
         );
-        plausible(kind, &values, machine, &e.target).is_ok()
+        plausible(
+            kind,
+            &values,
+            machine,
+            &e.target,
+            stroke_of(strokes, &e.target),
+        )
+        .is_ok()
     })
 }
 
@@ -931,7 +971,7 @@ fn refine_smoothing(
                 // a bump below the Coulomb level (a negative excess) is not
                 // a Stribeck effect: such a combination is not a candidate
                 let refit = linear_estimates(data, &fit);
-                if all_plausible(&base, &refit) {
+                if all_plausible(&base, &strokes(data), &refit) {
                     best = Some((fit.0, factor, refit));
                 }
             }
@@ -996,7 +1036,7 @@ fn refine_stribeck(
     while vs <= 0.4 {
         if let Some(f) = fit(vs)
             && best.is_none_or(|b| f.0 < b.0)
-            && all_plausible(machine, &linear_estimates(data, &f))
+            && all_plausible(machine, &strokes(data), &linear_estimates(data, &f))
         {
             best = Some((f.0, vs));
         }
@@ -1639,6 +1679,26 @@ pub fn undo_recording_effects(
     {
         take_off_load(machine, &mut out, e);
     }
+    // cross-talk first, from the other channel as recorded (what loading
+    // with --tau-crosstalk does)
+    for e in sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::TauCrosstalk))
+    {
+        let Some((to, from)) = regressors::crosstalk_channels(&e.target) else {
+            continue;
+        };
+        let source = data.channels.iter().find(|c| c.name == from);
+        let target = out.channels.iter_mut().find(|c| c.name == to);
+        if let (Some(Some(src)), Some(Some(t))) = (
+            source.map(|c| c.tau.as_ref()),
+            target.map(|c| c.tau.as_mut()),
+        ) {
+            for (v, s) in t.iter_mut().zip(src) {
+                *v -= e.values[0] * s;
+            }
+        }
+    }
     for ch in &mut out.channels {
         let at = |kind| of_kind(kind, Some(&ch.name));
         let gain = 1.0 + at(EffectKind::TauGain);
@@ -2006,7 +2066,14 @@ fn judge_new(
                     vals.push(theta[offset[k]]);
                 }
             }
-            plausible(cand.kind, &vals, machine, &cand.target).map_err(Judged::Implausible)
+            plausible(
+                cand.kind,
+                &vals,
+                machine,
+                &cand.target,
+                stroke_of(&prob.strokes, &cand.target),
+            )
+            .map_err(Judged::Implausible)
         })
         .collect()
 }

@@ -106,6 +106,11 @@ pub enum EffectKind {
     /// is converted with the wrong arm at every angle but one). A property
     /// of the data, not of the model.
     TauGainSlope,
+    /// A torque channel that reads a share of another channel's force as
+    /// well: τ_col = τ + c·τ_other (a calibration matrix with an
+    /// off-diagonal term: pressures of one cylinder in another's force).
+    /// Its target is `TO:FROM`. A property of the data, not of the model.
+    TauCrosstalk,
     /// A torque channel whose bias drifts linearly in time (a pressure
     /// transducer warming up): reads τ + rate·(t − t_mid), t_mid the middle
     /// of the record (a constant bias is an `offset`). A property of the
@@ -164,6 +169,7 @@ impl EffectKind {
             EffectKind::AxisTilt => "axis_tilt",
             EffectKind::TauGain => "tau_gain",
             EffectKind::TauGainSlope => "tau_gain_slope",
+            EffectKind::TauCrosstalk => "tau_crosstalk",
             EffectKind::TauDelay => "tau_delay",
             EffectKind::TauDrift => "tau_drift",
             EffectKind::TauLag => "tau_lag",
@@ -211,6 +217,7 @@ impl EffectKind {
             self,
             EffectKind::TauGain
                 | EffectKind::TauGainSlope
+                | EffectKind::TauCrosstalk
                 | EffectKind::TauDrift
                 | EffectKind::TauDelay
                 | EffectKind::TauLag
@@ -623,6 +630,22 @@ pub fn sensor_candidates(
                 c,
             ));
         }
+        // a share of another channel's force read as well (cross-talk)
+        for &from in measured.iter().filter(|&&f| f != c) {
+            let target = crosstalk_target(&names[c], &names[from]);
+            if opts.wants(EffectKind::TauCrosstalk, &target)
+                && let Some(col) = layout.single(c, |k| tau_model[k][from])
+            {
+                out.push(Candidate::single(
+                    EffectKind::TauCrosstalk,
+                    target,
+                    "crosstalk",
+                    col,
+                    None,
+                    c,
+                ));
+            }
+        }
     }
 
     if !measured.is_empty() && opts.wants(EffectKind::TauDelay, "tau") && layout.samples > 2 {
@@ -653,6 +676,16 @@ pub fn sensor_candidates(
         });
     }
     out
+}
+
+/// The target of a cross-talk: channel `to` reads a share of `from`.
+pub fn crosstalk_target(to: &str, from: &str) -> String {
+    format!("{to}:{from}")
+}
+
+/// The channels (`to`, `from`) of a cross-talk target.
+pub fn crosstalk_channels(target: &str) -> Option<(&str, &str)> {
+    target.split_once(':')
 }
 
 /// Torque-drift candidates, one per measured actuated torque: t − t_mid on

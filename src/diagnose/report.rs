@@ -162,6 +162,11 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             coordinate = Some(e.target.clone());
             parameters.insert("gain".into(), param(1.0 + v[0], var(0)));
         }
+        EffectKind::TauCrosstalk => {
+            let (to, from) = super::regressors::crosstalk_channels(&e.target).unwrap_or_default();
+            coordinate = Some(to.to_string());
+            parameters.insert(format!("crosstalk_from_{from}"), param(v[0], var(0)));
+        }
         EffectKind::TauDelay => {
             for (name, scale) in [("delay", 1.0), ("delay_ms", 1e3)] {
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
@@ -403,8 +408,8 @@ fn shape_hints(r: &[f64], ch: &crate::data::Channel) -> Vec<(f64, String)> {
         ],
         format!(
             "friction that changes along the stroke of {name} (a Coulomb level linear in q: \
-             sign(q̇)·(a + b·q), `coulomb_slope` in its [[link]]; the joint needs `limits` over \
-             which the level stays ≥ 0)"
+             sign(q̇)·max(0, a + b·q), `coulomb_slope` in its [[link]]; the catalog fits it only \
+             where the line stays ≥ 0 over the recorded stroke)"
         ),
     );
     if let Some(tau) = &ch.tau {

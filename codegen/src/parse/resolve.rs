@@ -1019,51 +1019,6 @@ fn joint_spring(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<(f64, f64)> {
     Ok((k, rest))
 }
 
-/// A Coulomb level that changes along the stroke must stay ≥ 0 over it:
-/// the joint needs limits, and Fc + s q ≥ 0 at both.
-fn check_coulomb_slope(
-    ctx: &Ctx<'_>,
-    t: &[Seg<'_>],
-    fx: &JointEffects,
-    limits: Option<(f64, f64)>,
-    kind: RawKind,
-) -> R<()> {
-    if fx.coulomb_slope == 0.0 {
-        return Ok(());
-    }
-    let (fu, su, qu) = match kind {
-        RawKind::Revolute => ("N·m", "N·m/rad", "rad"),
-        RawKind::Prismatic => ("N", "N/m", "m"),
-    };
-    let key = join(t, "coulomb_slope");
-    let Some((lo, hi)) = limits else {
-        return Err(ctx.err(
-            &key,
-            "`coulomb_slope` needs the joint's `limits`: the Coulomb level coulomb +              coulomb_slope·q must stay ≥ 0 over the stroke",
-            "add `limits = [lo, hi]` (or `limits_deg`) to this [[link]]",
-        ));
-    };
-    for q in [lo, hi] {
-        let level = fx.coulomb + fx.coulomb_slope * q;
-        if level < 0.0 {
-            return Err(ctx.err(
-                &key,
-                format!(
-                    "the Coulomb level coulomb + coulomb_slope·q = {} + {}·{q} = {level} {fu} \
-                     is negative at the limit q = {q} {qu}",
-                    fx.coulomb, fx.coulomb_slope
-                ),
-                format!(
-                    "friction cannot push the joint: raise `coulomb` to at least {} {fu}, \
-                     make `coulomb_slope` ({su}) smaller, or narrow `limits` to the stroke used",
-                    -fx.coulomb_slope * q
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
-
 fn link(ctx: &Ctx<'_>, i: usize, l: &RawLink, scope: &LinkScope<'_>) -> R<Joint> {
     let t = kp!["link", i];
     let what = format!("link `{}`", l.name);
@@ -1077,7 +1032,6 @@ fn link(ctx: &Ctx<'_>, i: usize, l: &RawLink, scope: &LinkScope<'_>) -> R<Joint>
     let limits = limits(ctx, &t, l, &what)?;
     let role = role(ctx, &t, l, &what)?;
     let effects = effects(ctx, &t, l)?;
-    check_coulomb_slope(ctx, &t, &effects, limits, l.joint)?;
     if effects.coulomb_load != 0.0 && role != Role::Actuated {
         return Err(ctx.err(
             &join(&t, "coulomb_load"),
