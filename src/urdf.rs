@@ -341,6 +341,20 @@ fn header_comment(m: &Machine, source: &str) -> String {
             ));
         }
     }
+    let ripples: Vec<String> = m
+        .joints
+        .iter()
+        .filter_map(|j| {
+            let r = j.effects.ripple?;
+            Some(format!(
+                "    {}: A = {}, period = {}, phase = {} rad",
+                j.name,
+                num(r.amplitude),
+                num(r.period),
+                num(r.phase)
+            ))
+        })
+        .collect();
     let mut section = |title: &str, items: Vec<String>| {
         if items.is_empty() {
             c.push(format!("  {title}: none"));
@@ -380,6 +394,12 @@ fn header_comment(m: &Machine, source: &str) -> String {
     section("constant joint force offsets", offsets);
     if !joint_springs.is_empty() {
         section("joint springs F = k (q - rest)", joint_springs);
+    }
+    if !ripples.is_empty() {
+        section(
+            "force ripples F = A sin(2 pi q / period + phase) (cogging; SI units of the coordinates)",
+            ripples,
+        );
     }
     let mut s = String::from("<!--\n");
     for line in c {

@@ -1006,11 +1006,44 @@ fn two_effects_at_once_terrain_roll_and_boom_coulomb() {
     }
 }
 
-/// Cogging: a torque ripple periodic in the stick angle (period 5°), which
-/// no catalog effect (nor any TOML key) can represent.
+/// Cogging: a torque ripple periodic in the stick angle (period 5°).
 fn stick_cogging(q: &[f64], _qd: &[f64]) -> Vec<f64> {
     let mut f = vec![0.0; q.len()];
     f[5] = 1500.0 * (2.0 * std::f64::consts::PI * q[5] / 5f64.to_radians()).sin();
+    f
+}
+
+/// Regression (eighth blind round, a slewing drive's cogging): a ripple
+/// periodic in the angle had no catalog entry, only a hint naming its
+/// period (31× the floor left). It is found with its amplitude, period and
+/// phase, and the model with it (`ripple_*` keys) explains the same data.
+#[test]
+fn cogging_is_found_as_a_ripple_with_its_period_and_phase() {
+    let nominal = feric();
+    let rec = Record {
+        disturbance: Some(stick_cogging),
+        ..Record::default()
+    };
+    let r = run(&nominal, &nominal, &rec);
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = effect_covering(&r, "ripple", "stick", "ripple_amplitude", 1500.0);
+    let period = e.settings["ripple_period"];
+    assert!((period / 5f64.to_radians() - 1.0).abs() < 1e-3, "{period}");
+    // the truth feels τ + 1500 sin(…): the joint force is its opposite
+    let phase = e.parameters["ripple_phase_deg"].value;
+    assert!((phase.abs() - 180.0).abs() < 2.0, "{phase}");
+    assert_at_floor(&r);
+    let mut with = nominal.clone();
+    sylva::diagnose::apply_to_machine(&mut with, e.estimate());
+    let again = run(&nominal, &with, &rec);
+    assert!(again.effects.is_empty(), "{:?}", again.effects);
+}
+
+/// A force on the stick from the boom's velocity (a shared hydraulic
+/// line), which no catalog effect holds.
+fn boom_flow_on_stick(_q: &[f64], qd: &[f64]) -> Vec<f64> {
+    let mut f = vec![0.0; qd.len()];
+    f[5] = 40000.0 * qd[4];
     f
 }
 
@@ -1018,7 +1051,7 @@ fn stick_cogging(q: &[f64], _qd: &[f64]) -> Vec<f64> {
 fn effect_outside_the_catalog_is_reported_unexplained_at_its_coordinate() {
     let nominal = feric();
     let rec = Record {
-        disturbance: Some(stick_cogging),
+        disturbance: Some(boom_flow_on_stick),
         ..Record::default()
     };
     let r = run(&nominal, &nominal, &rec);
@@ -1026,21 +1059,8 @@ fn effect_outside_the_catalog_is_reported_unexplained_at_its_coordinate() {
         .unexplained
         .iter()
         .find(|u| u.coordinate == "stick")
-        .unwrap_or_else(|| panic!("{:?}", r.unexplained));
-    // named by its shape: periodic in the stick angle, with its period
-    let hint = stick
-        .hints
-        .iter()
-        .find(|h| h.contains("periodic in q of stick"))
-        .unwrap_or_else(|| panic!("{:?}", stick.hints));
-    let period: f64 = hint
-        .split("period of ")
-        .nth(1)
-        .and_then(|s| s.split_whitespace().next())
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| panic!("{hint}"));
-    let truth = 5f64.to_radians();
-    assert!((period / truth - 1.0).abs() < 0.06, "{period} vs {truth}");
+        .unwrap_or_else(|| panic!("{:?} {:?}", r.unexplained, r.effects));
+    assert!(stick.ratio_to_noise > 1.5, "{stick:?}");
     // not forced onto the nearest effect: nothing claims a real share
     for e in &r.effects {
         assert!(
@@ -2510,4 +2530,75 @@ fn stroke_dependent_friction_negative_at_a_limit_found_by_another_engine() {
     effect_covering(&r, "coulomb_slope", "stick", "coulomb_slope", 5000.0);
     assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
     assert_at_floor(&r);
+}
+
+/// Regression (eighth blind round, case 5, Pinocchio, trimmed to 10 s): a
+/// swing drive's cogging, 2500 sin(2π q/0.2 + 0.7) N·m. There was no
+/// catalog entry, only the hint "periodic in q of swing with a period of
+/// 0.2096", 31× the floor left; it is a ripple with that period and phase.
+#[test]
+fn cogging_of_another_engine_found_as_a_ripple() {
+    let r = diagnose_feric5("feric5_swing_cogging.csv", &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = effect_covering(&r, "ripple", "swing", "ripple_amplitude", 2500.0);
+    assert!(
+        (e.settings["ripple_period"] / 0.2 - 1.0).abs() < 2e-3,
+        "{e:?}"
+    );
+    let phase = e.parameters["ripple_phase_deg"].value;
+    assert!((phase - 0.7f64.to_degrees()).abs() < 2.0, "{phase}");
+    assert_at_floor(&r);
+}
+
+/// The TOML that `apply_to_toml` writes for a ripple resolves to the
+/// machine the diagnosis applies in memory (keys in degrees on a revolute
+/// joint), and the force is the fitted a sin(wq) + b cos(wq).
+#[test]
+fn applied_ripple_resolves_to_the_fitted_machine() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml");
+    let nominal = sylva_codegen::parse_machine(&text, "feric.toml").expect("parses");
+    let (a, b, p) = (-700.0, 1200.0, 0.21);
+    let e = Estimated {
+        kind: Some(EffectKind::Ripple),
+        target: "swing".into(),
+        names: vec!["ripple_sin".into(), "ripple_cos".into()],
+        values: vec![a, b],
+        cov: vec![vec![0.0; 2]; 2],
+        setting: Some(("ripple_period".into(), p)),
+        take_up_s: None,
+    };
+    let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
+    assert!(edited.contains("ripple_period_deg = "), "{edited}");
+    let from_toml = sylva_codegen::parse_machine(&edited, "m.toml").expect("edited TOML parses");
+    let mut fitted = nominal.clone();
+    apply_to_machine(&mut fitted, &e);
+    let at = nominal
+        .joints
+        .iter()
+        .position(|j| j.name == "swing")
+        .unwrap();
+    let d0 = sylva_codegen::Dynamics::new(nominal);
+    for q_swing in [0.0, 0.13, -0.41] {
+        let mut q = vec![0.0; d0.dof()];
+        let c = d0.free().iter().position(|&i| i == at).unwrap();
+        q[c] = q_swing;
+        let zero = vec![0.0; q.len()];
+        let f = |m: &Machine| sylva_codegen::Dynamics::new(m.clone()).joint_forces(&q, &zero)[c];
+        let w = std::f64::consts::TAU / p;
+        let truth =
+            d0.joint_forces(&q, &zero)[c] + a * (w * q_swing).sin() + b * (w * q_swing).cos();
+        // the TOML holds six significant digits
+        assert!(
+            (f(&from_toml) - truth).abs() < 0.02,
+            "{} vs {truth}",
+            f(&from_toml)
+        );
+        assert!(
+            (f(&fitted) - truth).abs() < 1e-9,
+            "{} vs {truth}",
+            f(&fitted)
+        );
+    }
 }

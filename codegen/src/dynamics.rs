@@ -179,6 +179,10 @@ impl Dynamics {
                 if fx.spring_stiffness != 0.0 {
                     f = f + c(fx.spring_stiffness) * (q[k] - c(fx.spring_rest));
                 }
+                if let Some(r) = fx.ripple {
+                    let w = std::f64::consts::TAU / r.period;
+                    f = f + c(r.amplitude) * (q[k] * c(w) + c(r.phase)).sin_cos().0;
+                }
                 f = f + c(fx.viscous) * qd[k];
                 if fx.viscous_asymmetry != 0.0 {
                     // a |q̇| with the smooth sign of the Coulomb term

@@ -296,6 +296,11 @@ impl Dynamics {
                 let d = x - c(fx.spring_rest);
                 u = u + c(0.5 * fx.spring_stiffness) * d * d;
             }
+            if let Some(r) = fx.ripple {
+                // −A/w cos(w q + φ): its gradient is the ripple's force
+                let w = std::f64::consts::TAU / r.period;
+                u = u - c(r.amplitude / w) * (x * c(w) + c(r.phase)).sin_cos().1;
+            }
             let p = j.effects.offset + self.preload()[k];
             if p != 0.0 {
                 u = u + c(p) * x;

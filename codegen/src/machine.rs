@@ -64,6 +64,19 @@ pub struct Stribeck {
     pub velocity: f64,
 }
 
+/// A force periodic in the joint position: F += A sin(2π q / P + φ)
+/// (cogging of a slewing drive's pinion and ring, an eccentric or bent
+/// part, uneven tooth mesh). Conservative: no velocity or load in it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ripple {
+    /// Amplitude A, N·m or N.
+    pub amplitude: f64,
+    /// Period P, rad or m (> 0).
+    pub period: f64,
+    /// Phase φ at q = 0, rad.
+    pub phase: f64,
+}
+
 /// Joint effects generated into the joint-force term F(q, q̇) and into M.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct JointEffects {
@@ -115,6 +128,8 @@ pub struct JointEffects {
     pub spring_stiffness: f64,
     /// Position at which the joint spring is relaxed, rad or m.
     pub spring_rest: f64,
+    /// Optional force periodic in the position (cogging).
+    pub ripple: Option<Ripple>,
 }
 
 /// A rigid transform: a point p in the child frame maps to `rotation * p + translation`

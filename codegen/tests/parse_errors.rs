@@ -1253,3 +1253,48 @@ fn docs_complete_example_parses() {
         }
     );
 }
+
+/// A ripple (cogging) reaches the joint force as A sin(2π q/P + φ), the
+/// period and phase in degrees or radians; keys without the amplitude or
+/// the period, a period ≤ 0 and degrees on a prismatic joint are errors.
+#[test]
+fn ripple_reaches_the_joint_force() {
+    let src =
+        one_link("ripple_amplitude = 30.0\nripple_period_deg = 12.0\nripple_phase_deg = 40.0");
+    let m = parse_machine(&src, "test.toml").expect("parses");
+    let d = sylva_codegen::Dynamics::new(m);
+    let (p, phi) = (12f64.to_radians(), 40f64.to_radians());
+    for q in [0.0, 0.1, -0.73, 4.0] {
+        let f = d.joint_forces(&[q], &[0.0])[0];
+        assert_close(f, 30.0 * (std::f64::consts::TAU * q / p + phi).sin());
+    }
+    let rad = one_link("ripple_amplitude = 30.0\nripple_period = 0.2");
+    let d = sylva_codegen::Dynamics::new(parse_machine(&rad, "t.toml").expect("parses"));
+    assert_close(d.joint_forces(&[0.05], &[0.0])[0], 30.0);
+    expect_err(
+        &one_link("ripple_period = 0.2"),
+        "ripple_period",
+        "without `ripple_amplitude`",
+        "add `ripple_amplitude`",
+    );
+    expect_err(
+        &one_link("ripple_amplitude = 30.0"),
+        "ripple_amplitude",
+        "without `ripple_period`",
+        "ripple_period_deg",
+    );
+    expect_err(
+        &one_link("ripple_amplitude = 30.0\nripple_period = 0.0"),
+        "ripple_period",
+        "must be positive",
+        "> 0",
+    );
+    let prismatic = one_link("ripple_amplitude = 3.0\nripple_period_deg = 5.0")
+        .replace("\"revolute\"", "\"prismatic\"");
+    expect_err(
+        &prismatic,
+        "ripple_period_deg",
+        "prismatic",
+        "ripple_period",
+    );
+}

@@ -243,6 +243,18 @@ fn applied_values(e: &Estimated) -> Vec<f64> {
         .collect()
 }
 
+/// The ripple of an estimate a sin(wq) + b cos(wq) at its period:
+/// A sin(wq + φ) with A = |(a, b)|, φ = atan2(b, a).
+pub(crate) fn ripple_of(e: &Estimated) -> Option<sylva_codegen::Ripple> {
+    let period = e.setting.as_ref()?.1;
+    let (a, b) = (*e.values.first()?, *e.values.get(1)?);
+    Some(sylva_codegen::Ripple {
+        amplitude: a.hypot(b),
+        period,
+        phase: b.atan2(a),
+    })
+}
+
 /// Applies an estimated effect to a machine in memory, exactly as the TOML
 /// written by [`apply_to_toml`] will resolve.
 pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
@@ -365,6 +377,7 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
             }
             (fx.spring_stiffness, fx.spring_rest) = (k, rest);
         }
+        EffectKind::Ripple => fx.ripple = ripple_of(e),
         // q_measured = q_true + δ: the joint frame turns back by δ
         EffectKind::SensorOffset if j.kind == JointKind::Revolute => {
             j.origin.rotation = matmul(&j.origin.rotation, &rot_axis(j.axis, -v[0]));
@@ -802,6 +815,30 @@ pub fn apply_to_toml(
                     }
                 }
             }
+            EffectKind::Ripple => {
+                let Some(r) = ripple_of(e) else { continue };
+                let revolute = current
+                    .joints
+                    .iter()
+                    .find(|j| j.name == e.target)
+                    .is_some_and(|j| j.kind == JointKind::Revolute);
+                let t = link_table(&mut doc, &e.target)?;
+                for key in [
+                    "ripple_period",
+                    "ripple_period_deg",
+                    "ripple_phase",
+                    "ripple_phase_deg",
+                ] {
+                    t.remove(key);
+                }
+                t["ripple_amplitude"] = value(fmt(r.amplitude));
+                if revolute {
+                    t["ripple_period_deg"] = value(fmt(r.period.to_degrees()));
+                } else {
+                    t["ripple_period"] = value(fmt(r.period));
+                }
+                t["ripple_phase_deg"] = value(fmt(r.phase.to_degrees()));
+            }
             EffectKind::SensorOffset => {
                 let t = link_table(&mut doc, &e.target)?;
                 if t.contains_key("theta") {
@@ -1193,6 +1230,27 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             link(&format!(
                 "spring_stiffness = {}  # a spring on the joint, F += k (q - rest)\n{rest}",
                 fmt(k)
+            ))
+        }
+        EffectKind::Ripple => {
+            let Some(r) = ripple_of(e) else {
+                return String::new();
+            };
+            let revolute = machine
+                .joints
+                .iter()
+                .find(|j| j.name == e.target)
+                .is_some_and(|j| j.kind == JointKind::Revolute);
+            let period = if revolute {
+                format!("ripple_period_deg = {}", fmt(r.period.to_degrees()))
+            } else {
+                format!("ripple_period = {}", fmt(r.period))
+            };
+            link(&format!(
+                "ripple_amplitude = {}  # F += A sin(2 pi q / period + phase): cogging, an \
+                 eccentric or bent part\n{period}\nripple_phase_deg = {}",
+                fmt(r.amplitude),
+                fmt(r.phase.to_degrees())
             ))
         }
         EffectKind::SensorOffset => link(&format!(

@@ -22,6 +22,7 @@ pub mod select;
 mod apply;
 mod change;
 mod report;
+mod ripple;
 
 #[cfg(test)]
 mod tests {
@@ -487,6 +488,16 @@ fn refit_options(
             stribeck_at.push((e.target.clone(), vs));
         }
     }
+    let mut ripple_at = copts.ripple_at.clone();
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::Ripple))
+    {
+        if let Some((_, p)) = e.setting {
+            ripple_at.retain(|x| x.0 != e.target);
+            ripple_at.push((e.target.clone(), p));
+        }
+    }
     let mut change_at = copts.change_at.clone();
     for e in estimates
         .iter()
@@ -501,6 +512,7 @@ fn refit_options(
         only: Some(keys.to_vec()),
         stribeck_at,
         change_at,
+        ripple_at,
         ..copts.clone()
     }
 }

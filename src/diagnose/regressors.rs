@@ -43,6 +43,11 @@ pub enum EffectKind {
     /// balance or gas spring, hose stiffness on a passive joint. Fitted as
     /// k·q + c (rest = −c/k), judged on k.
     JointSpring,
+    /// A force periodic in the joint position, A sin(2π q/P + φ): cogging
+    /// of a slewing drive, an eccentric or bent part. Fitted as
+    /// a sin(2π q/P) + b cos(2π q/P) at the period P that explains most of
+    /// the residual (the setting `ripple_period`).
+    Ripple,
     /// Extra rigid mass fixed to a link (payload, or the link's own mass/COM error).
     Payload,
     /// A payload picked up (or dropped) during the record: on from a time
@@ -150,6 +155,7 @@ impl EffectKind {
             EffectKind::Armature => "armature",
             EffectKind::Offset => "offset",
             EffectKind::JointSpring => "joint_spring",
+            EffectKind::Ripple => "ripple",
             EffectKind::Payload => "payload",
             EffectKind::PayloadChange => "payload_change",
             EffectKind::TerrainSlope => "terrain_slope",
@@ -894,6 +900,9 @@ pub struct CatalogOptions {
     /// data's `t`, s) and the seconds it takes up the load over, instead
     /// of the best change for the residual.
     pub change_at: Vec<(String, f64, f64)>,
+    /// Joints whose ripple period is settled (a fitted one), instead of
+    /// the best period for the residual.
+    pub ripple_at: Vec<(String, f64)>,
 }
 
 impl CatalogOptions {
@@ -911,6 +920,7 @@ impl Default for CatalogOptions {
             stribeck_at: Vec::new(),
             only: None,
             change_at: Vec::new(),
+            ripple_at: Vec::new(),
         }
     }
 }
@@ -1186,6 +1196,47 @@ pub fn catalog(
                         extra: Vec::new(),
                         take_up_s: None,
                     });
+                }
+                // a force periodic in q (cogging), at a joint without one
+                if j.effects.ripple.is_none() && opts.wants(EffectKind::Ripple, &name) {
+                    let settled = opts.ripple_at.iter().find(|x| x.0 == name).map(|x| x.1);
+                    let period = settled.or_else(|| {
+                        let (ri, rows) = (layout.row_of(c)?, layout.rows.len());
+                        let outs = layout.out_samples();
+                        let q: Vec<f64> = (0..outs)
+                            .map(|i| traj.q[layout.input_index(i)][c])
+                            .collect();
+                        let y: Vec<f64> = (0..outs).map(|i| residual[i * rows + ri]).collect();
+                        let revolute = j.kind == JointKind::Revolute;
+                        super::ripple::best_period(&q, &y, revolute)
+                    });
+                    let columns = |p: f64| {
+                        let w = std::f64::consts::TAU / p;
+                        let sin = signal(&|k| (w * traj.q[k][c]).sin());
+                        let cos = signal(&|k| (w * traj.q[k][c]).cos());
+                        Some((layout.single(c, |k| sin[k])?, layout.single(c, |k| cos[k])?))
+                    };
+                    let period = match (settled, period) {
+                        (None, Some(p)) => Some(super::ripple::refine(p, |p| {
+                            let (a, b) = columns(p)?;
+                            super::ripple::energy(&[&a, &b], residual)
+                        })),
+                        (_, p) => p,
+                    };
+                    if let Some(p) = period
+                        && let Some((a, b)) = columns(p)
+                    {
+                        out.push(Candidate {
+                            kind: EffectKind::Ripple,
+                            target: name.clone(),
+                            params: vec!["ripple_sin".into(), "ripple_cos".into()],
+                            cols: vec![a, b],
+                            setting: Some(("ripple_period".into(), p)),
+                            coords: vec![c, c],
+                            extra: Vec::new(),
+                            take_up_s: None,
+                        });
+                    }
                 }
                 if !passive {
                     if let Some(col) = layout.single(c, |k| traj.qdd[k][c]) {

@@ -235,6 +235,27 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 }
             }
         }
+        EffectKind::Ripple => {
+            coordinate = Some(e.target.clone());
+            if let Some(r) = super::apply::ripple_of(e) {
+                // A = |(a, b)|, φ = atan2(b, a): variances by the delta method
+                let (a, b) = (v[0], v[1]);
+                let cov = |i: usize, k: usize| {
+                    e.cov.get(i).and_then(|r| r.get(k)).copied().unwrap_or(0.0)
+                };
+                let a2 = (a * a + b * b).max(1e-300);
+                let amp = r.amplitude.max(1e-300);
+                let va = (a * a * var(0) + b * b * var(1) + 2.0 * a * b * cov(0, 1)) / a2;
+                let vp = (b * b * var(0) + a * a * var(1) - 2.0 * a * b * cov(0, 1)) / (a2 * a2);
+                let deg = 180.0 / std::f64::consts::PI;
+                parameters.insert("ripple_amplitude".into(), param(amp, va));
+                parameters.insert(
+                    "ripple_phase_deg".into(),
+                    param(r.phase * deg, vp * deg * deg),
+                );
+                parameters.insert("ripple_period".into(), param(r.period, 0.0));
+            }
+        }
         EffectKind::SensorOffset => {
             coordinate = Some(e.target.clone());
             parameters.insert("sensor_offset".into(), param(v[0], var(0)));
@@ -456,7 +477,7 @@ fn shape_hints(r: &[f64], ch: &crate::data::Channel) -> Vec<(f64, String)> {
                 best.0,
                 format!(
                     "periodic in q of {name} with a period of {:.4} (cogging, an eccentric or bent \
-                     part?); not in the catalog",
+                     part?; `ripple_amplitude`, `ripple_period` in its [[link]] hold one period)",
                     G(best.1)
                 ),
             ));

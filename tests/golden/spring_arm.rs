@@ -12,15 +12,15 @@
 //   mass_matrix                     26 mul    21 add   0 div   1 sin_cos   0 exp/tanh
 //   coriolis                       110 mul    71 add   0 div   1 sin_cos   0 exp/tanh
 //   gravity                         20 mul    12 add   0 div   2 sin_cos   0 exp/tanh
-//   joint_forces                    26 mul    15 add   0 div   0 sin_cos   3 exp/tanh
-//   bias                           140 mul    97 add   0 div   2 sin_cos   3 exp/tanh
-//   inverse_dynamics               158 mul   116 add   1 div   2 sin_cos   3 exp/tanh
+//   joint_forces                    29 mul    19 add   0 div   1 sin_cos   3 exp/tanh
+//   bias                           143 mul   101 add   0 div   3 sin_cos   3 exp/tanh
+//   inverse_dynamics               161 mul   120 add   1 div   3 sin_cos   3 exp/tanh
 //   mass_matrix_inverse             43 mul    30 add   3 div   1 sin_cos   0 exp/tanh
-//   inverse_dynamics_derivatives   440 mul   335 add   7 div   2 sin_cos   3 exp/tanh
+//   inverse_dynamics_derivatives   445 mul   341 add   7 div   3 sin_cos   3 exp/tanh
 //   end_point                       26 mul    13 add   0 div   2 sin_cos   0 exp/tanh
 //   end_point_jacobian              30 mul    17 add   0 div   2 sin_cos   0 exp/tanh
 //   link_frames                     26 mul    14 add   0 div   2 sin_cos   0 exp/tanh
-//   forward_dynamics               179 mul   128 add   2 div   2 sin_cos   3 exp/tanh
+//   forward_dynamics               182 mul   132 add   2 div   3 sin_cos   3 exp/tanh
 
 /// Model name.
 pub const NAME: &str = "spring_arm";
@@ -72,26 +72,26 @@ pub const OP_COUNTS: [sylva::FunctionOps; 12] = [
     },
     sylva::FunctionOps {
         function: "joint_forces",
-        mul: 26,
-        add: 15,
+        mul: 29,
+        add: 19,
         div: 0,
-        trig: 0,
+        trig: 1,
         transcendental: 3,
     },
     sylva::FunctionOps {
         function: "bias",
-        mul: 140,
-        add: 97,
+        mul: 143,
+        add: 101,
         div: 0,
-        trig: 2,
+        trig: 3,
         transcendental: 3,
     },
     sylva::FunctionOps {
         function: "inverse_dynamics",
-        mul: 158,
-        add: 116,
+        mul: 161,
+        add: 120,
         div: 1,
-        trig: 2,
+        trig: 3,
         transcendental: 3,
     },
     sylva::FunctionOps {
@@ -104,10 +104,10 @@ pub const OP_COUNTS: [sylva::FunctionOps; 12] = [
     },
     sylva::FunctionOps {
         function: "inverse_dynamics_derivatives",
-        mul: 440,
-        add: 335,
+        mul: 445,
+        add: 341,
         div: 7,
-        trig: 2,
+        trig: 3,
         transcendental: 3,
     },
     sylva::FunctionOps {
@@ -136,10 +136,10 @@ pub const OP_COUNTS: [sylva::FunctionOps; 12] = [
     },
     sylva::FunctionOps {
         function: "forward_dynamics",
-        mul: 179,
-        add: 128,
+        mul: 182,
+        add: 132,
         div: 2,
-        trig: 2,
+        trig: 3,
         transcendental: 3,
     },
 ];
@@ -503,7 +503,8 @@ pub fn joint_forces_with<F: sylva::math::MulAdd>(
 ) -> [f64; 3] {
     let (
         t0, t1, t2, t3, t4, t5, t6, t7, t8, t9, t10, t11, t12, t13, t14, t15, t16, t17, t18, t19,
-        t20, t21, t22, t23, t24, t25, t26, t27, t28, t29, t30, t31, t32, t33,
+        t20, t21, t22, t23, t24, t25, t26, t27, t28, t29, t30, t31, t32, t33, t34, t35, t36, t37,
+        t38, t39, t40,
     );
 
     // link wrist
@@ -520,34 +521,41 @@ pub fn joint_forces_with<F: sylva::math::MulAdd>(
 
     // joint wrist
     t8 = 0.2617993877991494 + q[1];
-    t9 = 0.1 * t8;
-    t10 = F::mul_add(0.1, qd[1], t9);
-    t11 = 100.0 * qd[1];
-    t12 = sylva::math::tanh(t11);
-    t13 = 0.04 * qd[1];
-    t14 = F::mul_add(t12, t13, t10);
-    t15 = qd[1] * t0;
-    t16 = F::mul_add(t12, t15, t14);
-    t17 = 0.1 * t12;
-    t18 = F::mul_add(t12, t17, t16);
-    t19 = F::mul_add(0.1, q[1], 0.4);
-    t20 = 20.0 * qd[1];
-    t21 = t20 * t20;
-    t22 = -t21;
-    t23 = sylva::math::exp(t22);
-    t24 = F::mul_add(0.19999999999999996, t23, t19);
-    t25 = F::mul_add(t12, t24, t18);
+    t9 = F::mul_add(12.0, q[1], 0.6981317007977318);
+    t10 = sylva::math::sin(t9);
+    t11 = 0.05 * t10;
+    t12 = F::mul_add(0.1, t8, t11);
+    t13 = F::mul_add(0.1, qd[1], t12);
+    t14 = 100.0 * qd[1];
+    t15 = sylva::math::tanh(t14);
+    t16 = 0.04 * qd[1];
+    t17 = F::mul_add(t15, t16, t13);
+    t18 = qd[1] * t0;
+    t19 = F::mul_add(t15, t18, t17);
+    t20 = 0.1 * t15;
+    t21 = F::mul_add(t15, t20, t19);
+    t22 = F::mul_add(0.1, q[1], 0.4);
+    t23 = 20.0 * qd[1];
+    t24 = t23 * t23;
+    t25 = -t24;
+    t26 = sylva::math::exp(t25);
+    t27 = F::mul_add(0.19999999999999996, t26, t22);
+    t28 = F::mul_add(t15, t27, t21);
 
     // joint extend
-    t26 = q[2] - 0.05;
-    t27 = 20.0 * qd[2];
-    t28 = sylva::math::tanh(t27);
-    t29 = 0.5 * qd[2];
-    t30 = qd[2] * t29;
-    t31 = t28 * t30;
-    t32 = F::mul_add(3.0, t26, t31);
-    t33 = F::mul_add(0.2, t28, t32);
-    [t7, t25, t33]
+    t29 = q[2] - 0.05;
+    t30 = 20.0 * qd[2];
+    t31 = sylva::math::tanh(t30);
+    t32 = 0.5 * qd[2];
+    t33 = qd[2] * t32;
+    t34 = t31 * t33;
+    t35 = F::mul_add(3.0, t29, t34);
+    t36 = 0.2 - q[2];
+    t37 = sylva::math::abs(t36);
+    t38 = t36 + t37;
+    t39 = 0.5 * t38;
+    t40 = F::mul_add(t31, t39, t35);
+    [t7, t28, t40]
 }
 /// [`joint_forces`] compiled for x86-64 CPUs with FMA and AVX2.
 #[cfg(target_arch = "x86_64")]
@@ -591,7 +599,8 @@ pub fn bias_with<F: sylva::math::MulAdd>(q: &[f64; 3], qd: &[f64; 3]) -> [f64; 3
     let (
         t101, t102, t103, t104, t105, t106, t107, n_hinge_z, t108, t109, t110, t111, t112, t113,
         t114, t115, t116, t117, t118, t119, t120, t121, t122, t123, t124, t125, t126, t127, t128,
-        t129, t130, t131, t132, t133, t134, t135, t136, t137, t138, t139, t140, t141, t142,
+        t129, t130, t131, t132, t133, t134, t135, t136, t137, t138, t139, t140, t141, t142, t143,
+        t144, t145, t146, t147, t148, t149, t150,
     );
 
     // sin and cos of the joint angles
@@ -756,36 +765,44 @@ pub fn bias_with<F: sylva::math::MulAdd>(q: &[f64; 3], qd: &[f64; 3]) -> [f64; 3
 
     // joint wrist
     t115 = 0.2617993877991494 + q[1];
-    t116 = F::mul_add(0.1, t115, t62);
-    t117 = 100.0 * qd[1];
-    t118 = sylva::math::tanh(t117);
-    t119 = 0.04 * qd[1];
-    t120 = F::mul_add(t118, t119, t116);
-    t121 = qd[1] * t20;
-    t122 = F::mul_add(t118, t121, t120);
-    t123 = 0.1 * t118;
-    t124 = F::mul_add(t118, t123, t122);
-    t125 = F::mul_add(0.1, q[1], 0.4);
-    t126 = 20.0 * qd[1];
-    t127 = t126 * t126;
-    t128 = -t127;
-    t129 = sylva::math::exp(t128);
-    t130 = F::mul_add(0.19999999999999996, t129, t125);
-    t131 = F::mul_add(t118, t130, t124);
+    t116 = F::mul_add(12.0, q[1], 0.6981317007977318);
+    t117 = sylva::math::sin(t116);
+    t118 = 0.05 * t117;
+    t119 = F::mul_add(0.1, t115, t118);
+    t120 = t62 + t119;
+    t121 = 100.0 * qd[1];
+    t122 = sylva::math::tanh(t121);
+    t123 = 0.04 * qd[1];
+    t124 = F::mul_add(t122, t123, t120);
+    t125 = qd[1] * t20;
+    t126 = F::mul_add(t122, t125, t124);
+    t127 = 0.1 * t122;
+    t128 = F::mul_add(t122, t127, t126);
+    t129 = F::mul_add(0.1, q[1], 0.4);
+    t130 = 20.0 * qd[1];
+    t131 = t130 * t130;
+    t132 = -t131;
+    t133 = sylva::math::exp(t132);
+    t134 = F::mul_add(0.19999999999999996, t133, t129);
+    t135 = F::mul_add(t122, t134, t128);
 
     // joint extend
-    t132 = q[2] - 0.05;
-    t133 = 20.0 * qd[2];
-    t134 = sylva::math::tanh(t133);
-    t135 = 0.5 * qd[2];
-    t136 = qd[2] * t135;
-    t137 = t134 * t136;
-    t138 = F::mul_add(3.0, t132, t137);
-    t139 = F::mul_add(0.2, t134, t138);
-    t140 = n_hinge_z + t114;
-    t141 = n_wrist_z + t131;
-    t142 = fc_extend_z + t139;
-    [t140, t141, t142]
+    t136 = q[2] - 0.05;
+    t137 = 20.0 * qd[2];
+    t138 = sylva::math::tanh(t137);
+    t139 = 0.5 * qd[2];
+    t140 = qd[2] * t139;
+    t141 = t138 * t140;
+    t142 = F::mul_add(3.0, t136, t141);
+    t143 = 0.2 - q[2];
+    t144 = sylva::math::abs(t143);
+    t145 = t143 + t144;
+    t146 = 0.5 * t145;
+    t147 = F::mul_add(t138, t146, t142);
+    t148 = n_hinge_z + t114;
+    t149 = n_wrist_z + t135;
+    t150 = fc_extend_z + t147;
+    [t148, t149, t150]
 }
 /// [`bias`] compiled for x86-64 CPUs with FMA and AVX2.
 #[cfg(target_arch = "x86_64")]
@@ -825,19 +842,22 @@ pub fn inverse_dynamics_with<F: sylva::math::MulAdd>(
     let (
         t61, t62, nc_extend_y, t63, t64, t65, t66, t67, t68, t69, t70, t71, t72, t73, t74, t75,
         t76, t77, t78, t79, t80, t81, t82, t83, t84, t85, t86, t87, t88, t89, t90, t91, t92, t93,
-        t94, t95, t96, t97, t98, t99, t100, t101, t102, t103, t104, t105, t106, t107, t108,
-        vd_wrist_z, t109, vd_wrist_x, t110, t111, wd_wrist_x, wd_wrist_y, t112, t113, t114, t115,
-        t116, t117, t118, t119,
+        t94, t95, t96, t97, t98, t99, t100, t101, t102, t103, t104, t105, t106, t107, t108, t109,
+        t110, t111, t112, t113, t114, t115, t116, vd_wrist_z, t117, vd_wrist_x, t118, t119,
+        wd_wrist_x, wd_wrist_y,
     );
     let (
-        t120, t121, t122, t123, nc_wrist_x, nc_wrist_y, nc_wrist_z, t124, t125, t126, t127, t128,
-        t129, t130, t131, vd_extend_x, vd_extend_y, vd_extend_z, t132, t133, t134, t135, t136,
-        t137, t138, t139, fc_extend_x, fc_extend_y, fc_extend_z, nc_extend_x, nc_extend_y_2,
-        nc_extend_z, t140, t141, t142, t143, t144, t145, t146, t147, t148, t149, n_extend_x,
-        n_extend_y, t150, f_wrist_x, f_wrist_y, f_wrist_z, t151, t152, t153, t154, t155, n_wrist_x,
-        n_wrist_y, n_wrist_z, t156, t157, t158, t159, t160, t161, t162, n_hinge_z,
+        t120, t121, t122, t123, t124, t125, t126, t127, t128, t129, t130, t131, nc_wrist_x,
+        nc_wrist_y, nc_wrist_z, t132, t133, t134, t135, t136, t137, t138, t139, vd_extend_x,
+        vd_extend_y, vd_extend_z, t140, t141, t142, t143, t144, t145, t146, t147, fc_extend_x,
+        fc_extend_y, fc_extend_z, nc_extend_x, nc_extend_y_2, nc_extend_z, t148, t149, t150, t151,
+        t152, t153, t154, t155, t156, t157, n_extend_x, n_extend_y, t158, f_wrist_x, f_wrist_y,
+        f_wrist_z, t159, t160, t161, t162, t163, n_wrist_x, n_wrist_y, n_wrist_z,
     );
-    let (t163, t164, t165, t166, t167, t168, t169, t170, t171);
+    let (
+        t164, t165, t166, t167, t168, t169, t170, n_hinge_z, t171, t172, t173, t174, t175, t176,
+        t177, t178, t179,
+    );
 
     // sin and cos of the joint angles
     let ([s_hinge, s_wrist], [c_hinge, c_wrist]) = sylva::math::sin_cos_n([q[0], q[1]]);
@@ -930,147 +950,155 @@ pub fn inverse_dynamics_with<F: sylva::math::MulAdd>(
 
     // joint wrist
     t72 = 0.2617993877991494 + q[1];
-    t73 = F::mul_add(0.1, t72, t47);
-    t74 = 100.0 * qd[1];
-    t75 = sylva::math::tanh(t74);
-    t76 = 0.04 * qd[1];
-    t77 = F::mul_add(t75, t76, t73);
-    t78 = qd[1] * t16;
-    t79 = F::mul_add(t75, t78, t77);
-    t80 = 0.1 * t75;
-    t81 = F::mul_add(t75, t80, t79);
-    t82 = F::mul_add(0.1, q[1], 0.4);
-    t83 = 20.0 * qd[1];
-    t84 = t83 * t83;
-    t85 = -t84;
-    t86 = sylva::math::exp(t85);
-    t87 = F::mul_add(0.19999999999999996, t86, t82);
-    t88 = F::mul_add(t75, t87, t81);
+    t73 = F::mul_add(12.0, q[1], 0.6981317007977318);
+    t74 = sylva::math::sin(t73);
+    t75 = 0.05 * t74;
+    t76 = F::mul_add(0.1, t72, t75);
+    t77 = t47 + t76;
+    t78 = 100.0 * qd[1];
+    t79 = sylva::math::tanh(t78);
+    t80 = 0.04 * qd[1];
+    t81 = F::mul_add(t79, t80, t77);
+    t82 = qd[1] * t16;
+    t83 = F::mul_add(t79, t82, t81);
+    t84 = 0.1 * t79;
+    t85 = F::mul_add(t79, t84, t83);
+    t86 = F::mul_add(0.1, q[1], 0.4);
+    t87 = 20.0 * qd[1];
+    t88 = t87 * t87;
+    t89 = -t88;
+    t90 = sylva::math::exp(t89);
+    t91 = F::mul_add(0.19999999999999996, t90, t86);
+    t92 = F::mul_add(t79, t91, t85);
 
     // joint extend
-    t89 = q[2] - 0.05;
-    t90 = 20.0 * qd[2];
-    t91 = sylva::math::tanh(t90);
-    t92 = 0.5 * qd[2];
-    t93 = qd[2] * t92;
-    t94 = t91 * t93;
-    t95 = F::mul_add(3.0, t89, t94);
-    t96 = F::mul_add(0.2, t91, t95);
-    t97 = 0.05 * t91;
+    t93 = q[2] - 0.05;
+    t94 = 20.0 * qd[2];
+    t95 = sylva::math::tanh(t94);
+    t96 = 0.5 * qd[2];
+    t97 = qd[2] * t96;
+    t98 = t95 * t97;
+    t99 = F::mul_add(3.0, t93, t98);
+    t100 = 0.2 - q[2];
+    t101 = sylva::math::abs(t100);
+    t102 = t100 + t101;
+    t103 = 0.5 * t102;
+    t104 = F::mul_add(t95, t103, t99);
+    t105 = 0.05 * t95;
 
     // link hinge
-    t98 = 0.05 * qdd[0];
-    t99 = F::mul_add(qd[0], t9, t98);
-    t100 = F::mul_add(0.6, qdd[0], -t10);
-    t101 = vd_hinge_x - t99;
-    t102 = vd_hinge_y + t100;
+    t106 = 0.05 * qdd[0];
+    t107 = F::mul_add(qd[0], t9, t106);
+    t108 = F::mul_add(0.6, qdd[0], -t10);
+    t109 = vd_hinge_x - t107;
+    t110 = vd_hinge_y + t108;
 
     // link wrist
-    t103 = qdd[0] * t4;
-    t104 = qdd[0] * t5;
-    t105 = 0.1 * qdd[0];
-    t106 = F::mul_add(qd[0], t13, t105);
-    t107 = F::mul_add(1.2, qdd[0], -t14);
-    t108 = vd_hinge_x - t106;
-    vd_wrist_z = vd_hinge_y + t107;
-    t109 = t2 * t108;
-    vd_wrist_x = F::mul_add(0.8547058646163219, t4, t109);
-    t110 = t4 * t108;
-    t111 = F::mul_add(0.8547058646163219, t5, t110);
-    wd_wrist_x = F::mul_add(qd[1], w_wrist_y, -t103);
-    wd_wrist_y = F::mul_add(qd[1], t11, t104);
-    t112 = 0.05 * wd_wrist_x;
-    t113 = F::mul_add(0.2, qdd[1], -t112);
-    t114 = F::mul_add(0.05, wd_wrist_y, -t20);
-    t115 = t22 + t113;
-    t116 = F::mul_add(0.2, wd_wrist_y, t24);
-    t117 = vd_wrist_x + t114;
-    t118 = t115 - t111;
-    t119 = vd_wrist_z - t116;
-    t120 = 0.0005 * qdd[1];
-    t121 = F::mul_add(0.01, wd_wrist_y, -t120);
-    t122 = 0.0005 * wd_wrist_y;
-    t123 = F::mul_add(0.012, qdd[1], -t122);
+    t111 = qdd[0] * t4;
+    t112 = qdd[0] * t5;
+    t113 = 0.1 * qdd[0];
+    t114 = F::mul_add(qd[0], t13, t113);
+    t115 = F::mul_add(1.2, qdd[0], -t14);
+    t116 = vd_hinge_x - t114;
+    vd_wrist_z = vd_hinge_y + t115;
+    t117 = t2 * t116;
+    vd_wrist_x = F::mul_add(0.8547058646163219, t4, t117);
+    t118 = t4 * t116;
+    t119 = F::mul_add(0.8547058646163219, t5, t118);
+    wd_wrist_x = F::mul_add(qd[1], w_wrist_y, -t111);
+    wd_wrist_y = F::mul_add(qd[1], t11, t112);
+    t120 = 0.05 * wd_wrist_x;
+    t121 = F::mul_add(0.2, qdd[1], -t120);
+    t122 = F::mul_add(0.05, wd_wrist_y, -t20);
+    t123 = t22 + t121;
+    t124 = F::mul_add(0.2, wd_wrist_y, t24);
+    t125 = vd_wrist_x + t122;
+    t126 = t123 - t119;
+    t127 = vd_wrist_z - t124;
+    t128 = 0.0005 * qdd[1];
+    t129 = F::mul_add(0.01, wd_wrist_y, -t128);
+    t130 = 0.0005 * wd_wrist_y;
+    t131 = F::mul_add(0.012, qdd[1], -t130);
     nc_wrist_x = F::mul_add(0.005, wd_wrist_x, t31);
-    nc_wrist_y = t33 + t121;
-    nc_wrist_z = t35 + t123;
+    nc_wrist_y = t33 + t129;
+    nc_wrist_z = t35 + t131;
 
     // link extend
-    t124 = 0.3 * wd_wrist_y;
-    t125 = F::mul_add(q[2], wd_wrist_x, t124);
-    t126 = F::mul_add(q[2], qdd[1], t41);
-    t127 = F::mul_add(0.3, qdd[1], t43);
-    t128 = t45 + t125;
-    t129 = vd_wrist_x + t126;
-    t130 = vd_wrist_z - t128;
-    t131 = t111 - t127;
-    vd_extend_x = F::mul_add(qd[1], t46, t129);
-    vd_extend_y = F::mul_add(t11, t46, t130);
-    vd_extend_z = qdd[2] + t131;
-    t132 = 0.02 * wd_wrist_y;
-    t133 = F::mul_add(0.1, qdd[1], t132);
-    t134 = t52 + t133;
-    t135 = F::mul_add(0.1, wd_wrist_x, t54);
-    t136 = F::mul_add(0.02, wd_wrist_x, -t56);
-    t137 = vd_extend_x + t134;
-    t138 = vd_extend_y - t135;
-    t139 = vd_extend_z + t136;
-    fc_extend_x = 0.5 * t137;
-    fc_extend_y = 0.5 * t138;
-    fc_extend_z = 0.5 * t139;
+    t132 = 0.3 * wd_wrist_y;
+    t133 = F::mul_add(q[2], wd_wrist_x, t132);
+    t134 = F::mul_add(q[2], qdd[1], t41);
+    t135 = F::mul_add(0.3, qdd[1], t43);
+    t136 = t45 + t133;
+    t137 = vd_wrist_x + t134;
+    t138 = vd_wrist_z - t136;
+    t139 = t119 - t135;
+    vd_extend_x = F::mul_add(qd[1], t46, t137);
+    vd_extend_y = F::mul_add(t11, t46, t138);
+    vd_extend_z = qdd[2] + t139;
+    t140 = 0.02 * wd_wrist_y;
+    t141 = F::mul_add(0.1, qdd[1], t140);
+    t142 = t52 + t141;
+    t143 = F::mul_add(0.1, wd_wrist_x, t54);
+    t144 = F::mul_add(0.02, wd_wrist_x, -t56);
+    t145 = vd_extend_x + t142;
+    t146 = vd_extend_y - t143;
+    t147 = vd_extend_z + t144;
+    fc_extend_x = 0.5 * t145;
+    fc_extend_y = 0.5 * t146;
+    fc_extend_z = 0.5 * t147;
     nc_extend_x = F::mul_add(0.002, wd_wrist_x, t61);
     nc_extend_y_2 = F::mul_add(0.002, qdd[1], nc_extend_y);
     nc_extend_z = F::mul_add(-0.001, wd_wrist_y, t64);
-    t140 = 0.1 * t101;
-    t141 = F::mul_add(1.2, t102, -t140);
-    t142 = F::mul_add(0.09, qdd[0], t141);
-    t143 = 0.16000000000000003 * t119;
-    t144 = F::mul_add(0.04000000000000001, t117, -t143);
-    t145 = F::mul_add(-0.04000000000000001, t118, nc_wrist_x);
-    t146 = nc_wrist_y + t144;
-    t147 = F::mul_add(0.16000000000000003, t118, nc_wrist_z);
-    t148 = 0.05 * t138;
-    t149 = F::mul_add(0.01, t139, -t148);
-    n_extend_x = nc_extend_x + t149;
-    n_extend_y = F::mul_add(0.05, t137, nc_extend_y_2);
+    t148 = 0.1 * t109;
+    t149 = F::mul_add(1.2, t110, -t148);
+    t150 = F::mul_add(0.09, qdd[0], t149);
+    t151 = 0.16000000000000003 * t127;
+    t152 = F::mul_add(0.04000000000000001, t125, -t151);
+    t153 = F::mul_add(-0.04000000000000001, t126, nc_wrist_x);
+    t154 = nc_wrist_y + t152;
+    t155 = F::mul_add(0.16000000000000003, t126, nc_wrist_z);
+    t156 = 0.05 * t146;
+    t157 = F::mul_add(0.01, t147, -t156);
+    n_extend_x = nc_extend_x + t157;
+    n_extend_y = F::mul_add(0.05, t145, nc_extend_y_2);
 
     // link extend (inward)
-    t150 = F::mul_add(0.01, t137, -nc_extend_z);
-    f_wrist_x = F::mul_add(0.8, t117, fc_extend_x);
-    f_wrist_y = F::mul_add(0.8, t118, -fc_extend_z);
-    f_wrist_z = F::mul_add(0.8, t119, fc_extend_y);
-    t151 = 0.15 * t139;
-    t152 = F::mul_add(q[2], fc_extend_x, -t151);
-    t153 = F::mul_add(-q[2], fc_extend_y, n_extend_x);
-    t154 = F::mul_add(-0.15, t138, t150);
-    t155 = n_extend_y + t152;
-    n_wrist_x = t145 + t153;
-    n_wrist_y = t146 + t154;
-    n_wrist_z = t147 + t155;
+    t158 = F::mul_add(0.01, t145, -nc_extend_z);
+    f_wrist_x = F::mul_add(0.8, t125, fc_extend_x);
+    f_wrist_y = F::mul_add(0.8, t126, -fc_extend_z);
+    f_wrist_z = F::mul_add(0.8, t127, fc_extend_y);
+    t159 = 0.15 * t147;
+    t160 = F::mul_add(q[2], fc_extend_x, -t159);
+    t161 = F::mul_add(-q[2], fc_extend_y, n_extend_x);
+    t162 = F::mul_add(-0.15, t146, t158);
+    t163 = n_extend_y + t160;
+    n_wrist_x = t153 + t161;
+    n_wrist_y = t154 + t162;
+    n_wrist_z = t155 + t163;
 
     // link wrist (inward)
-    t156 = t4 * f_wrist_y;
-    t157 = F::mul_add(t2, f_wrist_x, -t156);
-    t158 = t4 * n_wrist_x;
-    t159 = F::mul_add(t5, n_wrist_y, -t158);
-    t160 = 0.1 * t157;
-    t161 = F::mul_add(1.2, f_wrist_z, -t160);
-    t162 = t159 + t161;
-    n_hinge_z = t142 + t162;
+    t164 = t4 * f_wrist_y;
+    t165 = F::mul_add(t2, f_wrist_x, -t164);
+    t166 = t4 * n_wrist_x;
+    t167 = F::mul_add(t5, n_wrist_y, -t166);
+    t168 = 0.1 * t165;
+    t169 = F::mul_add(1.2, f_wrist_z, -t168);
+    t170 = t167 + t169;
+    n_hinge_z = t150 + t170;
 
     // armature
-    t163 = t71 + n_hinge_z;
-    t164 = t98 + t163;
-    t165 = t88 + n_wrist_z;
-    t166 = t96 + fc_extend_z;
-    t167 = F::mul_add(0.2, qdd[2], t166);
+    t171 = t71 + n_hinge_z;
+    t172 = t106 + t171;
+    t173 = t92 + n_wrist_z;
+    t174 = t104 + fc_extend_z;
+    t175 = F::mul_add(0.2, qdd[2], t174);
 
     // load friction extend
-    t168 = sylva::math::abs(t167);
-    t169 = F::mul_add(t97, t168, t167);
-    t170 = F::mul_add(-t97, t97, 1.0);
-    t171 = t169 / t170;
-    [t164, t165, t171]
+    t176 = sylva::math::abs(t175);
+    t177 = F::mul_add(t105, t176, t175);
+    t178 = F::mul_add(-t105, t105, 1.0);
+    t179 = t177 / t178;
+    [t172, t173, t179]
 }
 /// [`inverse_dynamics`] compiled for x86-64 CPUs with FMA and AVX2.
 #[cfg(target_arch = "x86_64")]
@@ -1110,19 +1138,22 @@ pub fn inverse_dynamics_lanes_with<L: sylva::lanes::Real>(
     let (
         t61, t62, nc_extend_y, t63, t64, t65, t66, t67, t68, t69, t70, t71, t72, t73, t74, t75,
         t76, t77, t78, t79, t80, t81, t82, t83, t84, t85, t86, t87, t88, t89, t90, t91, t92, t93,
-        t94, t95, t96, t97, t98, t99, t100, t101, t102, t103, t104, t105, t106, t107, t108,
-        vd_wrist_z, t109, vd_wrist_x, t110, t111, wd_wrist_x, wd_wrist_y, t112, t113, t114, t115,
-        t116, t117, t118, t119,
+        t94, t95, t96, t97, t98, t99, t100, t101, t102, t103, t104, t105, t106, t107, t108, t109,
+        t110, t111, t112, t113, t114, t115, t116, vd_wrist_z, t117, vd_wrist_x, t118, t119,
+        wd_wrist_x, wd_wrist_y,
     );
     let (
-        t120, t121, t122, t123, nc_wrist_x, nc_wrist_y, nc_wrist_z, t124, t125, t126, t127, t128,
-        t129, t130, t131, vd_extend_x, vd_extend_y, vd_extend_z, t132, t133, t134, t135, t136,
-        t137, t138, t139, fc_extend_x, fc_extend_y, fc_extend_z, nc_extend_x, nc_extend_y_2,
-        nc_extend_z, t140, t141, t142, t143, t144, t145, t146, t147, t148, t149, n_extend_x,
-        n_extend_y, t150, f_wrist_x, f_wrist_y, f_wrist_z, t151, t152, t153, t154, t155, n_wrist_x,
-        n_wrist_y, n_wrist_z, t156, t157, t158, t159, t160, t161, t162, n_hinge_z,
+        t120, t121, t122, t123, t124, t125, t126, t127, t128, t129, t130, t131, nc_wrist_x,
+        nc_wrist_y, nc_wrist_z, t132, t133, t134, t135, t136, t137, t138, t139, vd_extend_x,
+        vd_extend_y, vd_extend_z, t140, t141, t142, t143, t144, t145, t146, t147, fc_extend_x,
+        fc_extend_y, fc_extend_z, nc_extend_x, nc_extend_y_2, nc_extend_z, t148, t149, t150, t151,
+        t152, t153, t154, t155, t156, t157, n_extend_x, n_extend_y, t158, f_wrist_x, f_wrist_y,
+        f_wrist_z, t159, t160, t161, t162, t163, n_wrist_x, n_wrist_y, n_wrist_z,
     );
-    let (t163, t164, t165, t166, t167, t168, t169, t170, t171);
+    let (
+        t164, t165, t166, t167, t168, t169, t170, n_hinge_z, t171, t172, t173, t174, t175, t176,
+        t177, t178, t179,
+    );
 
     // sin and cos of the joint angles
     let ([s_hinge, s_wrist], [c_hinge, c_wrist]) = L::sin_cos_n([q[0], q[1]]);
@@ -1215,147 +1246,155 @@ pub fn inverse_dynamics_lanes_with<L: sylva::lanes::Real>(
 
     // joint wrist
     t72 = L::splat(0.2617993877991494) + q[1];
-    t73 = L::mul_add(L::splat(0.1), t72, t47);
-    t74 = L::splat(100.0) * qd[1];
-    t75 = L::tanh(t74);
-    t76 = L::splat(0.04) * qd[1];
-    t77 = L::mul_add(t75, t76, t73);
-    t78 = qd[1] * t16;
-    t79 = L::mul_add(t75, t78, t77);
-    t80 = L::splat(0.1) * t75;
-    t81 = L::mul_add(t75, t80, t79);
-    t82 = L::mul_add(L::splat(0.1), q[1], L::splat(0.4));
-    t83 = L::splat(20.0) * qd[1];
-    t84 = t83 * t83;
-    t85 = -t84;
-    t86 = L::exp(t85);
-    t87 = L::mul_add(L::splat(0.19999999999999996), t86, t82);
-    t88 = L::mul_add(t75, t87, t81);
+    t73 = L::mul_add(L::splat(12.0), q[1], L::splat(0.6981317007977318));
+    t74 = L::sin(t73);
+    t75 = L::splat(0.05) * t74;
+    t76 = L::mul_add(L::splat(0.1), t72, t75);
+    t77 = t47 + t76;
+    t78 = L::splat(100.0) * qd[1];
+    t79 = L::tanh(t78);
+    t80 = L::splat(0.04) * qd[1];
+    t81 = L::mul_add(t79, t80, t77);
+    t82 = qd[1] * t16;
+    t83 = L::mul_add(t79, t82, t81);
+    t84 = L::splat(0.1) * t79;
+    t85 = L::mul_add(t79, t84, t83);
+    t86 = L::mul_add(L::splat(0.1), q[1], L::splat(0.4));
+    t87 = L::splat(20.0) * qd[1];
+    t88 = t87 * t87;
+    t89 = -t88;
+    t90 = L::exp(t89);
+    t91 = L::mul_add(L::splat(0.19999999999999996), t90, t86);
+    t92 = L::mul_add(t79, t91, t85);
 
     // joint extend
-    t89 = q[2] - L::splat(0.05);
-    t90 = L::splat(20.0) * qd[2];
-    t91 = L::tanh(t90);
-    t92 = L::splat(0.5) * qd[2];
-    t93 = qd[2] * t92;
-    t94 = t91 * t93;
-    t95 = L::mul_add(L::splat(3.0), t89, t94);
-    t96 = L::mul_add(L::splat(0.2), t91, t95);
-    t97 = L::splat(0.05) * t91;
+    t93 = q[2] - L::splat(0.05);
+    t94 = L::splat(20.0) * qd[2];
+    t95 = L::tanh(t94);
+    t96 = L::splat(0.5) * qd[2];
+    t97 = qd[2] * t96;
+    t98 = t95 * t97;
+    t99 = L::mul_add(L::splat(3.0), t93, t98);
+    t100 = L::splat(0.2) - q[2];
+    t101 = L::abs(t100);
+    t102 = t100 + t101;
+    t103 = L::splat(0.5) * t102;
+    t104 = L::mul_add(t95, t103, t99);
+    t105 = L::splat(0.05) * t95;
 
     // link hinge
-    t98 = L::splat(0.05) * qdd[0];
-    t99 = L::mul_add(qd[0], t9, t98);
-    t100 = L::mul_add(L::splat(0.6), qdd[0], -t10);
-    t101 = vd_hinge_x - t99;
-    t102 = vd_hinge_y + t100;
+    t106 = L::splat(0.05) * qdd[0];
+    t107 = L::mul_add(qd[0], t9, t106);
+    t108 = L::mul_add(L::splat(0.6), qdd[0], -t10);
+    t109 = vd_hinge_x - t107;
+    t110 = vd_hinge_y + t108;
 
     // link wrist
-    t103 = qdd[0] * t4;
-    t104 = qdd[0] * t5;
-    t105 = L::splat(0.1) * qdd[0];
-    t106 = L::mul_add(qd[0], t13, t105);
-    t107 = L::mul_add(L::splat(1.2), qdd[0], -t14);
-    t108 = vd_hinge_x - t106;
-    vd_wrist_z = vd_hinge_y + t107;
-    t109 = t2 * t108;
-    vd_wrist_x = L::mul_add(L::splat(0.8547058646163219), t4, t109);
-    t110 = t4 * t108;
-    t111 = L::mul_add(L::splat(0.8547058646163219), t5, t110);
-    wd_wrist_x = L::mul_add(qd[1], w_wrist_y, -t103);
-    wd_wrist_y = L::mul_add(qd[1], t11, t104);
-    t112 = L::splat(0.05) * wd_wrist_x;
-    t113 = L::mul_add(L::splat(0.2), qdd[1], -t112);
-    t114 = L::mul_add(L::splat(0.05), wd_wrist_y, -t20);
-    t115 = t22 + t113;
-    t116 = L::mul_add(L::splat(0.2), wd_wrist_y, t24);
-    t117 = vd_wrist_x + t114;
-    t118 = t115 - t111;
-    t119 = vd_wrist_z - t116;
-    t120 = L::splat(0.0005) * qdd[1];
-    t121 = L::mul_add(L::splat(0.01), wd_wrist_y, -t120);
-    t122 = L::splat(0.0005) * wd_wrist_y;
-    t123 = L::mul_add(L::splat(0.012), qdd[1], -t122);
+    t111 = qdd[0] * t4;
+    t112 = qdd[0] * t5;
+    t113 = L::splat(0.1) * qdd[0];
+    t114 = L::mul_add(qd[0], t13, t113);
+    t115 = L::mul_add(L::splat(1.2), qdd[0], -t14);
+    t116 = vd_hinge_x - t114;
+    vd_wrist_z = vd_hinge_y + t115;
+    t117 = t2 * t116;
+    vd_wrist_x = L::mul_add(L::splat(0.8547058646163219), t4, t117);
+    t118 = t4 * t116;
+    t119 = L::mul_add(L::splat(0.8547058646163219), t5, t118);
+    wd_wrist_x = L::mul_add(qd[1], w_wrist_y, -t111);
+    wd_wrist_y = L::mul_add(qd[1], t11, t112);
+    t120 = L::splat(0.05) * wd_wrist_x;
+    t121 = L::mul_add(L::splat(0.2), qdd[1], -t120);
+    t122 = L::mul_add(L::splat(0.05), wd_wrist_y, -t20);
+    t123 = t22 + t121;
+    t124 = L::mul_add(L::splat(0.2), wd_wrist_y, t24);
+    t125 = vd_wrist_x + t122;
+    t126 = t123 - t119;
+    t127 = vd_wrist_z - t124;
+    t128 = L::splat(0.0005) * qdd[1];
+    t129 = L::mul_add(L::splat(0.01), wd_wrist_y, -t128);
+    t130 = L::splat(0.0005) * wd_wrist_y;
+    t131 = L::mul_add(L::splat(0.012), qdd[1], -t130);
     nc_wrist_x = L::mul_add(L::splat(0.005), wd_wrist_x, t31);
-    nc_wrist_y = t33 + t121;
-    nc_wrist_z = t35 + t123;
+    nc_wrist_y = t33 + t129;
+    nc_wrist_z = t35 + t131;
 
     // link extend
-    t124 = L::splat(0.3) * wd_wrist_y;
-    t125 = L::mul_add(q[2], wd_wrist_x, t124);
-    t126 = L::mul_add(q[2], qdd[1], t41);
-    t127 = L::mul_add(L::splat(0.3), qdd[1], t43);
-    t128 = t45 + t125;
-    t129 = vd_wrist_x + t126;
-    t130 = vd_wrist_z - t128;
-    t131 = t111 - t127;
-    vd_extend_x = L::mul_add(qd[1], t46, t129);
-    vd_extend_y = L::mul_add(t11, t46, t130);
-    vd_extend_z = qdd[2] + t131;
-    t132 = L::splat(0.02) * wd_wrist_y;
-    t133 = L::mul_add(L::splat(0.1), qdd[1], t132);
-    t134 = t52 + t133;
-    t135 = L::mul_add(L::splat(0.1), wd_wrist_x, t54);
-    t136 = L::mul_add(L::splat(0.02), wd_wrist_x, -t56);
-    t137 = vd_extend_x + t134;
-    t138 = vd_extend_y - t135;
-    t139 = vd_extend_z + t136;
-    fc_extend_x = L::splat(0.5) * t137;
-    fc_extend_y = L::splat(0.5) * t138;
-    fc_extend_z = L::splat(0.5) * t139;
+    t132 = L::splat(0.3) * wd_wrist_y;
+    t133 = L::mul_add(q[2], wd_wrist_x, t132);
+    t134 = L::mul_add(q[2], qdd[1], t41);
+    t135 = L::mul_add(L::splat(0.3), qdd[1], t43);
+    t136 = t45 + t133;
+    t137 = vd_wrist_x + t134;
+    t138 = vd_wrist_z - t136;
+    t139 = t119 - t135;
+    vd_extend_x = L::mul_add(qd[1], t46, t137);
+    vd_extend_y = L::mul_add(t11, t46, t138);
+    vd_extend_z = qdd[2] + t139;
+    t140 = L::splat(0.02) * wd_wrist_y;
+    t141 = L::mul_add(L::splat(0.1), qdd[1], t140);
+    t142 = t52 + t141;
+    t143 = L::mul_add(L::splat(0.1), wd_wrist_x, t54);
+    t144 = L::mul_add(L::splat(0.02), wd_wrist_x, -t56);
+    t145 = vd_extend_x + t142;
+    t146 = vd_extend_y - t143;
+    t147 = vd_extend_z + t144;
+    fc_extend_x = L::splat(0.5) * t145;
+    fc_extend_y = L::splat(0.5) * t146;
+    fc_extend_z = L::splat(0.5) * t147;
     nc_extend_x = L::mul_add(L::splat(0.002), wd_wrist_x, t61);
     nc_extend_y_2 = L::mul_add(L::splat(0.002), qdd[1], nc_extend_y);
     nc_extend_z = L::mul_add(-L::splat(0.001), wd_wrist_y, t64);
-    t140 = L::splat(0.1) * t101;
-    t141 = L::mul_add(L::splat(1.2), t102, -t140);
-    t142 = L::mul_add(L::splat(0.09), qdd[0], t141);
-    t143 = L::splat(0.16000000000000003) * t119;
-    t144 = L::mul_add(L::splat(0.04000000000000001), t117, -t143);
-    t145 = L::mul_add(-L::splat(0.04000000000000001), t118, nc_wrist_x);
-    t146 = nc_wrist_y + t144;
-    t147 = L::mul_add(L::splat(0.16000000000000003), t118, nc_wrist_z);
-    t148 = L::splat(0.05) * t138;
-    t149 = L::mul_add(L::splat(0.01), t139, -t148);
-    n_extend_x = nc_extend_x + t149;
-    n_extend_y = L::mul_add(L::splat(0.05), t137, nc_extend_y_2);
+    t148 = L::splat(0.1) * t109;
+    t149 = L::mul_add(L::splat(1.2), t110, -t148);
+    t150 = L::mul_add(L::splat(0.09), qdd[0], t149);
+    t151 = L::splat(0.16000000000000003) * t127;
+    t152 = L::mul_add(L::splat(0.04000000000000001), t125, -t151);
+    t153 = L::mul_add(-L::splat(0.04000000000000001), t126, nc_wrist_x);
+    t154 = nc_wrist_y + t152;
+    t155 = L::mul_add(L::splat(0.16000000000000003), t126, nc_wrist_z);
+    t156 = L::splat(0.05) * t146;
+    t157 = L::mul_add(L::splat(0.01), t147, -t156);
+    n_extend_x = nc_extend_x + t157;
+    n_extend_y = L::mul_add(L::splat(0.05), t145, nc_extend_y_2);
 
     // link extend (inward)
-    t150 = L::mul_add(L::splat(0.01), t137, -nc_extend_z);
-    f_wrist_x = L::mul_add(L::splat(0.8), t117, fc_extend_x);
-    f_wrist_y = L::mul_add(L::splat(0.8), t118, -fc_extend_z);
-    f_wrist_z = L::mul_add(L::splat(0.8), t119, fc_extend_y);
-    t151 = L::splat(0.15) * t139;
-    t152 = L::mul_add(q[2], fc_extend_x, -t151);
-    t153 = L::mul_add(-q[2], fc_extend_y, n_extend_x);
-    t154 = L::mul_add(-L::splat(0.15), t138, t150);
-    t155 = n_extend_y + t152;
-    n_wrist_x = t145 + t153;
-    n_wrist_y = t146 + t154;
-    n_wrist_z = t147 + t155;
+    t158 = L::mul_add(L::splat(0.01), t145, -nc_extend_z);
+    f_wrist_x = L::mul_add(L::splat(0.8), t125, fc_extend_x);
+    f_wrist_y = L::mul_add(L::splat(0.8), t126, -fc_extend_z);
+    f_wrist_z = L::mul_add(L::splat(0.8), t127, fc_extend_y);
+    t159 = L::splat(0.15) * t147;
+    t160 = L::mul_add(q[2], fc_extend_x, -t159);
+    t161 = L::mul_add(-q[2], fc_extend_y, n_extend_x);
+    t162 = L::mul_add(-L::splat(0.15), t146, t158);
+    t163 = n_extend_y + t160;
+    n_wrist_x = t153 + t161;
+    n_wrist_y = t154 + t162;
+    n_wrist_z = t155 + t163;
 
     // link wrist (inward)
-    t156 = t4 * f_wrist_y;
-    t157 = L::mul_add(t2, f_wrist_x, -t156);
-    t158 = t4 * n_wrist_x;
-    t159 = L::mul_add(t5, n_wrist_y, -t158);
-    t160 = L::splat(0.1) * t157;
-    t161 = L::mul_add(L::splat(1.2), f_wrist_z, -t160);
-    t162 = t159 + t161;
-    n_hinge_z = t142 + t162;
+    t164 = t4 * f_wrist_y;
+    t165 = L::mul_add(t2, f_wrist_x, -t164);
+    t166 = t4 * n_wrist_x;
+    t167 = L::mul_add(t5, n_wrist_y, -t166);
+    t168 = L::splat(0.1) * t165;
+    t169 = L::mul_add(L::splat(1.2), f_wrist_z, -t168);
+    t170 = t167 + t169;
+    n_hinge_z = t150 + t170;
 
     // armature
-    t163 = t71 + n_hinge_z;
-    t164 = t98 + t163;
-    t165 = t88 + n_wrist_z;
-    t166 = t96 + fc_extend_z;
-    t167 = L::mul_add(L::splat(0.2), qdd[2], t166);
+    t171 = t71 + n_hinge_z;
+    t172 = t106 + t171;
+    t173 = t92 + n_wrist_z;
+    t174 = t104 + fc_extend_z;
+    t175 = L::mul_add(L::splat(0.2), qdd[2], t174);
 
     // load friction extend
-    t168 = L::abs(t167);
-    t169 = L::mul_add(t97, t168, t167);
-    t170 = L::mul_add(-t97, t97, L::splat(1.0));
-    t171 = t169 / t170;
-    [t164, t165, t171]
+    t176 = L::abs(t175);
+    t177 = L::mul_add(t105, t176, t175);
+    t178 = L::mul_add(-t105, t105, L::splat(1.0));
+    t179 = t177 / t178;
+    [t172, t173, t179]
 }
 /// [`inverse_dynamics_lanes`] compiled for x86-64 CPUs with FMA and AVX2.
 #[cfg(target_arch = "x86_64")]
@@ -1534,18 +1573,18 @@ pub fn inverse_dynamics_derivatives_with<F: sylva::math::MulAdd>(
     );
     let (
         t59, t60, t61, t62, t63, t64, t65, t66, t67, t68, t69, t70, t71, t72, t73, t74, t75, t76,
-        t77, t78, t79, t80, t81, t82, t83, t84, t85, t86, t87, t88, t89, vd_wrist_z, t90,
-        vd_wrist_x, t91, t92, wd_wrist_x_2, wd_wrist_y_2, t93, t94, t95, t96, t97, t98, t99, t100,
-        t101, t102, nc_wrist_x, nc_wrist_y, t103, t104, t105, t106, t107, t108, t109, t110,
-        vd_extend_x, vd_extend_y, vd_extend_z, t111, t112, t113,
+        t77, t78, t79, t80, t81, t82, t83, t84, t85, t86, t87, t88, t89, t90, t91, t92, t93, t94,
+        t95, vd_wrist_z, t96, vd_wrist_x, t97, t98, wd_wrist_x_2, wd_wrist_y_2, t99, t100, t101,
+        t102, t103, t104, t105, t106, t107, t108, nc_wrist_x, nc_wrist_y, t109, t110, t111, t112,
+        t113, t114, t115, t116,
     );
     let (
-        t114, t115, t116, t117, t118, fc_extend_x, fc_extend_y, fc_extend_z, nc_extend_x,
-        nc_extend_z, t119, t120, t121, t122, t123, t124, n_extend_x, t125, f_wrist_x, f_wrist_y,
-        t126, t127, n_wrist_x, n_wrist_y, t128, t129, t130, t131, t132, t133, t134, t135, t136,
-        t137, t138, t139, t140, t141, t142, t143, t144, t145, t146, t147, t148, t149, t150, t151,
-        t152, t153, t154, t155, t156, t157, t158, t159, t160, t161, t162, t163, t164, t165, t166,
-        t167,
+        vd_extend_x, vd_extend_y, vd_extend_z, t117, t118, t119, t120, t121, t122, t123, t124,
+        fc_extend_x, fc_extend_y, fc_extend_z, nc_extend_x, nc_extend_z, t125, t126, t127, t128,
+        t129, t130, n_extend_x, t131, f_wrist_x, f_wrist_y, t132, t133, n_wrist_x, n_wrist_y, t134,
+        t135, t136, t137, t138, t139, t140, t141, t142, t143, t144, t145, t146, t147, t148, t149,
+        t150, t151, t152, t153, t154, t155, t156, t157, t158, t159, t160, t161, t162, t163, t164,
+        t165, t166, t167,
     );
     let (
         t168, t169, t170, t171, t172, t173, t174, t175, t176, t177, t178, t179, t180, t181, t182,
@@ -1586,7 +1625,7 @@ pub fn inverse_dynamics_derivatives_with<F: sylva::math::MulAdd>(
         t488, t489, t490, t491, t492, t493, t494, t495, t496, t497, t498, t499, t500, t501, t502,
         t503, t504, t505, t506, t507, t508, t509, t510, t511, t512, t513, t514, t515, t516, t517,
         t518, t519, t520, t521, t522, t523, t524, t525, t526, t527, t528, t529, t530, t531, t532,
-        t533,
+        t533, t534, t535, t536, t537, t538, t539, t540, t541, t542, t543, t544,
     );
 
     // sin and cos of the joint angles
@@ -1675,515 +1714,526 @@ pub fn inverse_dynamics_derivatives_with<F: sylva::math::MulAdd>(
     t64 = 400.0 * t63;
 
     // joint wrist
-    t65 = 100.0 * qd[1];
-    t66 = sylva::math::tanh(t65);
-    t67 = 0.04 * qd[1];
-    t68 = qd[1] * t15;
-    t69 = 0.1 * t66;
-    t70 = F::mul_add(0.1, q[1], 0.4);
-    t71 = 20.0 * qd[1];
-    t72 = t71 * t71;
-    t73 = -t72;
-    t74 = sylva::math::exp(t73);
-    t75 = F::mul_add(0.19999999999999996, t74, t70);
+    t65 = F::mul_add(12.0, q[1], 0.6981317007977318);
+    t66 = sylva::math::cos(t65);
+    t67 = 100.0 * qd[1];
+    t68 = sylva::math::tanh(t67);
+    t69 = 0.04 * qd[1];
+    t70 = qd[1] * t15;
+    t71 = 0.1 * t68;
+    t72 = F::mul_add(0.1, q[1], 0.4);
+    t73 = 20.0 * qd[1];
+    t74 = t73 * t73;
+    t75 = -t74;
+    t76 = sylva::math::exp(t75);
+    t77 = F::mul_add(0.19999999999999996, t76, t72);
 
     // joint extend
-    t76 = q[2] - 0.05;
-    t77 = 20.0 * qd[2];
-    t78 = sylva::math::tanh(t77);
-    t79 = 0.5 * qd[2];
-    t80 = qd[2] * t79;
-    t81 = t78 * t80;
-    t82 = F::mul_add(3.0, t76, t81);
-    t83 = F::mul_add(0.2, t78, t82);
-    t84 = 0.05 * t78;
+    t78 = q[2] - 0.05;
+    t79 = 20.0 * qd[2];
+    t80 = sylva::math::tanh(t79);
+    t81 = 0.5 * qd[2];
+    t82 = qd[2] * t81;
+    t83 = t80 * t82;
+    t84 = F::mul_add(3.0, t78, t83);
+    t85 = 0.2 - q[2];
+    t86 = sylva::math::abs(t85);
+    t87 = t85 + t86;
+    t88 = 0.5 * t87;
+    t89 = F::mul_add(t80, t88, t84);
+    t90 = 0.05 * t80;
 
     // link wrist
-    t85 = qdd[0] * t4;
-    t86 = 0.1 * qdd[0];
-    t87 = F::mul_add(qd[0], t12, t86);
-    t88 = F::mul_add(1.2, qdd[0], -t13);
-    t89 = vd_hinge_x - t87;
-    vd_wrist_z = vd_hinge_y + t88;
-    t90 = t2 * t89;
-    vd_wrist_x = F::mul_add(0.8547058646163219, t4, t90);
-    t91 = t4 * t89;
-    t92 = F::mul_add(0.8547058646163219, t5, t91);
-    wd_wrist_x_2 = wd_wrist_x - t85;
+    t91 = qdd[0] * t4;
+    t92 = 0.1 * qdd[0];
+    t93 = F::mul_add(qd[0], t12, t92);
+    t94 = F::mul_add(1.2, qdd[0], -t13);
+    t95 = vd_hinge_x - t93;
+    vd_wrist_z = vd_hinge_y + t94;
+    t96 = t2 * t95;
+    vd_wrist_x = F::mul_add(0.8547058646163219, t4, t96);
+    t97 = t4 * t95;
+    t98 = F::mul_add(0.8547058646163219, t5, t97);
+    wd_wrist_x_2 = wd_wrist_x - t91;
     wd_wrist_y_2 = F::mul_add(qdd[0], t5, wd_wrist_y);
-    t93 = 0.05 * wd_wrist_x_2;
-    t94 = F::mul_add(0.2, qdd[1], -t93);
-    t95 = F::mul_add(0.05, wd_wrist_y_2, -t20);
-    t96 = t22 + t94;
-    t97 = F::mul_add(0.2, wd_wrist_y_2, t24);
-    t98 = vd_wrist_x + t95;
-    t99 = t96 - t92;
-    t100 = vd_wrist_z - t97;
-    t101 = 0.0005 * qdd[1];
-    t102 = F::mul_add(0.01, wd_wrist_y_2, -t101);
+    t99 = 0.05 * wd_wrist_x_2;
+    t100 = F::mul_add(0.2, qdd[1], -t99);
+    t101 = F::mul_add(0.05, wd_wrist_y_2, -t20);
+    t102 = t22 + t100;
+    t103 = F::mul_add(0.2, wd_wrist_y_2, t24);
+    t104 = vd_wrist_x + t101;
+    t105 = t102 - t98;
+    t106 = vd_wrist_z - t103;
+    t107 = 0.0005 * qdd[1];
+    t108 = F::mul_add(0.01, wd_wrist_y_2, -t107);
     nc_wrist_x = F::mul_add(0.005, wd_wrist_x_2, t31);
-    nc_wrist_y = t33 + t102;
+    nc_wrist_y = t33 + t108;
 
     // link extend
-    t103 = 0.3 * wd_wrist_y_2;
-    t104 = F::mul_add(q[2], wd_wrist_x_2, t103);
-    t105 = F::mul_add(q[2], qdd[1], t39);
-    t106 = F::mul_add(0.3, qdd[1], t41);
-    t107 = t43 + t104;
-    t108 = vd_wrist_x + t105;
-    t109 = vd_wrist_z - t107;
-    t110 = t92 - t106;
-    vd_extend_x = F::mul_add(qd[1], t44, t108);
-    vd_extend_y = F::mul_add(t10, t44, t109);
-    vd_extend_z = qdd[2] + t110;
-    t111 = 0.02 * wd_wrist_y_2;
-    t112 = F::mul_add(0.1, qdd[1], t111);
-    t113 = t51 + t112;
-    t114 = F::mul_add(0.1, wd_wrist_x_2, t53);
-    t115 = F::mul_add(0.02, wd_wrist_x_2, -t55);
-    t116 = vd_extend_x + t113;
-    t117 = vd_extend_y - t114;
-    t118 = vd_extend_z + t115;
-    fc_extend_x = 0.5 * t116;
-    fc_extend_y = 0.5 * t117;
-    fc_extend_z = 0.5 * t118;
+    t109 = 0.3 * wd_wrist_y_2;
+    t110 = F::mul_add(q[2], wd_wrist_x_2, t109);
+    t111 = F::mul_add(q[2], qdd[1], t39);
+    t112 = F::mul_add(0.3, qdd[1], t41);
+    t113 = t43 + t110;
+    t114 = vd_wrist_x + t111;
+    t115 = vd_wrist_z - t113;
+    t116 = t98 - t112;
+    vd_extend_x = F::mul_add(qd[1], t44, t114);
+    vd_extend_y = F::mul_add(t10, t44, t115);
+    vd_extend_z = qdd[2] + t116;
+    t117 = 0.02 * wd_wrist_y_2;
+    t118 = F::mul_add(0.1, qdd[1], t117);
+    t119 = t51 + t118;
+    t120 = F::mul_add(0.1, wd_wrist_x_2, t53);
+    t121 = F::mul_add(0.02, wd_wrist_x_2, -t55);
+    t122 = vd_extend_x + t119;
+    t123 = vd_extend_y - t120;
+    t124 = vd_extend_z + t121;
+    fc_extend_x = 0.5 * t122;
+    fc_extend_y = 0.5 * t123;
+    fc_extend_z = 0.5 * t124;
     nc_extend_x = F::mul_add(0.002, wd_wrist_x_2, t60);
     nc_extend_z = F::mul_add(-0.001, wd_wrist_y_2, t62);
-    t119 = 0.16000000000000003 * t100;
-    t120 = F::mul_add(0.04000000000000001, t98, -t119);
-    t121 = F::mul_add(-0.04000000000000001, t99, nc_wrist_x);
-    t122 = nc_wrist_y + t120;
-    t123 = 0.05 * t117;
-    t124 = F::mul_add(0.01, t118, -t123);
-    n_extend_x = nc_extend_x + t124;
+    t125 = 0.16000000000000003 * t106;
+    t126 = F::mul_add(0.04000000000000001, t104, -t125);
+    t127 = F::mul_add(-0.04000000000000001, t105, nc_wrist_x);
+    t128 = nc_wrist_y + t126;
+    t129 = 0.05 * t123;
+    t130 = F::mul_add(0.01, t124, -t129);
+    n_extend_x = nc_extend_x + t130;
 
     // link extend (inward)
-    t125 = F::mul_add(0.01, t116, -nc_extend_z);
-    f_wrist_x = F::mul_add(0.8, t98, fc_extend_x);
-    f_wrist_y = F::mul_add(0.8, t99, -fc_extend_z);
-    t126 = F::mul_add(-q[2], fc_extend_y, n_extend_x);
-    t127 = F::mul_add(-0.15, t117, t125);
-    n_wrist_x = t121 + t126;
-    n_wrist_y = t122 + t127;
+    t131 = F::mul_add(0.01, t122, -nc_extend_z);
+    f_wrist_x = F::mul_add(0.8, t104, fc_extend_x);
+    f_wrist_y = F::mul_add(0.8, t105, -fc_extend_z);
+    t132 = F::mul_add(-q[2], fc_extend_y, n_extend_x);
+    t133 = F::mul_add(-0.15, t123, t131);
+    n_wrist_x = t127 + t132;
+    n_wrist_y = t128 + t133;
 
     // link wrist (inward)
-    t128 = t4 * f_wrist_x;
+    t134 = t4 * f_wrist_x;
 
     // armature
-    t129 = t83 + fc_extend_z;
-    t130 = F::mul_add(0.2, qdd[2], t129);
+    t135 = t89 + fc_extend_z;
+    t136 = F::mul_add(0.2, qdd[2], t135);
 
     // load friction extend
-    t131 = sylva::math::abs(t130);
-    t132 = F::mul_add(t84, t131, t130);
-    t133 = F::mul_add(-t84, t84, 1.0);
-    t134 = t132 / t133;
+    t137 = sylva::math::abs(t136);
+    t138 = F::mul_add(t90, t137, t136);
+    t139 = F::mul_add(-t90, t90, 1.0);
+    t140 = t138 / t139;
 
     // derivatives with respect to q
-    t135 = 800.0 * t63;
-    t136 = t63 * t135;
-    t137 = F::mul_add(t63, t64, t136);
-    t138 = 120.0 + t137;
-    t139 = F::mul_add(-t66, t66, 1.0);
-    t140 = F::mul_add(-t78, t78, 1.0);
-    t141 = t2 * vd_hinge_y;
-    t142 = t4 * vd_hinge_y;
-    t143 = 0.5 * t141;
-    t144 = 0.5 * vd_hinge_x;
-    t145 = 0.5 * t142;
-    t146 = 0.1 * vd_hinge_y;
-    t147 = F::mul_add(1.2, vd_hinge_x, t146);
-    t148 = 0.16000000000000003 * vd_hinge_x;
-    t149 = F::mul_add(0.04000000000000001, t141, t148);
-    t150 = 0.05 * vd_hinge_x;
-    t151 = F::mul_add(0.01, t142, t150);
-    t152 = F::mul_add(0.8, t141, t143);
-    t153 = F::mul_add(0.8, t142, t145);
-    t154 = F::mul_add(0.8, vd_hinge_x, t144);
-    t155 = 0.15 * vd_hinge_x;
-    t156 = 0.15 * t142;
-    t157 = F::mul_add(q[2], t143, -t156);
-    t158 = F::mul_add(q[2], t144, t151);
-    t159 = F::mul_add(0.01, t141, t155);
-    t160 = F::mul_add(0.05, t141, t157);
-    t161 = F::mul_add(0.04000000000000001, t142, t158);
-    t162 = t149 + t159;
-    t163 = F::mul_add(-0.16000000000000003, t142, t160);
-    t164 = t4 * t153;
-    t165 = F::mul_add(t2, t152, t164);
-    t166 = t4 * t161;
-    t167 = F::mul_add(t5, t162, -t166);
-    t168 = 0.1 * t165;
-    t169 = F::mul_add(1.2, t154, t168);
-    t170 = t167 - t169;
-    t171 = t170 - t147;
-    t172 = t138 + t171;
-    t173 = sylva::math::sign(t130);
-    t174 = t145 * t173;
-    t175 = F::mul_add(t84, t174, t145);
-    t176 = t175 / t133;
-    t177 = qd[0] * t2;
-    t178 = 0.05 * t177;
-    t179 = 0.2 * t10;
-    t180 = F::mul_add(w_wrist_y, t179, t21);
-    t181 = F::mul_add(qd[1], t178, t180);
-    t182 = t10 * t179;
-    t183 = F::mul_add(t18, t177, t182);
-    t184 = F::mul_add(qd[1], t16, -t183);
-    t185 = t10 * t178;
-    t186 = F::mul_add(t17, t177, t185);
-    t187 = w_wrist_y * t16;
-    t188 = F::mul_add(t10, t14, t187);
-    t189 = t186 + t188;
-    t190 = 0.005 * t177;
-    t191 = 0.01 * t10;
-    t192 = 0.0005 * t10;
-    t193 = F::mul_add(-w_wrist_y, t192, t32);
-    t194 = F::mul_add(-qd[1], t191, t193);
-    t195 = t10 * t192;
-    t196 = F::mul_add(t29, t177, -t195);
-    t197 = F::mul_add(-qd[1], t190, t196);
-    t198 = t10 * t191;
-    t199 = F::mul_add(t27, t177, t198);
-    t200 = w_wrist_y * t190;
-    t201 = F::mul_add(t10, t25, t200);
-    t202 = t201 - t199;
-    t203 = 0.3 * t10;
-    t204 = F::mul_add(q[2], t177, -t203);
-    t205 = F::mul_add(w_wrist_y, t204, t40);
-    t206 = t10 * t204;
-    t207 = F::mul_add(t37, t177, t206);
-    t208 = t10 * t34;
-    t209 = F::mul_add(t35, t177, t208);
-    t210 = 0.1 * t177;
-    t211 = 0.02 * t177;
-    t212 = F::mul_add(w_wrist_y, t210, t54);
-    t213 = F::mul_add(-qd[1], t211, t212);
-    t214 = w_wrist_y * t49;
-    t215 = F::mul_add(t10, t47, t214);
-    t216 = t10 * t211;
-    t217 = F::mul_add(t49, t177, t216);
-    t218 = t215 + t217;
-    t219 = t10 * t210;
-    t220 = F::mul_add(t48, t177, t219);
-    t221 = t50 + t220;
-    t222 = 0.002 * t177;
-    t223 = 0.001 * t10;
-    t224 = F::mul_add(-qd[1], t223, t61);
-    t225 = w_wrist_y * t222;
-    t226 = F::mul_add(t10, t56, t225);
-    t227 = t10 * t223;
-    t228 = F::mul_add(t58, t177, t227);
-    t229 = t226 - t228;
-    t230 = t57 * t177;
-    t231 = F::mul_add(qd[1], t222, -t230);
-    t232 = 0.1 + t69;
-    t233 = F::mul_add(0.8547058646163219, t2, -t91);
-    t234 = F::mul_add(-qdd[0], t2, wd_wrist_y);
-    t235 = F::mul_add(qd[1], t177, t85);
-    t236 = F::mul_add(0.05, t235, -t181);
-    t237 = F::mul_add(-0.05, t234, t184);
-    t238 = F::mul_add(0.2, t235, t189);
-    t239 = t233 + t236;
-    t240 = t237 - vd_wrist_x;
-    t241 = F::mul_add(0.005, t234, t194);
-    t242 = F::mul_add(0.01, t235, t197);
-    t243 = F::mul_add(-0.0005, t235, t202);
-    t244 = 0.3 * t235;
-    t245 = F::mul_add(q[2], t234, t244);
-    t246 = t209 + t245;
-    t247 = t205 + t233;
-    t248 = vd_wrist_x - t207;
-    t249 = F::mul_add(t44, t177, -t246);
-    t250 = F::mul_add(0.02, t235, t213);
-    t251 = F::mul_add(0.1, t234, t218);
-    t252 = F::mul_add(0.02, t234, -t221);
-    t253 = t247 + t250;
-    t254 = t249 - t251;
-    t255 = t248 + t252;
-    t256 = 0.5 * t253;
-    t257 = 0.5 * t254;
-    t258 = 0.5 * t255;
-    t259 = F::mul_add(0.002, t234, t224);
-    t260 = F::mul_add(-0.001, t235, t231);
-    t261 = 0.16000000000000003 * t238;
-    t262 = F::mul_add(0.04000000000000001, t239, t261);
-    t263 = F::mul_add(-0.04000000000000001, t240, t241);
-    t264 = t242 + t262;
-    t265 = F::mul_add(0.16000000000000003, t240, t243);
-    t266 = 0.05 * t254;
-    t267 = F::mul_add(0.01, t255, -t266);
-    t268 = t259 + t267;
-    t269 = F::mul_add(0.05, t253, t229);
-    t270 = F::mul_add(0.01, t253, -t260);
-    t271 = F::mul_add(0.8, t239, t256);
-    t272 = F::mul_add(0.8, t240, -t258);
-    t273 = F::mul_add(-0.8, t238, t257);
-    t274 = 0.15 * t255;
-    t275 = F::mul_add(q[2], t256, -t274);
-    t276 = F::mul_add(-q[2], t257, t268);
-    t277 = F::mul_add(-0.15, t254, t270);
-    t278 = t269 + t275;
-    t279 = t263 + t276;
-    t280 = t264 + t277;
-    t281 = t265 + t278;
-    t282 = F::mul_add(t2, t271, -t128);
-    t283 = t4 * t272;
-    t284 = F::mul_add(t2, f_wrist_y, t283);
-    t285 = t282 - t284;
-    t286 = t4 * t279;
-    t287 = F::mul_add(t2, n_wrist_x, t286);
-    t288 = t5 * t280;
-    t289 = F::mul_add(t4, n_wrist_y, t288);
-    t290 = t289 - t287;
-    t291 = 0.1 * t285;
-    t292 = F::mul_add(1.2, t273, -t291);
-    t293 = t290 + t292;
-    t294 = t232 + t281;
-    t295 = t173 * t258;
-    t296 = F::mul_add(t84, t295, t258);
-    t297 = t296 / t133;
-    t298 = t10 * t10;
-    t299 = F::mul_add(qd[1], qd[1], t298);
-    t300 = F::mul_add(t10, w_wrist_y, qdd[1]);
-    t301 = wd_wrist_x + wd_wrist_x_2;
-    t302 = 0.5 * t300;
-    t303 = 0.5 * t301;
-    t304 = 0.5 * t299;
-    t305 = 0.01 * t299;
-    t306 = F::mul_add(0.05, t301, -t305);
-    t307 = F::mul_add(-q[2], t303, fc_extend_y);
-    t308 = 0.15 * t301;
-    t309 = F::mul_add(q[2], t302, fc_extend_x);
-    t310 = F::mul_add(0.15, t299, t309);
-    t311 = t306 - t307;
-    t312 = F::mul_add(0.01, t300, t308);
-    t313 = F::mul_add(0.05, t300, t310);
-    t314 = t4 * t304;
-    t315 = F::mul_add(t2, t302, -t314);
-    t316 = t4 * t311;
-    t317 = F::mul_add(t5, t312, -t316);
-    t318 = 0.1 * t315;
-    t319 = F::mul_add(0.6, t301, t318);
-    t320 = t317 - t319;
-    t321 = 3.0 - t304;
-    t322 = t173 * t321;
-    t323 = F::mul_add(t84, t322, t321);
-    t324 = t323 / t133;
+    t141 = 800.0 * t63;
+    t142 = t63 * t141;
+    t143 = F::mul_add(t63, t64, t142);
+    t144 = 120.0 + t143;
+    t145 = F::mul_add(-t68, t68, 1.0);
+    t146 = F::mul_add(-t80, t80, 1.0);
+    t147 = sylva::math::sign(t85);
+    t148 = t2 * vd_hinge_y;
+    t149 = t4 * vd_hinge_y;
+    t150 = 0.5 * t148;
+    t151 = 0.5 * vd_hinge_x;
+    t152 = 0.5 * t149;
+    t153 = 0.1 * vd_hinge_y;
+    t154 = F::mul_add(1.2, vd_hinge_x, t153);
+    t155 = 0.16000000000000003 * vd_hinge_x;
+    t156 = F::mul_add(0.04000000000000001, t148, t155);
+    t157 = 0.05 * vd_hinge_x;
+    t158 = F::mul_add(0.01, t149, t157);
+    t159 = F::mul_add(0.8, t148, t150);
+    t160 = F::mul_add(0.8, t149, t152);
+    t161 = F::mul_add(0.8, vd_hinge_x, t151);
+    t162 = 0.15 * vd_hinge_x;
+    t163 = 0.15 * t149;
+    t164 = F::mul_add(q[2], t150, -t163);
+    t165 = F::mul_add(q[2], t151, t158);
+    t166 = F::mul_add(0.01, t148, t162);
+    t167 = F::mul_add(0.05, t148, t164);
+    t168 = F::mul_add(0.04000000000000001, t149, t165);
+    t169 = t156 + t166;
+    t170 = F::mul_add(-0.16000000000000003, t149, t167);
+    t171 = t4 * t160;
+    t172 = F::mul_add(t2, t159, t171);
+    t173 = t4 * t168;
+    t174 = F::mul_add(t5, t169, -t173);
+    t175 = 0.1 * t172;
+    t176 = F::mul_add(1.2, t161, t175);
+    t177 = t174 - t176;
+    t178 = t177 - t154;
+    t179 = t144 + t178;
+    t180 = sylva::math::sign(t136);
+    t181 = t152 * t180;
+    t182 = F::mul_add(t90, t181, t152);
+    t183 = t182 / t139;
+    t184 = qd[0] * t2;
+    t185 = 0.05 * t184;
+    t186 = 0.2 * t10;
+    t187 = F::mul_add(w_wrist_y, t186, t21);
+    t188 = F::mul_add(qd[1], t185, t187);
+    t189 = t10 * t186;
+    t190 = F::mul_add(t18, t184, t189);
+    t191 = F::mul_add(qd[1], t16, -t190);
+    t192 = t10 * t185;
+    t193 = F::mul_add(t17, t184, t192);
+    t194 = w_wrist_y * t16;
+    t195 = F::mul_add(t10, t14, t194);
+    t196 = t193 + t195;
+    t197 = 0.005 * t184;
+    t198 = 0.01 * t10;
+    t199 = 0.0005 * t10;
+    t200 = F::mul_add(-w_wrist_y, t199, t32);
+    t201 = F::mul_add(-qd[1], t198, t200);
+    t202 = t10 * t199;
+    t203 = F::mul_add(t29, t184, -t202);
+    t204 = F::mul_add(-qd[1], t197, t203);
+    t205 = t10 * t198;
+    t206 = F::mul_add(t27, t184, t205);
+    t207 = w_wrist_y * t197;
+    t208 = F::mul_add(t10, t25, t207);
+    t209 = t208 - t206;
+    t210 = 0.3 * t10;
+    t211 = F::mul_add(q[2], t184, -t210);
+    t212 = F::mul_add(w_wrist_y, t211, t40);
+    t213 = t10 * t211;
+    t214 = F::mul_add(t37, t184, t213);
+    t215 = t10 * t34;
+    t216 = F::mul_add(t35, t184, t215);
+    t217 = 0.1 * t184;
+    t218 = 0.02 * t184;
+    t219 = F::mul_add(w_wrist_y, t217, t54);
+    t220 = F::mul_add(-qd[1], t218, t219);
+    t221 = w_wrist_y * t49;
+    t222 = F::mul_add(t10, t47, t221);
+    t223 = t10 * t218;
+    t224 = F::mul_add(t49, t184, t223);
+    t225 = t222 + t224;
+    t226 = t10 * t217;
+    t227 = F::mul_add(t48, t184, t226);
+    t228 = t50 + t227;
+    t229 = 0.002 * t184;
+    t230 = 0.001 * t10;
+    t231 = F::mul_add(-qd[1], t230, t61);
+    t232 = w_wrist_y * t229;
+    t233 = F::mul_add(t10, t56, t232);
+    t234 = t10 * t230;
+    t235 = F::mul_add(t58, t184, t234);
+    t236 = t233 - t235;
+    t237 = t57 * t184;
+    t238 = F::mul_add(qd[1], t229, -t237);
+    t239 = F::mul_add(0.6000000000000001, t66, 0.1);
+    t240 = t71 + t239;
+    t241 = F::mul_add(0.8547058646163219, t2, -t97);
+    t242 = F::mul_add(-qdd[0], t2, wd_wrist_y);
+    t243 = F::mul_add(qd[1], t184, t91);
+    t244 = F::mul_add(0.05, t243, -t188);
+    t245 = F::mul_add(-0.05, t242, t191);
+    t246 = F::mul_add(0.2, t243, t196);
+    t247 = t241 + t244;
+    t248 = t245 - vd_wrist_x;
+    t249 = F::mul_add(0.005, t242, t201);
+    t250 = F::mul_add(0.01, t243, t204);
+    t251 = F::mul_add(-0.0005, t243, t209);
+    t252 = 0.3 * t243;
+    t253 = F::mul_add(q[2], t242, t252);
+    t254 = t216 + t253;
+    t255 = t212 + t241;
+    t256 = vd_wrist_x - t214;
+    t257 = F::mul_add(t44, t184, -t254);
+    t258 = F::mul_add(0.02, t243, t220);
+    t259 = F::mul_add(0.1, t242, t225);
+    t260 = F::mul_add(0.02, t242, -t228);
+    t261 = t255 + t258;
+    t262 = t257 - t259;
+    t263 = t256 + t260;
+    t264 = 0.5 * t261;
+    t265 = 0.5 * t262;
+    t266 = 0.5 * t263;
+    t267 = F::mul_add(0.002, t242, t231);
+    t268 = F::mul_add(-0.001, t243, t238);
+    t269 = 0.16000000000000003 * t246;
+    t270 = F::mul_add(0.04000000000000001, t247, t269);
+    t271 = F::mul_add(-0.04000000000000001, t248, t249);
+    t272 = t250 + t270;
+    t273 = F::mul_add(0.16000000000000003, t248, t251);
+    t274 = 0.05 * t262;
+    t275 = F::mul_add(0.01, t263, -t274);
+    t276 = t267 + t275;
+    t277 = F::mul_add(0.05, t261, t236);
+    t278 = F::mul_add(0.01, t261, -t268);
+    t279 = F::mul_add(0.8, t247, t264);
+    t280 = F::mul_add(0.8, t248, -t266);
+    t281 = F::mul_add(-0.8, t246, t265);
+    t282 = 0.15 * t263;
+    t283 = F::mul_add(q[2], t264, -t282);
+    t284 = F::mul_add(-q[2], t265, t276);
+    t285 = F::mul_add(-0.15, t262, t278);
+    t286 = t277 + t283;
+    t287 = t271 + t284;
+    t288 = t272 + t285;
+    t289 = t273 + t286;
+    t290 = F::mul_add(t2, t279, -t134);
+    t291 = t4 * t280;
+    t292 = F::mul_add(t2, f_wrist_y, t291);
+    t293 = t290 - t292;
+    t294 = t4 * t287;
+    t295 = F::mul_add(t2, n_wrist_x, t294);
+    t296 = t5 * t288;
+    t297 = F::mul_add(t4, n_wrist_y, t296);
+    t298 = t297 - t295;
+    t299 = 0.1 * t293;
+    t300 = F::mul_add(1.2, t281, -t299);
+    t301 = t298 + t300;
+    t302 = t240 + t289;
+    t303 = t180 * t266;
+    t304 = F::mul_add(t90, t303, t266);
+    t305 = t304 / t139;
+    t306 = t10 * t10;
+    t307 = F::mul_add(qd[1], qd[1], t306);
+    t308 = (-1.0) - t147;
+    t309 = 0.5 * t308;
+    t310 = F::mul_add(t80, t309, 3.0);
+    t311 = F::mul_add(t10, w_wrist_y, qdd[1]);
+    t312 = wd_wrist_x + wd_wrist_x_2;
+    t313 = 0.5 * t311;
+    t314 = 0.5 * t312;
+    t315 = 0.5 * t307;
+    t316 = 0.01 * t307;
+    t317 = F::mul_add(0.05, t312, -t316);
+    t318 = F::mul_add(-q[2], t314, fc_extend_y);
+    t319 = 0.15 * t312;
+    t320 = F::mul_add(q[2], t313, fc_extend_x);
+    t321 = F::mul_add(0.15, t307, t320);
+    t322 = t317 - t318;
+    t323 = F::mul_add(0.01, t311, t319);
+    t324 = F::mul_add(0.05, t311, t321);
+    t325 = t4 * t315;
+    t326 = F::mul_add(t2, t313, -t325);
+    t327 = t4 * t322;
+    t328 = F::mul_add(t5, t323, -t327);
+    t329 = 0.1 * t326;
+    t330 = F::mul_add(0.6, t312, t329);
+    t331 = t328 - t330;
+    t332 = t310 - t315;
+    t333 = t180 * t332;
+    t334 = F::mul_add(t90, t333, t332);
+    t335 = t334 / t139;
 
     // derivatives with respect to qd
-    t325 = 2.4 * qd[0];
-    t326 = 0.2 * qd[0];
-    t327 = qd[1] * t5;
-    t328 = qd[1] * t4;
-    t329 = 0.2 * t5;
-    t330 = w_wrist_y * t329;
-    t331 = F::mul_add(t5, t18, t330);
-    t332 = F::mul_add(qd[1], t7, t331);
-    t333 = t10 * t329;
-    t334 = F::mul_add(t4, t18, t333);
-    t335 = F::mul_add(qd[1], t6, -t334);
-    t336 = t7 * t10;
-    t337 = F::mul_add(t4, t17, t336);
-    t338 = t6 * w_wrist_y;
-    t339 = F::mul_add(t5, t14, t338);
-    t340 = t337 + t339;
-    t341 = 0.005 * t4;
-    t342 = 0.01 * t5;
-    t343 = 0.0005 * t5;
-    t344 = w_wrist_y * t343;
-    t345 = F::mul_add(t5, t29, -t344);
-    t346 = F::mul_add(-qd[1], t342, t345);
-    t347 = t10 * t343;
-    t348 = F::mul_add(t4, t29, -t347);
-    t349 = F::mul_add(-qd[1], t341, t348);
-    t350 = t10 * t342;
-    t351 = F::mul_add(t4, t27, t350);
-    t352 = w_wrist_y * t341;
-    t353 = F::mul_add(t5, t25, t352);
-    t354 = t353 - t351;
-    t355 = 0.3 * t5;
-    t356 = F::mul_add(q[2], t4, -t355);
-    t357 = w_wrist_y * t356;
-    t358 = F::mul_add(t5, t37, t357);
-    t359 = t10 * t356;
-    t360 = F::mul_add(t4, t37, t359);
-    t361 = t5 * t34;
-    t362 = F::mul_add(t4, t35, t361);
-    t363 = 0.02 * t5;
-    t364 = 0.1 * t4;
-    t365 = 0.02 * t4;
-    t366 = w_wrist_y * t364;
-    t367 = F::mul_add(t5, t48, t366);
-    t368 = F::mul_add(-qd[1], t365, t367);
-    t369 = w_wrist_y * t363;
-    t370 = F::mul_add(t5, t47, t369);
-    t371 = t10 * t365;
-    t372 = F::mul_add(t4, t49, t371);
-    t373 = t370 + t372;
-    t374 = t10 * t364;
-    t375 = F::mul_add(t4, t48, t374);
-    t376 = F::mul_add(qd[1], t363, t375);
-    t377 = 0.002 * t4;
-    t378 = 0.001 * t5;
-    t379 = qd[1] * t378;
-    t380 = F::mul_add(t5, t57, -t379);
-    t381 = w_wrist_y * t377;
-    t382 = F::mul_add(t5, t56, t381);
-    t383 = t10 * t378;
-    t384 = F::mul_add(t4, t58, t383);
-    t385 = t382 - t384;
-    t386 = t4 * t57;
-    t387 = F::mul_add(qd[1], t377, -t386);
-    t388 = t2 * t325;
-    t389 = t4 * t325;
-    t390 = F::mul_add(0.05, t328, -t332);
-    t391 = F::mul_add(-0.05, t327, t335);
-    t392 = F::mul_add(0.2, t328, t340);
-    t393 = t390 - t388;
-    t394 = t389 + t391;
-    t395 = t326 + t392;
-    t396 = F::mul_add(0.005, t327, t346);
-    t397 = F::mul_add(0.01, t328, t349);
-    t398 = F::mul_add(-0.0005, t328, t354);
-    t399 = 0.3 * t328;
-    t400 = F::mul_add(q[2], t327, t399);
-    t401 = t362 + t400;
-    t402 = t358 - t388;
-    t403 = t326 + t401;
-    t404 = t360 + t389;
-    t405 = F::mul_add(t4, t44, -t403);
-    t406 = F::mul_add(0.02, t328, t368);
-    t407 = F::mul_add(0.1, t327, t373);
-    t408 = F::mul_add(0.02, t327, -t376);
-    t409 = t402 + t406;
-    t410 = t405 - t407;
-    t411 = t408 - t404;
-    t412 = 0.5 * t409;
-    t413 = 0.5 * t410;
-    t414 = 0.5 * t411;
-    t415 = F::mul_add(0.002, t327, t380);
-    t416 = F::mul_add(-0.001, t328, t387);
-    t417 = 0.16000000000000003 * t395;
-    t418 = F::mul_add(0.04000000000000001, t393, t417);
-    t419 = F::mul_add(-0.04000000000000001, t394, t396);
-    t420 = t397 + t418;
-    t421 = F::mul_add(0.16000000000000003, t394, t398);
-    t422 = 0.05 * t410;
-    t423 = F::mul_add(0.01, t411, -t422);
-    t424 = t415 + t423;
-    t425 = F::mul_add(0.05, t409, t385);
-    t426 = F::mul_add(0.01, t409, -t416);
-    t427 = F::mul_add(0.8, t393, t412);
-    t428 = F::mul_add(0.8, t394, -t414);
-    t429 = F::mul_add(-0.8, t395, t413);
-    t430 = 0.15 * t411;
-    t431 = F::mul_add(q[2], t412, -t430);
-    t432 = F::mul_add(-q[2], t413, t424);
-    t433 = F::mul_add(-0.15, t410, t426);
-    t434 = t425 + t431;
-    t435 = t419 + t432;
-    t436 = t420 + t433;
-    t437 = t421 + t434;
-    t438 = t4 * t428;
-    t439 = F::mul_add(t2, t427, -t438);
-    t440 = t4 * t435;
-    t441 = F::mul_add(t5, t436, -t440);
-    t442 = 0.1 * t439;
-    t443 = F::mul_add(1.2, t429, -t442);
-    t444 = t441 + t443;
-    t445 = 1.5 + t444;
-    t446 = t173 * t414;
-    t447 = F::mul_add(t84, t446, t414);
-    t448 = t447 / t133;
-    t449 = t15 + t17;
-    t450 = t27 - t26;
-    t451 = F::mul_add(0.012, w_wrist_y, -t450);
-    t452 = F::mul_add(0.012, t10, -t25);
-    t453 = F::mul_add(q[2], w_wrist_y, t203);
-    t454 = t45 + t47;
-    t455 = 0.002 * w_wrist_y;
-    t456 = t455 - t58;
-    t457 = 100.0 * t139;
-    t458 = 0.04 * t66;
-    t459 = F::mul_add(t67, t457, t458);
-    t460 = 0.1 + t459;
-    t461 = 0.4 * qd[1];
-    t462 = t66 * t461;
-    t463 = F::mul_add(t68, t457, t462);
-    t464 = t460 + t463;
-    t465 = 10.0 * t139;
-    t466 = t66 * t465;
-    t467 = F::mul_add(t69, t457, t466);
-    t468 = t464 + t467;
-    t469 = 800.0 * qd[1];
-    t470 = t74 * t469;
-    t471 = 0.19999999999999996 * t470;
-    t472 = t66 * t471;
-    t473 = F::mul_add(t75, t457, -t472);
-    t474 = t468 + t473;
-    t475 = t16 - t449;
-    t476 = F::mul_add(0.005, w_wrist_y, t451);
-    t477 = t191 + t452;
-    t478 = F::mul_add(-0.6, qd[1], t44);
-    t479 = t46 - t454;
-    t480 = F::mul_add(2.0, t453, t18);
-    t481 = F::mul_add(-2.0, t34, t479);
-    t482 = 0.5 * t478;
-    t483 = 0.5 * t480;
-    t484 = 0.5 * t481;
-    t485 = t455 + t456;
-    t486 = 0.06400000000000002 * t10;
-    t487 = F::mul_add(0.04000000000000001, t475, t486);
-    t488 = t477 + t487;
-    t489 = 0.05 * t480;
-    t490 = F::mul_add(0.01, t481, t489);
-    t491 = t485 + t490;
-    t492 = F::mul_add(0.01, t478, t223);
-    t493 = F::mul_add(0.8, t475, t482);
-    t494 = F::mul_add(0.32000000000000006, t10, t483);
-    t495 = 0.15 * t481;
-    t496 = F::mul_add(q[2], t482, -t495);
-    t497 = F::mul_add(q[2], t483, t491);
-    t498 = F::mul_add(0.15, t480, t492);
-    t499 = F::mul_add(0.05, t478, t496);
-    t500 = t476 + t497;
-    t501 = t488 + t498;
-    t502 = t4 * t484;
-    t503 = F::mul_add(t2, t493, t502);
-    t504 = t4 * t500;
-    t505 = F::mul_add(t5, t501, -t504);
-    t506 = 0.1 * t503;
-    t507 = F::mul_add(1.2, t494, t506);
-    t508 = t505 - t507;
-    t509 = t474 + t499;
-    t510 = t173 * t484;
-    t511 = F::mul_add(t84, t510, t484);
-    t512 = t511 / t133;
-    t513 = 20.0 * t140;
-    t514 = qd[2] * t78;
-    t515 = F::mul_add(t80, t513, t514);
-    t516 = F::mul_add(4.0, t140, t515);
-    t517 = t36 + t48;
-    t518 = F::mul_add(0.02, qd[1], -t203);
-    t519 = t34 + t45;
-    t520 = qd[1] * t2;
-    t521 = t5 * t518;
-    t522 = F::mul_add(t4, t517, t521);
-    t523 = 0.1 * t520;
-    t524 = F::mul_add(1.2, t10, -t523);
-    t525 = t522 + t524;
-    t526 = t173 * t516;
-    t527 = t84 * t526;
-    t528 = F::mul_add(t131, t140, t527);
-    t529 = t516 + t528;
-    t530 = t84 * t140;
-    t531 = 2.0 * t530;
-    t532 = F::mul_add(t134, t531, t529);
-    t533 = t532 / t133;
+    t336 = 2.4 * qd[0];
+    t337 = 0.2 * qd[0];
+    t338 = qd[1] * t5;
+    t339 = qd[1] * t4;
+    t340 = 0.2 * t5;
+    t341 = w_wrist_y * t340;
+    t342 = F::mul_add(t5, t18, t341);
+    t343 = F::mul_add(qd[1], t7, t342);
+    t344 = t10 * t340;
+    t345 = F::mul_add(t4, t18, t344);
+    t346 = F::mul_add(qd[1], t6, -t345);
+    t347 = t7 * t10;
+    t348 = F::mul_add(t4, t17, t347);
+    t349 = t6 * w_wrist_y;
+    t350 = F::mul_add(t5, t14, t349);
+    t351 = t348 + t350;
+    t352 = 0.005 * t4;
+    t353 = 0.01 * t5;
+    t354 = 0.0005 * t5;
+    t355 = w_wrist_y * t354;
+    t356 = F::mul_add(t5, t29, -t355);
+    t357 = F::mul_add(-qd[1], t353, t356);
+    t358 = t10 * t354;
+    t359 = F::mul_add(t4, t29, -t358);
+    t360 = F::mul_add(-qd[1], t352, t359);
+    t361 = t10 * t353;
+    t362 = F::mul_add(t4, t27, t361);
+    t363 = w_wrist_y * t352;
+    t364 = F::mul_add(t5, t25, t363);
+    t365 = t364 - t362;
+    t366 = 0.3 * t5;
+    t367 = F::mul_add(q[2], t4, -t366);
+    t368 = w_wrist_y * t367;
+    t369 = F::mul_add(t5, t37, t368);
+    t370 = t10 * t367;
+    t371 = F::mul_add(t4, t37, t370);
+    t372 = t5 * t34;
+    t373 = F::mul_add(t4, t35, t372);
+    t374 = 0.02 * t5;
+    t375 = 0.1 * t4;
+    t376 = 0.02 * t4;
+    t377 = w_wrist_y * t375;
+    t378 = F::mul_add(t5, t48, t377);
+    t379 = F::mul_add(-qd[1], t376, t378);
+    t380 = w_wrist_y * t374;
+    t381 = F::mul_add(t5, t47, t380);
+    t382 = t10 * t376;
+    t383 = F::mul_add(t4, t49, t382);
+    t384 = t381 + t383;
+    t385 = t10 * t375;
+    t386 = F::mul_add(t4, t48, t385);
+    t387 = F::mul_add(qd[1], t374, t386);
+    t388 = 0.002 * t4;
+    t389 = 0.001 * t5;
+    t390 = qd[1] * t389;
+    t391 = F::mul_add(t5, t57, -t390);
+    t392 = w_wrist_y * t388;
+    t393 = F::mul_add(t5, t56, t392);
+    t394 = t10 * t389;
+    t395 = F::mul_add(t4, t58, t394);
+    t396 = t393 - t395;
+    t397 = t4 * t57;
+    t398 = F::mul_add(qd[1], t388, -t397);
+    t399 = t2 * t336;
+    t400 = t4 * t336;
+    t401 = F::mul_add(0.05, t339, -t343);
+    t402 = F::mul_add(-0.05, t338, t346);
+    t403 = F::mul_add(0.2, t339, t351);
+    t404 = t401 - t399;
+    t405 = t400 + t402;
+    t406 = t337 + t403;
+    t407 = F::mul_add(0.005, t338, t357);
+    t408 = F::mul_add(0.01, t339, t360);
+    t409 = F::mul_add(-0.0005, t339, t365);
+    t410 = 0.3 * t339;
+    t411 = F::mul_add(q[2], t338, t410);
+    t412 = t373 + t411;
+    t413 = t369 - t399;
+    t414 = t337 + t412;
+    t415 = t371 + t400;
+    t416 = F::mul_add(t4, t44, -t414);
+    t417 = F::mul_add(0.02, t339, t379);
+    t418 = F::mul_add(0.1, t338, t384);
+    t419 = F::mul_add(0.02, t338, -t387);
+    t420 = t413 + t417;
+    t421 = t416 - t418;
+    t422 = t419 - t415;
+    t423 = 0.5 * t420;
+    t424 = 0.5 * t421;
+    t425 = 0.5 * t422;
+    t426 = F::mul_add(0.002, t338, t391);
+    t427 = F::mul_add(-0.001, t339, t398);
+    t428 = 0.16000000000000003 * t406;
+    t429 = F::mul_add(0.04000000000000001, t404, t428);
+    t430 = F::mul_add(-0.04000000000000001, t405, t407);
+    t431 = t408 + t429;
+    t432 = F::mul_add(0.16000000000000003, t405, t409);
+    t433 = 0.05 * t421;
+    t434 = F::mul_add(0.01, t422, -t433);
+    t435 = t426 + t434;
+    t436 = F::mul_add(0.05, t420, t396);
+    t437 = F::mul_add(0.01, t420, -t427);
+    t438 = F::mul_add(0.8, t404, t423);
+    t439 = F::mul_add(0.8, t405, -t425);
+    t440 = F::mul_add(-0.8, t406, t424);
+    t441 = 0.15 * t422;
+    t442 = F::mul_add(q[2], t423, -t441);
+    t443 = F::mul_add(-q[2], t424, t435);
+    t444 = F::mul_add(-0.15, t421, t437);
+    t445 = t436 + t442;
+    t446 = t430 + t443;
+    t447 = t431 + t444;
+    t448 = t432 + t445;
+    t449 = t4 * t439;
+    t450 = F::mul_add(t2, t438, -t449);
+    t451 = t4 * t446;
+    t452 = F::mul_add(t5, t447, -t451);
+    t453 = 0.1 * t450;
+    t454 = F::mul_add(1.2, t440, -t453);
+    t455 = t452 + t454;
+    t456 = 1.5 + t455;
+    t457 = t180 * t425;
+    t458 = F::mul_add(t90, t457, t425);
+    t459 = t458 / t139;
+    t460 = t15 + t17;
+    t461 = t27 - t26;
+    t462 = F::mul_add(0.012, w_wrist_y, -t461);
+    t463 = F::mul_add(0.012, t10, -t25);
+    t464 = F::mul_add(q[2], w_wrist_y, t210);
+    t465 = t45 + t47;
+    t466 = 0.002 * w_wrist_y;
+    t467 = t466 - t58;
+    t468 = 100.0 * t145;
+    t469 = 0.04 * t68;
+    t470 = F::mul_add(t69, t468, t469);
+    t471 = 0.1 + t470;
+    t472 = 0.4 * qd[1];
+    t473 = t68 * t472;
+    t474 = F::mul_add(t70, t468, t473);
+    t475 = t471 + t474;
+    t476 = 10.0 * t145;
+    t477 = t68 * t476;
+    t478 = F::mul_add(t71, t468, t477);
+    t479 = t475 + t478;
+    t480 = 800.0 * qd[1];
+    t481 = t76 * t480;
+    t482 = 0.19999999999999996 * t481;
+    t483 = t68 * t482;
+    t484 = F::mul_add(t77, t468, -t483);
+    t485 = t479 + t484;
+    t486 = t16 - t460;
+    t487 = F::mul_add(0.005, w_wrist_y, t462);
+    t488 = t198 + t463;
+    t489 = F::mul_add(-0.6, qd[1], t44);
+    t490 = t46 - t465;
+    t491 = F::mul_add(2.0, t464, t18);
+    t492 = F::mul_add(-2.0, t34, t490);
+    t493 = 0.5 * t489;
+    t494 = 0.5 * t491;
+    t495 = 0.5 * t492;
+    t496 = t466 + t467;
+    t497 = 0.06400000000000002 * t10;
+    t498 = F::mul_add(0.04000000000000001, t486, t497);
+    t499 = t488 + t498;
+    t500 = 0.05 * t491;
+    t501 = F::mul_add(0.01, t492, t500);
+    t502 = t496 + t501;
+    t503 = F::mul_add(0.01, t489, t230);
+    t504 = F::mul_add(0.8, t486, t493);
+    t505 = F::mul_add(0.32000000000000006, t10, t494);
+    t506 = 0.15 * t492;
+    t507 = F::mul_add(q[2], t493, -t506);
+    t508 = F::mul_add(q[2], t494, t502);
+    t509 = F::mul_add(0.15, t491, t503);
+    t510 = F::mul_add(0.05, t489, t507);
+    t511 = t487 + t508;
+    t512 = t499 + t509;
+    t513 = t4 * t495;
+    t514 = F::mul_add(t2, t504, t513);
+    t515 = t4 * t511;
+    t516 = F::mul_add(t5, t512, -t515);
+    t517 = 0.1 * t514;
+    t518 = F::mul_add(1.2, t505, t517);
+    t519 = t516 - t518;
+    t520 = t485 + t510;
+    t521 = t180 * t495;
+    t522 = F::mul_add(t90, t521, t495);
+    t523 = t522 / t139;
+    t524 = 20.0 * t146;
+    t525 = qd[2] * t80;
+    t526 = F::mul_add(t82, t524, t525);
+    t527 = F::mul_add(t88, t524, t526);
+    t528 = t36 + t48;
+    t529 = F::mul_add(0.02, qd[1], -t210);
+    t530 = t34 + t45;
+    t531 = qd[1] * t2;
+    t532 = t5 * t529;
+    t533 = F::mul_add(t4, t528, t532);
+    t534 = 0.1 * t531;
+    t535 = F::mul_add(1.2, t10, -t534);
+    t536 = t533 + t535;
+    t537 = t180 * t527;
+    t538 = t90 * t537;
+    t539 = F::mul_add(t137, t146, t538);
+    t540 = t527 + t539;
+    t541 = t90 * t146;
+    t542 = 2.0 * t541;
+    t543 = F::mul_add(t140, t542, t540);
+    t544 = t543 / t139;
     (
-        [[t172, t293, t320], [t163, t294, t313], [t176, t297, t324]],
-        [[t445, t508, t525], [t437, t509, t519], [t448, t512, t533]],
+        [[t179, t301, t331], [t170, t302, t324], [t183, t305, t335]],
+        [[t456, t519, t536], [t448, t520, t530], [t459, t523, t544]],
     )
 }
 /// [`inverse_dynamics_derivatives`] compiled for x86-64 CPUs with FMA and AVX2.
@@ -2459,7 +2509,7 @@ pub fn forward_dynamics_with<F: sylva::math::MulAdd>(
     let (
         t164, t165, t166, t167, t168, t169, t170, t171, t172, t173, t174, t175, t176, t177, t178,
         t179, t180, t181, t182, t183, t184, t185, t186, t187, t188, t189, t190, t191, t192, t193,
-        t194,
+        t194, t195, t196, t197, t198, t199, t200, t201, t202,
     );
 
     // sin and cos of the joint angles
@@ -2673,53 +2723,61 @@ pub fn forward_dynamics_with<F: sylva::math::MulAdd>(
 
     // joint wrist
     t152 = 0.2617993877991494 + q[1];
-    t153 = F::mul_add(0.1, t152, t99);
-    t154 = 100.0 * qd[1];
-    t155 = sylva::math::tanh(t154);
-    t156 = 0.04 * qd[1];
-    t157 = F::mul_add(t155, t156, t153);
-    t158 = qd[1] * t57;
-    t159 = F::mul_add(t155, t158, t157);
-    t160 = 0.1 * t155;
-    t161 = F::mul_add(t155, t160, t159);
-    t162 = F::mul_add(0.1, q[1], 0.4);
-    t163 = 20.0 * qd[1];
-    t164 = t163 * t163;
-    t165 = -t164;
-    t166 = sylva::math::exp(t165);
-    t167 = F::mul_add(0.19999999999999996, t166, t162);
-    t168 = F::mul_add(t155, t167, t161);
+    t153 = F::mul_add(12.0, q[1], 0.6981317007977318);
+    t154 = sylva::math::sin(t153);
+    t155 = 0.05 * t154;
+    t156 = F::mul_add(0.1, t152, t155);
+    t157 = t99 + t156;
+    t158 = 100.0 * qd[1];
+    t159 = sylva::math::tanh(t158);
+    t160 = 0.04 * qd[1];
+    t161 = F::mul_add(t159, t160, t157);
+    t162 = qd[1] * t57;
+    t163 = F::mul_add(t159, t162, t161);
+    t164 = 0.1 * t159;
+    t165 = F::mul_add(t159, t164, t163);
+    t166 = F::mul_add(0.1, q[1], 0.4);
+    t167 = 20.0 * qd[1];
+    t168 = t167 * t167;
+    t169 = -t168;
+    t170 = sylva::math::exp(t169);
+    t171 = F::mul_add(0.19999999999999996, t170, t166);
+    t172 = F::mul_add(t159, t171, t165);
 
     // joint extend
-    t169 = q[2] - 0.05;
-    t170 = 20.0 * qd[2];
-    t171 = sylva::math::tanh(t170);
-    t172 = 0.5 * qd[2];
-    t173 = qd[2] * t172;
-    t174 = t171 * t173;
-    t175 = F::mul_add(3.0, t169, t174);
-    t176 = F::mul_add(0.2, t171, t175);
-    t177 = n_hinge_z + t151;
-    t178 = n_wrist_z + t168;
-    t179 = fc_extend_z + t176;
-    t180 = 0.05 * t171;
-    t181 = sylva::math::abs(tau[2]);
-    t182 = F::mul_add(-t180, t181, tau[2]);
+    t173 = q[2] - 0.05;
+    t174 = 20.0 * qd[2];
+    t175 = sylva::math::tanh(t174);
+    t176 = 0.5 * qd[2];
+    t177 = qd[2] * t176;
+    t178 = t175 * t177;
+    t179 = F::mul_add(3.0, t173, t178);
+    t180 = 0.2 - q[2];
+    t181 = sylva::math::abs(t180);
+    t182 = t180 + t181;
+    t183 = 0.5 * t182;
+    t184 = F::mul_add(t175, t183, t179);
+    t185 = n_hinge_z + t151;
+    t186 = n_wrist_z + t172;
+    t187 = fc_extend_z + t184;
+    t188 = 0.05 * t175;
+    t189 = sylva::math::abs(tau[2]);
+    t190 = F::mul_add(-t188, t189, tau[2]);
 
     // LDLt solve
-    t183 = t182 - t179;
-    t184 = tau[1] - t178;
-    t185 = tau[0] - t177;
-    t186 = F::mul_add(0.21428571428571427, t183, t184);
-    t187 = F::mul_add(t34, t183, t185);
-    t188 = F::mul_add(-t38, t186, t187);
-    t189 = t42 * t188;
-    t190 = t38 * t189;
-    t191 = F::mul_add(t36, t186, -t190);
-    t192 = t34 * t189;
-    t193 = F::mul_add(1.4285714285714286, t183, t192);
-    t194 = F::mul_add(0.21428571428571427, t191, t193);
-    [t189, t191, t194]
+    t191 = t190 - t187;
+    t192 = tau[1] - t186;
+    t193 = tau[0] - t185;
+    t194 = F::mul_add(0.21428571428571427, t191, t192);
+    t195 = F::mul_add(t34, t191, t193);
+    t196 = F::mul_add(-t38, t194, t195);
+    t197 = t42 * t196;
+    t198 = t38 * t197;
+    t199 = F::mul_add(t36, t194, -t198);
+    t200 = t34 * t197;
+    t201 = F::mul_add(1.4285714285714286, t191, t200);
+    t202 = F::mul_add(0.21428571428571427, t199, t201);
+    [t197, t199, t202]
 }
 /// [`forward_dynamics`] compiled for x86-64 CPUs with FMA and AVX2.
 #[cfg(target_arch = "x86_64")]
@@ -2775,7 +2833,7 @@ pub fn forward_dynamics_lanes_with<L: sylva::lanes::Real>(
     let (
         t164, t165, t166, t167, t168, t169, t170, t171, t172, t173, t174, t175, t176, t177, t178,
         t179, t180, t181, t182, t183, t184, t185, t186, t187, t188, t189, t190, t191, t192, t193,
-        t194,
+        t194, t195, t196, t197, t198, t199, t200, t201, t202,
     );
 
     // sin and cos of the joint angles
@@ -2989,53 +3047,61 @@ pub fn forward_dynamics_lanes_with<L: sylva::lanes::Real>(
 
     // joint wrist
     t152 = L::splat(0.2617993877991494) + q[1];
-    t153 = L::mul_add(L::splat(0.1), t152, t99);
-    t154 = L::splat(100.0) * qd[1];
-    t155 = L::tanh(t154);
-    t156 = L::splat(0.04) * qd[1];
-    t157 = L::mul_add(t155, t156, t153);
-    t158 = qd[1] * t57;
-    t159 = L::mul_add(t155, t158, t157);
-    t160 = L::splat(0.1) * t155;
-    t161 = L::mul_add(t155, t160, t159);
-    t162 = L::mul_add(L::splat(0.1), q[1], L::splat(0.4));
-    t163 = L::splat(20.0) * qd[1];
-    t164 = t163 * t163;
-    t165 = -t164;
-    t166 = L::exp(t165);
-    t167 = L::mul_add(L::splat(0.19999999999999996), t166, t162);
-    t168 = L::mul_add(t155, t167, t161);
+    t153 = L::mul_add(L::splat(12.0), q[1], L::splat(0.6981317007977318));
+    t154 = L::sin(t153);
+    t155 = L::splat(0.05) * t154;
+    t156 = L::mul_add(L::splat(0.1), t152, t155);
+    t157 = t99 + t156;
+    t158 = L::splat(100.0) * qd[1];
+    t159 = L::tanh(t158);
+    t160 = L::splat(0.04) * qd[1];
+    t161 = L::mul_add(t159, t160, t157);
+    t162 = qd[1] * t57;
+    t163 = L::mul_add(t159, t162, t161);
+    t164 = L::splat(0.1) * t159;
+    t165 = L::mul_add(t159, t164, t163);
+    t166 = L::mul_add(L::splat(0.1), q[1], L::splat(0.4));
+    t167 = L::splat(20.0) * qd[1];
+    t168 = t167 * t167;
+    t169 = -t168;
+    t170 = L::exp(t169);
+    t171 = L::mul_add(L::splat(0.19999999999999996), t170, t166);
+    t172 = L::mul_add(t159, t171, t165);
 
     // joint extend
-    t169 = q[2] - L::splat(0.05);
-    t170 = L::splat(20.0) * qd[2];
-    t171 = L::tanh(t170);
-    t172 = L::splat(0.5) * qd[2];
-    t173 = qd[2] * t172;
-    t174 = t171 * t173;
-    t175 = L::mul_add(L::splat(3.0), t169, t174);
-    t176 = L::mul_add(L::splat(0.2), t171, t175);
-    t177 = n_hinge_z + t151;
-    t178 = n_wrist_z + t168;
-    t179 = fc_extend_z + t176;
-    t180 = L::splat(0.05) * t171;
-    t181 = L::abs(tau[2]);
-    t182 = L::mul_add(-t180, t181, tau[2]);
+    t173 = q[2] - L::splat(0.05);
+    t174 = L::splat(20.0) * qd[2];
+    t175 = L::tanh(t174);
+    t176 = L::splat(0.5) * qd[2];
+    t177 = qd[2] * t176;
+    t178 = t175 * t177;
+    t179 = L::mul_add(L::splat(3.0), t173, t178);
+    t180 = L::splat(0.2) - q[2];
+    t181 = L::abs(t180);
+    t182 = t180 + t181;
+    t183 = L::splat(0.5) * t182;
+    t184 = L::mul_add(t175, t183, t179);
+    t185 = n_hinge_z + t151;
+    t186 = n_wrist_z + t172;
+    t187 = fc_extend_z + t184;
+    t188 = L::splat(0.05) * t175;
+    t189 = L::abs(tau[2]);
+    t190 = L::mul_add(-t188, t189, tau[2]);
 
     // LDLt solve
-    t183 = t182 - t179;
-    t184 = tau[1] - t178;
-    t185 = tau[0] - t177;
-    t186 = L::mul_add(L::splat(0.21428571428571427), t183, t184);
-    t187 = L::mul_add(t34, t183, t185);
-    t188 = L::mul_add(-t38, t186, t187);
-    t189 = t42 * t188;
-    t190 = t38 * t189;
-    t191 = L::mul_add(t36, t186, -t190);
-    t192 = t34 * t189;
-    t193 = L::mul_add(L::splat(1.4285714285714286), t183, t192);
-    t194 = L::mul_add(L::splat(0.21428571428571427), t191, t193);
-    [t189, t191, t194]
+    t191 = t190 - t187;
+    t192 = tau[1] - t186;
+    t193 = tau[0] - t185;
+    t194 = L::mul_add(L::splat(0.21428571428571427), t191, t192);
+    t195 = L::mul_add(t34, t191, t193);
+    t196 = L::mul_add(-t38, t194, t195);
+    t197 = t42 * t196;
+    t198 = t38 * t197;
+    t199 = L::mul_add(t36, t194, -t198);
+    t200 = t34 * t197;
+    t201 = L::mul_add(L::splat(1.4285714285714286), t191, t200);
+    t202 = L::mul_add(L::splat(0.21428571428571427), t199, t201);
+    [t197, t199, t202]
 }
 /// [`forward_dynamics_lanes`] compiled for x86-64 CPUs with FMA and AVX2.
 #[cfg(target_arch = "x86_64")]

@@ -164,6 +164,11 @@ pub(crate) struct RawLink {
     pub spring_stiffness: Option<f64>,
     pub spring_rest: Option<f64>,
     pub spring_rest_deg: Option<f64>,
+    pub ripple_amplitude: Option<f64>,
+    pub ripple_period: Option<f64>,
+    pub ripple_period_deg: Option<f64>,
+    pub ripple_phase: Option<f64>,
+    pub ripple_phase_deg: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -8,8 +8,8 @@ use super::raw::{
     RawVariant,
 };
 use crate::machine::{
-    Body, Joint, JointEffects, JointKind, Machine, Mat3, Role, SpringCoupling, Stribeck, Transform,
-    TyreSpring, Variant, Vec3,
+    Body, Joint, JointEffects, JointKind, Machine, Mat3, Ripple, Role, SpringCoupling, Stribeck,
+    Transform, TyreSpring, Variant, Vec3,
 };
 
 type R<T> = Result<T, ModelError>;
@@ -955,6 +955,7 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         None => 0.0,
     };
     let (spring_stiffness, spring_rest) = joint_spring(ctx, t, l)?;
+    let ripple = ripple(ctx, t, l)?;
     Ok(JointEffects {
         viscous,
         viscous_asymmetry,
@@ -969,7 +970,79 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         offset,
         spring_stiffness,
         spring_rest,
+        ripple,
     })
+}
+
+/// `ripple_amplitude` with `ripple_period` (`_deg`) and `ripple_phase`
+/// (`_deg`): a force periodic in the joint position.
+fn ripple(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<Option<Ripple>> {
+    let given = [
+        ("ripple_amplitude", l.ripple_amplitude.is_some()),
+        ("ripple_period", l.ripple_period.is_some()),
+        ("ripple_period_deg", l.ripple_period_deg.is_some()),
+        ("ripple_phase", l.ripple_phase.is_some()),
+        ("ripple_phase_deg", l.ripple_phase_deg.is_some()),
+    ];
+    let Some((first, _)) = given.iter().find(|(_, g)| *g) else {
+        return Ok(None);
+    };
+    let (fu, pu) = match l.joint {
+        RawKind::Revolute => ("N·m", "rad"),
+        RawKind::Prismatic => ("N", "m"),
+    };
+    let Some(a) = l.ripple_amplitude else {
+        return Err(ctx.err(
+            &join(t, *first),
+            format!("`{first}` is given without `ripple_amplitude`"),
+            format!("add `ripple_amplitude` ({fu}) and `ripple_period`, or remove `{first}`"),
+        ));
+    };
+    let amplitude = finite(ctx, &join(t, "ripple_amplitude"), a)?;
+    let what = format!("link `{}`", l.name);
+    if l.joint == RawKind::Prismatic && l.ripple_period_deg.is_some() {
+        return Err(deg_not_prismatic(
+            ctx,
+            &join(t, "ripple_period_deg"),
+            "ripple_period",
+            &what,
+        ));
+    }
+    let Some(period) = angle_pair(
+        ctx,
+        t,
+        "ripple_period",
+        l.ripple_period,
+        "ripple_period_deg",
+        l.ripple_period_deg,
+    )?
+    else {
+        return Err(ctx.err(
+            &join(t, "ripple_amplitude"),
+            "`ripple_amplitude` is given without `ripple_period`",
+            format!("add `ripple_period` ({pu}, or `ripple_period_deg`): the distance over which the force repeats"),
+        ));
+    };
+    let key = if l.ripple_period.is_some() {
+        "ripple_period"
+    } else {
+        "ripple_period_deg"
+    };
+    let period = positive(ctx, &join(t, key), period, pu)?;
+    let phase = angle_pair(
+        ctx,
+        t,
+        "ripple_phase",
+        l.ripple_phase,
+        "ripple_phase_deg",
+        l.ripple_phase_deg,
+    )?
+    .unwrap_or(0.0);
+    Ok(Some(Ripple {
+        amplitude,
+        period,
+        phase,
+    }))
 }
 
 /// `spring_stiffness` and `spring_rest`/`spring_rest_deg` of a joint that
