@@ -925,10 +925,31 @@ impl Default for CatalogOptions {
     }
 }
 
+/// The renormalised kernel smoothing of `f` over `samples` inputs at input
+/// sample `at`, as [`crate::data::filter::smooth_renormalised`] gives it
+/// (up to rounding): the taps inside the record, divided by their weight.
+fn smoothed_at(kernel: &[f64], samples: usize, at: usize, f: impl Fn(usize) -> f64) -> f64 {
+    if kernel.len() <= 1 {
+        return f(at);
+    }
+    let h = kernel.len() / 2;
+    let (mut s, mut w) = (0.0, 0.0);
+    for (j, kj) in kernel.iter().enumerate() {
+        if let Some(k) = (at + j).checked_sub(h)
+            && k < samples
+        {
+            s += kj * f(k);
+            w += kj;
+        }
+    }
+    if w > 0.0 { s / w } else { f(at) }
+}
+
 /// A load change's start (input sample) and length (s) moved, from
 /// `(from, over)` found on a grid of `spacing` seconds, to where `explained`
-/// is largest: a pattern search whose steps halve down to one sample of
-/// `dt`, with the start kept in `bounds`.
+/// is largest: a pattern search whose steps halve down to a quarter of the
+/// grid (the filter is wider than that) or one sample of `dt`, with the
+/// start kept in `bounds`.
 fn refine_change(
     explained: impl Fn(usize, f64) -> Option<f64>,
     from: usize,
@@ -943,7 +964,8 @@ fn refine_change(
         explained(from, over).unwrap_or(f64::NEG_INFINITY),
     );
     let (mut step_t, mut step_l) = (spacing, 0.2 * over + spacing);
-    while step_t >= dt || step_l >= dt {
+    let finest = dt.max(0.25 * spacing);
+    while step_t >= finest || step_l >= finest {
         let di = ((step_t / dt).round() as usize).max(1);
         let (f, o, _) = best;
         let tries = [
@@ -1497,23 +1519,57 @@ pub fn catalog(
                     if !super::change::is_change(&cols, residual, rows, c) {
                         return None;
                     }
-                    // the scan weights filtered columns, which blurs the
-                    // change by the filter: refined on exact columns
-                    let exact = |from: usize, over: f64| {
-                        let changed: Vec<Vec<f64>> = (0..4).map(|p| raw(from, over, p)).collect();
-                        super::change::explained_by(&cols, &changed, residual)
-                    };
-                    refine_change(
-                        exact,
-                        layout.input_index(c.at),
-                        c.len as f64 * spacing,
-                        spacing,
-                        traj.dt,
-                        (
+                    let (from, over) = (layout.input_index(c.at), c.len as f64 * spacing);
+                    if c.len == 0 {
+                        // a step: where the scan of output samples puts it
+                        (from, 0.0)
+                    } else {
+                        // the scan weights filtered columns, which blurs a
+                        // ramp by the filter: refined on exact columns,
+                        // filtered only within the kernel's reach of the
+                        // ramp (before it they are zero, after it `cols`)
+                        let h = layout.kernel.len() / 2;
+                        let exact = |from: usize, over: f64| {
+                            let end = from + (over / traj.dt).ceil() as usize;
+                            let changed: Vec<Vec<f64>> = (0..4)
+                                .map(|p| {
+                                    let x = &series[(bi * 10 + p) * n..(bi * 10 + p + 1) * n];
+                                    let mut col = vec![0.0; cols[p].len()];
+                                    for i in 0..layout.out_samples() {
+                                        let at = layout.input_index(i);
+                                        if at + h < from {
+                                            continue;
+                                        }
+                                        let out = &mut col[i * rows..(i + 1) * rows];
+                                        if at >= end + h {
+                                            out.copy_from_slice(&cols[p][i * rows..(i + 1) * rows]);
+                                            continue;
+                                        }
+                                        let share = |k: usize| {
+                                            let t = (k as f64 - from as f64) * traj.dt;
+                                            super::change::taken_up(t, over)
+                                        };
+                                        for (ri, &c) in layout.rows.iter().enumerate() {
+                                            out[ri] = layout.weight[ri]
+                                                * smoothed_at(
+                                                    &layout.kernel,
+                                                    layout.samples,
+                                                    at,
+                                                    |k| share(k) * x[c][k],
+                                                );
+                                        }
+                                    }
+                                    col
+                                })
+                                .collect();
+                            super::change::explained_by(&cols, &changed, residual)
+                        };
+                        let bounds = (
                             layout.input_index(0),
                             layout.input_index(layout.out_samples()),
-                        ),
-                    )
+                        );
+                        refine_change(exact, from, over, spacing, traj.dt, bounds)
+                    }
                 }
             };
             let cols: Vec<Vec<f64>> = (0..10).map(|p| raw(from, over, p)).collect();
