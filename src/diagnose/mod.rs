@@ -472,32 +472,26 @@ fn matching(cands: &[Candidate], keys: &[(EffectKind, String)]) -> Option<Vec<us
 }
 
 /// Catalog options that rebuild just the effects `keys` of `estimates`,
-/// each Stribeck bump at the velocity it was estimated with.
+/// each Stribeck bump at the velocity, each ripple at the period and each
+/// load change at the time it was estimated with.
 fn refit_options(
     copts: &CatalogOptions,
     keys: &[(EffectKind, String)],
     estimates: &[Estimated],
 ) -> CatalogOptions {
-    let mut stribeck_at = copts.stribeck_at.clone();
-    for e in estimates
-        .iter()
-        .filter(|e| e.kind == Some(EffectKind::Stribeck))
-    {
-        if let Some((_, vs)) = e.setting {
-            stribeck_at.retain(|x| x.0 != e.target);
-            stribeck_at.push((e.target.clone(), vs));
+    // the fitted setting of each estimate of `kind`, replacing the given one
+    let settled = |given: &[(String, f64)], kind: EffectKind| {
+        let mut out = given.to_vec();
+        for e in estimates.iter().filter(|e| e.kind == Some(kind)) {
+            if let Some((_, v)) = e.setting {
+                out.retain(|x| x.0 != e.target);
+                out.push((e.target.clone(), v));
+            }
         }
-    }
-    let mut ripple_at = copts.ripple_at.clone();
-    for e in estimates
-        .iter()
-        .filter(|e| e.kind == Some(EffectKind::Ripple))
-    {
-        if let Some((_, p)) = e.setting {
-            ripple_at.retain(|x| x.0 != e.target);
-            ripple_at.push((e.target.clone(), p));
-        }
-    }
+        out
+    };
+    let stribeck_at = settled(&copts.stribeck_at, EffectKind::Stribeck);
+    let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
     let mut change_at = copts.change_at.clone();
     for e in estimates
         .iter()
