@@ -33,6 +33,14 @@ pub fn undrift(x: &mut [f64], dt: f64, rate: f64) {
     }
 }
 
+/// Undoes cross-talk: a channel that reads its force plus `share` × another
+/// channel's (`from`, as read) has that share taken off.
+pub fn uncrosstalk(x: &mut [f64], from: &[f64], share: f64) {
+    for (v, s) in x.iter_mut().zip(from) {
+        *v -= share * s;
+    }
+}
+
 /// Undoes a torque channel's gain and delay: τ(t) = x(t + delay) / gain.
 pub fn undo(x: &[f64], dt: f64, gain: f64, delay: f64) -> Vec<f64> {
     let inv = if gain != 0.0 { 1.0 / gain } else { 1.0 };

@@ -620,9 +620,7 @@ pub fn load_csv_reader<R: Read>(
         })
         .collect::<Result<_, _>>()?;
     for (i, source, c) in crosstalk {
-        for (v, s) in cols[i].values.iter_mut().zip(&source) {
-            *v -= c * s;
-        }
+        super::correct::uncrosstalk(&mut cols[i].values, &source, c);
     }
     for (name, rate) in &opts.tau_drift {
         let c = coordinate_of("--tau-drift", name, &names)?;

@@ -219,7 +219,13 @@ fn solve_energy(mut a: DMatrix<f64>, v: DVector<f64>) -> Option<f64> {
 /// (a load there all along and one that changes, each its first four
 /// columns); `None` when degenerate.
 pub fn explained_by(base: &[Vec<f64>], changed: &[Vec<f64>], y: &[f64]) -> Option<f64> {
-    let all: Vec<&Vec<f64>> = base.iter().chain(changed).collect();
+    let all: Vec<&[f64]> = base.iter().chain(changed).map(|c| c.as_slice()).collect();
+    explained(&all, y)
+}
+
+/// Energy of `y` explained by the columns `all` (least squares, a tiny
+/// ridge); `None` when degenerate.
+pub fn explained(all: &[&[f64]], y: &[f64]) -> Option<f64> {
     let n = all.len();
     let mut a = DMatrix::<f64>::zeros(n, n);
     let mut v = DVector::<f64>::zeros(n);

@@ -961,6 +961,7 @@ fn refine_smoothing(
             .collect(),
         None => vec![None],
     };
+    let strokes = strokes(data);
     let mut best: Option<(f64, f64, Vec<Estimated>)> = None;
     for factor in [1.0, 0.3, 0.1, 0.03] {
         let dynamics = Dynamics::new(scaled(&base, factor));
@@ -977,7 +978,7 @@ fn refine_smoothing(
                 // a bump below the Coulomb level (a negative excess) is not
                 // a Stribeck effect: such a combination is not a candidate
                 let refit = linear_estimates(data, &fit);
-                if all_plausible(&base, &strokes(data), &refit) {
+                if all_plausible(&base, &strokes, &refit) {
                     best = Some((fit.0, factor, refit));
                 }
             }
@@ -1037,12 +1038,13 @@ fn refine_stribeck(
         linear_fit(&dynamics, data, noise, &keys, &only)
     };
     let (rss0, ..) = fit(current)?;
+    let strokes = strokes(data);
     let mut best: Option<(f64, f64)> = None;
     let mut vs = 0.005;
     while vs <= 0.4 {
         if let Some(f) = fit(vs)
             && best.is_none_or(|b| f.0 < b.0)
-            && all_plausible(machine, &strokes(data), &linear_estimates(data, &f))
+            && all_plausible(machine, &strokes, &linear_estimates(data, &f))
         {
             best = Some((f.0, vs));
         }
@@ -1700,9 +1702,7 @@ pub fn undo_recording_effects(
             source.map(|c| c.tau.as_ref()),
             target.map(|c| c.tau.as_mut()),
         ) {
-            for (v, s) in t.iter_mut().zip(src) {
-                *v -= e.values[0] * s;
-            }
+            crate::data::correct::uncrosstalk(t, src, e.values[0]);
         }
     }
     for ch in &mut out.channels {

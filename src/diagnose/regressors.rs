@@ -1241,7 +1241,7 @@ pub fn catalog(
                     let period = match (settled, period) {
                         (None, Some(p)) => Some(super::ripple::refine(p, |p| {
                             let (a, b) = columns(p)?;
-                            super::ripple::energy(&[&a, &b], residual)
+                            super::change::explained(&[&a, &b], residual)
                         })),
                         (_, p) => p,
                     };

@@ -83,23 +83,6 @@ pub fn refine(p0: f64, explained: impl Fn(f64) -> Option<f64>) -> f64 {
     if e(best) > e(p0) { best } else { p0 }
 }
 
-/// Energy of `y` explained by the columns `cols` (least squares); `None`
-/// when they are degenerate.
-pub fn energy(cols: &[&[f64]], y: &[f64]) -> Option<f64> {
-    let n = cols.len();
-    let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
-    let mut b = nalgebra::DVector::<f64>::zeros(n);
-    for i in 0..n {
-        b[i] = cols[i].iter().zip(y).map(|(c, y)| c * y).sum();
-        for j in 0..=i {
-            let g: f64 = cols[i].iter().zip(cols[j]).map(|(a, b)| a * b).sum();
-            a[(i, j)] = g;
-            a[(j, i)] = g;
-        }
-    }
-    Some(a.cholesky()?.solve(&b).dot(&b))
-}
-
 /// Energy of `y` explained by sin(wq), cos(wq), 1 and q, w = 2π/`period`.
 fn explained(q: &[f64], y: &[f64], period: f64) -> Option<f64> {
     let w = std::f64::consts::TAU / period;
