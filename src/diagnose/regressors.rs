@@ -925,26 +925,6 @@ impl Default for CatalogOptions {
     }
 }
 
-/// The renormalised kernel smoothing of `f` over `samples` inputs at input
-/// sample `at`, as [`crate::data::filter::smooth_renormalised`] gives it
-/// (up to rounding): the taps inside the record, divided by their weight.
-fn smoothed_at(kernel: &[f64], samples: usize, at: usize, f: impl Fn(usize) -> f64) -> f64 {
-    if kernel.len() <= 1 {
-        return f(at);
-    }
-    let h = kernel.len() / 2;
-    let (mut s, mut w) = (0.0, 0.0);
-    for (j, kj) in kernel.iter().enumerate() {
-        if let Some(k) = (at + j).checked_sub(h)
-            && k < samples
-        {
-            s += kj * f(k);
-            w += kj;
-        }
-    }
-    if w > 0.0 { s / w } else { f(at) }
-}
-
 /// A load change's start (input sample) and length (s) moved, from
 /// `(from, over)` found on a grid of `spacing` seconds, to where `explained`
 /// is largest: a pattern search whose steps halve down to a quarter of the
@@ -1234,8 +1214,10 @@ pub fn catalog(
                     });
                     let columns = |p: f64| {
                         let w = std::f64::consts::TAU / p;
-                        let sin = signal(&|k| (w * traj.q[k][c]).sin());
-                        let cos = signal(&|k| (w * traj.q[k][c]).cos());
+                        let (sin, cos): (Vec<f64>, Vec<f64>) = (0..layout.samples)
+                            .map(|k| crate::math::sin_cos(w * traj.q[k][c]))
+                            .unzip();
+                        let (sin, cos) = (traj.seen(c, sin), traj.seen(c, cos));
                         Some((layout.single(c, |k| sin[k])?, layout.single(c, |k| cos[k])?))
                     };
                     let period = match (settled, period) {
@@ -1531,37 +1513,53 @@ pub fn catalog(
                         let h = layout.kernel.len() / 2;
                         let exact = |from: usize, over: f64| {
                             let end = from + (over / traj.dt).ceil() as usize;
-                            let changed: Vec<Vec<f64>> = (0..4)
-                                .map(|p| {
-                                    let x = &series[(bi * 10 + p) * n..(bi * 10 + p + 1) * n];
-                                    let mut col = vec![0.0; cols[p].len()];
-                                    for i in 0..layout.out_samples() {
-                                        let at = layout.input_index(i);
-                                        if at + h < from {
-                                            continue;
-                                        }
-                                        let out = &mut col[i * rows..(i + 1) * rows];
-                                        if at >= end + h {
-                                            out.copy_from_slice(&cols[p][i * rows..(i + 1) * rows]);
-                                            continue;
-                                        }
-                                        let share = |k: usize| {
-                                            let t = (k as f64 - from as f64) * traj.dt;
-                                            super::change::taken_up(t, over)
-                                        };
-                                        for (ri, &c) in layout.rows.iter().enumerate() {
-                                            out[ri] = layout.weight[ri]
-                                                * smoothed_at(
-                                                    &layout.kernel,
-                                                    layout.samples,
-                                                    at,
-                                                    |k| share(k) * x[c][k],
-                                                );
-                                        }
-                                    }
-                                    col
+                            // the share taken up at each input sample of the ramp
+                            let ramp: Vec<f64> = (from..end)
+                                .map(|k| {
+                                    let t = (k - from) as f64 * traj.dt;
+                                    super::change::taken_up(t, over)
                                 })
                                 .collect();
+                            let share = |k: usize| match k.checked_sub(from) {
+                                None => 0.0,
+                                Some(i) => ramp.get(i).copied().unwrap_or(1.0),
+                            };
+                            let mut changed: Vec<Vec<f64>> =
+                                cols.iter().take(4).map(|c| vec![0.0; c.len()]).collect();
+                            let mut taps = Vec::with_capacity(layout.kernel.len());
+                            for i in 0..layout.out_samples() {
+                                let at = layout.input_index(i);
+                                if at + h < from {
+                                    continue;
+                                }
+                                let out = i * rows..(i + 1) * rows;
+                                if at >= end + h {
+                                    for (ch, co) in changed.iter_mut().zip(&cols) {
+                                        ch[out.clone()].copy_from_slice(&co[out.clone()]);
+                                    }
+                                    continue;
+                                }
+                                // kernel × share at each input tap, and the
+                                // taps' weight (renormalised at the ends)
+                                taps.clear();
+                                let mut w = 0.0;
+                                for (j, kj) in layout.kernel.iter().enumerate() {
+                                    if let Some(k) = (at + j).checked_sub(h)
+                                        && k < layout.samples
+                                    {
+                                        taps.push((k, kj * share(k)));
+                                        w += kj;
+                                    }
+                                }
+                                for (p, ch) in changed.iter_mut().enumerate() {
+                                    let x = &series[(bi * 10 + p) * n..(bi * 10 + p + 1) * n];
+                                    for (ri, &c) in layout.rows.iter().enumerate() {
+                                        let s: f64 = taps.iter().map(|&(k, a)| a * x[c][k]).sum();
+                                        ch[i * rows + ri] = layout.weight[ri]
+                                            * if w > 0.0 { s / w } else { share(at) * x[c][at] };
+                                    }
+                                }
+                            }
                             super::change::explained_by(&cols, &changed, residual)
                         };
                         let bounds = (

@@ -89,7 +89,7 @@ fn explained(q: &[f64], y: &[f64], period: f64) -> Option<f64> {
     let mut a = Matrix4::<f64>::zeros();
     let mut b = Vector4::<f64>::zeros();
     for (&q, &y) in q.iter().zip(y) {
-        let (s, c) = (w * q).sin_cos();
+        let (s, c) = crate::math::sin_cos(w * q);
         let x = Vector4::new(s, c, 1.0, q);
         a += x * x.transpose();
         b += x * y;
