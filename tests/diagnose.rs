@@ -2602,3 +2602,60 @@ fn applied_ripple_resolves_to_the_fitted_machine() {
         );
     }
 }
+
+/// Regression (ninth blind round, case 5, Pinocchio, trimmed to 10 s): the
+/// boom torque channel clipped at +330 kN·m (a saturated transducer, two
+/// stretches), stick viscous friction 16000 one way and 6000 the other.
+/// The clipped stretches were residual no effect could take (boom 16.6×
+/// the floor); they are now found and left out of the fit.
+#[test]
+fn a_clipped_torque_channel_is_left_out_of_the_fit() {
+    let r = diagnose_feric5(
+        "feric5_boom_channel_clipped_stick_asymmetric_viscous.csv",
+        &Default::default(),
+    );
+    effect_covering(&r, "viscous", "stick", "viscous", 11000.0);
+    effect_covering(
+        &r,
+        "viscous_asymmetry",
+        "stick",
+        "viscous_asymmetry",
+        5000.0,
+    );
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("`tau.boom` reads exactly 330000") && n.contains("clipped")),
+        "{:?}",
+        r.notes
+    );
+}
+
+/// Regression (ninth blind round, case 3, Pinocchio): the logger's clock
+/// 1.0101× its stamps (every q̈ 2 % low) beside swing Coulomb friction. The
+/// inertia-like residual was taken as a 0.04 kg "payload" 230 m from the
+/// head's frame (an inertia in disguise); a point mass farther out than
+/// the machine reaches is no payload.
+#[test]
+fn no_payload_lies_beyond_the_machine() {
+    let nominal = feric().variant("feric3").expect("feric3");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric3_logger_clock_fast_swing_coulomb.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    for e in r.effects.iter().filter(|e| e.kind.starts_with("payload")) {
+        let c = |k: &str| e.parameters.get(k).map_or(0.0, |p| p.value);
+        let far = (c("com_x").powi(2) + c("com_y").powi(2) + c("com_z").powi(2)).sqrt();
+        assert!(far < 20.0, "{e:?}");
+    }
+    let fc = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "coulomb" && e.coordinate.as_deref() == Some("swing"))
+        .unwrap_or_else(|| panic!("no swing Coulomb: {:?}", r.effects));
+    assert!(
+        (fc.parameters["coulomb"].value / 1800.0 - 1.0).abs() < 0.05,
+        "{fc:?}"
+    );
+}

@@ -10,6 +10,7 @@ cd "$(dirname "$0")/../.."
 ROUND=${1:?usage: blind.sh ROUND [OUT_DIR] (ROUND: a blindROUND.cases file here)}
 CASES=benches/independent/blind$ROUND.cases
 [[ -f $CASES ]] || { echo "blind.sh: no $CASES" >&2; exit 1; }
+exports=()
 edits=()
 cases=()
 # shellcheck source=/dev/null
@@ -22,6 +23,10 @@ SYLVA=target/release/sylva
 REC=benches/independent/record.py
 for m in feric8 feric5 feric3; do
   "$SYLVA" export urdf "$m" --output "$OUT/$m.urdf"
+done
+for x in "${exports[@]}"; do
+  IFS='|' read -r name toml <<< "$x"
+  "$SYLVA" export urdf "$toml" --output "$OUT/$name.urdf"
 done
 for e in "${edits[@]}"; do
   IFS='|' read -r from to expr what <<< "$e"

@@ -127,6 +127,77 @@ More kinds (added for the eighth blind round):
                                torques of that sample; applied first, before
                                delay_tau / scale_tau / gainslope / offsets and
                                before noise. Recording only
+More kinds (added for the ninth blind round; all new):
+  liftoff                      unilateral tyre contact: the base's springs and
+                               dampers are four equal tyres at (+-1.8, +-1.1) m
+                               (kt = k_bounce/4, bt = b_bounce/4, preloads P_i
+                               the min-norm split of the nominal preload); the
+                               ground can only push: a tyre whose force
+                               P_i - kt dz_i - bt dz_i' would turn negative
+                               lifts off and carries nothing (dz_i = bounce -
+                               X pitch + Y roll); the nominal model is linear
+  sink:X:Y:DEPTH:TAU           the ground under the tyre at (X, Y) gives way
+                               during the record (soft soil settling): that
+                               tyre's ground contact drops by
+                               s(t) = DEPTH (1 - exp(-t/TAU)) m, so its force is
+                               P_i - kt (dz_i + s) - bt dz_i'; the chassis
+                               tilts accordingly (the base angles are
+                               measured, the ground under the tyre is not)
+  warmup:JOINT:KIND:END:START:TAU  friction that changes during the record as
+                               the oil / seals warm up: KIND viscous (level x
+                               qd) or coulomb (level x tanh(qd/1e-3)); level(t)
+                               = END + (START - END) exp(-t/TAU); added to the
+                               truth's joint force (the nominal has none)
+  bearingfric:JOINT:MUR[:EPS]  plain-bearing friction of a (passive) joint
+                               that grows with the force the joint transmits:
+                               Coulomb level MUR |f| (MUR = friction
+                               coefficient x bearing radius, m; |f| the norm of
+                               the linear force through the joint from
+                               Pinocchio's RNEA at the current acceleration,
+                               one fixed-point pass), times tanh(qd/EPS), EPS
+                               default 1e-3
+  hangload:LINK:M:X,Y,Z:L:C    a load the nominal model holds rigidly as a
+                               point mass M at (X,Y,Z) in the joint frame of
+                               LINK really hangs from that point on a sling of
+                               length L: the truth has the mass taken off LINK
+                               and two extra unmeasured revolute joints at the
+                               point (a Cardan suspension, axes horizontal and
+                               perpendicular at the home pose, the first one
+                               perpendicular to LINK's x), a point mass M (with
+                               0.05 M kg m^2 about its centre) hanging L below,
+                               damping C N m s/rad on both; the hanging angles
+                               are not recorded
+  lag_tau_ch:JOINT:T           first-order lag of ONE torque channel (its
+                               transducer's filter), integrated like
+                               lowpass_tau; overrides lowpass_tau there
+  delay_tau_ch:JOINT:SECONDS   ONE torque channel delayed (a channel on
+                               another bus / sampled later), after delay_tau
+  delay_q_ch:JOINT:SECONDS     ONE angle channel delayed (a sensor on a
+                               wireless / slower node), after delay_q
+  quant_q:JOINT:LSB            angle channel quantised (an encoder or ADC of
+                               resolution LSB rad, or m): the written value,
+                               noise included, rounded to a multiple of LSB
+  clip_tau:JOINT:LO:HI         torque channel saturates at the range of its
+                               transducer: written value (noise included)
+                               clipped to [LO, HI]
+  clock:S                      the logger's sample clock differs from the one
+                               its time stamps assume: stamps are k / RATE but
+                               the samples were taken every 1 / (RATE S) s of
+                               true time (stamped time = S x true time); the
+                               true record lasts DURATION / S
+  droprows:FRAC                a fraction FRAC of the rows (not the first or
+                               last) is missing from the file (a logger
+                               dropping samples), chosen by a generator seeded
+                               from --seed
+  nan_q:J1,J2,..:RATE:MAXLEN   packet losses of a sensor node: about RATE
+                               bursts per second, each 1..MAXLEN samples long,
+                               where the listed angle channels are written as
+                               NaN (the same rows for all of them)
+Generic machines (ninth round): the actuated coordinates are read from the
+URDF's joint comments, Coulomb levels and armatures from its header comment;
+--amp J=A, --gain J=KP,KD and --ref-offset J=Q set the reference amplitude,
+the PD gains and a mean position of the reference (ramped in and out with the
+window) for coordinates that feric's defaults do not cover.
 The spring-dampers, friction and preload of the URDF comment are applied
 (F = k (q - rest) + b qd + preload on the left side of M qdd + ... = tau).
 """
@@ -151,6 +222,34 @@ def parse_springs(urdf_text):
     return springs, visc, gravity
 
 
+def parse_generic(urdf_text):
+    """Coulomb levels (with their smoothing), armatures and actuated joints."""
+    coul = {}
+    for m in re.finditer(r"^\s+(\w+): viscous = [-\d.e+]+ [^,\n]*, coulomb = ([-\d.e+]+) [^(\n]*\(smooth sign tanh\(qd/([-\d.e+]+)\)\)", urdf_text, re.M):
+        coul[m.group(1)] = (float(m.group(2)), float(m.group(3)))
+    for m in re.finditer(r"^\s+(\w+): coulomb = ([-\d.e+]+) [^(\n]*\(smooth sign tanh\(qd/([-\d.e+]+)\)\)", urdf_text, re.M):
+        coul[m.group(1)] = (float(m.group(2)), float(m.group(3)))
+    if text_count(urdf_text, "coulomb =") != len(coul):
+        sys.exit("could not read every Coulomb level of the URDF comment")
+    arm = {}
+    am = re.search(r"armature \(reflected rotor inertia added to M_ii\):(.*?)constant joint force offsets", urdf_text, re.S)
+    if am and "none" not in am.group(1).split("\n")[0]:
+        for m in re.finditer(r"^\s+(\w+): ([-\d.e+]+) kg", am.group(1), re.M):
+            arm[m.group(1)] = float(m.group(2))
+    actuated = re.findall(r"<!-- (\w+): (?:revolute|prismatic) actuated -->", urdf_text)
+    return coul, arm, actuated
+
+
+def kv_list(items, what):
+    out = {}
+    for s in items:
+        if "=" not in s:
+            sys.exit(f"{what} needs JOINT=VALUE: {s}")
+        k, v = s.split("=", 1)
+        out[k] = [float(x) for x in v.split(",")]
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("urdf")
@@ -163,6 +262,9 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--effect", action="append", default=[])
     ap.add_argument("--trajectory-seed", type=int, default=7)
+    ap.add_argument("--amp", action="append", default=[], help="JOINT=A reference amplitude (rad or m)")
+    ap.add_argument("--gain", action="append", default=[], help="JOINT=KP,KD PD gains")
+    ap.add_argument("--ref-offset", action="append", default=[], help="JOINT=Q mean of the reference")
     ap.add_argument("--header", default=None,
                     help="first line of the CSV (default: names the engine and the effects; "
                          "give a neutral one for a blind rehearsal)")
@@ -170,12 +272,15 @@ def main():
 
     text = open(a.urdf).read()
     springs, visc, gravity = parse_springs(text)
+    coul0, arm0, actuated_urdf = parse_generic(text)
     truth = pin.buildModelFromUrdf(a.urdf)
     nominal = pin.buildModelFromUrdf(a.urdf)
-    names = list(truth.names)[1:]
+    names = list(nominal.names)[1:]
     idx = {n: i for i, n in enumerate(names)}
     for m in (truth, nominal):
         m.gravity.linear = np.array(gravity)
+        for j, ia in arm0.items():
+            m.armature[idx[j]] += ia
     fric = {}  # joint -> (fc, eps)
     extra_visc = {}
     stiff_scale = {}
@@ -204,6 +309,20 @@ def main():
     gain_slope = {}  # joint -> S
     ripple = {}  # joint -> (A, period, phase)
     xtalk = []  # (to, from, C)
+    # ninth round
+    liftoff = False
+    sinks = []  # (x, y, depth, tau)
+    warm = []  # (joint, kind, end, start, tau)
+    bearing = {}  # joint -> (mur, eps)
+    hang = []  # (link, M, c, L, C)
+    lag_ch = {}  # joint -> T
+    delay_tau_ch = {}  # joint -> s
+    delay_q_ch = {}  # joint -> s
+    quant = {}  # joint -> lsb
+    clip = {}  # joint -> (lo, hi)
+    clock = 1.0
+    droprows = 0.0
+    nanq = []  # (joints, rate, maxlen)
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -301,7 +420,7 @@ def main():
                 sys.exit(f"gainslope_tau needs JOINT:S: {e}")
             if p[1] not in idx:
                 sys.exit(f"{p[1]} is not a coordinate of this model")
-            if p[1] not in ("swing", "boom", "stick"):
+            if p[1] not in actuated_urdf:
                 sys.exit(f"gainslope_tau: {p[1]} has no torque channel")
             gain_slope[p[1]] = float(p[2])
         elif kind == "ripple":
@@ -314,21 +433,82 @@ def main():
             if len(p) != 4:
                 sys.exit(f"xtalk_tau needs TO:FROM:C: {e}")
             for j in (p[1], p[2]):
-                if j not in ("swing", "boom", "stick") or j not in idx:
+                if j not in actuated_urdf or j not in idx:
                     sys.exit(f"xtalk_tau: {j} has no torque channel")
             xtalk.append((p[1], p[2], float(p[3])))
+        elif kind == "liftoff":
+            liftoff = True
+        elif kind == "sink":
+            sinks.append((float(p[1]), float(p[2]), float(p[3]), float(p[4])))
+        elif kind == "warmup":
+            if len(p) != 6 or p[2] not in ("viscous", "coulomb") or p[1] not in idx:
+                sys.exit(f"warmup needs JOINT:viscous|coulomb:END:START:TAU: {e}")
+            warm.append((p[1], p[2], float(p[3]), float(p[4]), float(p[5])))
+        elif kind == "bearingfric":
+            if p[1] not in idx:
+                sys.exit(f"{p[1]} is not a coordinate of this model")
+            bearing[p[1]] = (float(p[2]), float(p[3]) if len(p) > 3 else 1e-3)
+        elif kind == "hangload":
+            if len(p) != 6:
+                sys.exit(f"hangload needs LINK:M:X,Y,Z:L:C: {e}")
+            hang.append((p[1], float(p[2]), np.array([float(x) for x in p[3].split(",")]), float(p[4]), float(p[5])))
+        elif kind == "lag_tau_ch":
+            lag_ch[p[1]] = float(p[2])
+        elif kind == "delay_tau_ch":
+            delay_tau_ch[p[1]] = float(p[2])
+        elif kind == "delay_q_ch":
+            delay_q_ch[p[1]] = float(p[2])
+        elif kind == "quant_q":
+            quant[p[1]] = float(p[2])
+        elif kind == "clip_tau":
+            clip[p[1]] = (float(p[2]), float(p[3]))
+        elif kind == "clock":
+            clock = float(p[1])
+        elif kind == "droprows":
+            droprows = float(p[1])
+        elif kind == "nan_q":
+            nanq.append((p[1].split(","), float(p[2]), int(p[3])))
         else:
             sys.exit(f"unknown effect {e}")
     for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
         if name not in springs:
             sys.exit(f"{name} is not a spring-damper coordinate of this model")
-    for name in list(fric) + list(extra_visc) + list(stribeck) + list(posfric) + list(quad) + list(backlash) + list(asym) + list(asymv):
+    for name in list(fric) + list(extra_visc) + list(stribeck) + list(posfric) + list(quad) + list(backlash) + list(asym) + list(asymv) \
+            + list(delay_q_ch) + list(quant) + [j for (js, _, _) in nanq for j in js]:
         if name not in idx:
             sys.exit(f"{name} is not a coordinate of this model")
+    for name in list(lag_ch) + list(delay_tau_ch) + list(clip):
+        if name not in actuated_urdf:
+            sys.exit(f"{name} has no torque channel")
     truth.gravity.linear = gscale * truth.gravity.linear
     for j in list(drift):
-        if j not in ("swing", "boom", "stick") or j not in idx:
+        if j not in actuated_urdf or j not in idx:
             sys.exit(f"drift_tau: {j} has no torque channel")
+    n = len(names)
+    # hanging loads: extra unmeasured joints of the truth (appended at the end)
+    hang_dofs = []  # (index in the truth's q, damping)
+    for (lname, hm, hc, hl, hcd) in hang:
+        jid = truth.getJointId(lname)
+        if jid >= truth.njoints:
+            sys.exit(f"hangload: {lname} is not a joint of this model")
+        dp = truth.inertias[jid].toDynamicParameters() - pin.Inertia(hm, hc, np.zeros((3, 3))).toDynamicParameters()
+        truth.inertias[jid] = pin.Inertia.FromDynamicParameters(dp)
+        dtmp = truth.createData()
+        pin.forwardKinematics(truth, dtmp, pin.neutral(truth))
+        Rl = dtmp.oMi[jid].rotation
+        down = Rl.T @ (truth.gravity.linear / np.linalg.norm(truth.gravity.linear))
+        a1 = np.cross(down, np.array([1.0, 0.0, 0.0]))
+        if np.linalg.norm(a1) < 1e-6:
+            a1 = np.cross(down, np.array([0.0, 1.0, 0.0]))
+        a1 /= np.linalg.norm(a1)
+        a2 = np.cross(a1, down)
+        a2 /= np.linalg.norm(a2)
+        j1 = truth.addJoint(jid, pin.JointModelRevoluteUnaligned(a1[0], a1[1], a1[2]), pin.SE3(np.eye(3), hc), lname + "_sling1")
+        truth.appendBodyToJoint(j1, pin.Inertia.Zero(), pin.SE3.Identity())
+        j2 = truth.addJoint(j1, pin.JointModelRevoluteUnaligned(a2[0], a2[1], a2[2]), pin.SE3.Identity(), lname + "_sling2")
+        truth.appendBodyToJoint(j2, pin.Inertia(hm, hl * down, 0.05 * hm * np.eye(3)), pin.SE3.Identity())
+        hang_dofs += [(truth.joints[j1].idx_v, hcd), (truth.joints[j2].idx_v, hcd)]
+    nt = truth.nv
     base_inertia = {jid: truth.inertias[jid].copy() for (jid, _, _, _, _) in psteps}  # copy: the binding returns a reference
 
     def set_payload_steps(t):  # inertia of the links that pick up a mass
@@ -340,20 +520,21 @@ def main():
         for jid, I in acc.items():
             truth.inertias[jid] = I
     td, nd = truth.createData(), nominal.createData()
-    n = len(names)
-    actuated = [j for j in ("swing", "boom", "stick") if j in idx]
+    actuated = [j for j in actuated_urdf if j in idx]
     act = [idx[j] for j in actuated]
 
     # reference: sum of sines per actuated joint, starting and ending at rest
     rng = np.random.default_rng(a.trajectory_seed)
     amp = {"swing": 0.5, "boom": 0.25, "stick": 0.35}
+    amp.update({k: v[0] for k, v in kv_list(a.amp, "--amp").items()})
+    roff = {k: v[0] for k, v in kv_list(a.ref_offset, "--ref-offset").items()}
     comps = {}
     for j in actuated:
         w = 2 * math.pi * rng.uniform(0.05, 0.5, 4)
         ph = rng.uniform(0, 2 * math.pi, 4)
         c = rng.uniform(0.4, 1.0, 4)
         comps[j] = (w, ph, c / c.sum() * amp[j])
-    T = a.duration
+    T = a.duration / clock  # true duration (clock: the stamps run S times the true time)
 
     def window(t):  # smooth start and end
         r = 2.0
@@ -368,32 +549,80 @@ def main():
         h = 1e-5
         for j in actuated:
             w, ph, c = comps[j]
-            f = lambda s: window(s) * float(np.sum(c * (np.sin(w * s + ph) - np.sin(ph))))
+            o = roff.get(j, 0.0)
+            f = lambda s: window(s) * (float(np.sum(c * (np.sin(w * s + ph) - np.sin(ph)))) + o)
             qr[idx[j]] = f(t)
             qdr[idx[j]] = (f(t + h) - f(t - h)) / (2 * h)
         return qr, qdr
 
     kp = {"swing": 4e5, "boom": 4e6, "stick": 2e6}
     kd = {"swing": 8e4, "boom": 6e5, "stick": 3e5}
+    for k, v in kv_list(a.gain, "--gain").items():
+        kp[k], kd[k] = v[0], v[1]
 
-    kt = springs["bounce"][0] / 4.0 if tyres else 0.0
+    kt = springs["bounce"][0] / 4.0 if (tyres or liftoff or sinks) else 0.0
+    # four-tyre base (liftoff, sink): tyres at (+-1.8, +-1.1), preload split
+    tyre4 = [(1.8, 1.1), (1.8, -1.1), (-1.8, 1.1), (-1.8, -1.1)]
+    if liftoff or sinks:
+        bt = springs["bounce"][1] / 4.0
+        Jt = np.zeros((4, n))
+        for k, (tx, ty) in enumerate(tyre4):
+            Jt[k, idx["bounce"]], Jt[k, idx["pitch"]], Jt[k, idx["roll"]] = 1.0, -tx, ty
+        for name, xx in (("pitch", 1.8), ("roll", 1.1)):
+            if abs(springs[name][0] - 4 * kt * xx * xx) > 1e-6 * springs[name][0] or \
+                    abs(springs[name][1] - 4 * bt * xx * xx) > 1e-6 * springs[name][1]:
+                sys.exit(f"the {name} spring-damper is not four equal tyres at (+-1.8, +-1.1)")
+        pre = np.zeros(n)
+        for name in ("bounce", "pitch", "roll"):
+            pre[idx[name]] = springs[name][3]
+        # -sum_i P_i J_i = preload (min-norm split over the four tyres)
+        P_t = np.linalg.lstsq(-Jt.T, pre, rcond=None)[0]
+        if np.any(P_t <= 0):
+            sys.exit(f"a tyre carries no preload: {P_t}")
+        print("tyre preloads (FL, FR, RL, RR) N:", [float(f"{v:.6g}") for v in P_t])
+        sink_k = []
+        for (sx, sy, sd, stau) in sinks:
+            ks = [k for k, (tx, ty) in enumerate(tyre4) if abs(tx - sx) < 1e-9 and abs(ty - sy) < 1e-9]
+            if not ks:
+                sys.exit(f"sink: no tyre at ({sx}, {sy}); tyres at {tyre4}")
+            sink_k.append((ks[0], sd, stau))
+    tyre_min = [np.inf]  # smallest tyre force met (liftoff / sink)
+    lifted = [0, 0]  # samples with a tyre off the ground, samples
 
-    def joint_force(q, qd, tau_act=None):
-        f = np.zeros(n)
+    def tyre_extra(q, qd, t):
+        """truth - nominal generalized force of the four-tyre base."""
+        dz = Jt @ q
+        dzd = Jt @ qd
+        s = np.zeros(4)
+        for (k, sd, stau) in sink_k:
+            s[k] += sd * (1.0 - math.exp(-t / stau))
+        F_lin = P_t - kt * dz - bt * dzd
+        F = F_lin - kt * s
+        if liftoff:
+            F = np.maximum(F, 0.0)
+        return -(F - F_lin) @ Jt, F
+
+    def joint_force(q, qd, tau_act=None, t=0.0):
+        f = np.zeros(nt)
         for name, (k, b, rest, pre) in springs.items():
             i = idx[name]
             dx = q[i] - rest
             f[i] = k * stiff_scale.get(name, 1.0) * dx * (1.0 + progstiff.get(name, 0.0) * dx * dx) \
                 + b * damp_scale.get(name, 1.0) * qd[i] + pre
         for (tx, ty, sc) in tyres:  # after the springs (they assign f[i])
-            J = np.zeros(n)
+            J = np.zeros(nt)
             J[idx["bounce"]], J[idx["pitch"]], J[idx["roll"]] = 1.0, -tx, ty
             dz = float(J @ q)
             f += (sc - 1.0) * kt * dz * J
+        if liftoff or sinks:
+            fe, _ = tyre_extra(q[:n], qd[:n], t)
+            f[:n] += fe
         for name, (kj, q0j) in jspring.items():  # after the springs (they assign f[i])
             f[idx[name]] += kj * (q[idx[name]] - q0j)
         for name, b in visc.items():
             f[idx[name]] += b * qd[idx[name]]
+        for name, (fc0, eps0) in coul0.items():
+            f[idx[name]] += fc0 * math.tanh(qd[idx[name]] / eps0)
         for name, b in extra_visc.items():
             f[idx[name]] += b * qd[idx[name]]
         for name, (fc, eps) in fric.items():
@@ -419,6 +648,12 @@ def main():
             i = idx[name]
             ta = 0.0 if tau_act is None else abs(tau_act[i])
             f[i] += (fc0 + mu * ta) * math.tanh(qd[i] / eps)
+        for (name, wk, wend, wstart, wtau) in warm:
+            i = idx[name]
+            lev = wend + (wstart - wend) * math.exp(-t / wtau)
+            f[i] += lev * (qd[i] if wk == "viscous" else math.tanh(qd[i] / 1e-3))
+        for (iv, cd) in hang_dofs:
+            f[iv] += cd * qd[iv]
         return f
 
     def nominal_joint_force(q, qd):
@@ -428,6 +663,8 @@ def main():
             f[i] = k * (q[i] - rest) + b * qd[i] + pre
         for name, b in visc.items():
             f[idx[name]] += b * qd[idx[name]]
+        for name, (fc0, eps0) in coul0.items():
+            f[idx[name]] += fc0 * math.tanh(qd[idx[name]] / eps0)
         return f
 
     def controller(t, q, qd):
@@ -448,23 +685,34 @@ def main():
     fl = [(idx[j], K, C, J) for j, (K, C, J, _) in flex.items()]
     fl_drive = [k for k, (j, v) in enumerate(flex.items()) if v[3] == "drive"]
 
+    nb = 2 * nt + 2 * len(bl)  # start of the flex states
+    nf = nb + 2 * len(fl)      # start of the low-pass states
+
     def sensed(x):  # what the angle sensors and the controller read
-        q, qd = x[:n].copy(), x[n:2 * n].copy()
+        q, qd = x[:n].copy(), x[nt:nt + n].copy()
         for k in fl_drive:
             i = fl[k][0]
             q[i], qd[i] = x[nb + 2 * k], x[nb + 2 * k + 1]
         return q, qd
-    nb = 2 * n + 2 * len(bl)  # start of the flex states
-    nf = nb + 2 * len(fl)      # start of the low-pass states
+    # first-order lags of the torque channels: (index, T) per lagged channel
+    lp = []
+    for j, i in zip(actuated, act):
+        T_j = lag_ch.get(j, lp_tau)
+        if T_j > 0:
+            lp.append((i, T_j))
+    bear = [(idx[j], truth.getJointId(j), mur, eps) for j, (mur, eps) in bearing.items()]
+    bear_max = [0.0]
 
     def rhs(t, x):
-        q, qd = x[:n], x[n:2 * n]
+        q, qd = x[:nt], x[nt:2 * nt]
         qs, qds = sensed(x)
         tau_c = controller(t, qs, qds)
-        tau = tau_c - joint_force(q, qd, tau_c)
+        tau = np.zeros(nt)
+        tau[:n] = tau_c
+        tau = tau - joint_force(q, qd, tau_c, t)
         extra = []
         for k, (i, gap) in enumerate(bl):
-            m, md = x[2 * n + 2 * k], x[2 * n + 2 * k + 1]
+            m, md = x[2 * nt + 2 * k], x[2 * nt + 2 * k + 1]
             d = m - q[i]
             dz = d - gap / 2 if d > gap / 2 else (d + gap / 2 if d < -gap / 2 else 0.0)
             f = KB * dz + (CB * (md - qd[i]) if dz != 0.0 else 0.0)
@@ -475,39 +723,56 @@ def main():
             f = K * (m - q[i]) + C * (md - qd[i])
             extra += [md, (tau_c[i] - f) / J]
             tau[i] = tau[i] - tau_c[i] + f
-        if lp_tau > 0:
-            for k, i in enumerate(act):
-                extra.append((tau_c[i] - x[nf + k]) / lp_tau)
+        for k, (i, T_j) in enumerate(lp):
+            extra.append((tau_c[i] - x[nf + k]) / T_j)
         if psteps:
             set_payload_steps(t)
+        if bear:
+            qdd = pin.aba(truth, td, q, qd, tau)
+            pin.rnea(truth, td, q, qd, qdd)
+            for (i, jid, mur, eps) in bear:
+                fn = float(np.linalg.norm(td.f[jid].linear))
+                fb = mur * fn * math.tanh(qd[i] / eps)
+                tau[i] -= fb
+                bear_max[0] = max(bear_max[0], abs(fb))
         qdd = pin.aba(truth, td, q, qd, tau)
         return np.concatenate([qd, qdd, extra]), tau_c
 
-    q0 = np.zeros(n)
-    x = np.concatenate([q0, np.zeros(n), np.zeros(2 * len(bl)), np.zeros(2 * len(fl)),
-                        np.zeros(len(act) if lp_tau > 0 else 0)])
-    if fl or lp_tau > 0:
+    q0 = np.zeros(nt)
+    x = np.concatenate([q0, np.zeros(nt), np.zeros(2 * len(bl)), np.zeros(2 * len(fl)),
+                        np.zeros(len(lp))])
+    if fl or lp:
         _, tau0 = rhs(0.0, x)
         for k, (i, K, C, J) in enumerate(fl):  # drive side starts with the static twist
             x[nb + 2 * k] = tau0[i] / K
-        if lp_tau > 0:
-            for k, i in enumerate(act):
-                x[nf + k] = tau0[i]
-    every = int(math.ceil(1.0 / (a.rate * a.step) - 1e-9))
-    h = 1.0 / (a.rate * every)  # an integer number of steps per sample
+        for k, (i, T_j) in enumerate(lp):
+            x[nf + k] = tau0[i]
+    rate_true = a.rate * clock
+    every = int(math.ceil(1.0 / (rate_true * a.step) - 1e-9))
+    h = 1.0 / (rate_true * every)  # an integer number of steps per sample
     rows = []
     steps = int(round(T / h))
+    lp_pos = {i: k for k, (i, T_j) in enumerate(lp)}
+    nom_arm = np.array(nominal.armature)
     for k in range(steps + 1):
         t = k * h
         if k % every == 0:
-            _, tau_c = rhs(t, x)
+            dx, tau_c = rhs(t, x)
             meas = tau_c.copy()
-            if lp_tau > 0:
-                for kk, i in enumerate(act):
-                    meas[i] = x[nf + kk]
-            rows.append((t, sensed(x)[0], meas,
-                         joint_force(x[:n], x[n:2 * n], tau_c) - nominal_joint_force(x[:n], x[n:2 * n]),
-                         x[:n].copy()))  # true positions (gainslope_tau)
+            for i, kk in lp_pos.items():
+                meas[i] = x[nf + kk]
+            qT, qdT, qddT = x[:n].copy(), x[nt:nt + n].copy(), dx[nt:nt + n].copy()
+            # the model residual a perfect sensor would show, at the truth state
+            # (clock: at the stamped time scale): tau_act - nominal inverse dynamics
+            res = tau_c - pin.rnea(nominal, nd, qT, qdT / clock, qddT / clock ** 2) - nominal_joint_force(qT, qdT / clock)
+            if liftoff or sinks:
+                _, Ft = tyre_extra(qT, qdT, t)
+                tyre_min[0] = min(tyre_min[0], float(Ft.min()))
+                lifted[0] += int(np.any(Ft <= 0.0))
+                lifted[1] += 1
+            rows.append((t * clock, sensed(x)[0], meas,
+                         joint_force(x[:nt], x[nt:2 * nt], tau_c, t)[:n] - nominal_joint_force(x[:n], x[nt:nt + n]),
+                         qT, res, x[n:nt].copy(), tau_c.copy(), qdT, qddT, x[:nt].copy()))  # true positions (gainslope_tau)
         k1, _ = rhs(t, x)
         k2, _ = rhs(t + h / 2, x + h / 2 * k1)
         k3, _ = rhs(t + h / 2, x + h / 2 * k2)
@@ -516,14 +781,20 @@ def main():
         if not np.all(np.isfinite(x)):
             sys.exit(f"diverged at t = {t}")
     ts = np.array([r[0] for r in rows])
+    if clock != 1.0:
+        ts = np.arange(len(rows)) / a.rate  # the stamps the logger writes
     Q = np.array([r[1] for r in rows])
+    Qsens = Q.copy()  # before the recording effects on the angle channels
     if qdelay > 0:
         for i in range(n):
             Q[:, i] = np.interp(ts - qdelay, ts, Q[:, i])
+    for j, dq in delay_q_ch.items():
+        Q[:, idx[j]] = np.interp(ts - dq, ts, Q[:, idx[j]])
     for j, sc in q_scale.items():
         Q[:, idx[j]] *= sc
     Q = Q + q_offset
     TAU = np.array([r[2] for r in rows])
+    TAU_act = np.array([r[7] for r in rows])  # actuator torques (no sensor effect)
     if xtalk:
         TAU0 = TAU.copy()
         for (jt, jf, cx) in xtalk:
@@ -531,6 +802,8 @@ def main():
     if delay > 0:
         for i in act:
             TAU[:, i] = np.interp(ts - delay, ts, TAU[:, i])
+    for j, dtc in delay_tau_ch.items():
+        TAU[:, idx[j]] = np.interp(ts - dtc, ts, TAU[:, idx[j]])
     for j, s in tau_scale.items():
         TAU[:, idx[j]] *= s
     QT = np.array([r[4] for r in rows])  # true joint positions of the samples
@@ -542,25 +815,109 @@ def main():
         TAU[:, idx[j]] += b
     nr = np.random.default_rng(a.seed)
     Q = Q + nr.normal(0, a.noise_q, Q.shape)
+    tau_sigma = {}
     for i in act:
         rms = math.sqrt(float(np.mean(TAU[:, i] ** 2)))
+        tau_sigma[names[i]] = a.noise_tau * rms
         TAU[:, i] += nr.normal(0, a.noise_tau * rms, len(ts))
+    for j, lsb in quant.items():
+        Q[:, idx[j]] = lsb * np.round(Q[:, idx[j]] / lsb) + 0.0  # no "-0"
+    nclip = {}
+    for j, (lo, hi) in clip.items():
+        c = TAU[:, idx[j]]
+        nclip[j] = int(np.sum((c < lo) | (c > hi)))
+        TAU[:, idx[j]] = np.clip(c, lo, hi)
+    # rows missing / NaN bursts (own generator: the noise above is unchanged)
+    keep = np.ones(len(ts), bool)
+    nanmask = np.zeros(Q.shape, bool)
+    if droprows > 0 or nanq:
+        gr = np.random.default_rng(a.seed + 7919)
+        if droprows > 0:
+            drop = gr.random(len(ts)) < droprows
+            drop[0] = drop[-1] = False
+            keep &= ~drop
+        for (js, brate, maxlen) in nanq:
+            nb_ = gr.poisson(brate * ts[-1])
+            starts = np.sort(gr.integers(1, len(ts) - maxlen - 1, nb_))
+            for s0 in starts:
+                ln = int(gr.integers(1, maxlen + 1))
+                for j in js:
+                    nanmask[s0:s0 + ln, idx[j]] = True
     with open(a.out, "w") as f:
         header = a.header or f"# recorded by Pinocchio {pin.__version__} (benches/independent/record.py), effects: {a.effect}"
         f.write(header.rstrip("\n") + "\n")
         f.write(",".join(["t"] + [f"q.{c}" for c in names] + [f"tau.{c}" for c in actuated]) + "\n")
         for r in range(len(ts)):
-            f.write(",".join([f"{ts[r]:.6f}"] + [f"{v:.9g}" for v in Q[r]] + [f"{TAU[r, i]:.9g}" for i in act]) + "\n")
+            if not keep[r]:
+                continue
+            qs_ = ["NaN" if nanmask[r, i] else f"{Q[r, i]:.9g}" for i in range(n)]
+            f.write(",".join([f"{ts[r]:.6f}"] + qs_ + [f"{TAU[r, i]:.9g}" for i in act]) + "\n")
     rmsq = np.sqrt(np.mean((Q - Q.mean(0)) ** 2, 0))
-    print(f"wrote {a.out}: {len(ts)} rows, {T} s at {a.rate} Hz")
+    print(f"wrote {a.out}: {int(keep.sum())} rows, {a.duration} s at {a.rate} Hz (true duration {T:.6g} s)")
     print("q std:", {c: float(f"{v:.3g}") for c, v in zip(names, rmsq)})
     print("q range:", {c: (float(f"{Q[:, i].min():.3g}"), float(f"{Q[:, i].max():.3g}")) for i, c in enumerate(names)})
     print("tau rms:", {c: float(f"{math.sqrt(float(np.mean(TAU[:, idx[c]] ** 2))):.4g}") for c in actuated})
     print("tau std:", {c: float(f"{float(np.std(TAU[:, idx[c]])):.4g}") for c in actuated})
+    print("tau range:", {c: (float(f"{TAU[:, idx[c]].min():.4g}"), float(f"{TAU[:, idx[c]].max():.4g}")) for c in actuated})
+    print("per-sample torque noise sigma:", {c: float(f"{v:.4g}") for c, v in tau_sigma.items()})
     V = np.gradient(Q, ts, axis=0)
     EF = np.array([r[3] for r in rows])
     print("rms of the joint-force change (truth - nominal springs/dampers/friction):",
           {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean(EF ** 2, 0))) if v > 0})
+    RES = np.array([r[5] for r in rows])
+    print("rms of the model residual at the true state (tau_act - nominal ID; machine effects and clock):",
+          {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean(RES ** 2, 0)))})
+    print("  same, its mean removed:",
+          {c: float(f"{v:.4g}") for c, v in zip(names, np.std(RES, 0))})
+    QS = Qsens + q_offset
+    if qdelay > 0 or delay_q_ch or q_scale or quant:
+        print("rms of the angle-channel error (recorded without noise - sensed):",
+              {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean((Q - QS - 0) ** 2, 0)))},
+              "(noise included: per-sample noise", a.noise_q, ")")
+    print("rms of the torque-channel recording error, noise included (written - actuator):",
+          {c: float(f"{math.sqrt(float(np.mean((TAU[:, idx[c]] - TAU_act[:, idx[c]]) ** 2))):.4g}") for c in actuated})
+    if qdelay > 0 or delay_q_ch or q_scale or np.any(q_offset != 0):
+        # the angle-channel effects alone, noise-free, through the nominal
+        # inverse dynamics (delays applied to q, qd, qdd alike; scales and
+        # offsets to q, scales to the rates)
+        QA = np.array([r[4] for r in rows]); QDA = np.array([r[8] for r in rows]); QDDA = np.array([r[9] for r in rows])
+        for arr in (QA, QDA, QDDA):
+            if qdelay > 0:
+                for i in range(n):
+                    arr[:, i] = np.interp(ts - qdelay, ts, arr[:, i])
+            for j, dq in delay_q_ch.items():
+                arr[:, idx[j]] = np.interp(ts - dq, ts, arr[:, idx[j]])
+            for j, sc in q_scale.items():
+                arr[:, idx[j]] *= sc
+        QA = QA + q_offset
+        RA = np.array([TAU_act[r] - pin.rnea(nominal, nd, QA[r], QDA[r], QDDA[r]) - nominal_joint_force(QA[r], QDA[r])
+                       for r in range(len(ts))])
+        print("rms of the model residual from the angle-channel effects alone (noise-free):",
+              {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean(RA ** 2, 0)))})
+    if clip:
+        print("clipped samples:", nclip, "of", len(ts))
+    if bear:
+        print("largest bearing friction torque met:", float(f"{bear_max[0]:.4g}"))
+    if liftoff or sinks:
+        print("smallest tyre force:", float(f"{tyre_min[0]:.4g}"), "N; samples with a tyre off the ground:",
+              lifted[0], "of", lifted[1])
+    if hang_dofs:
+        HQ = np.array([r[6] for r in rows])
+        print("hanging angles (rad) max |.|:", [float(f"{v:.3g}") for v in np.abs(HQ).max(0)], "rms:",
+              [float(f"{v:.3g}") for v in np.sqrt(np.mean(HQ ** 2, 0))])
+        # the sling's angle from the vertical (truth kinematics; last hanging load)
+        dk = truth.createData()
+        jl = truth.njoints - 1
+        gdir = truth.gravity.linear / np.linalg.norm(truth.gravity.linear)
+        ang = []
+        for r in rows:
+            pin.forwardKinematics(truth, dk, r[10])
+            sl = dk.oMi[jl].rotation @ (hang[-1][3] * (truth.inertias[jl].lever / np.linalg.norm(truth.inertias[jl].lever)))
+            ang.append(math.acos(max(-1.0, min(1.0, float(sl @ gdir) / hang[-1][3]))))
+        ang = np.array(ang)
+        print("sling angle from the vertical (rad): max", float(f"{ang.max():.3g}"), "rms", float(f"{math.sqrt(float(np.mean(ang ** 2))):.3g}"))
+    if droprows > 0 or nanq:
+        print("rows dropped:", int((~keep).sum()), "; NaN cells:", int(nanmask[keep].sum()))
     print("qd rms:", {c: float(f"{v:.3g}") for c, v in zip(names, np.sqrt(np.mean(V ** 2, 0)))})
 
 

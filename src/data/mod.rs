@@ -12,6 +12,7 @@
 //! minimises the estimated acceleration error. Everything it did is listed in
 //! [`Dataset::notes`].
 
+pub mod clip;
 pub mod correct;
 pub mod filter;
 mod load;

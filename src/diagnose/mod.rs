@@ -321,6 +321,9 @@ struct Problem {
     bodies: Vec<(String, sylva_codegen::Body)>,
     /// The recorded stroke of each coordinate.
     strokes: Strokes,
+    /// How far the machine reaches from its base ([`machine_size`]): no
+    /// payload's centre of mass lies farther from its link.
+    reach: f64,
 }
 
 /// The stroke (lowest, highest position) each coordinate covers in a
@@ -418,6 +421,8 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         t0: data.t.first().copied().unwrap_or(0.0),
     };
     let mut cands = catalog(dynamics, &traj, &layout, &y, opts);
+    let mut y = y;
+    mask(&layout, &traj, data, opts, &mut y, &mut cands);
     let m = dynamics.machine();
     let names: Vec<String> = data.channels.iter().map(|c| c.name.clone()).collect();
     let tau: Vec<Option<&[f64]>> = data.channels.iter().map(|c| c.tau.as_deref()).collect();
@@ -450,6 +455,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     ));
     Problem {
         strokes: strokes(data),
+        reach: machine_size(dynamics.machine()),
         layout,
         y,
         cands,
@@ -461,6 +467,73 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
             .map(|j| (j.name.clone(), j.body.clone()))
             .collect(),
     }
+}
+
+/// Leaves the stretches `opts.masked` out of the fit: the entries of `y`
+/// and of every candidate's columns on the coordinate's row are zeroed at
+/// each output sample whose filters reach into a stretch (the residual
+/// kernel's half-width plus four state-kernel σ).
+fn mask(
+    layout: &Layout,
+    traj: &Trajectory<'_>,
+    data: &Dataset,
+    opts: &CatalogOptions,
+    y: &mut [f64],
+    cands: &mut [Candidate],
+) {
+    if opts.masked.is_empty() {
+        return;
+    }
+    let reach = (layout.kernel.len() / 2) as f64 * traj.dt + 4.0 * state_sigma(data).unwrap_or(0.0);
+    let rows = layout.rows.len();
+    let mut hit = Vec::new();
+    for i in 0..layout.out_samples() {
+        let t = traj.t0 + layout.input_index(i) as f64 * traj.dt;
+        for &(c, a, b) in &opts.masked {
+            if let Some(ri) = layout.row_of(c)
+                && t >= a - reach
+                && t <= b + reach
+            {
+                hit.push(i * rows + ri);
+            }
+        }
+    }
+    for &e in &hit {
+        y[e] = 0.0;
+        for c in cands.iter_mut() {
+            for col in c.cols.iter_mut().chain(c.extra.iter_mut()) {
+                if let Some(v) = col.get_mut(e) {
+                    *v = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// The clipped stretches of the measured torque channels of `data` (see
+/// [`crate::data::clip`]) as masked stretches, with a note for each channel.
+fn clipped_stretches(data: &Dataset) -> (Vec<(usize, f64, f64)>, Vec<String>) {
+    let (mut out, mut notes) = (Vec::new(), Vec::new());
+    for (c, ch) in data.channels.iter().enumerate() {
+        let Some(tau) = &ch.tau else { continue };
+        for cl in crate::data::clip::clipped(tau) {
+            for r in &cl.runs {
+                out.push((c, data.t[r.start], data.t[r.end - 1]));
+            }
+            notes.push(format!(
+                "`tau.{}` reads exactly {} on {} samples in {} runs ({:.1} % of the record): \
+                 the channel is clipped at the end of its range (a saturated transducer or \
+                 converter); those stretches are left out of the fit on {}",
+                ch.name,
+                cl.limit,
+                cl.samples(),
+                cl.runs.len(),
+                100.0 * cl.samples() as f64 / tau.len().max(1) as f64,
+                ch.name
+            ));
+        }
+    }
+    (out, notes)
 }
 
 /// Indices of the candidates of the effects `keys` (kind and target), in
@@ -1119,7 +1192,9 @@ fn not_diagnosed(
 /// is consistently filtered first; the noise floor per coordinate is then
 /// estimated from it ([`noise_floor`]).
 pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Report {
-    let copts = CatalogOptions::default();
+    let mut copts = CatalogOptions::default();
+    let (masked, clip_notes) = clipped_stretches(data);
+    copts.masked = masked;
     let nominal = Dynamics::new(machine.clone());
     let prepared = prepare(machine, data, opts.filter.as_ref());
     let raw_data = data;
@@ -1128,6 +1203,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let noise = noise_v.as_slice();
     let n = nominal.dof();
     let mut notes = data.notes.clone();
+    notes.extend(clip_notes);
     // Without a coordinate's positions the inverse dynamics of every other
     // one is wrong too (it moves them through M and V): nothing can be
     // fitted honestly, and a fit would make up effects.
@@ -1274,9 +1350,26 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     };
     let fitted = fit_with(&estimates);
     let inner = data.interior();
+    // samples whose smoothed residual reaches into a masked stretch
+    let reach = 4.0 * (data.residual_sigma + state_sigma(data).unwrap_or(0.0));
+    let masked = |c: usize, k: usize| {
+        copts.masked.iter().any(|&(mc, a, b)| {
+            mc == c
+                && data
+                    .t
+                    .get(k)
+                    .is_some_and(|&t| t >= a - reach && t <= b + reach)
+        })
+    };
     let rms = |r: &[Vec<f64>], c: usize| {
-        let r = &r[inner.clone()];
-        (r.iter().map(|v| v[c] * v[c]).sum::<f64>() / r.len().max(1) as f64).sqrt()
+        let (sum, count) = r
+            .iter()
+            .enumerate()
+            .skip(inner.start)
+            .take(inner.len())
+            .filter(|&(k, _)| !masked(c, k))
+            .fold((0.0, 0usize), |(s, n), (_, v)| (s + v[c] * v[c], n + 1));
+        (sum / count.max(1) as f64).sqrt()
     };
     // per-coordinate RMS of the residual with `list` (the data corrected
     // for its recording effects, the model for the others)
@@ -2349,7 +2442,7 @@ fn estimate(
                     .iter()
                     .find(|(n, _)| *n == c.target)
                     .map(|b| &b.1);
-                let fit = point_mass_fit(c, &y, start, &lin_cols, body);
+                let fit = point_mass_fit(c, &y, start, &lin_cols, body, prob.reach);
                 payload.insert(s, fit);
             }
             if lin_idx.is_empty() {
@@ -2607,6 +2700,7 @@ fn point_mass_fit(
     start: &[f64],
     project: &[&[f64]],
     link: Option<&sylva_codegen::Body>,
+    reach: f64,
 ) -> (Vec<f64>, Vec<f64>) {
     let all: Vec<&[f64]> = c
         .cols
@@ -2668,6 +2762,11 @@ fn point_mass_fit(
     let mut best: Option<(f64, Vec<f64>)> = None;
     for s0 in starts {
         let (fc, th) = levenberg_marquardt(&cost, &g, &b, s0);
+        // a point mass farther from its link than the machine reaches is
+        // no payload (a vanishing mass far out stands for an inertia)
+        if (th[1] * th[1] + th[2] * th[2] + th[3] * th[3]).sqrt() > reach {
+            continue;
+        }
         if best.as_ref().is_none_or(|(f, _)| fc < *f) {
             best = Some((fc, th));
         }
@@ -2705,10 +2804,13 @@ fn point_mass_fit(
         // the ten parameters free (the exact optimum of this linear
         // problem): better when the point mass had to move its COM to stand
         // in for an inertia, and taken when it is a physical body (alone or
-        // with the link) that fits better
+        // with the link) that fits better, with its centre of mass within
+        // the machine's reach (a tiny mass far away is an inertia in
+        // disguise: 0.04 kg at 230 m stood for a rotational inertia)
         let m = free10[0];
-        if th.len() == 10 && m.abs() > 1e-9 && free10.iter().all(|x| x.is_finite()) {
-            let c = [free10[1] / m, free10[2] / m, free10[3] / m];
+        let c = [free10[1] / m, free10[2] / m, free10[3] / m];
+        let near = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt() <= reach;
+        if th.len() == 10 && m.abs() > 1e-9 && near && free10.iter().all(|x| x.is_finite()) {
             let point = point_mass_pi(&[m, c[0], c[1], c[2]]);
             let d: Vec<f64> = (0..6).map(|k| free10[4 + k] - point[4 + k]).collect();
             let body = sylva_codegen::Body {
