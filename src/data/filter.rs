@@ -255,6 +255,7 @@ pub fn consistent(data: &Dataset, sigma: f64) -> Dataset {
         notes: data.notes.clone(),
         edge: 0,
         residual_sigma: 0.0,
+        clipped: data.clipped.clone(),
     }
 }
 

@@ -846,8 +846,10 @@ pub fn load_csv_reader<R: Read>(
             missing_coords.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ")
         ));
     }
+    let clipped = clipped_stretches(&t_uniform, &channels, &mut notes);
     Ok(Dataset {
         residual_sigma: 0.0,
+        clipped,
         source: source.to_string(),
         t: t_uniform,
         dt,
@@ -855,6 +857,36 @@ pub fn load_csv_reader<R: Read>(
         notes,
         edge,
     })
+}
+
+/// The clipped stretches of the measured torque channels (see
+/// [`super::clip`]), each noted: (coordinate, first and last time, s).
+fn clipped_stretches(
+    t: &[f64],
+    channels: &[Channel],
+    notes: &mut Vec<String>,
+) -> Vec<(usize, f64, f64)> {
+    let mut out = Vec::new();
+    for (c, ch) in channels.iter().enumerate() {
+        let Some(tau) = &ch.tau else { continue };
+        for cl in super::clip::clipped(tau) {
+            for r in &cl.runs {
+                out.push((c, t[r.start], t[r.end - 1]));
+            }
+            notes.push(format!(
+                "`tau.{}` reads exactly {} on {} samples in {} runs ({:.1} % of the record): \
+                 the channel is clipped at the end of its range (a saturated transducer or \
+                 converter); `sylva diagnose` leaves those stretches out of its fit on {}",
+                ch.name,
+                cl.limit,
+                cl.samples(),
+                cl.runs.len(),
+                100.0 * cl.samples() as f64 / tau.len().max(1) as f64,
+                ch.name
+            ));
+        }
+    }
+    out
 }
 
 /// Inverse-dynamics residual RMS of coordinate `c` with its angle column

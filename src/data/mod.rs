@@ -152,6 +152,11 @@ pub struct Dataset {
     /// ([`DerivativeSource::Gaussian`]), the residual at √(σ₀² + σ²) in all.
     #[serde(default)]
     pub residual_sigma: f64,
+    /// Stretches where a measured torque channel is clipped at the end of
+    /// its range, found by the loader ([`clip`]): (coordinate, first and
+    /// last time, s). `sylva diagnose` leaves them out of its fits.
+    #[serde(default)]
+    pub clipped: Vec<(usize, f64, f64)>,
 }
 
 impl Dataset {

@@ -68,6 +68,7 @@ mod tests {
             notes: Vec::new(),
             edge: 0,
             residual_sigma: 0.0,
+            clipped: Vec::new(),
         };
         let list = [
             estimated(EffectKind::TauGain, "boom", -0.5),
@@ -422,7 +423,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     };
     let mut cands = catalog(dynamics, &traj, &layout, &y, opts);
     let mut y = y;
-    mask(&layout, &traj, data, opts, &mut y, &mut cands);
+    mask(&layout, &traj, data, &mut y, &mut cands);
     let m = dynamics.machine();
     let names: Vec<String> = data.channels.iter().map(|c| c.name.clone()).collect();
     let tau: Vec<Option<&[f64]>> = data.channels.iter().map(|c| c.tau.as_deref()).collect();
@@ -469,7 +470,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     }
 }
 
-/// Leaves the stretches `opts.masked` out of the fit: the entries of `y`
+/// Leaves the clipped stretches of `data` out of the fit: the entries of `y`
 /// and of every candidate's columns on the coordinate's row are zeroed at
 /// each output sample whose filters reach into a stretch (the residual
 /// kernel's half-width plus four state-kernel σ).
@@ -477,11 +478,10 @@ fn mask(
     layout: &Layout,
     traj: &Trajectory<'_>,
     data: &Dataset,
-    opts: &CatalogOptions,
     y: &mut [f64],
     cands: &mut [Candidate],
 ) {
-    if opts.masked.is_empty() {
+    if data.clipped.is_empty() {
         return;
     }
     let reach = (layout.kernel.len() / 2) as f64 * traj.dt + 4.0 * state_sigma(data).unwrap_or(0.0);
@@ -489,7 +489,7 @@ fn mask(
     let mut hit = Vec::new();
     for i in 0..layout.out_samples() {
         let t = traj.t0 + layout.input_index(i) as f64 * traj.dt;
-        for &(c, a, b) in &opts.masked {
+        for &(c, a, b) in &data.clipped {
             if let Some(ri) = layout.row_of(c)
                 && t >= a - reach
                 && t <= b + reach
@@ -508,32 +508,6 @@ fn mask(
             }
         }
     }
-}
-
-/// The clipped stretches of the measured torque channels of `data` (see
-/// [`crate::data::clip`]) as masked stretches, with a note for each channel.
-fn clipped_stretches(data: &Dataset) -> (Vec<(usize, f64, f64)>, Vec<String>) {
-    let (mut out, mut notes) = (Vec::new(), Vec::new());
-    for (c, ch) in data.channels.iter().enumerate() {
-        let Some(tau) = &ch.tau else { continue };
-        for cl in crate::data::clip::clipped(tau) {
-            for r in &cl.runs {
-                out.push((c, data.t[r.start], data.t[r.end - 1]));
-            }
-            notes.push(format!(
-                "`tau.{}` reads exactly {} on {} samples in {} runs ({:.1} % of the record): \
-                 the channel is clipped at the end of its range (a saturated transducer or \
-                 converter); those stretches are left out of the fit on {}",
-                ch.name,
-                cl.limit,
-                cl.samples(),
-                cl.runs.len(),
-                100.0 * cl.samples() as f64 / tau.len().max(1) as f64,
-                ch.name
-            ));
-        }
-    }
-    (out, notes)
 }
 
 /// Indices of the candidates of the effects `keys` (kind and target), in
@@ -1192,9 +1166,7 @@ fn not_diagnosed(
 /// is consistently filtered first; the noise floor per coordinate is then
 /// estimated from it ([`noise_floor`]).
 pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Report {
-    let mut copts = CatalogOptions::default();
-    let (masked, clip_notes) = clipped_stretches(data);
-    copts.masked = masked;
+    let copts = CatalogOptions::default();
     let nominal = Dynamics::new(machine.clone());
     let prepared = prepare(machine, data, opts.filter.as_ref());
     let raw_data = data;
@@ -1203,7 +1175,6 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     let noise = noise_v.as_slice();
     let n = nominal.dof();
     let mut notes = data.notes.clone();
-    notes.extend(clip_notes);
     // Without a coordinate's positions the inverse dynamics of every other
     // one is wrong too (it moves them through M and V): nothing can be
     // fitted honestly, and a fit would make up effects.
@@ -1353,7 +1324,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // samples whose smoothed residual reaches into a masked stretch
     let reach = 4.0 * (data.residual_sigma + state_sigma(data).unwrap_or(0.0));
     let masked = |c: usize, k: usize| {
-        copts.masked.iter().any(|&(mc, a, b)| {
+        data.clipped.iter().any(|&(mc, a, b)| {
             mc == c
                 && data
                     .t

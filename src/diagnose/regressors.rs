@@ -903,10 +903,6 @@ pub struct CatalogOptions {
     /// Joints whose ripple period is settled (a fitted one), instead of
     /// the best period for the residual.
     pub ripple_at: Vec<(String, f64)>,
-    /// Stretches of the record left out of the fit on one coordinate's
-    /// row: (coordinate, first and last time, s), e.g. where its torque
-    /// channel is clipped at the end of its range.
-    pub masked: Vec<(usize, f64, f64)>,
 }
 
 impl CatalogOptions {
@@ -925,7 +921,6 @@ impl Default for CatalogOptions {
             only: None,
             change_at: Vec::new(),
             ripple_at: Vec::new(),
-            masked: Vec::new(),
         }
     }
 }
