@@ -832,3 +832,41 @@ fn tau_gain_slope_is_divided_out_with_the_gain() {
     assert_eq!(e.column.as_deref(), Some("q.shoulder"), "{e}");
     assert!(e.message.contains("not positive"), "{e}");
 }
+
+/// `time_scale`: stamps that run slow against the samples are divided by
+/// the factor, so the rates are the machine's (the planar arm's velocity
+/// from the analytic trajectory); a factor far from 1 is an error.
+#[test]
+fn a_time_scale_divides_the_stamps_and_restores_the_rates() {
+    // the samples were taken every 1/(100·1.02) s, stamped k/100
+    let s = 1.02;
+    let rows: Vec<Vec<String>> = rows(400, 0.01 / s, 0.0, 3)
+        .into_iter()
+        .enumerate()
+        .map(|(k, mut r)| {
+            r[0] = format!("{:.6}", k as f64 * 0.01);
+            r
+        })
+        .collect();
+    let text = to_csv(HEADER, &rows);
+    let opts = LoadOptions {
+        time_scale: s,
+        ..Default::default()
+    };
+    let d = load_csv_reader(text.as_bytes(), "test.csv", &planar2(), &opts).expect("loads");
+    assert!((d.dt - 0.01 / s).abs() < 1e-9, "{}", d.dt);
+    let k = 200;
+    let (_, qd, _) = traj(d.t[k]);
+    assert!((d.channels[0].qd[k] - qd[0]).abs() < 1e-4 * qd[0].abs().max(1.0));
+    assert!(
+        notes(&d).contains("time stamps divided by 1.02"),
+        "{}",
+        notes(&d)
+    );
+    let bad = LoadOptions {
+        time_scale: 3.0,
+        ..Default::default()
+    };
+    let e = load_csv_reader(text.as_bytes(), "test.csv", &planar2(), &bad).unwrap_err();
+    assert!(e.to_string().contains("time scale 3"), "{e}");
+}

@@ -2637,9 +2637,9 @@ fn a_clipped_torque_channel_is_left_out_of_the_fit() {
 /// 1.0101× its stamps (every q̈ 2 % low) beside swing Coulomb friction. The
 /// inertia-like residual was taken as a 0.04 kg "payload" 230 m from the
 /// head's frame (an inertia in disguise); a point mass farther out than
-/// the machine reaches is no payload.
+/// the machine reaches is no payload, and the clock is `time_scale`.
 #[test]
-fn no_payload_lies_beyond_the_machine() {
+fn a_fast_logger_clock_is_found_and_no_payload_lies_beyond_the_machine() {
     let nominal = feric().variant("feric3").expect("feric3");
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/independent/feric3_logger_clock_fast_swing_coulomb.csv");
@@ -2658,4 +2658,22 @@ fn no_payload_lies_beyond_the_machine() {
         (fc.parameters["coulomb"].value / 1800.0 - 1.0).abs() < 0.05,
         "{fc:?}"
     );
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "time_scale")
+        .unwrap_or_else(|| panic!("no clock: {:?}", r.effects));
+    let s = &e.parameters["time_scale"];
+    assert!((s.value / 1.0101 - 1.0).abs() < 5e-4, "{e:?}");
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+    // loading with the correction leaves the friction alone
+    let load = sylva::data::LoadOptions {
+        time_scale: s.value,
+        ..Default::default()
+    };
+    let r = diagnose_file(&nominal, &path, &load, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    effect_covering(&r, "coulomb", "swing", "coulomb", 1800.0);
+    assert_at_floor(&r);
 }

@@ -348,6 +348,11 @@ pub struct LoadArgs {
     /// sensor filter; `tau_lag` of `sylva diagnose`): undone on loading.
     #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
     pub tau_lag: f64,
+    /// The samples were taken this many times faster than their time
+    /// stamps say (a logger's clock off; `time_scale` of `sylva
+    /// diagnose`): the stamps are divided by it, before `--from`/`--to`.
+    #[arg(long, default_value_t = 1.0, value_name = "FACTOR")]
+    pub time_scale: f64,
     /// Compliance of drives whose angle column reads the drive side,
     /// `COORD=RAD_PER_NM,…`: the link angle is taken as q − compliance · τ
     /// (what `sylva diagnose` reports as `drive_compliance`).
@@ -468,6 +473,11 @@ impl LoadArgs {
                 "--tau-lag: expected a time constant in seconds, ≥ 0",
             ));
         }
+        if !(self.time_scale.is_finite() && self.time_scale > 0.5 && self.time_scale < 2.0) {
+            return Err(CliError::usage(
+                "--time-scale: expected the clock's rate over the stamps', a factor between 0.5 and 2",
+            ));
+        }
         if !self.tau_delay.is_finite() {
             return Err(CliError::usage("--tau-delay: expected a number of seconds"));
         }
@@ -482,6 +492,7 @@ impl LoadArgs {
             tau_gain_slope,
             tau_delay: self.tau_delay,
             tau_lag: self.tau_lag,
+            time_scale: self.time_scale,
             joint_compliance,
             angle_gain,
             tau_drift,

@@ -229,6 +229,22 @@ pub fn load_csv_reader<R: Read>(
             "the file has a header but no data rows".into(),
         ));
     }
+    if opts.time_scale != 1.0 {
+        let s = opts.time_scale;
+        if !(s.is_finite() && s > 0.5 && s < 2.0) {
+            return Err(err(
+                None,
+                Some("t"),
+                format!(
+                    "time scale {s}: expected a factor near 1 (the clock's rate over the stamps', between 0.5 and 2)"
+                ),
+            ));
+        }
+        t.iter_mut().for_each(|v| *v /= s);
+        notes.push(format!(
+            "time stamps divided by {s} (the samples were taken {s}× faster than stamped)"
+        ));
+    }
 
     // Time stamps: order, duplicates.
     for k in 1..t.len() {

@@ -255,6 +255,11 @@ pub struct LoadOptions {
     /// Time constant of a first-order lag of every torque column, s (a
     /// sensor filter): the lag is undone on loading (`--tau-lag`).
     pub tau_lag: f64,
+    /// The samples were taken this many times faster than their time
+    /// stamps say (a logger's clock or divider off; what `sylva diagnose`
+    /// reports as `time_scale`): the stamps are divided by it on loading,
+    /// before anything else (`--time-scale`; 1 leaves them).
+    pub time_scale: f64,
     /// Drive compliance by coordinate name, rad/(N·m) (m/N for a prismatic
     /// joint): the angle column reads the drive side of a compliant drive,
     /// and the link is `compliance · τ` behind it, so `q −= compliance · τ`
@@ -295,6 +300,7 @@ impl Default for LoadOptions {
             tau_gain_slope: Vec::new(),
             tau_delay: 0.0,
             tau_lag: 0.0,
+            time_scale: 1.0,
             joint_compliance: Vec::new(),
             angle_gain: Vec::new(),
             tau_drift: Vec::new(),

@@ -660,6 +660,7 @@ pub fn apply_to_toml(
             | EffectKind::DriveCompliance
             | EffectKind::TauDrift
             | EffectKind::AngleGain
+            | EffectKind::TimeScale
             | EffectKind::PayloadChange => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
@@ -1059,6 +1060,12 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
              calibration or gear ratio); fix the conversion, or load with --angle-gain {t}={g}",
             t = e.target,
             g = fmt(1.0 + v[0])
+        ),
+        EffectKind::TimeScale => format!(
+            "# not a model change: the samples were taken {s}× faster than their time stamps \
+             say (the logger's clock or divider); fix the time base, or load with \
+             --time-scale {s}",
+            s = fmt(1.0 + v[0])
         ),
         EffectKind::DriveCompliance => {
             let unit = match machine

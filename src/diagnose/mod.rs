@@ -454,6 +454,9 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     cands.extend(regressors::angle_gain_candidates(
         dynamics, &traj, &layout, opts,
     ));
+    cands.extend(regressors::time_scale_candidates(
+        dynamics, &traj, &layout, opts,
+    ));
     Problem {
         strokes: strokes(data),
         reach: machine_size(dynamics.machine()),
@@ -654,6 +657,10 @@ fn plausible(
         )),
         EffectKind::TauGain if values[0].abs() > 0.5 => Err(format!(
             "a torque-channel gain of {:.3} is not a calibration error",
+            1.0 + values[0]
+        )),
+        EffectKind::TimeScale if values[0].abs() > 0.1 => Err(format!(
+            "a clock {:.3}× its time stamps is not a logger's rate error",
             1.0 + values[0]
         )),
         EffectKind::AngleGain if values[0].abs() > 0.3 => Err(format!(
@@ -1776,6 +1783,7 @@ pub fn undo_recording_effects(
         let drift = at(EffectKind::TauDrift);
         let compliance = at(EffectKind::DriveCompliance);
         let angle_gain = 1.0 + at(EffectKind::AngleGain);
+        let clock = 1.0 + of_kind(EffectKind::TimeScale, None);
         if let Some(t) = &mut ch.tau {
             if drift != 0.0 {
                 crate::data::correct::undrift(t, data.dt, drift);
@@ -1800,12 +1808,35 @@ pub fn undo_recording_effects(
                 x.iter_mut().for_each(|v| *v /= angle_gain);
             }
         }
+        if clock != 1.0 {
+            // the machine's rates: the file's times the clock's factor
+            ch.qd.iter_mut().for_each(|v| *v *= clock);
+            ch.qdd.iter_mut().for_each(|v| *v *= clock * clock);
+            ch.qd_noise *= clock;
+            ch.qdd_noise *= clock * clock;
+            for s in [&mut ch.qd_source, &mut ch.qdd_source] {
+                if let crate::data::DerivativeSource::Gaussian { sigma } = s {
+                    *sigma /= clock;
+                }
+            }
+        }
         if let (Some(t), true) = (&ch.tau, compliance != 0.0) {
             // the link side: q, q̇, q̈ less compliance times τ and its rates
             let (rate, accel) = crate::data::correct::rates(t, data.dt);
             for (x, d) in [(&mut ch.q, t), (&mut ch.qd, &rate), (&mut ch.qdd, &accel)] {
                 *x = crate::data::correct::link_side(x, d, compliance);
             }
+        }
+    }
+    let clock = 1.0 + of_kind(EffectKind::TimeScale, None);
+    if clock != 1.0 {
+        // the machine's time: every span in samples stays, each second is
+        // 1/clock of a stamped one
+        out.t.iter_mut().for_each(|t| *t /= clock);
+        out.dt /= clock;
+        out.residual_sigma /= clock;
+        for c in &mut out.clipped {
+            (c.1, c.2) = (c.1 / clock, c.2 / clock);
         }
     }
     Some(out)
@@ -2237,9 +2268,9 @@ fn refine(
     // rates: next to a model effect its column misses their cross term
     // (a boom gain of 0.988 with a 577 kg head payload came out 0.9835
     // [0.9833, 0.9837], the boom 15× its floor)
-    let nonlinear = keys
-        .iter()
-        .any(|(k, _)| k.is_nonlinear() || *k == EffectKind::AngleGain);
+    let nonlinear = keys.iter().any(|(k, _)| {
+        k.is_nonlinear() || matches!(k, EffectKind::AngleGain | EffectKind::TimeScale)
+    });
     let mixed = keys.iter().any(|(k, _)| k.is_sensor()) && keys.iter().any(|(k, _)| !k.is_sensor());
     if !nonlinear && !mixed {
         return estimates;

@@ -133,6 +133,11 @@ pub enum EffectKind {
     /// inclinometer's calibration, a wrong gear ratio of an encoder). A
     /// property of the data, not of the model.
     AngleGain,
+    /// The logger's clock off its time stamps: the samples were taken
+    /// `scale` times faster than stamped (a divider giving 50.5 Hz for
+    /// 50), so every rate in the file is 1/scale, every acceleration
+    /// 1/scale² of the machine's. A property of the data, not of the model.
+    TimeScale,
     /// A compliant drive whose angle sensor sits on the drive side (an
     /// encoder on the slew motor or pinion): the link lags the measured
     /// angle by compliance · τ. A property of how the joint is measured,
@@ -181,6 +186,7 @@ impl EffectKind {
             EffectKind::TauLag => "tau_lag",
             EffectKind::DriveCompliance => "drive_compliance",
             EffectKind::AngleGain => "angle_gain",
+            EffectKind::TimeScale => "time_scale",
         }
     }
 
@@ -229,6 +235,7 @@ impl EffectKind {
                 | EffectKind::TauLag
                 | EffectKind::DriveCompliance
                 | EffectKind::AngleGain
+                | EffectKind::TimeScale
                 | EffectKind::PayloadChange
         )
     }
@@ -824,6 +831,49 @@ pub fn angle_gain_candidates(
         ));
     }
     out
+}
+
+/// The clock candidate: the samples were taken 1 + γ times faster than
+/// stamped, so the file's rates are the machine's over 1 + γ and the model
+/// evaluated at them is off by Δτ = γ (∂τ/∂q̇ · q̇ + 2 ∂τ/∂q̈ · q̈), over all
+/// coordinates at once (one directional derivative of the whole model, by
+/// central differences).
+pub fn time_scale_candidates(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    if !opts.wants(EffectKind::TimeScale, "clock") || layout.samples < 3 {
+        return Vec::new();
+    }
+    let h = 1e-6;
+    let per: Vec<Vec<f64>> = (0..layout.samples)
+        .into_par_iter()
+        .map(|k| {
+            let at = |s: f64| {
+                let qd: Vec<f64> = traj.qd[k].iter().map(|v| v * (1.0 + s)).collect();
+                let qdd: Vec<f64> = traj.qdd[k].iter().map(|v| v * (1.0 + 2.0 * s)).collect();
+                dynamics.inverse_dynamics(&traj.q[k], &qd, &qdd)
+            };
+            let (a, b) = (at(h), at(-h));
+            a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+        })
+        .collect();
+    let col = layout.stack(&per);
+    if col.iter().all(|v| *v == 0.0) {
+        return Vec::new();
+    }
+    vec![Candidate {
+        kind: EffectKind::TimeScale,
+        target: "clock".into(),
+        params: vec!["time_scale".into()],
+        cols: vec![col],
+        setting: None,
+        coords: Vec::new(),
+        extra: Vec::new(),
+        take_up_s: None,
+    }]
 }
 
 /// Drive-compliance candidates, one per actuated joint with a measured

@@ -181,6 +181,9 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             coordinate = Some(e.target.clone());
             parameters.insert("gain".into(), param(1.0 + v[0], var(0)));
         }
+        EffectKind::TimeScale => {
+            parameters.insert("time_scale".into(), param(1.0 + v[0], var(0)));
+        }
         EffectKind::DriveCompliance => {
             coordinate = Some(e.target.clone());
             parameters.insert("compliance".into(), param(v[0], var(0)));
@@ -690,11 +693,13 @@ pub fn print_table(r: &Report) {
             "effect", "where", "parameters (95 % interval)"
         );
         for (i, e) in r.effects.iter().enumerate() {
-            let place = e
-                .coordinate
-                .as_deref()
-                .or(e.link.as_deref())
-                .unwrap_or("all tau");
+            let place = e.coordinate.as_deref().or(e.link.as_deref()).unwrap_or(
+                if e.kind == "time_scale" {
+                    "clock"
+                } else {
+                    "all tau"
+                },
+            );
             let ps: Vec<String> = e
                 .parameters
                 .iter()
@@ -793,11 +798,13 @@ pub fn write_html(r: &Report, plots: &[(String, String)]) -> String {
             "<tr><td>{}</td><td class=l>{}</td><td class=l>{}</td><td class=l>{}</td><td>{:.1} %</td></tr>",
             i + 1,
             esc(&e.kind),
-            esc(e
-                .coordinate
-                .as_deref()
-                .or(e.link.as_deref())
-                .unwrap_or("all tau")),
+            esc(e.coordinate.as_deref().or(e.link.as_deref()).unwrap_or(
+                if e.kind == "time_scale" {
+                    "clock"
+                } else {
+                    "all tau"
+                }
+            )),
             esc(&ps.join("<br>")).replace("&lt;br&gt;", "<br>"),
             100.0 * e.explained_fraction
         );
