@@ -40,7 +40,9 @@ pub fn clipped(x: &[f64]) -> Vec<Clipped> {
         } else {
             x.iter().copied().fold(f64::INFINITY, f64::min)
         };
-        if !limit.is_finite() {
+        // (a force that reads exactly zero for a while is one-sided — a
+        // slack rope, a single-acting cylinder —, not a range's end)
+        if !limit.is_finite() || limit == 0.0 {
             continue;
         }
         let at = x.iter().filter(|&&v| v == limit).count();

@@ -421,9 +421,14 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         dt: data.dt,
         t0: data.t.first().copied().unwrap_or(0.0),
     };
-    let mut cands = catalog(dynamics, &traj, &layout, &y, opts);
+    // clipped stretches out of the residual before any search sees it,
+    // and out of every column once all are built
+    let masked = masked_entries(&layout, &traj, data);
     let mut y = y;
-    mask(&layout, &traj, data, &mut y, &mut cands);
+    for &e in &masked {
+        y[e] = 0.0;
+    }
+    let mut cands = catalog(dynamics, &traj, &layout, &y, opts);
     let m = dynamics.machine();
     let names: Vec<String> = data.channels.iter().map(|c| c.name.clone()).collect();
     let tau: Vec<Option<&[f64]>> = data.channels.iter().map(|c| c.tau.as_deref()).collect();
@@ -457,6 +462,15 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     cands.extend(regressors::time_scale_candidates(
         dynamics, &traj, &layout, opts,
     ));
+    for c in &mut cands {
+        for col in c.cols.iter_mut().chain(c.extra.iter_mut()) {
+            for &e in &masked {
+                if let Some(v) = col.get_mut(e) {
+                    *v = 0.0;
+                }
+            }
+        }
+    }
     Problem {
         strokes: strokes(data),
         reach: machine_size(dynamics.machine()),
@@ -473,19 +487,14 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     }
 }
 
-/// Leaves the clipped stretches of `data` out of the fit: the entries of `y`
-/// and of every candidate's columns on the coordinate's row are zeroed at
-/// each output sample whose filters reach into a stretch (the residual
-/// kernel's half-width plus four state-kernel σ).
-fn mask(
-    layout: &Layout,
-    traj: &Trajectory<'_>,
-    data: &Dataset,
-    y: &mut [f64],
-    cands: &mut [Candidate],
-) {
+/// The stacked entries (output sample × row) that the clipped stretches of
+/// `data` reach: those of the coordinate's row at each output sample whose
+/// filters reach into a stretch (the residual kernel's half-width plus four
+/// state-kernel σ). They are zeroed in the residual and in every column, so
+/// the fit leaves them out.
+fn masked_entries(layout: &Layout, traj: &Trajectory<'_>, data: &Dataset) -> Vec<usize> {
     if data.clipped.is_empty() {
-        return;
+        return Vec::new();
     }
     let reach = (layout.kernel.len() / 2) as f64 * traj.dt + 4.0 * state_sigma(data).unwrap_or(0.0);
     let rows = layout.rows.len();
@@ -501,16 +510,7 @@ fn mask(
             }
         }
     }
-    for &e in &hit {
-        y[e] = 0.0;
-        for c in cands.iter_mut() {
-            for col in c.cols.iter_mut().chain(c.extra.iter_mut()) {
-                if let Some(v) = col.get_mut(e) {
-                    *v = 0.0;
-                }
-            }
-        }
-    }
+    hit
 }
 
 /// Indices of the candidates of the effects `keys` (kind and target), in
@@ -1752,6 +1752,39 @@ pub fn undo_recording_effects(
         of_kind(EffectKind::TauLag, None),
     );
     let mut out = data.clone();
+    // the clock first, as the loader does (`--time-scale`): every other
+    // correction is in the machine's seconds
+    let clock = 1.0 + of_kind(EffectKind::TimeScale, None);
+    if clock != 1.0 {
+        // every span in samples stays, each second is 1/clock of a stamped
+        // one; derived rates are the machine's times the clock's factor
+        // (measured rate columns already are the machine's)
+        out.t.iter_mut().for_each(|t| *t /= clock);
+        out.dt /= clock;
+        out.residual_sigma /= clock;
+        for c in &mut out.clipped {
+            (c.1, c.2) = (c.1 / clock, c.2 / clock);
+        }
+        for ch in &mut out.channels {
+            use crate::data::DerivativeSource;
+            if !matches!(ch.qd_source, DerivativeSource::Measured) {
+                ch.qd.iter_mut().for_each(|v| *v *= clock);
+                ch.qd_noise *= clock;
+                ch.qd_bias *= clock;
+            }
+            if !matches!(ch.qdd_source, DerivativeSource::Measured) {
+                ch.qdd.iter_mut().for_each(|v| *v *= clock * clock);
+                ch.qdd_noise *= clock * clock;
+                ch.qdd_bias *= clock * clock;
+            }
+            for s in [&mut ch.qd_source, &mut ch.qdd_source] {
+                if let DerivativeSource::Gaussian { sigma } = s {
+                    *sigma /= clock;
+                }
+            }
+        }
+    }
+    let dt = out.dt;
     for e in sensor
         .iter()
         .filter(|e| e.kind == Some(EffectKind::PayloadChange))
@@ -1783,10 +1816,9 @@ pub fn undo_recording_effects(
         let drift = at(EffectKind::TauDrift);
         let compliance = at(EffectKind::DriveCompliance);
         let angle_gain = 1.0 + at(EffectKind::AngleGain);
-        let clock = 1.0 + of_kind(EffectKind::TimeScale, None);
         if let Some(t) = &mut ch.tau {
             if drift != 0.0 {
-                crate::data::correct::undrift(t, data.dt, drift);
+                crate::data::correct::undrift(t, dt, drift);
             }
             if slope != 0.0 {
                 // (gain + slope·q)·τ: the part along the stroke here, the
@@ -1798,9 +1830,9 @@ pub fn undo_recording_effects(
                     }
                 }
             }
-            *t = crate::data::correct::undo(t, data.dt, gain, delay);
+            *t = crate::data::correct::undo(t, dt, gain, delay);
             if lag != 0.0 {
-                *t = crate::data::correct::unlag(t, data.dt, lag);
+                *t = crate::data::correct::unlag(t, dt, lag);
             }
         }
         if angle_gain != 1.0 {
@@ -1808,35 +1840,12 @@ pub fn undo_recording_effects(
                 x.iter_mut().for_each(|v| *v /= angle_gain);
             }
         }
-        if clock != 1.0 {
-            // the machine's rates: the file's times the clock's factor
-            ch.qd.iter_mut().for_each(|v| *v *= clock);
-            ch.qdd.iter_mut().for_each(|v| *v *= clock * clock);
-            ch.qd_noise *= clock;
-            ch.qdd_noise *= clock * clock;
-            for s in [&mut ch.qd_source, &mut ch.qdd_source] {
-                if let crate::data::DerivativeSource::Gaussian { sigma } = s {
-                    *sigma /= clock;
-                }
-            }
-        }
         if let (Some(t), true) = (&ch.tau, compliance != 0.0) {
             // the link side: q, q̇, q̈ less compliance times τ and its rates
-            let (rate, accel) = crate::data::correct::rates(t, data.dt);
+            let (rate, accel) = crate::data::correct::rates(t, dt);
             for (x, d) in [(&mut ch.q, t), (&mut ch.qd, &rate), (&mut ch.qdd, &accel)] {
                 *x = crate::data::correct::link_side(x, d, compliance);
             }
-        }
-    }
-    let clock = 1.0 + of_kind(EffectKind::TimeScale, None);
-    if clock != 1.0 {
-        // the machine's time: every span in samples stays, each second is
-        // 1/clock of a stamped one
-        out.t.iter_mut().for_each(|t| *t /= clock);
-        out.dt /= clock;
-        out.residual_sigma /= clock;
-        for c in &mut out.clipped {
-            (c.1, c.2) = (c.1 / clock, c.2 / clock);
         }
     }
     Some(out)

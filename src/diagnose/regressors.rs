@@ -851,9 +851,20 @@ pub fn time_scale_candidates(
     let per: Vec<Vec<f64>> = (0..layout.samples)
         .into_par_iter()
         .map(|k| {
+            // measured rate columns are the machine's already
+            let derived = |c: usize| {
+                !matches!(
+                    traj.smooth.get(c),
+                    Some(crate::data::DerivativeSource::Measured)
+                )
+            };
             let at = |s: f64| {
-                let qd: Vec<f64> = traj.qd[k].iter().map(|v| v * (1.0 + s)).collect();
-                let qdd: Vec<f64> = traj.qdd[k].iter().map(|v| v * (1.0 + 2.0 * s)).collect();
+                let qd: Vec<f64> = (traj.qd[k].iter().enumerate())
+                    .map(|(c, v)| if derived(c) { v * (1.0 + s) } else { *v })
+                    .collect();
+                let qdd: Vec<f64> = (traj.qdd[k].iter().enumerate())
+                    .map(|(c, v)| if derived(c) { v * (1.0 + 2.0 * s) } else { *v })
+                    .collect();
                 dynamics.inverse_dynamics(&traj.q[k], &qd, &qdd)
             };
             let (a, b) = (at(h), at(-h));
