@@ -2631,6 +2631,17 @@ fn a_clipped_torque_channel_is_left_out_of_the_fit() {
         "{:?}",
         r.notes
     );
+    // found on the values as read, whatever torque correction follows
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric5_boom_channel_clipped_stick_asymmetric_viscous.csv");
+    let model = sylva::InterpretedModel::from_machine(feric().variant("feric5").expect("feric5"));
+    let load = sylva::data::LoadOptions {
+        tau_delay: 0.002,
+        tau_drift: vec![("boom".into(), 10.0)],
+        ..Default::default()
+    };
+    let d = sylva::data::load_csv(&path, &model, &load).expect("loads");
+    assert_eq!(d.clipped.len(), 2, "{:?}", d.clipped);
 }
 
 /// Regression (ninth blind round, case 3, Pinocchio): the logger's clock

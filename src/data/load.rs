@@ -440,6 +440,10 @@ pub fn load_csv_reader<R: Read>(
         ));
     }
 
+    // Clipped torque channels, on the values as read: resampling and the
+    // torque corrections below would break the exact repeats at the limit.
+    let clipped = clipped_stretches(&t, &cols, &mut notes);
+
     // Uniform time grid.
     let n1 = t.len();
     if n1 < 2 {
@@ -862,7 +866,6 @@ pub fn load_csv_reader<R: Read>(
             missing_coords.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ")
         ));
     }
-    let clipped = clipped_stretches(&t_uniform, &channels, &mut notes);
     Ok(Dataset {
         residual_sigma: 0.0,
         clipped,
@@ -875,16 +878,17 @@ pub fn load_csv_reader<R: Read>(
     })
 }
 
-/// The clipped stretches of the measured torque channels (see
-/// [`super::clip`]), each noted: (coordinate, first and last time, s).
+/// The clipped stretches of the torque columns (see [`super::clip`]), each
+/// noted: (coordinate, first and last time, s).
 fn clipped_stretches(
     t: &[f64],
-    channels: &[Channel],
+    cols: &[Column],
     notes: &mut Vec<String>,
 ) -> Vec<(usize, f64, f64)> {
     let mut out = Vec::new();
-    for (c, ch) in channels.iter().enumerate() {
-        let Some(tau) = &ch.tau else { continue };
+    for col in cols.iter().filter(|c| matches!(c.kind, Kind::Tau)) {
+        let (c, tau) = (col.coord, &col.values);
+        let name = col.header.strip_prefix("tau.").unwrap_or(&col.header);
         for cl in super::clip::clipped(tau) {
             for r in &cl.runs {
                 out.push((c, t[r.start], t[r.end - 1]));
@@ -893,12 +897,12 @@ fn clipped_stretches(
                 "`tau.{}` reads exactly {} on {} samples in {} runs ({:.1} % of the record): \
                  the channel is clipped at the end of its range (a saturated transducer or \
                  converter); `sylva diagnose` leaves those stretches out of its fit on {}",
-                ch.name,
+                name,
                 cl.limit,
                 cl.samples(),
                 cl.runs.len(),
                 100.0 * cl.samples() as f64 / tau.len().max(1) as f64,
-                ch.name
+                name
             ));
         }
     }
