@@ -742,10 +742,29 @@ pub fn drift_candidates(
     out
 }
 
-/// −(τ(x + h·d) − τ(x − h·d)) / (2h) at sample `k`, x = coordinate `c`'s
-/// (q, q̇, q̈): how the modelled generalized forces change per unit of a
-/// reading that is `d` too high (a sensor offset: d = (1, 0, 0)), by
-/// central differences of the whole model.
+/// (τ(x(h)) − τ(x(−h))) / (2h) at sample `k`: the central difference of
+/// the whole model along a change of the state, `shift(s, q, q̇, q̈)`
+/// moving sample `k`'s state by s along it.
+fn state_derivative(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    k: usize,
+    h: f64,
+    shift: impl Fn(f64, &mut [f64], &mut [f64], &mut [f64]),
+) -> Vec<f64> {
+    let shifted = |s: f64| {
+        let (mut q, mut qd, mut qdd) = (traj.q[k].clone(), traj.qd[k].clone(), traj.qdd[k].clone());
+        shift(s, &mut q, &mut qd, &mut qdd);
+        dynamics.inverse_dynamics(&q, &qd, &qdd)
+    };
+    let (a, b) = (shifted(h), shifted(-h));
+    a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+}
+
+/// −∂τ/∂x · d at sample `k`, x = coordinate `c`'s (q, q̇, q̈): how the
+/// modelled generalized forces change per unit of a reading that is `d`
+/// too high (a sensor offset: d = (1, 0, 0)), by central differences of
+/// the whole model.
 fn reading_high(
     dynamics: &Dynamics,
     traj: &Trajectory<'_>,
@@ -754,18 +773,12 @@ fn reading_high(
     d: [f64; 3],
     h: f64,
 ) -> Vec<f64> {
-    let shifted = |s: f64| {
-        let (mut q, mut qd, mut qdd) = (traj.q[k].clone(), traj.qd[k].clone(), traj.qdd[k].clone());
+    let along = state_derivative(dynamics, traj, k, h, |s, q, qd, qdd| {
         q[c] += s * d[0];
         qd[c] += s * d[1];
         qdd[c] += s * d[2];
-        dynamics.inverse_dynamics(&q, &qd, &qdd)
-    };
-    let (a, b) = (shifted(h), shifted(-h));
-    a.iter()
-        .zip(&b)
-        .map(|(x, y)| -(x - y) / (2.0 * h))
-        .collect()
+    });
+    along.into_iter().map(|x| -x).collect()
 }
 
 /// The stacked column of a reading of coordinate `c` that is `dir(k)` too
@@ -858,17 +871,12 @@ pub fn time_scale_candidates(
                     Some(crate::data::DerivativeSource::Measured)
                 )
             };
-            let at = |s: f64| {
-                let qd: Vec<f64> = (traj.qd[k].iter().enumerate())
-                    .map(|(c, v)| if derived(c) { v * (1.0 + s) } else { *v })
-                    .collect();
-                let qdd: Vec<f64> = (traj.qdd[k].iter().enumerate())
-                    .map(|(c, v)| if derived(c) { v * (1.0 + 2.0 * s) } else { *v })
-                    .collect();
-                dynamics.inverse_dynamics(&traj.q[k], &qd, &qdd)
-            };
-            let (a, b) = (at(h), at(-h));
-            a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
+            state_derivative(dynamics, traj, k, h, |s, _, qd, qdd| {
+                for c in (0..qd.len()).filter(|&c| derived(c)) {
+                    qd[c] *= 1.0 + s;
+                    qdd[c] *= 1.0 + 2.0 * s;
+                }
+            })
         })
         .collect();
     let col = layout.stack(&per);
