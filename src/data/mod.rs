@@ -170,6 +170,14 @@ impl Dataset {
         self.t.is_empty()
     }
 
+    /// Whether time `t` lies within `reach` seconds of a clipped stretch
+    /// of coordinate `c`'s torque channel ([`Dataset::clipped`]).
+    pub fn clipped_near(&self, c: usize, t: f64, reach: f64) -> bool {
+        self.clipped
+            .iter()
+            .any(|&(mc, a, b)| mc == c && t >= a - reach && t <= b + reach)
+    }
+
     /// Sample range whose derivatives come from centred fits.
     pub fn interior(&self) -> std::ops::Range<usize> {
         let n = self.t.len();

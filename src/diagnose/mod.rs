@@ -501,11 +501,8 @@ fn masked_entries(layout: &Layout, traj: &Trajectory<'_>, data: &Dataset) -> Vec
     let mut hit = Vec::new();
     for i in 0..layout.out_samples() {
         let t = traj.t0 + layout.input_index(i) as f64 * traj.dt;
-        for &(c, a, b) in &data.clipped {
-            if let Some(ri) = layout.row_of(c)
-                && t >= a - reach
-                && t <= b + reach
-            {
+        for (ri, &c) in layout.rows.iter().enumerate() {
+            if data.clipped_near(c, t, reach) {
                 hit.push(i * rows + ri);
             }
         }
@@ -1331,13 +1328,9 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // samples whose smoothed residual reaches into a masked stretch
     let reach = 4.0 * (data.residual_sigma + state_sigma(data).unwrap_or(0.0));
     let masked = |c: usize, k: usize| {
-        data.clipped.iter().any(|&(mc, a, b)| {
-            mc == c
-                && data
-                    .t
-                    .get(k)
-                    .is_some_and(|&t| t >= a - reach && t <= b + reach)
-        })
+        data.t
+            .get(k)
+            .is_some_and(|&t| data.clipped_near(c, t, reach))
     };
     let rms = |r: &[Vec<f64>], c: usize| {
         let (sum, count) = r
