@@ -870,3 +870,80 @@ fn a_time_scale_divides_the_stamps_and_restores_the_rates() {
     let e = load_csv_reader(text.as_bytes(), "test.csv", &planar2(), &bad).unwrap_err();
     assert!(e.to_string().contains("time scale 3"), "{e}");
 }
+
+/// `--angle-delay` and per-channel `--tau-delay` / `--tau-lag`: a column
+/// written late by an exact number of samples is read back on time (the
+/// linear analytic signal makes the interpolation exact), only on the
+/// channel named, measured rates with it; a first-order lag written by its
+/// exact recursion is undone to the smoothing's accuracy; a delay longer
+/// than a quarter of the record is an error naming the flag.
+#[test]
+fn per_channel_delays_and_lags_correct_only_their_own_columns() {
+    let (d, tc) = (0.05f64, 0.02f64);
+    let late = |t: f64| (t - d).max(0.0);
+    let mut text = String::from("t,q.shoulder,qd.shoulder,q.elbow,tau.shoulder,tau.elbow\n");
+    // tau.elbow = a slow sine through T·ẏ + y = x, by its exact recursion
+    let x = |t: f64| (0.7 * t).sin();
+    let (dt, n) = (0.01f64, 600);
+    let a = (-dt / tc).exp();
+    let mut y = x(0.0);
+    let mut lagged = Vec::new();
+    for k in 0..n {
+        if k > 0 {
+            // exact for x linear over the step
+            let (x0, x1) = (x((k - 1) as f64 * dt), x(k as f64 * dt));
+            let s = (x1 - x0) / dt;
+            y = x1 - s * tc + (y - x0 + s * tc) * a;
+        }
+        lagged.push(y);
+    }
+    for (k, y) in lagged.iter().enumerate() {
+        let t = k as f64 * dt;
+        text += &format!(
+            "{t},{},0.3,{},{},{y}\n",
+            0.3 * late(t),
+            0.1 * t,
+            2.0 * late(t)
+        );
+    }
+    let opts = LoadOptions {
+        angle_delay: vec![("shoulder".into(), d)],
+        tau_delay_channels: vec![("shoulder".into(), d)],
+        tau_lag_channels: vec![("elbow".into(), tc)],
+        ..LoadOptions::default()
+    };
+    let data = load_csv_reader(text.as_bytes(), "late.csv", &planar2(), &opts).expect("loads");
+    let (sh, el) = (
+        data.channel("shoulder").unwrap(),
+        data.channel("elbow").unwrap(),
+    );
+    let mut worst = [0.0f64; 2];
+    for (k, raw) in lagged.iter().enumerate().take(n - 20).skip(20) {
+        let t = data.t[k];
+        assert!((sh.q[k] - 0.3 * t).abs() < 1e-9, "q at {k}: {}", sh.q[k]);
+        assert!(
+            (sh.tau.as_ref().unwrap()[k] - 2.0 * t).abs() < 1e-9,
+            "tau at {k}"
+        );
+        assert!((sh.qd[k] - 0.3).abs() < 1e-9, "measured q̇ at {k}");
+        // the other position column is untouched
+        assert!((el.q[k] - 0.1 * t).abs() < 1e-9, "elbow q at {k}");
+        let undone = el.tau.as_ref().unwrap()[k];
+        worst[0] = f64::max(worst[0], (undone - x(t)).abs());
+        worst[1] = f64::max(worst[1], (raw - x(t)).abs());
+    }
+    // the lag (T·ω ≈ 1.4 % of the amplitude) is undone to a tenth of it
+    assert!(worst[0] < 0.1 * worst[1], "{worst:?}");
+    let bad = LoadOptions {
+        angle_delay: vec![("shoulder".into(), 2.0)],
+        ..LoadOptions::default()
+    };
+    let e = load_csv_reader(text.as_bytes(), "late.csv", &planar2(), &bad).unwrap_err();
+    assert!(e.to_string().contains("--angle-delay shoulder=2"), "{e}");
+    let bad = LoadOptions {
+        tau_lag_channels: vec![("wrist".into(), tc)],
+        ..LoadOptions::default()
+    };
+    let e = load_csv_reader(text.as_bytes(), "late.csv", &planar2(), &bad).unwrap_err();
+    assert!(e.to_string().contains("--tau-lag names `wrist`"), "{e}");
+}

@@ -2688,3 +2688,78 @@ fn a_fast_logger_clock_is_found_and_no_payload_lies_beyond_the_machine() {
     effect_covering(&r, "coulomb", "swing", "coulomb", 1800.0);
     assert_at_floor(&r);
 }
+
+/// Regression (ninth blind round, case 4): the boom's torque channel read
+/// through a 10 ms first-order lag, the stick's through 4 ms, the swing's
+/// on time, beside boom Coulomb friction of 2500 N·m (Pinocchio). One
+/// delay shared by every channel made the swing worse and left the boom
+/// and stick above their floors; each channel now has its own timing
+/// candidate, and loading with the reported flags leaves the friction
+/// alone.
+#[test]
+fn torque_channels_lagging_by_different_times_are_timed_one_by_one() {
+    let file = "feric8_boom_and_stick_torque_lags_differ_boom_coulomb.csv";
+    let r = diagnose_independent(file);
+    effect_covering(&r, "coulomb", "boom", "coulomb", 2500.0);
+    let timing = |coord: &str| {
+        r.effects
+            .iter()
+            .find(|e| {
+                ["tau_lag", "tau_delay"].contains(&e.kind.as_str())
+                    && e.coordinate.as_deref() == Some(coord)
+            })
+            .unwrap_or_else(|| panic!("no timing of {coord}: {:?}", r.effects))
+    };
+    let value = |e: &sylva::diagnose::Effect| {
+        e.parameters
+            .get("time_constant")
+            .or_else(|| e.parameters.get("delay"))
+            .map(|p| p.value)
+            .unwrap_or(f64::NAN)
+    };
+    let (boom, stick) = (timing("boom"), timing("stick"));
+    // a 10 ms lag is told from a delay (it differs at second order)
+    assert_eq!(boom.kind, "tau_lag", "{boom:?}");
+    assert!((value(boom) / 0.010 - 1.0).abs() < 0.03, "{boom:?}");
+    assert!((value(stick) / 0.004 - 1.0).abs() < 0.05, "{stick:?}");
+    assert!(
+        !r.effects.iter().any(|e| e.kind.starts_with("tau_")
+            && (e.coordinate.is_none() || e.coordinate.as_deref() == Some("swing"))),
+        "no shared or swing timing: {:?}",
+        r.effects
+    );
+    assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
+    assert_at_floor(&r);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent")
+        .join(file);
+    let load = sylva::data::LoadOptions {
+        tau_lag_channels: vec![("boom".into(), 0.010), ("stick".into(), 0.004)],
+        ..Default::default()
+    };
+    let r = diagnose_file(&feric(), &path, &load, &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    effect_covering(&r, "coulomb", "boom", "coulomb", 2500.0);
+    assert_at_floor(&r);
+}
+
+/// Regression (ninth blind round, case 8): the Hooke joint's angles (pin,
+/// head) from a wireless node, 8 ms late, quantised to 12 bits and with
+/// packets lost (Pinocchio). Nothing was found and the joint stayed 1.7–2.8×
+/// its floor; each angle channel now has its own delay candidate.
+#[test]
+fn late_angle_channels_are_found_one_by_one() {
+    let file = "feric5_late_quantised_hooke_angles_with_gaps.csv";
+    let r = diagnose_feric5(file, &Default::default());
+    for coord in ["pin", "head"] {
+        effect_covering(&r, "angle_delay", coord, "delay", 0.008);
+    }
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+    let load = sylva::data::LoadOptions {
+        angle_delay: vec![("pin".into(), 0.008), ("head".into(), 0.008)],
+        ..Default::default()
+    };
+    let r = diagnose_feric5(file, &load);
+    assert!(r.effects.is_empty(), "{:?}", r.effects);
+}

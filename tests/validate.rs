@@ -672,7 +672,7 @@ fn cli_validate_reports_bad_data_with_the_line() {
     );
 }
 
-/// `--tau-gain`, `--tau-delay`, `--tau-lag`, `--joint-compliance`, `--angle-gain`, `--tau-drift` and `--from`/`--to` (validate and
+/// `--tau-gain`, `--tau-delay`, `--tau-lag`, `--angle-delay`, `--joint-compliance`, `--angle-gain`, `--tau-drift` and `--from`/`--to` (validate and
 /// diagnose): a malformed
 /// flag is a usage error naming the item and the form; a coordinate the
 /// model does not have, or one without a torque column, names the file
@@ -731,7 +731,50 @@ fn cli_tau_corrections_reject_bad_flags_clearly() {
         );
         let (code, err) = run(cmd, &["--tau-lag=-0.01"]);
         assert_eq!(code, Some(2), "{err}");
-        assert!(err.contains("--tau-lag: expected a time constant"), "{err}");
+        assert!(
+            err.contains("--tau-lag `-0.01`: expected a time constant"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--tau-delay", "shoulder=soon"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(
+            err.contains(
+                "--tau-delay `shoulder=soon`: expected a number of seconds, or COORD=SECONDS"
+            ),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--tau-delay", "elbow=0.01"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("no `tau.elbow` column"), "{err}");
+        let (code, err) = run(cmd, &["--tau-lag", "shoulder=1.0"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.contains("--tau-lag shoulder=1 s: must be a positive"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--angle-delay", "elbow"]);
+        assert_eq!(code, Some(2), "{err}");
+        assert!(
+            err.contains("--angle-delay `elbow`: expected COORD=SECONDS"),
+            "{err}"
+        );
+        let (code, err) = run(cmd, &["--angle-delay", "wrist=0.01"]);
+        assert_eq!(code, Some(1), "{err}");
+        assert!(err.contains("--angle-delay names `wrist`"), "{err}");
+        // a delay for every channel and one channel's own, together
+        let (code, err) = run(
+            cmd,
+            &[
+                "--tau-delay",
+                "0.002",
+                "--tau-delay",
+                "shoulder=0.01",
+                "--angle-delay",
+                "elbow=0.01",
+            ],
+        );
+        assert!(matches!(code, Some(0 | 3)), "{code:?} {err}");
+        assert!(!err.contains("error"), "{err}");
         let (code, err) = run(cmd, &["--tau-lag", "1.0"]);
         assert_eq!(code, Some(1), "{err}");
         assert!(

@@ -336,18 +336,26 @@ pub struct LoadArgs {
     #[arg(long, value_name = "COORD=GAIN,...")]
     pub tau_gain: Option<String>,
     /// Delay of the torque columns against the angles, s: they are read
-    /// this much later (`tau_delay` of `sylva diagnose`).
+    /// this much later (`tau_delay` of `sylva diagnose`). A number for
+    /// every column, or `COORD=SECONDS,…` for single columns (logged
+    /// through their own paths); repeat the flag to give both.
     #[arg(
         long,
-        default_value_t = 0.0,
         allow_hyphen_values = true,
-        value_name = "SECONDS"
+        value_name = "SECONDS|COORD=SECONDS,..."
     )]
-    pub tau_delay: f64,
+    pub tau_delay: Vec<String>,
     /// Time constant of a first-order lag of the torque columns, s (a
-    /// sensor filter; `tau_lag` of `sylva diagnose`): undone on loading.
-    #[arg(long, default_value_t = 0.0, value_name = "SECONDS")]
-    pub tau_lag: f64,
+    /// sensor filter; `tau_lag` of `sylva diagnose`): undone on loading. A
+    /// number for every column, or `COORD=SECONDS,…` for single columns;
+    /// repeat the flag to give both.
+    #[arg(long, value_name = "SECONDS|COORD=SECONDS,...")]
+    pub tau_lag: Vec<String>,
+    /// Delay of angle (position) columns against the torques, `COORD=SECONDS,…`:
+    /// the column (and its measured qd/qdd) is read this much later (a
+    /// sensor on its own node; `angle_delay` of `sylva diagnose`).
+    #[arg(long, value_name = "COORD=SECONDS,...", allow_hyphen_values = true)]
+    pub angle_delay: Option<String>,
     /// The samples were taken this many times faster than their time
     /// stamps say (a logger's clock off; `time_scale` of `sylva
     /// diagnose`): the stamps are divided by it, before `--from`/`--to`.
@@ -418,6 +426,32 @@ fn named_values(
     Ok(out)
 }
 
+/// A timing flag given as a number (every torque column; several add up)
+/// or as `COORD=SECONDS,…` (single columns), each value passing `ok`.
+fn timing(
+    flag: &str,
+    given: &[String],
+    expected: &str,
+    ok: impl Fn(f64) -> bool + Copy,
+) -> Result<(f64, Vec<(String, f64)>), CliError> {
+    let (mut all, mut channels) = (0.0, Vec::new());
+    for g in given {
+        if g.contains('=') {
+            channels.extend(named_values(flag, Some(g), expected, ok)?);
+            continue;
+        }
+        match g.trim().parse::<f64>() {
+            Ok(v) if v.is_finite() && ok(v) => all += v,
+            _ => {
+                return Err(CliError::usage(format!(
+                    "{flag} `{g}`: expected {expected}"
+                )));
+            }
+        }
+    }
+    Ok((all, channels))
+}
+
 impl LoadArgs {
     /// The loader options these flags ask for.
     pub fn options(&self) -> Result<crate::data::LoadOptions, CliError> {
@@ -468,18 +502,28 @@ impl LoadArgs {
             ))),
         })
         .collect::<Result<Vec<_>, _>>()?;
-        if !(self.tau_lag.is_finite() && self.tau_lag >= 0.0) {
-            return Err(CliError::usage(
-                "--tau-lag: expected a time constant in seconds, ≥ 0",
-            ));
-        }
+        let (tau_delay, tau_delay_channels) = timing(
+            "--tau-delay",
+            &self.tau_delay,
+            "a number of seconds, or COORD=SECONDS, e.g. 0.004 or boom=0.01",
+            |_| true,
+        )?;
+        let (tau_lag, tau_lag_channels) = timing(
+            "--tau-lag",
+            &self.tau_lag,
+            "a time constant in seconds ≥ 0, or COORD=SECONDS, e.g. 0.004 or boom=0.01",
+            |v| v >= 0.0,
+        )?;
+        let angle_delay = named_values(
+            "--angle-delay",
+            self.angle_delay.as_deref(),
+            "COORD=SECONDS with a number of seconds, e.g. head=0.008",
+            |_| true,
+        )?;
         if !(self.time_scale.is_finite() && self.time_scale > 0.5 && self.time_scale < 2.0) {
             return Err(CliError::usage(
                 "--time-scale: expected the clock's rate over the stamps', a factor between 0.5 and 2",
             ));
-        }
-        if !self.tau_delay.is_finite() {
-            return Err(CliError::usage("--tau-delay: expected a number of seconds"));
         }
         Ok(LoadOptions {
             max_gap: self.max_gap,
@@ -490,8 +534,11 @@ impl LoadArgs {
             },
             tau_gain,
             tau_gain_slope,
-            tau_delay: self.tau_delay,
-            tau_lag: self.tau_lag,
+            tau_delay,
+            tau_lag,
+            tau_delay_channels,
+            tau_lag_channels,
+            angle_delay,
             time_scale: self.time_scale,
             joint_compliance,
             angle_gain,

@@ -749,6 +749,78 @@ pub fn load_csv_reader<R: Read>(
             opts.tau_lag * 1e3
         ));
     }
+    // one channel's own timing, on top of the shared delay and lag
+    let longest = 0.25 * dt * n as f64;
+    for (name, delay) in &opts.tau_delay_channels {
+        let c = coordinate_of("--tau-delay", name, &names)?;
+        if !(delay.is_finite() && delay.abs() < longest) {
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--tau-delay {name}={delay} s: must be finite and shorter than a quarter of \
+                     the recording"
+                ),
+            ));
+        }
+        let i = tau_column(&cols, c, "--tau-delay", name)?;
+        cols[i].values = super::correct::advance(&cols[i].values, dt, *delay);
+        notes.push(format!(
+            "`tau.{name}` read {} ms later (its own delay against the angles)",
+            delay * 1e3
+        ));
+    }
+    for (name, lag) in &opts.tau_lag_channels {
+        let c = coordinate_of("--tau-lag", name, &names)?;
+        if !(lag.is_finite() && *lag > 0.0 && *lag < longest) {
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--tau-lag {name}={lag} s: must be a positive time constant shorter than a \
+                     quarter of the recording"
+                ),
+            ));
+        }
+        let i = tau_column(&cols, c, "--tau-lag", name)?;
+        cols[i].values = super::correct::unlag(&cols[i].values, dt, *lag);
+        notes.push(format!(
+            "`tau.{name}` corrected for its own first-order lag of {} ms",
+            lag * 1e3
+        ));
+    }
+    for (name, delay) in &opts.angle_delay {
+        let c = coordinate_of("--angle-delay", name, &names)?;
+        if !(delay.is_finite() && delay.abs() < longest) {
+            return Err(err(
+                None,
+                None,
+                format!(
+                    "--angle-delay {name}={delay} s: must be finite and shorter than a quarter \
+                     of the recording"
+                ),
+            ));
+        }
+        let mut found = false;
+        for col in cols
+            .iter_mut()
+            .filter(|x| x.coord == c && matches!(x.kind, Kind::Q | Kind::Qd | Kind::Qdd))
+        {
+            col.values = super::correct::advance(&col.values, dt, *delay);
+            found = true;
+        }
+        if !found {
+            return Err(err(
+                None,
+                None,
+                format!("--angle-delay {name}=…: the file has no `q.{name}` column to correct"),
+            ));
+        }
+        notes.push(format!(
+            "`q.{name}` read {} ms later (its delay against the torques; measured qd/qdd too)",
+            delay * 1e3
+        ));
+    }
     for (name, gain) in &opts.angle_gain {
         let c = coordinate_of("--angle-gain", name, &names)?;
         if !(gain.is_finite() && *gain > 0.0) {

@@ -263,6 +263,19 @@ pub struct LoadOptions {
     /// Time constant of a first-order lag of every torque column, s (a
     /// sensor filter): the lag is undone on loading (`--tau-lag`).
     pub tau_lag: f64,
+    /// Delays of single torque columns by coordinate name, s, on top of
+    /// `tau_delay` (channels logged through different paths): each column
+    /// is read this much later (`--tau-delay COORD=SECONDS`).
+    pub tau_delay_channels: Vec<(String, f64)>,
+    /// First-order lags of single torque columns by coordinate name, s, on
+    /// top of `tau_lag` (each channel's own sensor filter): undone on
+    /// loading (`--tau-lag COORD=SECONDS`).
+    pub tau_lag_channels: Vec<(String, f64)>,
+    /// Delays of angle (position) columns by coordinate name, s (a sensor
+    /// on a wireless node or its own logger): the column, and its measured
+    /// qd/qdd, are read this much later on loading (`--angle-delay`, from
+    /// an `angle_delay` of `sylva diagnose`).
+    pub angle_delay: Vec<(String, f64)>,
     /// The samples were taken this many times faster than their time
     /// stamps say (a logger's clock or divider off; what `sylva diagnose`
     /// reports as `time_scale`): the stamps are divided by it on loading,
@@ -308,6 +321,9 @@ impl Default for LoadOptions {
             tau_gain_slope: Vec::new(),
             tau_delay: 0.0,
             tau_lag: 0.0,
+            tau_delay_channels: Vec::new(),
+            tau_lag_channels: Vec::new(),
+            angle_delay: Vec::new(),
             time_scale: 1.0,
             joint_compliance: Vec::new(),
             angle_gain: Vec::new(),

@@ -660,6 +660,7 @@ pub fn apply_to_toml(
             | EffectKind::DriveCompliance
             | EffectKind::TauDrift
             | EffectKind::AngleGain
+            | EffectKind::AngleDelay
             | EffectKind::TimeScale
             | EffectKind::PayloadChange => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
@@ -1036,17 +1037,39 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 c = fmt(v[0])
             )
         }
+        EffectKind::TauDelay if e.target != "tau" => format!(
+            "# not a model change: `tau.{t}` lags the angles by {ms} ms (on top of any delay of \
+             every channel; its own logging path); align the logger, or load with \
+             --tau-delay {t}={s}",
+            t = e.target,
+            ms = fmt(v[0] * 1e3),
+            s = fmt(v[0])
+        ),
         EffectKind::TauDelay => format!(
             "# not a model change: the torque columns lag the angles by {} ms; align the \
              logger, or load with --tau-delay {}",
             fmt(v[0] * 1e3),
             fmt(v[0])
         ),
+        EffectKind::TauLag if e.target != "tau" => format!(
+            "# not a model change: `tau.{t}` is read through a first-order lag of {ms} ms (its \
+             own sensor filter); remove the filter, or load with --tau-lag {t}={s}",
+            t = e.target,
+            ms = fmt(v[0] * 1e3),
+            s = fmt(v[0])
+        ),
         EffectKind::TauLag => format!(
             "# not a model change: the torque columns are read through a first-order lag of \
              {} ms (a sensor filter); remove the filter, or load with --tau-lag {}",
             fmt(v[0] * 1e3),
             fmt(v[0])
+        ),
+        EffectKind::AngleDelay => format!(
+            "# not a model change: `q.{t}` lags the torques by {ms} ms (a sensor on its own \
+             node or logger); align its time stamps, or load with --angle-delay {t}={s}",
+            t = e.target,
+            ms = fmt(v[0] * 1e3),
+            s = fmt(v[0])
         ),
         EffectKind::TauDrift => format!(
             "# not a model change: `tau.{t}` drifts by {r} per second about the record's middle \

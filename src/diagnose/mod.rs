@@ -459,6 +459,9 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     cands.extend(regressors::angle_gain_candidates(
         dynamics, &traj, &layout, opts,
     ));
+    cands.extend(regressors::angle_delay_candidates(
+        dynamics, &traj, &layout, opts,
+    ));
     cands.extend(regressors::time_scale_candidates(
         dynamics, &traj, &layout, opts,
     ));
@@ -667,8 +670,8 @@ fn plausible(
         EffectKind::DriveCompliance if values[0] <= 0.0 => {
             Err("a drive compliance must be positive (the link lags its drive)".into())
         }
-        EffectKind::TauDelay if values[0].abs() > 0.2 => Err(format!(
-            "a torque delay of {:.0} ms is not a logging lag",
+        EffectKind::TauDelay | EffectKind::AngleDelay if values[0].abs() > 0.2 => Err(format!(
+            "a delay of {:.0} ms is not a logging lag",
             values[0] * 1e3
         )),
         // values: the asymmetry, then the level fitted with it
@@ -1355,10 +1358,13 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // correction that leaves a clearly smaller residual names it (by 10 %:
     // the two differ only at second order, T²τ̈/2, and a true 9 ms delay
     // left 1 % less with the lag's smoothed correction)
-    if let Some(i) = estimates
-        .iter()
-        .position(|e| e.kind == Some(EffectKind::TauDelay) && e.values[0] > 0.0)
-    {
+    // (each delay on its own: every channel's, and single channels')
+    let delays: Vec<usize> = (0..estimates.len())
+        .filter(|&i| {
+            estimates[i].kind == Some(EffectKind::TauDelay) && estimates[i].values[0] > 0.0
+        })
+        .collect();
+    for i in delays {
         let energy = |list: &[Estimated]| -> f64 {
             let r = rms_with(list);
             used_rows
@@ -1366,12 +1372,22 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
                 .map(|&c| (r[c] / noise[c].max(1e-300)).powi(2))
                 .sum()
         };
+        let which = if estimates[i].target == "tau" {
+            "the torque channels'".to_string()
+        } else {
+            format!("`tau.{}`'s", estimates[i].target)
+        };
+        let flag = if estimates[i].target == "tau" {
+            String::new()
+        } else {
+            format!("{}=", estimates[i].target)
+        };
         let mut as_lag = estimates.clone();
         as_lag[i].kind = Some(EffectKind::TauLag);
         let (e_delay, e_lag) = (energy(&estimates), energy(&as_lag));
         if e_lag < 0.9 * e_delay {
             notes.push(format!(
-                "the torque channels' timing error of {:.2} ms fits a first-order lag better than \
+                "{which} timing error of {:.2} ms fits a first-order lag better than \
                  a delay (weighted residual energy {:.3} against {:.3})",
                 estimates[i].values[0] * 1e3,
                 e_lag,
@@ -1381,13 +1397,13 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             floor_cache = None;
         } else if e_delay > 0.9 * e_lag {
             notes.push(format!(
-                "the torque channels' timing error of {:.2} ms fits a delay and a first-order lag \
+                "{which} timing error of {:.2} ms fits a delay and a first-order lag \
                  (sensor filter) about equally (weighted residual energy {:.3} against {:.3}): \
-                 the data cannot tell them apart; `--tau-lag` with the same value is the \
-                 other reading",
+                 the data cannot tell them apart; `--tau-lag {flag}{}` is the other reading",
                 estimates[i].values[0] * 1e3,
                 e_delay,
-                e_lag
+                e_lag,
+                (estimates[i].values[0] * 1e5).round() / 1e5,
             ));
         }
     }
@@ -1740,10 +1756,9 @@ pub fn undo_recording_effects(
             .map(|e| e.values[0])
             .sum()
     };
-    let (delay, lag) = (
-        of_kind(EffectKind::TauDelay, None),
-        of_kind(EffectKind::TauLag, None),
-    );
+    // a channel's timing: the shared one and its own
+    let timing =
+        |kind: EffectKind, name: &str| of_kind(kind, Some("tau")) + of_kind(kind, Some(name));
     let mut out = data.clone();
     // the clock first, as the loader does (`--time-scale`): every other
     // correction is in the machine's seconds
@@ -1809,6 +1824,11 @@ pub fn undo_recording_effects(
         let drift = at(EffectKind::TauDrift);
         let compliance = at(EffectKind::DriveCompliance);
         let angle_gain = 1.0 + at(EffectKind::AngleGain);
+        let angle_delay = at(EffectKind::AngleDelay);
+        let (delay, lag) = (
+            timing(EffectKind::TauDelay, &ch.name),
+            timing(EffectKind::TauLag, &ch.name),
+        );
         if let Some(t) = &mut ch.tau {
             if drift != 0.0 {
                 crate::data::correct::undrift(t, dt, drift);
@@ -1826,6 +1846,11 @@ pub fn undo_recording_effects(
             *t = crate::data::correct::undo(t, dt, gain, delay);
             if lag != 0.0 {
                 *t = crate::data::correct::unlag(t, dt, lag);
+            }
+        }
+        if angle_delay != 0.0 {
+            for x in [&mut ch.q, &mut ch.qd, &mut ch.qdd] {
+                *x = crate::data::correct::advance(x, dt, angle_delay);
             }
         }
         if angle_gain != 1.0 {

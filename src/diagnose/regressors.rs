@@ -122,12 +122,20 @@ pub enum EffectKind {
     /// data, not of the model.
     TauDrift,
     /// Torque channels late by `delay` seconds against the angles (logger
-    /// or sensor-filter lag). A property of the data, not of the model.
+    /// or sensor-filter lag): target `tau` for every channel, or one
+    /// channel's name for its own delay on top. A property of the data,
+    /// not of the model.
     TauDelay,
     /// Torque channels read through a first-order lag of time constant T
-    /// (a sensor filter). Found where a delay is, when it fits better. A
-    /// property of the data, not of the model.
+    /// (a sensor filter; target as for [`EffectKind::TauDelay`]). Found
+    /// where a delay is, when it fits better. A property of the data, not
+    /// of the model.
     TauLag,
+    /// An angle (position) channel late by `delay` seconds against the
+    /// torques (a sensor on a wireless node or its own logger): the model
+    /// sees that coordinate's past state. A property of the data, not of
+    /// the model.
+    AngleDelay,
     /// An angle (or position) channel that reads `gain` times the joint
     /// coordinate: a sensor scale error (a potentiometer's or an
     /// inclinometer's calibration, a wrong gear ratio of an encoder). A
@@ -186,6 +194,7 @@ impl EffectKind {
             EffectKind::TauLag => "tau_lag",
             EffectKind::DriveCompliance => "drive_compliance",
             EffectKind::AngleGain => "angle_gain",
+            EffectKind::AngleDelay => "angle_delay",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -235,6 +244,7 @@ impl EffectKind {
                 | EffectKind::TauLag
                 | EffectKind::DriveCompliance
                 | EffectKind::AngleGain
+                | EffectKind::AngleDelay
                 | EffectKind::TimeScale
                 | EffectKind::PayloadChange
         )
@@ -661,7 +671,11 @@ pub fn sensor_candidates(
         }
     }
 
-    if !measured.is_empty() && opts.wants(EffectKind::TauDelay, "tau") && layout.samples > 2 {
+    let any_delay = opts.wants(EffectKind::TauDelay, "tau")
+        || measured
+            .iter()
+            .any(|&c| opts.wants(EffectKind::TauDelay, &names[c]));
+    if !measured.is_empty() && any_delay && layout.samples > 2 {
         let n = layout.samples;
         let rates: Vec<Option<Vec<f64>>> = (0..names.len())
             .map(|c| match (measured.contains(&c), tau[c]) {
@@ -677,6 +691,24 @@ pub fn sensor_candidates(
                     .collect()
             })
             .collect();
+        // one channel's own delay too, where channels could differ
+        for &c in measured.iter().filter(|_| measured.len() > 1) {
+            if opts.wants(EffectKind::TauDelay, &names[c])
+                && let Some(col) = layout.single(c, |k| rate[k][c])
+            {
+                out.push(Candidate::single(
+                    EffectKind::TauDelay,
+                    names[c].clone(),
+                    "delay",
+                    col,
+                    None,
+                    c,
+                ));
+            }
+        }
+        if !opts.wants(EffectKind::TauDelay, "tau") {
+            return out;
+        }
         out.push(Candidate {
             kind: EffectKind::TauDelay,
             target: "tau".into(),
@@ -838,6 +870,53 @@ pub fn angle_gain_candidates(
             EffectKind::AngleGain,
             j.name.clone(),
             "gain",
+            col,
+            None,
+            c,
+        ));
+    }
+    out
+}
+
+/// Angle-delay candidates, one per actuated or passive joint with a
+/// measured position: the channel reads the coordinate `delay` s late, so
+/// the model sees its state at t − delay and is off by Δτ = delay ·
+/// (∂τ/∂q_c q̇_c + ∂τ/∂q̇_c q̈_c + ∂τ/∂q̈_c q⃛_c) on every coordinate (first
+/// order; the jerk by central differences of q̈).
+pub fn angle_delay_candidates(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let m = dynamics.machine();
+    let n = layout.samples;
+    let mut out = Vec::new();
+    if n < 3 {
+        return out;
+    }
+    for (c, &i) in dynamics.free().iter().enumerate() {
+        let j = &m.joints[i];
+        if !matches!(j.role, Role::Actuated | Role::Passive)
+            || layout.row_of(c).is_none()
+            || !opts.wants(EffectKind::AngleDelay, &j.name)
+        {
+            continue;
+        }
+        let qdd: Vec<f64> = traj.qdd.iter().map(|x| x[c]).collect();
+        let (jerk, _) = crate::data::correct::rates(&qdd, traj.dt);
+        let rms = (traj.qd.iter().map(|x| x[c] * x[c]).sum::<f64>() / n as f64).sqrt();
+        if !(rms > 0.0 && rms.is_finite()) {
+            continue;
+        }
+        // a reading −delay·(q̇, q̈, q⃛) off
+        let col = along(dynamics, traj, layout, c, rms, |k| {
+            [-traj.qd[k][c], -traj.qdd[k][c], -jerk[k]]
+        });
+        out.push(Candidate::single(
+            EffectKind::AngleDelay,
+            j.name.clone(),
+            "delay",
             col,
             None,
             c,

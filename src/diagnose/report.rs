@@ -167,12 +167,18 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             coordinate = Some(to.to_string());
             parameters.insert(format!("crosstalk_from_{from}"), param(v[0], var(0)));
         }
-        EffectKind::TauDelay => {
+        EffectKind::TauDelay | EffectKind::AngleDelay => {
+            if e.target != "tau" {
+                coordinate = Some(e.target.clone());
+            }
             for (name, scale) in [("delay", 1.0), ("delay_ms", 1e3)] {
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
         EffectKind::TauLag => {
+            if e.target != "tau" {
+                coordinate = Some(e.target.clone());
+            }
             for (name, scale) in [("time_constant", 1.0), ("time_constant_ms", 1e3)] {
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
