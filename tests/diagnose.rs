@@ -2763,3 +2763,54 @@ fn late_angle_channels_are_found_one_by_one() {
     let r = diagnose_feric5(file, &load);
     assert!(r.effects.is_empty(), "{:?}", r.effects);
 }
+
+/// Regression (ninth blind round, case 2): friction warming up during the
+/// record, boom viscous 3000 + 12000·e^(−t/12 s) and stick Coulomb 700 +
+/// 1800·e^(−t/15 s) (Pinocchio, feric5). Only their means were found
+/// (7–25× the floor early in the record); the catalog now has the change
+/// of a level in time, its time constant refined by Gauss–Newton, and a
+/// note gives the level at the record's start and end.
+#[test]
+fn friction_warming_up_during_the_record_is_found_with_its_time_constant() {
+    let r = diagnose_feric5(
+        "feric5_boom_viscous_and_stick_coulomb_warming_up.csv",
+        &Default::default(),
+    );
+    let find = |kind: &str, coord: &str| {
+        r.effects
+            .iter()
+            .find(|e| e.kind == kind && e.coordinate.as_deref() == Some(coord))
+            .unwrap_or_else(|| panic!("no {kind} at {coord}: {:?}", r.effects))
+    };
+    let near = |x: f64, truth: f64, tol: f64| (x / truth - 1.0).abs() < tol;
+    let boom = find("viscous_warmup", "boom");
+    let stick = find("coulomb_warmup", "stick");
+    let (b, tb) = (
+        boom.parameters["viscous_decay"].value,
+        boom.settings["time_constant"],
+    );
+    let (c, tc) = (
+        stick.parameters["coulomb_decay"].value,
+        stick.settings["time_constant"],
+    );
+    assert!(near(b, 12000.0, 0.05) && near(tb, 12.0, 0.1), "{boom:?}");
+    assert!(near(c, 1800.0, 0.05) && near(tc, 15.0, 0.1), "{stick:?}");
+    // the levels the model holds are the record's means (truth: 7410, 1478)
+    let level = |kind: &str, coord: &str, p: &str| find(kind, coord).parameters[p].value;
+    assert!(near(level("viscous", "boom", "viscous"), 7410.0, 0.03));
+    assert!(near(level("coulomb", "stick", "coulomb"), 1478.0, 0.03));
+    assert_eq!(r.effects.len(), 4, "{:?}", r.effects);
+    // the stick's Coulomb switches at 0.001 rad/s, sharper than the
+    // smoothing found (0.003): a little is left at its reversals
+    for c in &r.coordinates {
+        let limit = if c.name == "stick" { 1.7 } else { 1.5 };
+        assert!(c.rms_after <= limit * c.noise_floor, "{c:?}");
+    }
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.starts_with("stick's Coulomb friction changes during the record")),
+        "{:?}",
+        r.notes
+    );
+}

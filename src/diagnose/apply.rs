@@ -662,7 +662,9 @@ pub fn apply_to_toml(
             | EffectKind::AngleGain
             | EffectKind::AngleDelay
             | EffectKind::TimeScale
-            | EffectKind::PayloadChange => {}
+            | EffectKind::PayloadChange
+            | EffectKind::ViscousWarmup
+            | EffectKind::CoulombWarmup => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -1063,6 +1065,20 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
              {} ms (a sensor filter); remove the filter, or load with --tau-lag {}",
             fmt(v[0] * 1e3),
             fmt(v[0])
+        ),
+        EffectKind::ViscousWarmup | EffectKind::CoulombWarmup => format!(
+            "# not a model change: {t}'s {what} friction changed during the record (warming \
+             up: {d} × (e^(−t/{tc} s) less its mean), the model's level being the record's \
+             mean); the notes give its level at the start and end; for the warm machine, \
+             diagnose the record's end (--from)",
+            t = e.target,
+            what = if kind == EffectKind::ViscousWarmup {
+                "viscous"
+            } else {
+                "Coulomb"
+            },
+            d = fmt(v[0]),
+            tc = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
         ),
         EffectKind::AngleDelay => format!(
             "# not a model change: `q.{t}` lags the torques by {ms} ms (a sensor on its own \

@@ -542,6 +542,18 @@ fn refit_options(
     };
     let stribeck_at = settled(&copts.stribeck_at, EffectKind::Stribeck);
     let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
+    let mut warmup_at = copts.warmup_at.clone();
+    for e in estimates.iter().filter(|e| {
+        matches!(
+            e.kind,
+            Some(EffectKind::ViscousWarmup | EffectKind::CoulombWarmup)
+        )
+    }) {
+        if let (Some(kind), Some((_, t))) = (e.kind, &e.setting) {
+            warmup_at.retain(|x| !(x.0 == kind && x.1 == e.target));
+            warmup_at.push((kind, e.target.clone(), *t));
+        }
+    }
     let mut change_at = copts.change_at.clone();
     for e in estimates
         .iter()
@@ -557,6 +569,7 @@ fn refit_options(
         stribeck_at,
         change_at,
         ripple_at,
+        warmup_at,
         ..copts.clone()
     }
 }
@@ -1407,6 +1420,53 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             ));
         }
     }
+    // a warm-up: the friction level at the record's start and end, and
+    // where it settles (the model holds the record's mean)
+    for e in estimates.iter().filter(|e| {
+        matches!(
+            e.kind,
+            Some(EffectKind::ViscousWarmup | EffectKind::CoulombWarmup)
+        )
+    }) {
+        let (Some((_, tc)), Some(j)) = (
+            &e.setting,
+            machine.joints.iter().find(|j| j.name == e.target),
+        ) else {
+            continue;
+        };
+        let viscous = e.kind == Some(EffectKind::ViscousWarmup);
+        let (level_kind, nominal) = if viscous {
+            (EffectKind::Viscous, j.effects.viscous)
+        } else {
+            (EffectKind::Coulomb, j.effects.coulomb)
+        };
+        let level = nominal
+            + estimates
+                .iter()
+                .filter(|x| x.kind == Some(level_kind) && x.target == e.target)
+                .map(|x| x.values[0])
+                .sum::<f64>();
+        let n = data.t.len();
+        let mean = (0..n)
+            .map(|k| (-(k as f64) * data.dt / tc).exp())
+            .sum::<f64>()
+            / n.max(1) as f64;
+        let at = |t: f64| level + e.values[0] * ((-t / tc).exp() - mean);
+        let length = n.saturating_sub(1) as f64 * data.dt;
+        notes.push(format!(
+            "{}'s {} friction changes during the record (warming up, time constant {:.1} s): \
+             {:.4} at its start, {:.4} at its end (t = {:.1} s), settling at {:.4}; the model's \
+             level is the record's mean, {:.4}",
+            e.target,
+            if viscous { "viscous" } else { "Coulomb" },
+            tc,
+            report::G(at(0.0)),
+            report::G(at(length)),
+            length,
+            report::G(level - e.values[0] * mean),
+            report::G(level)
+        ));
+    }
     // an offset at a joint that never rests is also a Coulomb level that
     // differs by direction: name the other reading
     for e in estimates
@@ -1815,6 +1875,45 @@ pub fn undo_recording_effects(
             target.map(|c| c.tau.as_mut()),
         ) {
             crate::data::correct::uncrosstalk(t, src, e.values[0]);
+        }
+    }
+    // friction warming up: its change about the mean level off the torque
+    for e in sensor.iter().filter(|e| {
+        matches!(
+            e.kind,
+            Some(EffectKind::ViscousWarmup | EffectKind::CoulombWarmup)
+        )
+    }) {
+        let Some((_, tc)) = e.setting else { continue };
+        // the smoothing the joint's Coulomb level was fitted with, else the model's
+        let fitted = list.iter().find_map(|x| match &x.setting {
+            Some((k, v)) if x.target == e.target && k == "coulomb_smoothing" => Some(*v),
+            _ => None,
+        });
+        let eps = fitted.unwrap_or_else(|| {
+            machine
+                .joints
+                .iter()
+                .find(|j| j.name == e.target)
+                .map_or(0.01, |j| {
+                    if j.effects.coulomb_smoothing > 0.0 {
+                        j.effects.coulomb_smoothing
+                    } else {
+                        0.01
+                    }
+                })
+        });
+        let Some(ch) = out.channels.iter_mut().find(|c| c.name == e.target) else {
+            continue;
+        };
+        let [w, dw] = regressors::warmup_shape(ch.qd.len(), dt, tc);
+        let viscous = e.kind == Some(EffectKind::ViscousWarmup);
+        let shift = e.values.get(1).copied().unwrap_or(0.0);
+        if let Some(t) = &mut ch.tau {
+            for (k, (t, qd)) in t.iter_mut().zip(&ch.qd).enumerate() {
+                let base = if viscous { *qd } else { (qd / eps).tanh() };
+                *t -= (e.values[0] * w[k] + shift * dw[k]) * base;
+            }
         }
     }
     for ch in &mut out.channels {
@@ -2295,15 +2394,22 @@ fn refine(
     // rates: next to a model effect its column misses their cross term
     // (a boom gain of 0.988 with a 577 kg head payload came out 0.9835
     // [0.9833, 0.9837], the boom 15× its floor)
+    let warmup =
+        |k: &EffectKind| matches!(k, EffectKind::ViscousWarmup | EffectKind::CoulombWarmup);
     let nonlinear = keys.iter().any(|(k, _)| {
-        k.is_nonlinear() || matches!(k, EffectKind::AngleGain | EffectKind::TimeScale)
+        k.is_nonlinear() || matches!(k, EffectKind::AngleGain | EffectKind::TimeScale) || warmup(k)
     });
     let mixed = keys.iter().any(|(k, _)| k.is_sensor()) && keys.iter().any(|(k, _)| !k.is_sensor());
     if !nonlinear && !mixed {
         return estimates;
     }
-    let copts = refit_options(&CatalogOptions::default(), keys, &estimates);
-    for _ in 0..opts.refine_passes {
+    // a warm-up's time constant by Gauss–Newton: its shift column's share
+    // moves it, a pass more while it moves by more than 1 %
+    let mut pass = 0;
+    let mut moving = false;
+    while pass < opts.refine_passes || (moving && pass < opts.refine_passes + 4) {
+        pass += 1;
+        let copts = refit_options(&CatalogOptions::default(), keys, &estimates);
         let mut m2 = machine.clone();
         for e in &estimates {
             apply_to_machine(&mut m2, e);
@@ -2328,6 +2434,22 @@ fn refine(
             // correction's (m ≈ 0) says nothing about the payload's c
             if !e.kind.is_some_and(EffectKind::is_mass) {
                 e.cov = d.cov;
+            }
+        }
+        moving = false;
+        for e in estimates
+            .iter_mut()
+            .filter(|e| e.kind.as_ref().is_some_and(warmup))
+        {
+            // Δ·w(T) + b·T ∂w/∂T ≈ Δ·w(T (1 + b/Δ))
+            let (Some((_, t)), [a, b, ..]) = (&mut e.setting, e.values.as_mut_slice()) else {
+                continue;
+            };
+            if *a != 0.0 {
+                let r = (*b / *a).clamp(-0.5, 1.0);
+                *t *= 1.0 + r;
+                *b = 0.0;
+                moving |= r.abs() > 0.01;
             }
         }
     }

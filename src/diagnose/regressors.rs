@@ -136,6 +136,15 @@ pub enum EffectKind {
     /// sees that coordinate's past state. A property of the data, not of
     /// the model.
     AngleDelay,
+    /// Viscous friction that changes during the record as the machine
+    /// warms up (oil, seals): b(t) = b̄ + Δ·(e^(−t/T) − mean), t from the
+    /// record's start, T the time constant (its setting), b̄ the level the
+    /// model holds. A property of the recording (the machine's state
+    /// during it), undone in the data; the model keeps the mean.
+    ViscousWarmup,
+    /// Coulomb friction that changes during the record as the machine
+    /// warms up, as [`EffectKind::ViscousWarmup`].
+    CoulombWarmup,
     /// An angle (or position) channel that reads `gain` times the joint
     /// coordinate: a sensor scale error (a potentiometer's or an
     /// inclinometer's calibration, a wrong gear ratio of an encoder). A
@@ -195,6 +204,8 @@ impl EffectKind {
             EffectKind::DriveCompliance => "drive_compliance",
             EffectKind::AngleGain => "angle_gain",
             EffectKind::AngleDelay => "angle_delay",
+            EffectKind::ViscousWarmup => "viscous_warmup",
+            EffectKind::CoulombWarmup => "coulomb_warmup",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -221,7 +232,11 @@ impl EffectKind {
     pub fn judged_on_first(self) -> bool {
         matches!(
             self,
-            EffectKind::Payload | EffectKind::PayloadChange | EffectKind::JointSpring
+            EffectKind::Payload
+                | EffectKind::PayloadChange
+                | EffectKind::JointSpring
+                | EffectKind::ViscousWarmup
+                | EffectKind::CoulombWarmup
         )
     }
 
@@ -247,6 +262,8 @@ impl EffectKind {
                 | EffectKind::AngleDelay
                 | EffectKind::TimeScale
                 | EffectKind::PayloadChange
+                | EffectKind::ViscousWarmup
+                | EffectKind::CoulombWarmup
         )
     }
 }
@@ -1026,6 +1043,66 @@ pub fn compliance_candidates(
     out
 }
 
+/// How much of the residual a column alone explains: (x·y)²/(x·x).
+fn best_match(col: &[f64], residual: &[f64]) -> f64 {
+    let (dot, nn) = col
+        .iter()
+        .zip(residual)
+        .fold((0.0, 0.0), |(d, s), (x, y)| (d + x * y, s + x * x));
+    if nn > 0.0 { dot * dot / nn } else { 0.0 }
+}
+
+/// One effect's columns at several settings, each with its score: all of
+/// them for the selection to choose from, or (a refit of given effects)
+/// the one that best matches the residual.
+fn only_best<X>(opts: &CatalogOptions, mut columns: Vec<X>, score: impl Fn(&X) -> f64) -> Vec<X> {
+    if opts.only.is_some() && columns.len() > 1 {
+        let best = (0..columns.len())
+            .max_by(|&a, &b| score(&columns[a]).total_cmp(&score(&columns[b])))
+            .unwrap_or(0);
+        columns = vec![columns.swap_remove(best)];
+    }
+    columns
+}
+
+/// The warm-up time constants to try for `kind` at `joint`, s: the settled
+/// one, else the shares of the record's length.
+fn warmup_times(
+    opts: &CatalogOptions,
+    kind: EffectKind,
+    joint: &str,
+    samples: usize,
+    dt: f64,
+) -> Vec<f64> {
+    if let Some(&(_, _, t)) = opts
+        .warmup_at
+        .iter()
+        .find(|(k, j, _)| *k == kind && j == joint)
+    {
+        return vec![t];
+    }
+    let length = samples.saturating_sub(1) as f64 * dt;
+    opts.warmup_shares
+        .iter()
+        .map(|s| s * length)
+        .filter(|t| *t > 0.0)
+        .collect()
+}
+
+/// e^(−t_k/T) less its mean over the record, t_k = k·dt: the shape of a
+/// friction level settling with time constant T (its mean is the level);
+/// and T times its derivative in T, (t/T)·e^(−t/T), less its mean.
+pub fn warmup_shape(samples: usize, dt: f64, time_constant: f64) -> [Vec<f64>; 2] {
+    let centred = |f: &dyn Fn(f64) -> f64| {
+        let w: Vec<f64> = (0..samples)
+            .map(|k| f(k as f64 * dt / time_constant))
+            .collect();
+        let mean = w.iter().sum::<f64>() / samples.max(1) as f64;
+        w.into_iter().map(|x| x - mean).collect::<Vec<f64>>()
+    };
+    [centred(&|x| (-x).exp()), centred(&|x| x * (-x).exp())]
+}
+
 /// Parameters of a payload candidate: mass, first moments m·c and the
 /// inertia change about the link origin (tensor entries).
 pub const PAYLOAD_PARAMS: [&str; 10] = [
@@ -1051,6 +1128,12 @@ pub struct CatalogOptions {
     /// Joints whose ripple period is settled (a fitted one), instead of
     /// the best period for the residual.
     pub ripple_at: Vec<(String, f64)>,
+    /// Warm-up time constants tried, as shares of the record's length: one
+    /// candidate per share (the selection takes at most one per joint).
+    pub warmup_shares: Vec<f64>,
+    /// Warm-ups whose time constant is settled (a fitted one), s, by kind
+    /// and joint.
+    pub warmup_at: Vec<(EffectKind, String, f64)>,
 }
 
 impl CatalogOptions {
@@ -1069,6 +1152,8 @@ impl Default for CatalogOptions {
             only: None,
             change_at: Vec::new(),
             ripple_at: Vec::new(),
+            warmup_shares: vec![0.05, 0.1, 0.2, 0.4, 0.8, 1.6],
+            warmup_at: Vec::new(),
         }
     }
 }
@@ -1300,27 +1385,9 @@ pub fn catalog(
                     let Some(col) = layout.single(c, |k| st[k]) else {
                         continue;
                     };
-                    let (dot, nn) = col
-                        .iter()
-                        .zip(residual)
-                        .fold((0.0, 0.0), |(d, s), (x, y)| (d + x * y, s + x * x));
-                    let score = if nn > 0.0 { dot * dot / nn } else { 0.0 };
-                    columns.push((score, vs, col));
+                    columns.push((best_match(&col, residual), vs, col));
                 }
-                if opts.only.is_some() && columns.len() > 1 {
-                    let best = columns
-                        .iter()
-                        .enumerate()
-                        .fold(
-                            (0, f64::NEG_INFINITY),
-                            |b, (i, x)| {
-                                if x.0 > b.1 { (i, x.0) } else { b }
-                            },
-                        )
-                        .0;
-                    columns = vec![columns.swap_remove(best)];
-                }
-                for (_, vs, col) in columns {
+                for (_, vs, col) in only_best(opts, columns, |x| x.0) {
                     out.push(Candidate::single(
                         EffectKind::Stribeck,
                         name.clone(),
@@ -1329,6 +1396,44 @@ pub fn catalog(
                         Some(("stribeck_velocity", vs)),
                         c,
                     ));
+                }
+                // friction warming up during the record: the viscous and
+                // Coulomb signals times a decay in time, its mean removed
+                // (the level itself is the plain candidate)
+                if !passive {
+                    for (kind, base, param) in [
+                        (EffectKind::ViscousWarmup, &vis, "viscous_decay"),
+                        (EffectKind::CoulombWarmup, &coul, "coulomb_decay"),
+                    ] {
+                        if !opts.wants(kind, &name) {
+                            continue;
+                        }
+                        let mut columns = Vec::new();
+                        for t in warmup_times(opts, kind, &name, layout.samples, traj.dt) {
+                            let [w, dw] = warmup_shape(layout.samples, traj.dt, t);
+                            let (Some(col), Some(dcol)) = (
+                                layout.single(c, |k| w[k] * base[k]),
+                                layout.single(c, |k| dw[k] * base[k]),
+                            ) else {
+                                continue;
+                            };
+                            columns.push((best_match(&col, residual), t, col, dcol));
+                        }
+                        // the change and its time constant's first order:
+                        // a grid value off the true one is fitted through it
+                        for (_, t, col, dcol) in only_best(opts, columns, |x| x.0) {
+                            out.push(Candidate {
+                                kind,
+                                target: name.clone(),
+                                params: vec![param.into(), "time_constant_shift".into()],
+                                cols: vec![col, dcol],
+                                setting: Some(("time_constant".into(), t)),
+                                coords: vec![c, c],
+                                extra: Vec::new(),
+                                take_up_s: None,
+                            });
+                        }
+                    }
                 }
                 // a spring on the joint: k q + c (the state is filtered
                 // consistently, so q itself stands for g∗q)

@@ -183,6 +183,15 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::ViscousWarmup | EffectKind::CoulombWarmup => {
+            coordinate = Some(e.target.clone());
+            let name = if kind == EffectKind::ViscousWarmup {
+                "viscous_decay"
+            } else {
+                "coulomb_decay"
+            };
+            parameters.insert(name.into(), param(v[0], var(0)));
+        }
         EffectKind::AngleGain => {
             coordinate = Some(e.target.clone());
             parameters.insert("gain".into(), param(1.0 + v[0], var(0)));
