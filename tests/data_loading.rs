@@ -899,8 +899,10 @@ fn per_channel_delays_and_lags_correct_only_their_own_columns() {
     }
     for (k, y) in lagged.iter().enumerate() {
         let t = k as f64 * dt;
+        // a measured rate that changes, late like its angle
+        let qd = (1.3 * late(t)).cos();
         text += &format!(
-            "{t},{},0.3,{},{},{y}\n",
+            "{t},{},{qd},{},{},{y}\n",
             0.3 * late(t),
             0.1 * t,
             2.0 * late(t)
@@ -925,7 +927,11 @@ fn per_channel_delays_and_lags_correct_only_their_own_columns() {
             (sh.tau.as_ref().unwrap()[k] - 2.0 * t).abs() < 1e-9,
             "tau at {k}"
         );
-        assert!((sh.qd[k] - 0.3).abs() < 1e-9, "measured q̇ at {k}");
+        // (to the interpolation's accuracy)
+        assert!(
+            (sh.qd[k] - (1.3 * t).cos()).abs() < 2e-4,
+            "measured q̇ at {k}"
+        );
         // the other position column is untouched
         assert!((el.q[k] - 0.1 * t).abs() < 1e-9, "elbow q at {k}");
         let undone = el.tau.as_ref().unwrap()[k];

@@ -770,7 +770,7 @@ pub fn load_csv_reader<R: Read>(
             delay * 1e3
         ));
     }
-    for (name, lag) in &opts.tau_lag_channels {
+    for (name, lag) in opts.tau_lag_channels.iter().filter(|x| x.1 != 0.0) {
         let c = coordinate_of("--tau-lag", name, &names)?;
         if !(lag.is_finite() && *lag > 0.0 && *lag < longest) {
             return Err(err(

@@ -664,7 +664,8 @@ pub fn apply_to_toml(
             | EffectKind::TimeScale
             | EffectKind::PayloadChange
             | EffectKind::ViscousWarmup
-            | EffectKind::CoulombWarmup => {}
+            | EffectKind::CoulombWarmup
+            | EffectKind::TyreSettling => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -1078,6 +1079,13 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 "Coulomb"
             },
             d = fmt(v[0]),
+            tc = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
+        ),
+        EffectKind::TyreSettling => format!(
+            "# not a model change: the ground under tyre {t} settled during the record by {mm} \
+             mm (time constant {tc} s): its force fell by its stiffness times that",
+            t = e.target,
+            mm = fmt(v[0] * 1e3),
             tc = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
         ),
         EffectKind::AngleDelay => format!(

@@ -543,12 +543,10 @@ fn refit_options(
     let stribeck_at = settled(&copts.stribeck_at, EffectKind::Stribeck);
     let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
     let mut warmup_at = copts.warmup_at.clone();
-    for e in estimates.iter().filter(|e| {
-        matches!(
-            e.kind,
-            Some(EffectKind::ViscousWarmup | EffectKind::CoulombWarmup)
-        )
-    }) {
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind.is_some_and(EffectKind::settles))
+    {
         if let (Some(kind), Some((_, t))) = (e.kind, &e.setting) {
             warmup_at.retain(|x| !(x.0 == kind && x.1 == e.target));
             warmup_at.push((kind, e.target.clone(), *t));
@@ -1296,6 +1294,8 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         estimates = e;
         notes.push(note);
     }
+    // (those refits leave a settling effect's T·∂/∂T share: into its T)
+    fold_time_constants(&mut estimates, data);
     let nominal = Dynamics::new(machine.clone());
     let keys: Vec<(EffectKind, String)> = estimates
         .iter()
@@ -1419,6 +1419,21 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
                 (estimates[i].values[0] * 1e5).round() / 1e5,
             ));
         }
+    }
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::TyreSettling))
+    {
+        let Some((_, tc)) = &e.setting else { continue };
+        notes.push(format!(
+            "the ground under tyre {} settles during the record by {:.2} mm (time constant \
+             {:.1} s, from the record's start; soft soil, or the tyre losing pressure): its force \
+             falls by its stiffness times that; a record on firm ground gives the machine's own \
+             base",
+            e.target,
+            e.values[0] * 1e3,
+            tc
+        ));
     }
     // a warm-up: the friction level at the record's start and end, and
     // where it settles (the model holds the record's mean)
@@ -1877,6 +1892,31 @@ pub fn undo_recording_effects(
             crate::data::correct::uncrosstalk(t, src, e.values[0]);
         }
     }
+    // the ground under a tyre settling: its force's change taken off the
+    // base coordinates' (zero) generalized forces
+    for e in sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::TyreSettling))
+    {
+        let (Some((_, tc)), Some(tyre)) = (
+            &e.setting,
+            machine.tyres.iter().find(|t| t.name == e.target),
+        ) else {
+            continue;
+        };
+        let n = out.t.len();
+        let [w, dw] = regressors::settling_shape(n, dt, *tc);
+        let shift = e.values.get(1).copied().unwrap_or(0.0);
+        for (name, l) in tyre.lever() {
+            let Some(ch) = out.channels.iter_mut().find(|c| c.name == name) else {
+                continue;
+            };
+            let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+            for (k, t) in t.iter_mut().enumerate() {
+                *t -= tyre.stiffness * l * (e.values[0] * w[k] + shift * dw[k]);
+            }
+        }
+    }
     // friction warming up: its change about the mean level off the torque
     for e in sensor.iter().filter(|e| {
         matches!(
@@ -1924,10 +1964,7 @@ pub fn undo_recording_effects(
         let compliance = at(EffectKind::DriveCompliance);
         let angle_gain = 1.0 + at(EffectKind::AngleGain);
         let angle_delay = at(EffectKind::AngleDelay);
-        let (delay, lag) = (
-            timing(EffectKind::TauDelay, &ch.name),
-            timing(EffectKind::TauLag, &ch.name),
-        );
+        let delay = timing(EffectKind::TauDelay, &ch.name);
         if let Some(t) = &mut ch.tau {
             if drift != 0.0 {
                 crate::data::correct::undrift(t, dt, drift);
@@ -1943,8 +1980,14 @@ pub fn undo_recording_effects(
                 }
             }
             *t = crate::data::correct::undo(t, dt, gain, delay);
-            if lag != 0.0 {
-                *t = crate::data::correct::unlag(t, dt, lag);
+            // the shared lag, then the channel's own, as the loader does
+            for lag in [
+                of_kind(EffectKind::TauLag, Some("tau")),
+                of_kind(EffectKind::TauLag, Some(&ch.name)),
+            ] {
+                if lag != 0.0 {
+                    *t = crate::data::correct::unlag(t, dt, lag);
+                }
             }
         }
         if angle_delay != 0.0 {
@@ -2394,8 +2437,7 @@ fn refine(
     // rates: next to a model effect its column misses their cross term
     // (a boom gain of 0.988 with a 577 kg head payload came out 0.9835
     // [0.9833, 0.9837], the boom 15× its floor)
-    let warmup =
-        |k: &EffectKind| matches!(k, EffectKind::ViscousWarmup | EffectKind::CoulombWarmup);
+    let warmup = |k: &EffectKind| k.settles();
     let nonlinear = keys.iter().any(|(k, _)| {
         k.is_nonlinear() || matches!(k, EffectKind::AngleGain | EffectKind::TimeScale) || warmup(k)
     });
@@ -2436,24 +2478,34 @@ fn refine(
                 e.cov = d.cov;
             }
         }
-        moving = false;
-        for e in estimates
-            .iter_mut()
-            .filter(|e| e.kind.as_ref().is_some_and(warmup))
-        {
-            // Δ·w(T) + b·T ∂w/∂T ≈ Δ·w(T (1 + b/Δ))
-            let (Some((_, t)), [a, b, ..]) = (&mut e.setting, e.values.as_mut_slice()) else {
-                continue;
-            };
-            if *a != 0.0 {
-                let r = (*b / *a).clamp(-0.5, 1.0);
-                *t *= 1.0 + r;
-                *b = 0.0;
-                moving |= r.abs() > 0.01;
-            }
-        }
+        moving = fold_time_constants(&mut estimates, data) > 0.01;
     }
     estimates
+}
+
+/// The share of each settling effect's T·∂/∂T column folded into its time
+/// constant, Δ·w(T) + b·T ∂w/∂T ≈ Δ·w(T (1 + b/Δ)), a Gauss–Newton step
+/// (at most ×2 or ×0.5, T kept within 3× the record's length); the
+/// largest relative step taken.
+fn fold_time_constants(estimates: &mut [Estimated], data: &Dataset) -> f64 {
+    let longest = 3.0 * data.t.len() as f64 * data.dt;
+    let mut largest = 0.0f64;
+    for e in estimates
+        .iter_mut()
+        .filter(|e| e.kind.is_some_and(EffectKind::settles))
+    {
+        let (Some((_, t)), [a, b, ..]) = (&mut e.setting, e.values.as_mut_slice()) else {
+            continue;
+        };
+        if *a != 0.0 {
+            let r = (*b / *a).clamp(-0.5, 1.0);
+            let new = (*t * (1.0 + r)).min(longest);
+            largest = largest.max((new / *t - 1.0).abs());
+            *t = new;
+            *b = 0.0;
+        }
+    }
+    largest
 }
 
 /// The share `g` of an effect dropped from the final fit handed on to the

@@ -145,6 +145,11 @@ pub enum EffectKind {
     /// Coulomb friction that changes during the record as the machine
     /// warms up, as [`EffectKind::ViscousWarmup`].
     CoulombWarmup,
+    /// The ground under a tyre settling during the record (soft soil): it
+    /// sinks by S (1 − e^(−t/T)), T a setting, so the tyre's force falls
+    /// by its stiffness times that. A property of the recording (where the
+    /// machine stood), undone in the data.
+    TyreSettling,
     /// An angle (or position) channel that reads `gain` times the joint
     /// coordinate: a sensor scale error (a potentiometer's or an
     /// inclinometer's calibration, a wrong gear ratio of an encoder). A
@@ -206,6 +211,7 @@ impl EffectKind {
             EffectKind::AngleDelay => "angle_delay",
             EffectKind::ViscousWarmup => "viscous_warmup",
             EffectKind::CoulombWarmup => "coulomb_warmup",
+            EffectKind::TyreSettling => "tyre_settling",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -237,6 +243,7 @@ impl EffectKind {
                 | EffectKind::JointSpring
                 | EffectKind::ViscousWarmup
                 | EffectKind::CoulombWarmup
+                | EffectKind::TyreSettling
         )
     }
 
@@ -264,6 +271,16 @@ impl EffectKind {
                 | EffectKind::PayloadChange
                 | EffectKind::ViscousWarmup
                 | EffectKind::CoulombWarmup
+                | EffectKind::TyreSettling
+        )
+    }
+
+    /// Whether the effect changes in time as e^(−t/T), T its setting,
+    /// fitted with T·∂/∂T as its second column.
+    pub fn settles(self) -> bool {
+        matches!(
+            self,
+            EffectKind::ViscousWarmup | EffectKind::CoulombWarmup | EffectKind::TyreSettling
         )
     }
 }
@@ -1103,6 +1120,16 @@ pub fn warmup_shape(samples: usize, dt: f64, time_constant: f64) -> [Vec<f64>; 2
     [centred(&|x| (-x).exp()), centred(&|x| x * (-x).exp())]
 }
 
+/// 1 − e^(−t_k/T), t_k = k·dt: the shape of a settling from the record's
+/// start; and T times its derivative in T, −(t/T)·e^(−t/T).
+pub fn settling_shape(samples: usize, dt: f64, time_constant: f64) -> [Vec<f64>; 2] {
+    let x = |k: usize| k as f64 * dt / time_constant;
+    [
+        (0..samples).map(|k| 1.0 - (-x(k)).exp()).collect(),
+        (0..samples).map(|k| -x(k) * (-x(k)).exp()).collect(),
+    ]
+}
+
 /// Parameters of a payload candidate: mass, first moments m·c and the
 /// inertia change about the link origin (tensor entries).
 pub const PAYLOAD_PARAMS: [&str; 10] = [
@@ -1606,6 +1633,44 @@ pub fn catalog(
                     params: vec![param.into()],
                     cols: vec![layout.stack(&per)],
                     setting: None,
+                    coords: lever.iter().map(|x| x.0).collect(),
+                    extra: Vec::new(),
+                    take_up_s: None,
+                });
+            }
+            // the ground under it settling by S (1 − e^(−t/T)) from the
+            // record's start: the tyre's force less k·S·(1 − e^(−t/T)),
+            // which the model's spring term (+k z ∂z/∂q) misses by
+            // +k·∂z/∂q·S·(1 − e^(−t/T)) (not centred: a base offset beside
+            // it is the machine's own)
+            let kind = EffectKind::TyreSettling;
+            if t.stiffness <= 0.0 || !opts.wants(kind, &t.name) {
+                continue;
+            }
+            let mut columns = Vec::new();
+            for tc in warmup_times(opts, kind, &t.name, layout.samples, traj.dt) {
+                let shapes = settling_shape(layout.samples, traj.dt, tc);
+                let [a, b] = shapes.map(|w| {
+                    let per: Vec<Vec<f64>> = (0..layout.samples)
+                        .map(|k| {
+                            let mut v = vec![0.0; n];
+                            for &(c, l) in &lever {
+                                v[c] = t.stiffness * l * w[k];
+                            }
+                            v
+                        })
+                        .collect();
+                    layout.stack(&per)
+                });
+                columns.push((best_match(&a, residual), tc, a, b));
+            }
+            for (_, tc, a, b) in only_best(opts, columns, |x| x.0) {
+                out.push(Candidate {
+                    kind,
+                    target: t.name.clone(),
+                    params: vec!["settling".into(), "time_constant_shift".into()],
+                    cols: vec![a, b],
+                    setting: Some(("time_constant".into(), tc)),
                     coords: lever.iter().map(|x| x.0).collect(),
                     extra: Vec::new(),
                     take_up_s: None,

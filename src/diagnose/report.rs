@@ -183,6 +183,12 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::TyreSettling => {
+            link = Some(e.target.clone());
+            for (name, scale) in [("settling", 1.0), ("settling_mm", 1e3)] {
+                parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
+            }
+        }
         EffectKind::ViscousWarmup | EffectKind::CoulombWarmup => {
             coordinate = Some(e.target.clone());
             let name = if kind == EffectKind::ViscousWarmup {
