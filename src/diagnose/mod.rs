@@ -1468,16 +1468,21 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             / n.max(1) as f64;
         let at = |t: f64| level + e.values[0] * ((-t / tc).exp() - mean);
         let length = n.saturating_sub(1) as f64 * data.dt;
+        let (first, last) = (
+            data.t.first().copied().unwrap_or(0.0),
+            data.t.last().copied().unwrap_or(0.0),
+        );
         notes.push(format!(
             "{}'s {} friction changes during the record (warming up, time constant {:.1} s): \
-             {:.4} at its start, {:.4} at its end (t = {:.1} s), settling at {:.4}; the model's \
-             level is the record's mean, {:.4}",
+             {:.4} at its start (t = {:.1} s), {:.4} at its end (t = {:.1} s), settling at \
+             {:.4}; the model's level is the record's mean, {:.4}",
             e.target,
             if viscous { "viscous" } else { "Coulomb" },
             tc,
             report::G(at(0.0)),
+            first,
             report::G(at(length)),
-            length,
+            last,
             report::G(level - e.values[0] * mean),
             report::G(level)
         ));

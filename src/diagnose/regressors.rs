@@ -1074,9 +1074,13 @@ fn best_match(col: &[f64], residual: &[f64]) -> f64 {
 /// the one that best matches the residual.
 fn only_best<X>(opts: &CatalogOptions, mut columns: Vec<X>, score: impl Fn(&X) -> f64) -> Vec<X> {
     if opts.only.is_some() && columns.len() > 1 {
-        let best = (0..columns.len())
-            .max_by(|&a, &b| score(&columns[a]).total_cmp(&score(&columns[b])))
-            .unwrap_or(0);
+        // the first of the best (a NaN score is never the best)
+        let mut best = 0;
+        for i in 1..columns.len() {
+            if score(&columns[i]) > score(&columns[best]) || score(&columns[best]).is_nan() {
+                best = i;
+            }
+        }
         columns = vec![columns.swap_remove(best)];
     }
     columns

@@ -188,6 +188,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             for (name, scale) in [("settling", 1.0), ("settling_mm", 1e3)] {
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
+            time_constant(&mut parameters, e);
         }
         EffectKind::ViscousWarmup | EffectKind::CoulombWarmup => {
             coordinate = Some(e.target.clone());
@@ -197,6 +198,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 "coulomb_decay"
             };
             parameters.insert(name.into(), param(v[0], var(0)));
+            time_constant(&mut parameters, e);
         }
         EffectKind::AngleGain => {
             coordinate = Some(e.target.clone());
@@ -307,6 +309,18 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
         toml: toml_snippet(machine, e),
         settings,
         raw: e.clone(),
+    }
+}
+
+/// A settling effect's time constant T with its interval: its T·∂/∂T
+/// column's coefficient b moves it by b/Δ, so var T = T²·var(b)/Δ².
+fn time_constant(parameters: &mut BTreeMap<String, Param>, e: &Estimated) {
+    let (Some((_, t)), Some(&d)) = (&e.setting, e.values.first()) else {
+        return;
+    };
+    let var_b = e.cov.get(1).and_then(|r| r.get(1)).copied().unwrap_or(0.0);
+    if d != 0.0 {
+        parameters.insert("time_constant".into(), param(*t, t * t * var_b / (d * d)));
     }
 }
 
