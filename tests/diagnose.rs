@@ -2844,3 +2844,89 @@ fn a_tyre_sinking_into_soft_ground_is_found_as_its_settling() {
         assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
     }
 }
+
+/// Regression (ninth blind round, case 1): tyres that can only push, the
+/// rear ones leaving the ground in 7.6 % of the samples, on a 3° side slope
+/// with the nominal tyre preload (Pinocchio). The slope was found but
+/// 38–182× the floor was left on the base; the catalog now has the pull
+/// of linear tyres where they should have left the ground, whose share
+/// must come out as 1.
+#[test]
+fn tyres_leaving_the_ground_are_found_as_unilateral() {
+    let r = diagnose_independent("feric8_rear_tyres_lift_off_on_a_side_slope.csv");
+    let e = effect_covering(&r, "tyre_liftoff", "base", "unilateral", 1.0);
+    assert!(e.parameters["unilateral"].ci95[1] - e.parameters["unilateral"].ci95[0] < 0.1);
+    let slope = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "terrain_slope")
+        .unwrap_or_else(|| panic!("no slope: {:?}", r.effects));
+    let roll = &slope.parameters["slope_roll_deg"];
+    assert!(roll.ci95[0] <= 3.0 && 3.0 <= roll.ci95[1], "{slope:?}");
+    assert!(
+        slope.parameters["slope_pitch_deg"].value.abs() < 0.01,
+        "{slope:?}"
+    );
+    assert!(
+        !r.effects
+            .iter()
+            .any(|e| e.kind.starts_with("tyre_stiff") || e.kind == "base_stiffness"),
+        "{:?}",
+        r.effects
+    );
+    assert_at_floor(&r);
+    let note = r
+        .notes
+        .iter()
+        .find(|n| n.starts_with("the tyres can only push"))
+        .unwrap_or_else(|| panic!("{:?}", r.notes));
+    assert!(
+        note.contains("rear_left") && note.contains("front_left 0.0 %"),
+        "{note}"
+    );
+}
+
+/// The tyres' static shares carry the machine at home: Σ ∂z/∂q·F over the
+/// tyres equals the gravity term G(0) on bounce, roll and pitch (the
+/// model's equilibrium there), every share pushes, and a bounce of
+/// −1 cm adds k·1 cm to each.
+#[test]
+fn tyre_shares_carry_the_machine_at_home() {
+    let m = feric();
+    let d = sylva_codegen::Dynamics::new(m.clone());
+    let n = d.dof();
+    let mut q = vec![vec![0.0; n]];
+    let qd = vec![vec![0.0; n]];
+    let f = sylva::diagnose::regressors::tyre_forces(&d, &q, &qd).expect("feric8 has tyres");
+    let g = d.gravity(&vec![0.0; n]);
+    let coord = |name: &str| {
+        d.free()
+            .iter()
+            .position(|&i| m.joints[i].name == name)
+            .unwrap()
+    };
+    for name in ["bounce", "roll", "pitch"] {
+        let c = coord(name);
+        let carried: f64 = m
+            .tyres
+            .iter()
+            .zip(&f[0])
+            .map(|(t, fi)| t.lever().iter().find(|x| x.0 == name).unwrap().1 * fi)
+            .sum();
+        assert!(
+            (carried - g[c]).abs() < 1e-6 * g[coord("bounce")].abs(),
+            "{name}: {carried} vs {}",
+            g[c]
+        );
+    }
+    assert!(f[0].iter().all(|&x| x > 0.0), "{:?}", f[0]);
+    q[0][coord("bounce")] = -0.01;
+    let down = sylva::diagnose::regressors::tyre_forces(&d, &q, &qd).unwrap();
+    for ((t, a), b) in m.tyres.iter().zip(&f[0]).zip(&down[0]) {
+        assert!(
+            (b - a - 0.01 * t.stiffness).abs() < 1e-6 * t.stiffness,
+            "{}",
+            t.name
+        );
+    }
+}

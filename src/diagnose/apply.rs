@@ -665,7 +665,8 @@ pub fn apply_to_toml(
             | EffectKind::PayloadChange
             | EffectKind::ViscousWarmup
             | EffectKind::CoulombWarmup
-            | EffectKind::TyreSettling => {}
+            | EffectKind::TyreSettling
+            | EffectKind::TyreLiftoff => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -1080,6 +1081,14 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             },
             d = fmt(v[0]),
             tc = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
+        ),
+        EffectKind::TyreLiftoff => format!(
+            "# not a model change sylva can write: the tyres leave the ground (unilateral \
+             contact, {u} of the pull the linear tyres would have): the generated model's \
+             tyres are linear springs, so it pulls the machine down there; the notes say \
+             how often; keep the machine on its tyres (smaller swings on a slope) or read \
+             the model's base motion with care where they lift",
+            u = fmt(v[0])
         ),
         EffectKind::TyreSettling => format!(
             "# not a model change: the ground under tyre {t} settled during the record by {mm} \

@@ -681,6 +681,10 @@ fn plausible(
         EffectKind::DriveCompliance if values[0] <= 0.0 => {
             Err("a drive compliance must be positive (the link lags its drive)".into())
         }
+        EffectKind::TyreLiftoff if !(0.5..=1.5).contains(&values[0]) => Err(format!(
+            "a tyre either leaves the ground or does not: a share of {:.2} of its pull is neither",
+            values[0]
+        )),
         EffectKind::TauDelay | EffectKind::AngleDelay if values[0].abs() > 0.2 => Err(format!(
             "a delay of {:.0} ms is not a logging lag",
             values[0] * 1e3
@@ -1420,6 +1424,38 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             ));
         }
     }
+    if estimates
+        .iter()
+        .any(|e| e.kind == Some(EffectKind::TyreLiftoff))
+    {
+        // how often each tyre is off the ground, with the effects found
+        let mut with = machine.clone();
+        for x in estimates
+            .iter()
+            .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
+        {
+            apply_to_machine(&mut with, x);
+        }
+        let (q, qd, _) = trajectory(data);
+        if let Some(f) = regressors::tyre_forces(&Dynamics::new(with), &q, &qd) {
+            let n = f.len().max(1) as f64;
+            let off: Vec<String> = machine
+                .tyres
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    let share = f.iter().filter(|x| x[i] < 0.0).count() as f64 / n;
+                    format!("{} {:.1} %", t.name, 100.0 * share)
+                })
+                .collect();
+            notes.push(format!(
+                "the tyres can only push: where a linear tyre would pull, it has left the \
+                 ground (share of the samples off the ground: {}); the generated model's tyres \
+                 are linear and pull the machine down there",
+                off.join(", ")
+            ));
+        }
+    }
     for e in estimates
         .iter()
         .filter(|e| e.kind == Some(EffectKind::TyreSettling))
@@ -1895,6 +1931,35 @@ pub fn undo_recording_effects(
             target.map(|c| c.tau.as_mut()),
         ) {
             crate::data::correct::uncrosstalk(t, src, e.values[0]);
+        }
+    }
+    // tyres that can only push: what the linear ones pulled, taken off
+    for e in sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::TyreLiftoff))
+    {
+        // the model with the effects found (a base offset moves the shares)
+        let mut with = machine.clone();
+        for x in list
+            .iter()
+            .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
+        {
+            apply_to_machine(&mut with, x);
+        }
+        let dynamics = Dynamics::new(with);
+        let (q, qd, _) = trajectory(&out);
+        let Some(pull) = regressors::liftoff_force(&dynamics, &q, &qd) else {
+            continue;
+        };
+        let n = out.t.len();
+        for (c, ch) in out.channels.iter_mut().enumerate() {
+            if pull.iter().all(|v| v[c] == 0.0) {
+                continue;
+            }
+            let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+            for (k, t) in t.iter_mut().enumerate() {
+                *t -= e.values[0] * pull[k][c];
+            }
         }
     }
     // the ground under a tyre settling: its force's change taken off the

@@ -145,6 +145,13 @@ pub enum EffectKind {
     /// Coulomb friction that changes during the record as the machine
     /// warms up, as [`EffectKind::ViscousWarmup`].
     CoulombWarmup,
+    /// Tyres that can only push: where a tyre's linear force P − k·z − b·ż
+    /// (P its share of the static load) turns negative, it has left the
+    /// ground and carries nothing, while the model's linear tyre pulls the
+    /// machine down. One share θ for every tyre (1: unilateral), its column
+    /// Σ ∂z/∂q·min(F, 0). The rigid model cannot express it: undone in the
+    /// data, named in a note.
+    TyreLiftoff,
     /// The ground under a tyre settling during the record (soft soil): it
     /// sinks by S (1 − e^(−t/T)), T a setting, so the tyre's force falls
     /// by its stiffness times that. A property of the recording (where the
@@ -212,6 +219,7 @@ impl EffectKind {
             EffectKind::ViscousWarmup => "viscous_warmup",
             EffectKind::CoulombWarmup => "coulomb_warmup",
             EffectKind::TyreSettling => "tyre_settling",
+            EffectKind::TyreLiftoff => "tyre_liftoff",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -272,6 +280,7 @@ impl EffectKind {
                 | EffectKind::ViscousWarmup
                 | EffectKind::CoulombWarmup
                 | EffectKind::TyreSettling
+                | EffectKind::TyreLiftoff
         )
     }
 
@@ -1124,6 +1133,138 @@ pub fn warmup_shape(samples: usize, dt: f64, time_constant: f64) -> [Vec<f64>; 2
     [centred(&|x| (-x).exp()), centred(&|x| x * (-x).exp())]
 }
 
+/// Each tyre's linear force per sample, N (positive pushing up): its share
+/// P of the static load, the min-norm split of the generalized tyre force
+/// at q = 0, q̇ = 0 (K·rest − preload − offset) over the tyres' levers, less k·z and
+/// b·ż, z = ∂z/∂q · q. `None` without tyres on the spring coordinates.
+pub fn tyre_forces(dynamics: &Dynamics, q: &[Vec<f64>], qd: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
+    let m = dynamics.machine();
+    let free = dynamics.free();
+    let coord = |name: &str| {
+        free.iter().position(|&i| {
+            m.joints[i].name == name && matches!(m.joints[i].role, Role::SpringDamper { .. })
+        })
+    };
+    let levers: Vec<Vec<(usize, f64)>> = m
+        .tyres
+        .iter()
+        .map(|t| {
+            t.lever()
+                .iter()
+                .filter_map(|&(n, l)| Some((coord(n)?, l)))
+                .collect()
+        })
+        .collect();
+    let coords: Vec<usize> = {
+        let mut c: Vec<usize> = levers.iter().flatten().map(|x| x.0).collect();
+        c.sort_unstable();
+        c.dedup();
+        c
+    };
+    if m.tyres.is_empty() || coords.is_empty() {
+        return None;
+    }
+    // A[c][i] = ∂z_i/∂q_c; the generalized tyre force at home Q0 = K·rest − preload
+    let a = nalgebra::DMatrix::from_fn(coords.len(), m.tyres.len(), |r, i| {
+        levers[i]
+            .iter()
+            .find(|x| x.0 == coords[r])
+            .map_or(0.0, |x| x.1)
+    });
+    let rest = |c: usize| m.joints[free[c]].role.rest();
+    let q0 = nalgebra::DVector::from_fn(coords.len(), |r, _| {
+        let c = coords[r];
+        let k_rest: f64 = m
+            .tyres
+            .iter()
+            .zip(&levers)
+            .map(|(t, lv)| {
+                let l_c = lv.iter().find(|x| x.0 == c).map_or(0.0, |x| x.1);
+                let z_rest: f64 = lv.iter().map(|&(cc, l)| l * rest(cc)).sum();
+                t.stiffness * l_c * z_rest
+            })
+            .sum();
+        k_rest - dynamics.preload()[c] - m.joints[free[c]].effects.offset
+    });
+    let share = a.clone().pseudo_inverse(1e-12).ok()? * q0;
+    Some(
+        (0..q.len())
+            .map(|k| {
+                m.tyres
+                    .iter()
+                    .zip(&levers)
+                    .enumerate()
+                    .map(|(i, (t, lv))| {
+                        let z: f64 = lv.iter().map(|&(c, l)| l * q[k][c]).sum();
+                        let zd: f64 = lv.iter().map(|&(c, l)| l * qd[k][c]).sum();
+                        share[i] - t.stiffness * z - t.damping * zd
+                    })
+                    .collect()
+            })
+            .collect(),
+    )
+}
+
+/// Σ ∂z/∂q · min(F, 0) over the tyres, per sample and coordinate: what the
+/// model's linear tyres pull where they should have left the ground.
+pub fn liftoff_force(
+    dynamics: &Dynamics,
+    q: &[Vec<f64>],
+    qd: &[Vec<f64>],
+) -> Option<Vec<Vec<f64>>> {
+    let forces = tyre_forces(dynamics, q, qd)?;
+    let m = dynamics.machine();
+    let free = dynamics.free();
+    let coord = |name: &str| {
+        free.iter().position(|&i| {
+            m.joints[i].name == name && matches!(m.joints[i].role, Role::SpringDamper { .. })
+        })
+    };
+    Some(
+        forces
+            .iter()
+            .map(|f| {
+                let mut v = vec![0.0; free.len()];
+                for (t, &fi) in m.tyres.iter().zip(f) {
+                    for &(n, l) in &t.lever() {
+                        if let Some(c) = coord(n) {
+                            v[c] += l * fi.min(0.0);
+                        }
+                    }
+                }
+                v
+            })
+            .collect(),
+    )
+}
+
+/// The lift-off candidate, when some tyre's linear force turns negative.
+fn liftoff_candidate(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    springs: &[usize],
+    opts: &CatalogOptions,
+) -> Option<Candidate> {
+    if !opts.wants(EffectKind::TyreLiftoff, "tyres") {
+        return None;
+    }
+    let per = liftoff_force(dynamics, traj.q, traj.qd)?;
+    if per.iter().all(|v| v.iter().all(|x| *x == 0.0)) {
+        return None;
+    }
+    Some(Candidate {
+        kind: EffectKind::TyreLiftoff,
+        target: "tyres".into(),
+        params: vec!["unilateral".into()],
+        cols: vec![layout.stack(&per)],
+        setting: None,
+        coords: springs.to_vec(),
+        extra: Vec::new(),
+        take_up_s: None,
+    })
+}
+
 /// 1 − e^(−t_k/T), t_k = k·dt: the shape of a settling from the record's
 /// start; and T times its derivative in T, −(t/T)·e^(−t/T).
 pub fn settling_shape(samples: usize, dt: f64, time_constant: f64) -> [Vec<f64>; 2] {
@@ -1680,6 +1821,9 @@ pub fn catalog(
                     take_up_s: None,
                 });
             }
+        }
+        if let Some(c) = liftoff_candidate(dynamics, traj, layout, &springs, opts) {
+            out.push(c);
         }
         out.push(Candidate {
             kind: EffectKind::BaseCubicStiffness,

@@ -183,6 +183,10 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::TyreLiftoff => {
+            link = Some("base".into());
+            parameters.insert("unilateral".into(), param(v[0], var(0)));
+        }
         EffectKind::TyreSettling => {
             link = Some(e.target.clone());
             for (name, scale) in [("settling", 1.0), ("settling_mm", 1e3)] {
