@@ -2817,11 +2817,10 @@ fn friction_warming_up_during_the_record_is_found_with_its_time_constant() {
 
 /// Regression (ninth blind round, case 6): the ground under the rear-right
 /// tyre gives way by 5 mm·(1 − e^(−t/15 s)) during the record, beside
-/// Hooke-joint bearing friction that grows with the force the joint
-/// carries (Pinocchio). A constant base offset stood in for the settling
-/// and left the base 4–21× its floor; the catalog now has a tyre's
-/// settling in time. (The bearing friction is outside the catalog: a
-/// Coulomb level stands in for it and the joint stays above its floor.)
+/// Hooke-joint bearing friction of 0.006 m × the force the joint carries
+/// (Pinocchio). A constant base offset stood in for the settling and
+/// Coulomb levels for the friction, 2–21× the floor; the catalog now has a
+/// tyre's settling in time and bearing friction.
 #[test]
 fn a_tyre_sinking_into_soft_ground_is_found_as_its_settling() {
     let r = diagnose_independent("feric8_rear_right_ground_settling_hooke_bearing_friction.csv");
@@ -2830,19 +2829,11 @@ fn a_tyre_sinking_into_soft_ground_is_found_as_its_settling() {
         (e.settings["time_constant"] / 15.0 - 1.0).abs() < 0.05,
         "{e:?}"
     );
-    assert!(
-        !r.effects.iter().any(|e| e.kind.starts_with("base_")
-            || e.kind.starts_with("tyre_") && e.link.as_deref() != Some("rear_right")),
-        "{:?}",
-        r.effects
-    );
-    for c in r
-        .coordinates
-        .iter()
-        .filter(|c| ["bounce", "pitch", "roll"].contains(&c.name.as_str()))
-    {
-        assert!(c.rms_after <= 1.5 * c.noise_floor, "{c:?}");
+    for joint in ["pin", "head"] {
+        effect_covering(&r, "bearing_friction", joint, "friction_radius", 0.006);
     }
+    assert_eq!(r.effects.len(), 3, "{:?}", r.effects);
+    assert_at_floor(&r);
 }
 
 /// Regression (ninth blind round, case 1): tyres that can only push, the

@@ -666,7 +666,8 @@ pub fn apply_to_toml(
             | EffectKind::ViscousWarmup
             | EffectKind::CoulombWarmup
             | EffectKind::TyreSettling
-            | EffectKind::TyreLiftoff => {}
+            | EffectKind::TyreLiftoff
+            | EffectKind::BearingFriction => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -1081,6 +1082,15 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             },
             d = fmt(v[0]),
             tc = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
+        ),
+        EffectKind::BearingFriction => format!(
+            "# not a model change sylva can write: {t}'s bearing friction grows with the force \
+             the joint carries, a Coulomb level of {r} m × |f| (μ × the pin's radius; {mm} mm); \
+             the model's friction cannot depend on that force (`coulomb_load` scales with the \
+             drive's force instead)",
+            t = e.target,
+            r = fmt(v[0]),
+            mm = fmt(v[0] * 1e3)
         ),
         EffectKind::TyreLiftoff => format!(
             "# not a model change sylva can write: the tyres leave the ground (unilateral \

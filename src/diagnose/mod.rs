@@ -681,6 +681,11 @@ fn plausible(
         EffectKind::DriveCompliance if values[0] <= 0.0 => {
             Err("a drive compliance must be positive (the link lags its drive)".into())
         }
+        EffectKind::BearingFriction if !(0.0..0.5).contains(&values[0]) => Err(format!(
+            "a bearing friction of {:.3} m × the force carried (μ × the pin's radius) is not a \
+             bearing's",
+            values[0]
+        )),
         EffectKind::TyreLiftoff if !(0.5..=1.5).contains(&values[0]) => Err(format!(
             "a tyre either leaves the ground or does not: a share of {:.2} of its pull is neither",
             values[0]
@@ -993,6 +998,7 @@ fn refine_smoothing(
                         | EffectKind::Stribeck
                         | EffectKind::CoulombSlope
                         | EffectKind::CoulombLoad
+                        | EffectKind::BearingFriction
                 )
             )
         })
@@ -1931,6 +1937,50 @@ pub fn undo_recording_effects(
             target.map(|c| c.tau.as_mut()),
         ) {
             crate::data::correct::uncrosstalk(t, src, e.values[0]);
+        }
+    }
+    // bearing friction growing with the load: its force taken off (the
+    // model with the effects found carries the load)
+    let bearings: Vec<&&Estimated> = sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::BearingFriction))
+        .collect();
+    if !bearings.is_empty() {
+        let mut with = machine.clone();
+        for x in list
+            .iter()
+            .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
+        {
+            apply_to_machine(&mut with, x);
+        }
+        let dynamics = Dynamics::new(with);
+        let (q, qd, qdd) = trajectory(&out);
+        let smooth: Vec<crate::data::DerivativeSource> =
+            out.channels.iter().map(|c| c.qdd_source.clone()).collect();
+        let traj = regressors::Trajectory {
+            q: &q,
+            qd: &qd,
+            qdd: &qdd,
+            smooth: &smooth,
+            dt,
+            t0: out.t.first().copied().unwrap_or(0.0),
+        };
+        let carried = regressors::carried_forces(&dynamics, &traj);
+        let n = out.t.len();
+        for e in bearings {
+            let Some(c) = out.channels.iter().position(|ch| ch.name == e.target) else {
+                continue;
+            };
+            let eps = dynamics.machine().joints[dynamics.free()[c]]
+                .effects
+                .coulomb_smoothing;
+            let eps = if eps > 0.0 { eps } else { 0.01 };
+            let ch = &mut out.channels[c];
+            let qd: Vec<f64> = ch.qd.clone();
+            let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+            for (k, t) in t.iter_mut().enumerate() {
+                *t -= e.values[0] * carried[c][k] * (qd[k] / eps).tanh();
+            }
         }
     }
     // tyres that can only push: what the linear ones pulled, taken off

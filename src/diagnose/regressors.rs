@@ -145,6 +145,12 @@ pub enum EffectKind {
     /// Coulomb friction that changes during the record as the machine
     /// warms up, as [`EffectKind::ViscousWarmup`].
     CoulombWarmup,
+    /// Bearing friction that grows with the force a joint carries: a
+    /// Coulomb level r·|f|, f the linear force the joint transmits (for a
+    /// prismatic joint its part across the axis), r = μ × the pin's
+    /// radius. The model's friction cannot depend on it: undone in the
+    /// data, named in a note.
+    BearingFriction,
     /// Tyres that can only push: where a tyre's linear force P − k·z − b·ż
     /// (P its share of the static load) turns negative, it has left the
     /// ground and carries nothing, while the model's linear tyre pulls the
@@ -220,6 +226,7 @@ impl EffectKind {
             EffectKind::CoulombWarmup => "coulomb_warmup",
             EffectKind::TyreSettling => "tyre_settling",
             EffectKind::TyreLiftoff => "tyre_liftoff",
+            EffectKind::BearingFriction => "bearing_friction",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -281,6 +288,7 @@ impl EffectKind {
                 | EffectKind::CoulombWarmup
                 | EffectKind::TyreSettling
                 | EffectKind::TyreLiftoff
+                | EffectKind::BearingFriction
         )
     }
 
@@ -1133,6 +1141,43 @@ pub fn warmup_shape(samples: usize, dt: f64, time_constant: f64) -> [Vec<f64>; 2
     [centred(&|x| (-x).exp()), centred(&|x| x * (-x).exp())]
 }
 
+/// The linear force each free joint carries per sample, |f| (for a
+/// prismatic joint its part across the axis), coordinate-major: the load
+/// on its bearing.
+pub fn carried_forces(dynamics: &Dynamics, traj: &Trajectory<'_>) -> Vec<Vec<f64>> {
+    let m = dynamics.machine();
+    let free = dynamics.free();
+    let per: Vec<Vec<f64>> = (0..traj.q.len())
+        .into_par_iter()
+        .map(|k| {
+            let (qa, qda, qdda) = (
+                expand(m, &traj.q[k], true),
+                expand(m, &traj.qd[k], false),
+                expand(m, &traj.qdd[k], false),
+            );
+            let (_, terms) = rnea_terms(m, &qa, &qda, &qdda, m.gravity);
+            free.iter()
+                .map(|&i| {
+                    let f = terms[i].f;
+                    let along = match m.joints[i].kind {
+                        JointKind::Revolute => 0.0,
+                        JointKind::Prismatic => {
+                            let e = m.joints[i].axis;
+                            f[0] * e[0] + f[1] * e[1] + f[2] * e[2]
+                        }
+                    };
+                    (f.iter().map(|x| x * x).sum::<f64>() - along * along)
+                        .max(0.0)
+                        .sqrt()
+                })
+                .collect()
+        })
+        .collect();
+    (0..free.len())
+        .map(|c| per.iter().map(|v| v[c]).collect())
+        .collect()
+}
+
 /// Each tyre's linear force per sample, N (positive pushing up): its share
 /// P of the static load, the min-norm split of the generalized tyre force
 /// at q = 0, q̇ = 0 (K·rest − preload − offset) over the tyres' levers, less k·z and
@@ -1409,6 +1454,8 @@ pub fn catalog(
                 .collect::<Vec<Vec<f64>>>()
         })
     };
+    // the force each joint carries, per coordinate and sample
+    let carried = std::sync::OnceLock::new();
     // joint-local effects
     for c in 0..n {
         let j = joint(c);
@@ -1568,6 +1615,27 @@ pub fn catalog(
                         Some(("stribeck_velocity", vs)),
                         c,
                     ));
+                }
+                // bearing friction growing with the force the joint carries
+                // (at a passive joint: at a driven one the load hardly
+                // changes, and a Coulomb level or `coulomb_load` is the same)
+                if passive
+                    && opts.wants(EffectKind::BearingFriction, &name)
+                    && let Some(f) = carried
+                        .get_or_init(|| carried_forces(dynamics, traj))
+                        .get(c)
+                {
+                    let col = signal(&|k| f[k] * (qd(k) / eps).tanh());
+                    if let Some(col) = layout.single(c, |k| col[k]) {
+                        out.push(Candidate::single(
+                            EffectKind::BearingFriction,
+                            name.clone(),
+                            "friction_radius",
+                            col,
+                            Some(("coulomb_smoothing", eps)),
+                            c,
+                        ));
+                    }
                 }
                 // friction warming up during the record: the viscous and
                 // Coulomb signals times a decay in time, its mean removed

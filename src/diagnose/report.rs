@@ -183,6 +183,12 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::BearingFriction => {
+            coordinate = Some(e.target.clone());
+            for (name, scale) in [("friction_radius", 1.0), ("friction_radius_mm", 1e3)] {
+                parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
+            }
+        }
         EffectKind::TyreLiftoff => {
             link = Some("base".into());
             parameters.insert("unilateral".into(), param(v[0], var(0)));
