@@ -300,8 +300,13 @@ pub struct Report {
     pub rejected: Vec<Rejected>,
     /// One-line verdict.
     pub verdict: String,
-    /// Notes (data repairs, coordinates without rows …).
+    /// Notes (data repairs, coordinates without rows …): the loader's
+    /// first, then the diagnosis's own.
     pub notes: Vec<String>,
+    /// How many of `notes` are the loader's (the rest are the diagnosis's:
+    /// what a finding means, how often, which reading is the other one).
+    #[serde(default)]
+    pub loader_notes: usize,
     /// Model TOML that was diagnosed (absolute path); `None` for a built-in model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model_file: Option<String>,
@@ -1182,6 +1187,7 @@ fn not_diagnosed(
              in a variant of the model if they do not move (`--variant`), or compare by \
              simulation (`sylva validate`)"
         ),
+        loader_notes: data.notes.len(),
         notes,
         model_file: None,
         variant: None,
@@ -1765,6 +1771,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         rejected,
         verdict,
         notes,
+        loader_notes: data.notes.len(),
         model_file: None,
         variant: None,
         model_fingerprint: None,

@@ -797,6 +797,14 @@ pub fn print_table(r: &Report) {
             println!("   - {h}");
         }
     }
+    // what the diagnosis itself noted (the loader's notes are in the JSON)
+    let own = r.notes.get(r.loader_notes..).unwrap_or_default();
+    if !own.is_empty() {
+        println!("\nnotes:");
+        for n in own {
+            println!(" - {n}");
+        }
+    }
     if !r.effects.is_empty() {
         println!("\nTOML to add (or run with --apply):");
         for e in &r.effects {
