@@ -496,6 +496,7 @@ fn applied_tyre_stiffness_resolves_to_the_fitted_machine() {
             cov: vec![vec![0.0]],
             setting: None,
             take_up_s: None,
+            shape: Vec::new(),
         };
         let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
         assert!(edited.contains(&format!("{key} = 0.675")), "{edited}");
@@ -714,6 +715,7 @@ fn applied_joint_spring_resolves_to_the_fitted_machine() {
             cov: vec![vec![0.0; 2]; 2],
             setting: None,
             take_up_s: None,
+            shape: Vec::new(),
         };
         let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
         assert!(edited.contains(want), "{link}: {edited}");
@@ -843,6 +845,7 @@ fn applied_link_geometry_resolves_to_the_fitted_machine() {
             cov: vec![vec![0.0; values.len()]; values.len()],
             setting: None,
             take_up_s: None,
+            shape: Vec::new(),
         };
         let edited = apply_to_toml(text, &nominal, std::slice::from_ref(&e)).expect("applies");
         assert!(edited.contains(want), "{kind:?} {link}: {edited}");
@@ -914,6 +917,7 @@ fn applied_mount_tilt_and_sensor_offset_compose() {
         values,
         setting: None,
         take_up_s: None,
+        shape: Vec::new(),
     };
     let tilt = one(EffectKind::MountTilt, vec![-0.06, 0.04]);
     let offset = one(EffectKind::SensorOffset, vec![0.02]);
@@ -1265,6 +1269,7 @@ fn applied_base_offset_resolves_to_the_fitted_machine() {
         cov: vec![vec![0.0; 2]; 2],
         setting: None,
         take_up_s: None,
+        shape: Vec::new(),
     };
     let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
     assert!(edited.contains("offset = {"), "{edited}");
@@ -1317,6 +1322,7 @@ fn applied_quadratic_damping_and_cubic_stiffness_resolve_to_the_fitted_machine()
         cov: vec![vec![0.0]],
         setting: None,
         take_up_s: None,
+        shape: Vec::new(),
     };
     let cubic = Estimated {
         kind: Some(EffectKind::BaseCubicStiffness),
@@ -1329,6 +1335,7 @@ fn applied_quadratic_damping_and_cubic_stiffness_resolve_to_the_fitted_machine()
         cov: vec![vec![0.0; 2]; 2],
         setting: None,
         take_up_s: None,
+        shape: Vec::new(),
     };
     let effects = [quad.clone(), cubic.clone()];
     let edited = apply_to_toml(&text, &nominal, &effects).expect("applies");
@@ -1383,6 +1390,7 @@ fn applied_friction_adds_the_estimated_terms_in_either_order() {
         cov: vec![vec![0.0]],
         setting: setting.map(|(k, x)| (k.to_string(), x)),
         take_up_s: None,
+        shape: Vec::new(),
     };
     let eps = ("coulomb_smoothing", 2e-3);
     let boom = [
@@ -1885,6 +1893,7 @@ fn apply_adds_to_an_integer_base_entry_the_user_wrote() {
         cov: vec![vec![0.0]],
         setting: None,
         take_up_s: None,
+        shape: Vec::new(),
     };
     let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
     let dir = tempfile::tempdir().expect("tempdir");
@@ -2568,6 +2577,7 @@ fn applied_ripple_resolves_to_the_fitted_machine() {
         cov: vec![vec![0.0; 2]; 2],
         setting: Some(("ripple_period".into(), p)),
         take_up_s: None,
+        shape: Vec::new(),
     };
     let edited = apply_to_toml(&text, &nominal, std::slice::from_ref(&e)).expect("applies");
     assert!(edited.contains("ripple_period_deg = "), "{edited}");
@@ -2920,4 +2930,38 @@ fn tyre_shares_carry_the_machine_at_home() {
             t.name
         );
     }
+}
+
+/// Regression (ninth blind round, case 7): the loader crane's 250 kg hook
+/// load hangs on a 0.6 m sling from the telescope's tip, 2.7 m out, where
+/// the model holds it rigidly (Pinocchio: two unmeasured Cardan joints
+/// damped by 70 N·m·s/rad, the load with 0.05 m²·M of its own inertia). A
+/// spurious slew drive compliance was found and 7–64× the floor left; now
+/// the swing is simulated from the measured motion. The load's own inertia
+/// makes it the simple pendulum of length L + I/(M L) = 0.683 m, of mass
+/// M·L/0.683 = 220 kg, damping ratio C/(2 M L² ω) = 0.096.
+#[test]
+fn a_hook_load_swinging_on_a_sling_is_found_as_hanging() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let nominal = sylva_codegen::load_machine(&dir.join("examples/custom-arm/machine.toml"))
+        .expect("custom arm");
+    let path = dir.join("tests/data/independent/loader3_hook_load_swinging_on_a_sling.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    let e = &r.effects[0];
+    assert_eq!(
+        (e.kind.as_str(), e.link.as_deref()),
+        ("hanging_load", Some("telescope")),
+        "{:?}",
+        r.effects
+    );
+    let mass = e.parameters["mass"].value;
+    assert!((200.0..240.0).contains(&mass), "{mass}");
+    let length = e.settings["sling_length"];
+    assert!((length / 0.683 - 1.0).abs() < 0.03, "{length}");
+    let zeta = e.settings["damping_ratio"];
+    assert!((0.07..0.12).contains(&zeta), "{zeta}");
+    let x = e.settings["point_x"];
+    assert!((x - 2.7).abs() < 0.15, "{x}");
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    assert_at_floor(&r);
 }

@@ -667,7 +667,8 @@ pub fn apply_to_toml(
             | EffectKind::CoulombWarmup
             | EffectKind::TyreSettling
             | EffectKind::TyreLiftoff
-            | EffectKind::BearingFriction => {}
+            | EffectKind::BearingFriction
+            | EffectKind::HangingLoad => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -1092,6 +1093,27 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             r = fmt(v[0]),
             mm = fmt(v[0] * 1e3)
         ),
+        EffectKind::HangingLoad => {
+            let sling = super::sling::Sling::from_named(&e.shape);
+            let (l, z, p) = sling.map_or((0.0, 0.0, [0.0; 3]), |s| {
+                (s.length, s.damping_ratio, s.point)
+            });
+            format!(
+                "# not a model change sylva can write: {m} kg hang from {t} at [{px}, {py}, {pz}] \
+                 (its joint frame) on a sling of {l} m (swing damping ratio {z}), where the \
+                 model holds a load rigidly; two passive revolute links at that point (axes \
+                 across each other, the second carrying the mass {l} m below) would model the \
+                 swing, but their angles are not in the record; lighten the rigid payload by \
+                 the hanging mass if the model holds it too",
+                m = fmt(v[0]),
+                t = e.target,
+                px = fmt(p[0]),
+                py = fmt(p[1]),
+                pz = fmt(p[2]),
+                l = fmt(l),
+                z = fmt(z),
+            )
+        }
         EffectKind::TyreLiftoff => format!(
             "# not a model change sylva can write: the tyres leave the ground (unilateral \
              contact, {u} of the pull the linear tyres would have): the generated model's \

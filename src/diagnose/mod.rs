@@ -23,6 +23,7 @@ mod apply;
 mod change;
 mod report;
 mod ripple;
+pub mod sling;
 
 #[cfg(test)]
 mod tests {
@@ -225,6 +226,10 @@ pub struct Estimated {
     /// Seconds a `payload_change` takes its load up over (0: at once).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub take_up_s: Option<f64>,
+    /// Further settings that shaped the columns (a hanging load's sling
+    /// length, damping ratio and point), by name.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shape: Vec<(String, f64)>,
 }
 
 impl Estimated {
@@ -567,12 +572,23 @@ fn refit_options(
             change_at.push((e.target.clone(), at, e.take_up_s.unwrap_or(0.0)));
         }
     }
+    let mut sling_at = copts.sling_at.clone();
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::HangingLoad))
+    {
+        if let Some(s) = sling::Sling::from_named(&e.shape) {
+            sling_at.retain(|x| x.0 != e.target);
+            sling_at.push((e.target.clone(), s));
+        }
+    }
     CatalogOptions {
         only: Some(keys.to_vec()),
         stribeck_at,
         change_at,
         ripple_at,
         warmup_at,
+        sling_at,
         ..copts.clone()
     }
 }
@@ -691,6 +707,15 @@ fn plausible(
              bearing's",
             values[0]
         )),
+        EffectKind::HangingLoad if values[0] <= 0.0 => neg("a hanging load's mass"),
+        EffectKind::HangingLoad
+            if values[0] > machine.joints.iter().map(|j| j.body.mass).sum::<f64>() =>
+        {
+            Err(format!(
+                "a hanging load of {:.0} kg outweighs the machine",
+                values[0]
+            ))
+        }
         EffectKind::TyreLiftoff if !(0.5..=1.5).contains(&values[0]) => Err(format!(
             "a tyre either leaves the ground or does not: a share of {:.2} of its pull is neither",
             values[0]
@@ -1990,6 +2015,57 @@ pub fn undo_recording_effects(
             }
         }
     }
+    // a load swinging on a sling: its pull beyond the rigid load's taken
+    // off (the model with the effects found moves the hanging point)
+    let slings: Vec<&&Estimated> = sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::HangingLoad))
+        .collect();
+    if !slings.is_empty() {
+        let mut with = machine.clone();
+        for x in list
+            .iter()
+            .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
+        {
+            apply_to_machine(&mut with, x);
+        }
+        let dynamics = Dynamics::new(with);
+        let (q, qd, qdd) = trajectory(&out);
+        let smooth: Vec<crate::data::DerivativeSource> =
+            out.channels.iter().map(|c| c.qdd_source.clone()).collect();
+        let traj = regressors::Trajectory {
+            q: &q,
+            qd: &qd,
+            qdd: &qdd,
+            smooth: &smooth,
+            dt,
+            t0: out.t.first().copied().unwrap_or(0.0),
+        };
+        let n = out.t.len();
+        for e in slings {
+            let (Some(s), Some(b)) = (
+                sling::Sling::from_named(&e.shape),
+                dynamics
+                    .machine()
+                    .joints
+                    .iter()
+                    .position(|j| j.name == e.target),
+            ) else {
+                continue;
+            };
+            let motion = sling::link_motions(&dynamics, &traj, &[b]);
+            let pull = motion[0].column(&s, dt);
+            for (c, ch) in out.channels.iter_mut().enumerate() {
+                if pull.iter().all(|v| v[c] == 0.0) {
+                    continue;
+                }
+                let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+                for (k, t) in t.iter_mut().enumerate() {
+                    *t -= e.values[0] * pull[k][c];
+                }
+            }
+        }
+    }
     // tyres that can only push: what the linear ones pulled, taken off
     for e in sensor
         .iter()
@@ -2916,6 +2992,7 @@ fn estimate(
                 .collect(),
             setting: c.setting.clone(),
             take_up_s: c.take_up_s,
+            shape: c.shape.clone(),
         });
         off += kc;
     }

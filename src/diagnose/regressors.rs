@@ -163,6 +163,13 @@ pub enum EffectKind {
     /// by its stiffness times that. A property of the recording (where the
     /// machine stood), undone in the data.
     TyreSettling,
+    /// A load hanging on a sling from a point of a link, which the model
+    /// holds rigidly there: its swing pulls on the point with m·L·ü beyond
+    /// the rigid load (u the sling's direction, simulated from the measured
+    /// motion). The sling length, damping ratio and point are settings, the
+    /// mass the parameter. The generated model has no unmeasured joints to
+    /// hold it: undone in the data, named in a note.
+    HangingLoad,
     /// An angle (or position) channel that reads `gain` times the joint
     /// coordinate: a sensor scale error (a potentiometer's or an
     /// inclinometer's calibration, a wrong gear ratio of an encoder). A
@@ -227,6 +234,7 @@ impl EffectKind {
             EffectKind::TyreSettling => "tyre_settling",
             EffectKind::TyreLiftoff => "tyre_liftoff",
             EffectKind::BearingFriction => "bearing_friction",
+            EffectKind::HangingLoad => "hanging_load",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -289,6 +297,7 @@ impl EffectKind {
                 | EffectKind::TyreSettling
                 | EffectKind::TyreLiftoff
                 | EffectKind::BearingFriction
+                | EffectKind::HangingLoad
         )
     }
 
@@ -323,6 +332,9 @@ pub struct Candidate {
     /// Seconds a `payload_change` takes its load up over (0: at once);
     /// `None` for every other kind.
     pub take_up_s: Option<f64>,
+    /// Further settings that shape the columns (a hanging load's sling
+    /// length, damping ratio and point), by name; empty for most kinds.
+    pub shape: Vec<(String, f64)>,
 }
 
 impl Candidate {
@@ -345,6 +357,7 @@ impl Candidate {
             coords: vec![coord],
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         }
     }
 }
@@ -511,7 +524,7 @@ impl Trajectory<'_> {
     }
 }
 
-fn expand(m: &Machine, x: &[f64], positions: bool) -> Vec<f64> {
+pub(crate) fn expand(m: &Machine, x: &[f64], positions: bool) -> Vec<f64> {
     let mut k = 0;
     m.joints
         .iter()
@@ -569,7 +582,7 @@ fn body_regressor(
 }
 
 /// Position of each joint among the free coordinates.
-fn free_positions(m: &Machine, free: &[usize]) -> Vec<Option<usize>> {
+pub(crate) fn free_positions(m: &Machine, free: &[usize]) -> Vec<Option<usize>> {
     (0..m.joints.len())
         .map(|i| free.iter().position(|&f| f == i))
         .collect()
@@ -625,35 +638,64 @@ fn body_regressor_into(
         wrenches[4 + p] = ([0.0; 3], [a1[0] + a2[0], a1[1] + a2[1], a1[2] + a2[2]]);
     }
     for (p, &(f0, n0)) in wrenches.iter().enumerate() {
-        let tau = &mut out[p * nf..(p + 1) * nf];
-        let (mut f, mut n) = (f0, n0);
-        let mut k = body;
-        loop {
-            let j = &m.joints[k];
-            let e = j.axis;
-            let dot = |a: [f64; 3]| a[0] * e[0] + a[1] * e[1] + a[2] * e[2];
-            if let Some(c) = free_pos[k] {
-                tau[c] = match j.kind {
-                    JointKind::Revolute => dot(n),
-                    JointKind::Prismatic => dot(f),
-                };
-            }
-            let Some(parent) = j.parent else { break };
-            let r = terms[k].rot;
-            let rot = |v: [f64; 3]| {
-                [
-                    r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
-                    r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
-                    r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
-                ]
+        wrench_tau(
+            m,
+            free_pos,
+            terms,
+            body,
+            f0,
+            n0,
+            &mut out[p * nf..(p + 1) * nf],
+        );
+    }
+}
+
+/// The generalized forces (free coordinates, into `tau`) that hold a
+/// wrench on `body`: force `f` and moment `n` about its origin, in its
+/// frame. Entries of coordinates the wrench does not reach are left alone.
+pub(crate) fn wrench_tau(
+    m: &Machine,
+    free_pos: &[Option<usize>],
+    terms: &[sylva_codegen::BodyTerms<f64>],
+    body: usize,
+    f: [f64; 3],
+    n: [f64; 3],
+    tau: &mut [f64],
+) {
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let (mut f, mut n) = (f, n);
+    let mut k = body;
+    loop {
+        let j = &m.joints[k];
+        let e = j.axis;
+        let dot = |a: [f64; 3]| a[0] * e[0] + a[1] * e[1] + a[2] * e[2];
+        if let Some(c) = free_pos[k] {
+            tau[c] = match j.kind {
+                JointKind::Revolute => dot(n),
+                JointKind::Prismatic => dot(f),
             };
-            let rf = rot(f);
-            let rn = rot(n);
-            let pc = cross(terms[k].pos, rf);
-            f = rf;
-            n = [rn[0] + pc[0], rn[1] + pc[1], rn[2] + pc[2]];
-            k = parent;
         }
+        let Some(parent) = j.parent else { break };
+        let r = terms[k].rot;
+        let rot = |v: [f64; 3]| {
+            [
+                r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
+                r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
+                r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
+            ]
+        };
+        let rf = rot(f);
+        let rn = rot(n);
+        let pc = cross(terms[k].pos, rf);
+        f = rf;
+        n = [rn[0] + pc[0], rn[1] + pc[1], rn[2] + pc[2]];
+        k = parent;
     }
 }
 
@@ -769,6 +811,7 @@ pub fn sensor_candidates(
             coords: measured,
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         });
     }
     out
@@ -1022,6 +1065,7 @@ pub fn time_scale_candidates(
         coords: Vec::new(),
         extra: Vec::new(),
         take_up_s: None,
+        shape: Vec::new(),
     }]
 }
 
@@ -1307,6 +1351,7 @@ fn liftoff_candidate(
         coords: springs.to_vec(),
         extra: Vec::new(),
         take_up_s: None,
+        shape: Vec::new(),
     })
 }
 
@@ -1351,10 +1396,13 @@ pub struct CatalogOptions {
     /// Warm-ups whose time constant is settled (a fitted one), s, by kind
     /// and joint.
     pub warmup_at: Vec<(EffectKind, String, f64)>,
+    /// Hanging loads whose sling is settled (a fitted one), by link,
+    /// instead of the best sling for the residual.
+    pub sling_at: Vec<(String, super::sling::Sling)>,
 }
 
 impl CatalogOptions {
-    fn wants(&self, kind: EffectKind, target: &str) -> bool {
+    pub(crate) fn wants(&self, kind: EffectKind, target: &str) -> bool {
         self.only
             .as_ref()
             .is_none_or(|o| o.iter().any(|(k, t)| *k == kind && t == target))
@@ -1371,6 +1419,7 @@ impl Default for CatalogOptions {
             ripple_at: Vec::new(),
             warmup_shares: vec![0.05, 0.1, 0.2, 0.4, 0.8, 1.6],
             warmup_at: Vec::new(),
+            sling_at: Vec::new(),
         }
     }
 }
@@ -1491,6 +1540,7 @@ pub fn catalog(
                         coords: vec![c],
                         extra: Vec::new(),
                         take_up_s: None,
+                        shape: Vec::new(),
                     });
                 }
                 let eps = if j.effects.coulomb_smoothing > 0.0 {
@@ -1671,6 +1721,7 @@ pub fn catalog(
                                 coords: vec![c, c],
                                 extra: Vec::new(),
                                 take_up_s: None,
+                                shape: Vec::new(),
                             });
                         }
                     }
@@ -1690,6 +1741,7 @@ pub fn catalog(
                         coords: vec![c, c],
                         extra: Vec::new(),
                         take_up_s: None,
+                        shape: Vec::new(),
                     });
                 }
                 // a force periodic in q (cogging), at a joint without one
@@ -1732,6 +1784,7 @@ pub fn catalog(
                             coords: vec![c, c],
                             extra: Vec::new(),
                             take_up_s: None,
+                            shape: Vec::new(),
                         });
                     }
                 }
@@ -1794,6 +1847,7 @@ pub fn catalog(
             coords: springs.clone(),
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         });
         // one tyre's stiffness: Δk (∂z/∂q)(∂z/∂q)ᵀ q, as a share of its k;
         // its damping: Δb (∂z/∂q)(∂z/∂q)ᵀ q̇, as a share of its b
@@ -1849,6 +1903,7 @@ pub fn catalog(
                     coords: lever.iter().map(|x| x.0).collect(),
                     extra: Vec::new(),
                     take_up_s: None,
+                    shape: Vec::new(),
                 });
             }
             // the ground under it settling by S (1 − e^(−t/T)) from the
@@ -1887,6 +1942,7 @@ pub fn catalog(
                     coords: lever.iter().map(|x| x.0).collect(),
                     extra: Vec::new(),
                     take_up_s: None,
+                    shape: Vec::new(),
                 });
             }
         }
@@ -1902,6 +1958,7 @@ pub fn catalog(
             coords: springs.clone(),
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         });
         out.push(Candidate {
             kind: EffectKind::BaseDamping,
@@ -1912,6 +1969,7 @@ pub fn catalog(
             coords: springs.clone(),
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         });
         out.push(Candidate {
             kind: EffectKind::BaseOffset,
@@ -1922,6 +1980,7 @@ pub fn catalog(
             coords: springs.clone(),
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         });
     }
     // payload (ten inertial parameters) on every body with mass
@@ -2114,6 +2173,7 @@ pub fn catalog(
                 params: PAYLOAD_PARAMS.iter().map(|s| s.to_string()).collect(),
                 cols,
                 take_up_s: Some(over),
+                shape: Vec::new(),
                 setting: Some(("from_s".into(), traj.t0 + from as f64 * traj.dt)),
                 coords: Vec::new(),
                 extra: Vec::new(),
@@ -2140,9 +2200,14 @@ pub fn catalog(
             coords: Vec::new(),
             extra,
             take_up_s: None,
+            shape: Vec::new(),
         });
     }
     out.extend(changes.into_iter().flatten());
+    // a load hanging on a sling where the model holds it rigidly
+    out.extend(super::sling::candidates(
+        dynamics, traj, layout, residual, opts,
+    ));
     // gravity magnitude: the model is linear in g (the preload follows it),
     // so a central difference is exact
     if opts.wants(EffectKind::GravityScale, "world") && m.gravity.iter().any(|g| *g != 0.0) {
@@ -2157,6 +2222,7 @@ pub fn catalog(
             coords: Vec::new(),
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         });
     }
     // terrain slope: finite differences of the whole model in the gravity direction
@@ -2178,6 +2244,7 @@ pub fn catalog(
             coords: Vec::new(),
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         });
     }
     // sensor offsets of revolute link coordinates: Δτ = −∂τ/∂q_c · δ
@@ -2272,6 +2339,7 @@ pub fn catalog(
                     coords: vec![c],
                     extra: Vec::new(),
                     take_up_s: None,
+                    shape: Vec::new(),
                 });
             }
         }
@@ -2299,6 +2367,7 @@ pub fn catalog(
             coords: Vec::new(),
             extra: Vec::new(),
             take_up_s: None,
+            shape: Vec::new(),
         });
     }
     out.retain(|c| opts.wants(c.kind, &c.target));

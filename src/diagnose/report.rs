@@ -62,6 +62,9 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
     if let Some(over) = e.take_up_s {
         settings.insert("take_up_s".into(), over);
     }
+    for (k, x) in &e.shape {
+        settings.insert(k.clone(), *x);
+    }
     let (mut coordinate, mut link) = (None, None);
     // inertia about the COM, when fitted (the TOML keys: products of
     // inertia with the opposite sign of the tensor entries); the variances
@@ -188,6 +191,10 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             for (name, scale) in [("friction_radius", 1.0), ("friction_radius_mm", 1e3)] {
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
+        }
+        EffectKind::HangingLoad => {
+            link = Some(e.target.clone());
+            parameters.insert("mass".into(), param(v[0], var(0)));
         }
         EffectKind::TyreLiftoff => {
             link = Some("base".into());
