@@ -593,6 +593,34 @@ fn refit_options(
     }
 }
 
+/// The machine with the found effects that change the model (not those of
+/// the recording) built in.
+fn with_model_effects(machine: &Machine, list: &[Estimated]) -> Machine {
+    let mut with = machine.clone();
+    for x in list
+        .iter()
+        .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
+    {
+        apply_to_machine(&mut with, x);
+    }
+    with
+}
+
+/// `f` of the dataset's trajectory (sample-major, as the catalog reads it).
+fn with_trajectory<R>(out: &Dataset, dt: f64, f: impl FnOnce(&Trajectory<'_>) -> R) -> R {
+    let (q, qd, qdd) = trajectory(out);
+    let smooth: Vec<crate::data::DerivativeSource> =
+        out.channels.iter().map(|c| c.qdd_source.clone()).collect();
+    f(&Trajectory {
+        q: &q,
+        qd: &qd,
+        qdd: &qdd,
+        smooth: &smooth,
+        dt,
+        t0: out.t.first().copied().unwrap_or(0.0),
+    })
+}
+
 fn flat_cols(cands: &[Candidate]) -> (Vec<&[f64]>, Vec<Vec<usize>>) {
     let mut cols = Vec::new();
     let mut groups = Vec::new();
@@ -1466,13 +1494,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         .any(|e| e.kind == Some(EffectKind::TyreLiftoff))
     {
         // how often each tyre is off the ground, with the effects found
-        let mut with = machine.clone();
-        for x in estimates
-            .iter()
-            .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
-        {
-            apply_to_machine(&mut with, x);
-        }
+        let with = with_model_effects(machine, &estimates);
         let (q, qd, _) = trajectory(data);
         if let Some(f) = regressors::tyre_forces(&Dynamics::new(with), &q, &qd) {
             let n = f.len().max(1) as f64;
@@ -1978,26 +2000,8 @@ pub fn undo_recording_effects(
         .filter(|e| e.kind == Some(EffectKind::BearingFriction))
         .collect();
     if !bearings.is_empty() {
-        let mut with = machine.clone();
-        for x in list
-            .iter()
-            .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
-        {
-            apply_to_machine(&mut with, x);
-        }
-        let dynamics = Dynamics::new(with);
-        let (q, qd, qdd) = trajectory(&out);
-        let smooth: Vec<crate::data::DerivativeSource> =
-            out.channels.iter().map(|c| c.qdd_source.clone()).collect();
-        let traj = regressors::Trajectory {
-            q: &q,
-            qd: &qd,
-            qdd: &qdd,
-            smooth: &smooth,
-            dt,
-            t0: out.t.first().copied().unwrap_or(0.0),
-        };
-        let carried = regressors::carried_forces(&dynamics, &traj);
+        let dynamics = Dynamics::new(with_model_effects(machine, list));
+        let carried = with_trajectory(&out, dt, |traj| regressors::carried_forces(&dynamics, traj));
         let n = out.t.len();
         for e in bearings {
             let Some(c) = out.channels.iter().position(|ch| ch.name == e.target) else {
@@ -2022,25 +2026,7 @@ pub fn undo_recording_effects(
         .filter(|e| e.kind == Some(EffectKind::HangingLoad))
         .collect();
     if !slings.is_empty() {
-        let mut with = machine.clone();
-        for x in list
-            .iter()
-            .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
-        {
-            apply_to_machine(&mut with, x);
-        }
-        let dynamics = Dynamics::new(with);
-        let (q, qd, qdd) = trajectory(&out);
-        let smooth: Vec<crate::data::DerivativeSource> =
-            out.channels.iter().map(|c| c.qdd_source.clone()).collect();
-        let traj = regressors::Trajectory {
-            q: &q,
-            qd: &qd,
-            qdd: &qdd,
-            smooth: &smooth,
-            dt,
-            t0: out.t.first().copied().unwrap_or(0.0),
-        };
+        let dynamics = Dynamics::new(with_model_effects(machine, list));
         let n = out.t.len();
         for e in slings {
             let (Some(s), Some(b)) = (
@@ -2053,7 +2039,8 @@ pub fn undo_recording_effects(
             ) else {
                 continue;
             };
-            let motion = sling::link_motions(&dynamics, &traj, &[b]);
+            let motion =
+                with_trajectory(&out, dt, |traj| sling::link_motions(&dynamics, traj, &[b]));
             let pull = motion[0].column(&s, dt);
             for (c, ch) in out.channels.iter_mut().enumerate() {
                 if pull.iter().all(|v| v[c] == 0.0) {
@@ -2072,13 +2059,7 @@ pub fn undo_recording_effects(
         .filter(|e| e.kind == Some(EffectKind::TyreLiftoff))
     {
         // the model with the effects found (a base offset moves the shares)
-        let mut with = machine.clone();
-        for x in list
-            .iter()
-            .filter(|x| !x.kind.is_some_and(EffectKind::is_sensor))
-        {
-            apply_to_machine(&mut with, x);
-        }
+        let with = with_model_effects(machine, list);
         let dynamics = Dynamics::new(with);
         let (q, qd, _) = trajectory(&out);
         let Some(pull) = regressors::liftoff_force(&dynamics, &q, &qd) else {

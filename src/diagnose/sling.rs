@@ -588,18 +588,9 @@ mass = 100.0
         Dynamics::new(sylva_codegen::parse_machine(toml, "cart.toml").expect("cart"))
     }
 
-    /// The cart accelerated at a constant `a` from rest: a pendulum starting
-    /// at rest below it swings about the angle atan(a/g) with amplitude
-    /// that angle, θ(t) = θe (1 − cos ωt), ω² = √(g² + a²)/L, so the
-    /// horizontal L·ü is −L θe ω² cos ωt (small angles; the load lags, so
-    /// at first the drive pushes the cart alone), and the rail's column is
-    /// that: the drive force per kg the swing asks for beyond the rigid
-    /// load's.
-    #[test]
-    fn a_pendulum_behind_an_accelerated_cart_swings_as_the_small_angle_solution() {
+    /// The cart's motion accelerated at `a` from rest, over `samples` of `dt`.
+    fn accelerated_cart(a: f64, samples: usize, dt: f64) -> LinkMotion {
         let dynamics = cart();
-        let (a, l, dt) = (0.05, 1.5, 1e-3);
-        let samples = 6000;
         let q: Vec<Vec<f64>> = (0..samples)
             .map(|k| vec![0.5 * a * (k as f64 * dt).powi(2)])
             .collect();
@@ -614,7 +605,21 @@ mass = 100.0
             dt,
             t0: 0.0,
         };
-        let motion = link_motions(&dynamics, &traj, &[0]).remove(0);
+        link_motions(&dynamics, &traj, &[0]).remove(0)
+    }
+
+    /// The cart accelerated at a constant `a` from rest: a pendulum starting
+    /// at rest below it swings about the angle atan(a/g) with amplitude
+    /// that angle, θ(t) = θe (1 − cos ωt), ω² = √(g² + a²)/L, so the
+    /// horizontal L·ü is −L θe ω² cos ωt (small angles; the load lags, so
+    /// at first the drive pushes the cart alone), and the rail's column is
+    /// that: the drive force per kg the swing asks for beyond the rigid
+    /// load's.
+    #[test]
+    fn a_pendulum_behind_an_accelerated_cart_swings_as_the_small_angle_solution() {
+        let (a, l, dt) = (0.05, 1.5, 1e-3);
+        let samples = 6000;
+        let motion = accelerated_cart(a, samples, dt);
         let sling = Sling {
             length: l,
             damping_ratio: 0.0,
@@ -644,24 +649,9 @@ mass = 100.0
     /// A damped swing decays as e^(−ζ ω t).
     #[test]
     fn a_damped_swing_decays_at_its_damping_ratio() {
-        let dynamics = cart();
         let (a, l, dt, zeta) = (0.05, 1.0, 1e-3, 0.05);
         let samples = 20000;
-        let q: Vec<Vec<f64>> = (0..samples)
-            .map(|k| vec![0.5 * a * (k as f64 * dt).powi(2)])
-            .collect();
-        let qd: Vec<Vec<f64>> = (0..samples).map(|k| vec![a * k as f64 * dt]).collect();
-        let qdd = vec![vec![a]; samples];
-        let smooth = vec![DerivativeSource::Measured];
-        let traj = Trajectory {
-            q: &q,
-            qd: &qd,
-            qdd: &qdd,
-            smooth: &smooth,
-            dt,
-            t0: 0.0,
-        };
-        let motion = link_motions(&dynamics, &traj, &[0]).remove(0);
+        let motion = accelerated_cart(a, samples, dt);
         let swing = motion.swing(
             &Sling {
                 length: l,
