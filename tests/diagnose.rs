@@ -2965,3 +2965,41 @@ fn a_hook_load_swinging_on_a_sling_is_found_as_hanging() {
     assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
     assert_at_floor(&r);
 }
+
+/// Regression (tenth blind round, case 6, Pinocchio, 15 s at 1 kHz):
+/// interference spikes of one or two samples (±15–30 kN·m) in the boom's
+/// torque channel, the stick's angle from a 99.3 Hz node held between its
+/// samples (2 ms late). The spikes were residual no effect could take (the
+/// boom 2.4× its floor); the loader now finds them, on exactly the samples
+/// the recorder hit (the same record made without them differs there and
+/// nowhere else), and the diagnosis leaves them out. The held angle is
+/// still read as its mean age, an `angle_delay` of 2 + 10.07/2 ≈ 7 ms.
+#[test]
+fn torque_spikes_are_found_on_the_samples_hit_and_left_out() {
+    let file = "feric5_boom_torque_spikes_stick_angle_held.csv";
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent")
+        .join(file);
+    let model = sylva::InterpretedModel::from_machine(feric().variant("feric5").expect("feric5"));
+    let d = sylva::data::load_csv(&path, &model, &Default::default()).expect("loads");
+    // the recorder's spike samples (ms)
+    let hit = [
+        255, 256, 268, 2197, 2339, 2540, 2541, 2760, 2761, 3617, 3618, 4424, 4425, 4473, 5448,
+        5449, 5548, 5549, 6289, 6290, 7683, 7684, 8003, 8004, 8323, 8324, 8479, 8480, 9735, 13120,
+    ];
+    let boom = 1;
+    let mut found: Vec<i64> = Vec::new();
+    for &(c, a, b) in &d.clipped {
+        assert_eq!(c, boom, "{:?}", d.clipped);
+        let (a, b) = ((a * 1e3).round() as i64, (b * 1e3).round() as i64);
+        found.extend(a..=b);
+    }
+    assert_eq!(found, hit.to_vec());
+    // spikes: runs of consecutive hit samples
+    let runs = 1 + hit.windows(2).filter(|w| w[1] != w[0] + 1).count();
+    let r = diagnose_feric5(file, &Default::default());
+    let note = format!("`tau.boom` has {runs} spike(s)");
+    assert!(r.notes.iter().any(|n| n.contains(&note)), "{:?}", r.notes);
+    effect_covering(&r, "angle_delay", "stick", "delay_ms", 7.0);
+    assert_at_floor(&r);
+}

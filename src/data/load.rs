@@ -442,7 +442,8 @@ pub fn load_csv_reader<R: Read>(
 
     // Clipped torque channels, on the values as read: resampling and the
     // torque corrections below would break the exact repeats at the limit.
-    let clipped = clipped_stretches(&t, &cols, &mut notes);
+    let mut clipped = clipped_stretches(&t, &cols, &mut notes);
+    clipped.extend(spiked_samples(&t, &mut cols, &mut notes));
 
     // Uniform time grid.
     let n1 = t.len();
@@ -976,6 +977,44 @@ fn clipped_stretches(
                 100.0 * cl.samples() as f64 / tau.len().max(1) as f64,
                 name
             ));
+        }
+    }
+    out
+}
+
+/// The spikes of the torque columns (see [`super::spikes`]), repaired and
+/// noted: (coordinate, first and last time, s) of each.
+fn spiked_samples(
+    t: &[f64],
+    cols: &mut [Column],
+    notes: &mut Vec<String>,
+) -> Vec<(usize, f64, f64)> {
+    let mut out = Vec::new();
+    for col in cols.iter_mut().filter(|c| matches!(c.kind, Kind::Tau)) {
+        let found = super::spikes::spikes(&col.values);
+        if found.is_empty() {
+            continue;
+        }
+        super::spikes::repair(&mut col.values, &found);
+        let name = col.header.strip_prefix("tau.").unwrap_or(&col.header);
+        let largest = found.iter().map(|s| s.size.abs()).fold(0.0, f64::max);
+        let times: Vec<String> = found
+            .iter()
+            .take(5)
+            .map(|s| format!("{:.3}", t[s.at.start]))
+            .collect();
+        notes.push(format!(
+            "`tau.{name}` has {} spike(s) of one or two samples off both neighbours (up to {:.4} \
+             off them; at t = {}{} s): interference or bit errors in the channel, not a force; \
+             each is replaced by the line between its neighbours and `sylva diagnose` leaves \
+             it out of its fit",
+            found.len(),
+            largest,
+            times.join(", "),
+            if found.len() > 5 { ", …" } else { "" },
+        ));
+        for s in &found {
+            out.push((col.coord, t[s.at.start], t[s.at.end - 1]));
         }
     }
     out

@@ -18,6 +18,7 @@ pub mod filter;
 mod load;
 pub mod noise;
 pub mod sg;
+pub mod spikes;
 
 pub use load::{load_csv, load_csv_reader};
 
@@ -152,9 +153,11 @@ pub struct Dataset {
     /// ([`DerivativeSource::Gaussian`]), the residual at √(σ₀² + σ²) in all.
     #[serde(default)]
     pub residual_sigma: f64,
-    /// Stretches where a measured torque channel is clipped at the end of
-    /// its range, found by the loader ([`clip`]): (coordinate, first and
-    /// last time, s). `sylva diagnose` leaves them out of its fits.
+    /// Stretches where a measured torque channel does not read the force,
+    /// found by the loader: clipped at the end of its range ([`clip`]) or
+    /// hit by a spike ([`spikes`], repaired by the line between its
+    /// neighbours): (coordinate, first and last time, s). `sylva diagnose`
+    /// leaves them out of its fits.
     #[serde(default)]
     pub clipped: Vec<(usize, f64, f64)>,
 }
