@@ -3003,3 +3003,21 @@ fn torque_spikes_are_found_on_the_samples_hit_and_left_out() {
     effect_covering(&r, "angle_delay", "stick", "delay_ms", 7.0);
     assert_at_floor(&r);
 }
+
+/// Regression (tenth blind round, case 2, Pinocchio, 20 s at 400 Hz): the
+/// stick's torque channel through a transducer's hysteresis (a
+/// Prandtl–Ishlinskii loop reading 600 N·m low while the force rises and
+/// 600 high while it falls), beside boom viscous friction 9000. The
+/// hysteresis was taken for a 4.9 ms delay of the stick's channel, 13.9×
+/// the floor left; the catalog now has the loop.
+#[test]
+fn a_torque_transducer_hysteresis_is_found_as_its_loop() {
+    let r = diagnose_feric5(
+        "feric5_stick_transducer_hysteresis_boom_viscous.csv",
+        &Default::default(),
+    );
+    effect_covering(&r, "tau_hysteresis", "stick", "hysteresis", 600.0);
+    effect_covering(&r, "viscous", "boom", "viscous", 9000.0);
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+}

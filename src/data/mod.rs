@@ -15,6 +15,7 @@
 pub mod clip;
 pub mod correct;
 pub mod filter;
+pub mod held;
 mod load;
 pub mod noise;
 pub mod sg;

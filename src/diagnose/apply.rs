@@ -668,7 +668,8 @@ pub fn apply_to_toml(
             | EffectKind::TyreSettling
             | EffectKind::TyreLiftoff
             | EffectKind::BearingFriction
-            | EffectKind::HangingLoad => {}
+            | EffectKind::HangingLoad
+            | EffectKind::TauHysteresis => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -1135,6 +1136,15 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             t = e.target,
             ms = fmt(v[0] * 1e3),
             s = fmt(v[0])
+        ),
+        EffectKind::TauHysteresis => format!(
+            "# not a model change: `tau.{t}` reads {a} low while the force rises and {a} high \
+             while it falls, once it has moved {w} (a transducer's hysteresis: a pressure \
+             sensor's, a load pin's); calibrate the channel on rising and falling forces, or \
+             read the model's {t} force to within that",
+            t = e.target,
+            a = fmt(v[0]),
+            w = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
         ),
         EffectKind::TauDrift => format!(
             "# not a model change: `tau.{t}` drifts by {r} per second about the record's middle \

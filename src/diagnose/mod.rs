@@ -458,7 +458,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         .map(|&i| matches!(m.joints[i].role, Role::Actuated))
         .collect();
     cands.extend(regressors::sensor_candidates(
-        &layout, &names, &tau, &tau_model, traj.q, &actuated, data.dt, opts,
+        &layout, &names, &tau, &tau_model, traj.q, &actuated, data.dt, &y, opts,
     ));
     cands.extend(regressors::compliance_candidates(
         dynamics, &traj, &layout, &tau, opts,
@@ -552,6 +552,7 @@ fn refit_options(
     };
     let stribeck_at = settled(&copts.stribeck_at, EffectKind::Stribeck);
     let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
+    let hysteresis_at = settled(&copts.hysteresis_at, EffectKind::TauHysteresis);
     let mut warmup_at = copts.warmup_at.clone();
     for e in estimates
         .iter()
@@ -589,6 +590,7 @@ fn refit_options(
         ripple_at,
         warmup_at,
         sling_at,
+        hysteresis_at,
         ..copts.clone()
     }
 }
@@ -736,6 +738,9 @@ fn plausible(
             values[0]
         )),
         EffectKind::HangingLoad if values[0] <= 0.0 => neg("a hanging load's mass"),
+        EffectKind::TauHysteresis if values[0] <= 0.0 => {
+            Err("a transducer's hysteresis reads low while the force rises, not high".into())
+        }
         EffectKind::HangingLoad
             if values[0] > machine.joints.iter().map(|j| j.body.mass).sum::<f64>() =>
         {
@@ -2171,6 +2176,17 @@ pub fn undo_recording_effects(
             ] {
                 if lag != 0.0 {
                     *t = crate::data::correct::unlag(t, dt, lag);
+                }
+            }
+            // the transducer's hysteresis, on the force it read
+            if let Some(e) = sensor
+                .iter()
+                .find(|e| e.kind == Some(EffectKind::TauHysteresis) && e.target == ch.name)
+                && let Some((_, w)) = e.setting
+            {
+                let shape = regressors::hysteresis_shape(t, w);
+                for (v, s) in t.iter_mut().zip(shape) {
+                    *v -= e.values[0] * s;
                 }
             }
         }

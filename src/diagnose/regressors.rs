@@ -170,6 +170,13 @@ pub enum EffectKind {
     /// mass the parameter. The generated model has no unmeasured joints to
     /// hold it: undone in the data, named in a note.
     HangingLoad,
+    /// A torque channel with hysteresis (a pressure transducer's, a load
+    /// pin's): it reads low while the force rises and high while it falls,
+    /// by `hysteresis` once the force has moved the loop's width, whatever
+    /// the rate. Column: the mean of plays of half-widths up to the width
+    /// (a setting) on the channel, less the channel, per half the width.
+    /// A property of the data, not of the model.
+    TauHysteresis,
     /// An angle (or position) channel that reads `gain` times the joint
     /// coordinate: a sensor scale error (a potentiometer's or an
     /// inclinometer's calibration, a wrong gear ratio of an encoder). A
@@ -235,6 +242,7 @@ impl EffectKind {
             EffectKind::TyreLiftoff => "tyre_liftoff",
             EffectKind::BearingFriction => "bearing_friction",
             EffectKind::HangingLoad => "hanging_load",
+            EffectKind::TauHysteresis => "tau_hysteresis",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -298,6 +306,7 @@ impl EffectKind {
                 | EffectKind::TyreLiftoff
                 | EffectKind::BearingFriction
                 | EffectKind::HangingLoad
+                | EffectKind::TauHysteresis
         )
     }
 
@@ -714,6 +723,7 @@ pub fn sensor_candidates(
     q: &[Vec<f64>],
     actuated: &[bool],
     dt: f64,
+    residual: &[f64],
     opts: &CatalogOptions,
 ) -> Vec<Candidate> {
     let mut out = Vec::new();
@@ -761,6 +771,45 @@ pub fn sensor_candidates(
                     c,
                 ));
             }
+        }
+    }
+
+    // hysteresis of the channel: a loop's width from a grid of shares of
+    // the channel's spread, or the settled one
+    for &c in &measured {
+        let Some(t) = tau[c] else { continue };
+        if !opts.wants(EffectKind::TauHysteresis, &names[c]) {
+            continue;
+        }
+        let widths = match opts.hysteresis_at.iter().find(|x| x.0 == names[c]) {
+            Some(x) => vec![x.1],
+            None => {
+                let n = t.len().max(1) as f64;
+                let mean = t.iter().sum::<f64>() / n;
+                let std = (t.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+                HYSTERESIS_SHARES
+                    .iter()
+                    .map(|s| s * std)
+                    .filter(|w| *w > 0.0)
+                    .collect()
+            }
+        };
+        let mut columns = Vec::new();
+        for w in widths {
+            let shape = hysteresis_shape(t, w);
+            if let Some(col) = layout.single(c, |k| shape[k]) {
+                columns.push((best_match(&col, residual), w, col));
+            }
+        }
+        for (_, w, col) in only_best(opts, columns, |x| x.0) {
+            out.push(Candidate::single(
+                EffectKind::TauHysteresis,
+                names[c].clone(),
+                "hysteresis",
+                col,
+                Some(("hysteresis_width", w)),
+                c,
+            ));
         }
     }
 
@@ -815,6 +864,38 @@ pub fn sensor_candidates(
         });
     }
     out
+}
+
+/// Hysteresis widths tried, as shares of the channel's standard deviation.
+const HYSTERESIS_SHARES: [f64; 4] = [0.003, 0.01, 0.03, 0.1];
+
+/// Plays in the hysteresis shape.
+const PLAYS: usize = 16;
+
+/// The shape of a channel's hysteresis of width `width` (N·m or N): the
+/// mean of plays (backlash operators) of half-widths width·(i − ½)/16 run
+/// along `tau` from its first value, less `tau`, over half the width; −1
+/// once the force has risen by the width, +1 once it has fallen by it (a
+/// Prandtl–Ishlinskii loop of uniform density). The channel is smoothed
+/// first (a Gaussian of three samples): the narrow plays would follow its
+/// noise and put it into the shape.
+pub fn hysteresis_shape(tau: &[f64], width: f64) -> Vec<f64> {
+    let kernel = crate::data::filter::Kernels::gaussian(3.0, 1.0).k0;
+    let tau = &crate::data::filter::smooth_renormalised(tau, &kernel, 1);
+    let r: Vec<f64> = (0..PLAYS)
+        .map(|i| width * (i as f64 + 0.5) / PLAYS as f64)
+        .collect();
+    let mut y = vec![tau.first().copied().unwrap_or(0.0); PLAYS];
+    tau.iter()
+        .map(|&t| {
+            let mut sum = 0.0;
+            for (y, r) in y.iter_mut().zip(&r) {
+                *y = y.clamp(t - r, t + r);
+                sum += *y;
+            }
+            (sum / PLAYS as f64 - t) / (0.5 * width)
+        })
+        .collect()
 }
 
 /// The target of a cross-talk: channel `to` reads a share of `from`.
@@ -1399,6 +1480,9 @@ pub struct CatalogOptions {
     /// Hanging loads whose sling is settled (a fitted one), by link,
     /// instead of the best sling for the residual.
     pub sling_at: Vec<(String, super::sling::Sling)>,
+    /// Torque channels whose hysteresis width is settled (a fitted one),
+    /// instead of the best width for the residual.
+    pub hysteresis_at: Vec<(String, f64)>,
 }
 
 impl CatalogOptions {
@@ -1420,6 +1504,7 @@ impl Default for CatalogOptions {
             warmup_shares: vec![0.05, 0.1, 0.2, 0.4, 0.8, 1.6],
             warmup_at: Vec::new(),
             sling_at: Vec::new(),
+            hysteresis_at: Vec::new(),
         }
     }
 }
@@ -2513,4 +2598,30 @@ pub fn tilted(m: &Machine, axis: usize, angle: f64) -> Machine {
         _ => [c * g[0] - s * g[2], g[1], s * g[0] + c * g[2]],
     };
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Prandtl–Ishlinskii loop of uniform density up to R: −1 after a
+    /// rise, +1 after a fall of 2R, and after a fall of R from a rise
+    /// (1/R)∫₀^R min(R − r, r) dr = R/4 over R/2: ½.
+    #[test]
+    fn the_hysteresis_shape_follows_its_loop() {
+        let r = 100.0;
+        // up 5R over 5000 samples, then down 2R over 2000
+        let mut tau: Vec<f64> = (0..5000).map(|k| k as f64 * r / 1000.0).collect();
+        let top = *tau.last().unwrap();
+        tau.extend((1..=2000).map(|k| top - k as f64 * r / 1000.0));
+        let s = hysteresis_shape(&tau, r);
+        assert!((s[4000] + 1.0).abs() < 1e-9, "{}", s[4000]);
+        assert!((s[4999 + 1000] - 0.5).abs() < 0.01, "{}", s[5999]);
+        assert!((s[4999 + 1990] - 1.0).abs() < 0.01, "{}", s[6989]);
+        // rate-independent: the same loop ten times faster
+        let fast: Vec<f64> = tau.iter().step_by(10).copied().collect();
+        let sf = hysteresis_shape(&fast, r);
+        assert!((sf[400] + 1.0).abs() < 1e-9);
+        assert!((sf[600] - 0.5).abs() < 0.03, "{}", sf[600]);
+    }
 }
