@@ -885,7 +885,7 @@ pub fn hysteresis_shape(tau: &[f64], width: f64) -> Vec<f64> {
     let r: Vec<f64> = (0..PLAYS)
         .map(|i| width * (i as f64 + 0.5) / PLAYS as f64)
         .collect();
-    let mut y = vec![tau.first().copied().unwrap_or(0.0); PLAYS];
+    let mut y = [tau.first().copied().unwrap_or(0.0); PLAYS];
     tau.iter()
         .map(|&t| {
             let mut sum = 0.0;
