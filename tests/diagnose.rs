@@ -2972,10 +2972,13 @@ fn a_hook_load_swinging_on_a_sling_is_found_as_hanging() {
 /// samples (2 ms late). The spikes were residual no effect could take (the
 /// boom 2.4× its floor); the loader now finds them, on exactly the samples
 /// the recorder hit (the same record made without them differs there and
-/// nowhere else), and the diagnosis leaves them out. The held angle is
-/// still read as its mean age, an `angle_delay` of 2 + 10.07/2 ≈ 7 ms.
+/// nowhere else), and the diagnosis leaves them out. The held angle was
+/// read as its mean age, an `angle_delay` of 2 + 10.07/2 ≈ 7 ms, pin and
+/// head 1.2–3× their floors; the loader now puts each value at the row it
+/// arrived in and interpolates between, leaving the latency to that row:
+/// 2 ms and half a row on average.
 #[test]
-fn torque_spikes_are_found_on_the_samples_hit_and_left_out() {
+fn torque_spikes_are_found_on_the_samples_hit_and_a_held_angle_interpolated() {
     let file = "feric5_boom_torque_spikes_stick_angle_held.csv";
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/independent")
@@ -3000,7 +3003,15 @@ fn torque_spikes_are_found_on_the_samples_hit_and_left_out() {
     let r = diagnose_feric5(file, &Default::default());
     let note = format!("`tau.boom` has {runs} spike(s)");
     assert!(r.notes.iter().any(|n| n.contains(&note)), "{:?}", r.notes);
-    effect_covering(&r, "angle_delay", "stick", "delay_ms", 7.0);
+    effect_covering(&r, "angle_delay", "stick", "delay_ms", 2.5);
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("`q.stick` repeats its value") && n.contains("1490 values")),
+        "{:?}",
+        r.notes
+    );
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
     assert_at_floor(&r);
 }
 

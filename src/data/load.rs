@@ -444,6 +444,7 @@ pub fn load_csv_reader<R: Read>(
     // torque corrections below would break the exact repeats at the limit.
     let mut clipped = clipped_stretches(&t, &cols, &mut notes);
     clipped.extend(spiked_samples(&t, &mut cols, &mut notes));
+    let held_noise = unhold_angles(&t, &mut cols, &mut notes);
 
     // Uniform time grid.
     let n1 = t.len();
@@ -912,6 +913,7 @@ pub fn load_csv_reader<R: Read>(
                 tau: take(Kind::Tau),
                 role: model.coordinate(c).map(|x| x.role),
                 joint: model.coordinate(c).map(|x| x.joint),
+                q_noise: held_noise.iter().find(|x| x.0 == c).map(|x| x.1),
             }
         })
         .collect();
@@ -978,6 +980,39 @@ fn clipped_stretches(
                 name
             ));
         }
+    }
+    out
+}
+
+/// Angle columns held between the samples of a slower sensor (see
+/// [`super::held`]): each value put at the row it arrived in, the rows
+/// between interpolated, and noted. Returns each one's noise as white
+/// noise on every row would put it into the band below the sensor's rate:
+/// its values' own noise times √(rows per value).
+fn unhold_angles(t: &[f64], cols: &mut [Column], notes: &mut Vec<String>) -> Vec<(usize, f64)> {
+    let mut out = Vec::new();
+    for col in cols.iter_mut().filter(|c| matches!(c.kind, Kind::Q)) {
+        let Some(h) = super::held::held(&col.values) else {
+            continue;
+        };
+        let values: Vec<f64> = h.changes.iter().map(|&k| col.values[k]).collect();
+        out.push((
+            col.coord,
+            difference_noise(&values) * h.rows_per_value(col.values.len()).sqrt(),
+        ));
+        super::held::unhold(&mut col.values, t, &h);
+        let rows = h.rows_per_value(col.values.len());
+        let span = t.last().copied().unwrap_or(0.0) - t.first().copied().unwrap_or(0.0);
+        notes.push(format!(
+            "`{}` repeats its value for {rows:.1} rows on average ({} values in {} rows, about \
+             {:.1} Hz): a slower sensor held between its samples; each value is put at the row \
+             where it arrived and the rows between are interpolated (Catmull–Rom); the latency \
+             to that row remains (`sylva diagnose` names it an `angle_delay`)",
+            col.header,
+            h.changes.len(),
+            col.values.len(),
+            h.changes.len() as f64 / span.max(f64::MIN_POSITIVE),
+        ));
     }
     out
 }
@@ -1094,6 +1129,8 @@ struct ChannelInput {
     tau: Option<Vec<f64>>,
     role: Option<crate::model::Role>,
     joint: Option<JointType>,
+    /// The angle's noise when known otherwise (a held channel's).
+    q_noise: Option<f64>,
 }
 
 /// Noise and derivatives of one channel: the channel, its notes, and the
@@ -1112,6 +1149,7 @@ fn channel(
         tau,
         role,
         joint,
+        q_noise,
     } = input;
     let name = &name;
     let mut notes = Vec::new();
@@ -1141,7 +1179,7 @@ fn channel(
         };
         return (ch, notes, None);
     };
-    let sigma = difference_noise(&q);
+    let sigma = q_noise.unwrap_or_else(|| difference_noise(&q));
     let unit = match joint {
         Some(JointType::Prismatic) => "m",
         _ => "rad",
