@@ -3032,3 +3032,31 @@ fn a_torque_transducer_hysteresis_is_found_as_its_loop() {
     assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
     assert_at_floor(&r);
 }
+
+/// Regression (tenth blind round, case 3, Pinocchio, 45 s at 100 Hz): the
+/// swing's encoder reads q + 0.0008 sin(9q + 1.1) (an eccentric measuring
+/// pinion of ratio 9: a period of 2π/9 = 0.6981 rad of slew). It was taken
+/// for a torque ripple of the wrong period, 19.6× the floor left; the
+/// catalog now has a reading error periodic in the angle.
+#[test]
+fn an_eccentric_encoder_is_found_as_a_reading_periodic_in_the_angle() {
+    let nominal = feric().variant("feric3").expect("feric3");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric3_swing_encoder_eccentric.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    effect_covering(&r, "angle_ripple", "swing", "reading_amplitude", 8e-4);
+    let e = effect_covering(
+        &r,
+        "angle_ripple",
+        "swing",
+        "reading_phase_deg",
+        1.1f64.to_degrees(),
+    );
+    let period = e.parameters["reading_period"].value;
+    assert!(
+        (period / (std::f64::consts::TAU / 9.0) - 1.0).abs() < 0.002,
+        "{period}"
+    );
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    assert_at_floor(&r);
+}

@@ -669,7 +669,8 @@ pub fn apply_to_toml(
             | EffectKind::TyreLiftoff
             | EffectKind::BearingFriction
             | EffectKind::HangingLoad
-            | EffectKind::TauHysteresis => {}
+            | EffectKind::TauHysteresis
+            | EffectKind::AngleRipple => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -1137,6 +1138,19 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             ms = fmt(v[0] * 1e3),
             s = fmt(v[0])
         ),
+        EffectKind::AngleRipple => {
+            let r = ripple_of(e);
+            format!(
+                "# not a model change: `q.{t}` reads off by {a} rad (plus and minus) with a \
+                 period of {p} in the angle (phase {ph}°: an eccentric encoder pinion or \
+                 measuring wheel, a resolver's pole error); correct the sensor's reading by \
+                 that ripple",
+                t = e.target,
+                a = fmt(r.map_or(0.0, |r| r.amplitude)),
+                p = fmt(r.map_or(0.0, |r| r.period)),
+                ph = fmt(r.map_or(0.0, |r| r.phase.to_degrees())),
+            )
+        }
         EffectKind::TauHysteresis => format!(
             "# not a model change: `tau.{t}` reads {a} low while the force rises and {a} high \
              while it falls, once it has moved {w} (a transducer's hysteresis: a pressure \

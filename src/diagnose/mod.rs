@@ -19,6 +19,7 @@
 pub mod regressors;
 pub mod select;
 
+mod angle_ripple;
 mod apply;
 mod change;
 mod report;
@@ -472,6 +473,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     cands.extend(regressors::angle_delay_candidates(
         dynamics, &traj, &layout, opts,
     ));
+    cands.extend(angle_ripple::candidates(dynamics, &traj, &layout, &y, opts));
     cands.extend(regressors::time_scale_candidates(
         dynamics, &traj, &layout, opts,
     ));
@@ -553,6 +555,7 @@ fn refit_options(
     let stribeck_at = settled(&copts.stribeck_at, EffectKind::Stribeck);
     let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
     let hysteresis_at = settled(&copts.hysteresis_at, EffectKind::TauHysteresis);
+    let angle_ripple_at = settled(&copts.angle_ripple_at, EffectKind::AngleRipple);
     let mut warmup_at = copts.warmup_at.clone();
     for e in estimates
         .iter()
@@ -591,6 +594,7 @@ fn refit_options(
         warmup_at,
         sling_at,
         hysteresis_at,
+        angle_ripple_at,
         ..copts.clone()
     }
 }
@@ -2198,6 +2202,22 @@ pub fn undo_recording_effects(
         if angle_gain != 1.0 {
             for x in [&mut ch.q, &mut ch.qd, &mut ch.qdd] {
                 x.iter_mut().for_each(|v| *v /= angle_gain);
+            }
+        }
+        // a reading error periodic in the reading: q − e, q̇ − e′q̇,
+        // q̈ − e′q̈ − e″q̇² (first order in e)
+        if let Some(e) = sensor
+            .iter()
+            .find(|e| e.kind == Some(EffectKind::AngleRipple) && e.target == ch.name)
+            && let Some((_, period)) = e.setting
+        {
+            for k in 0..ch.q.len() {
+                let (d, d1, d2) =
+                    angle_ripple::reading_error(period, e.values[0], e.values[1], ch.q[k]);
+                let (qd, qdd) = (ch.qd[k], ch.qdd[k]);
+                ch.q[k] -= d;
+                ch.qd[k] -= d1 * qd;
+                ch.qdd[k] -= d1 * qdd + d2 * qd * qd;
             }
         }
         if let (Some(t), true) = (&ch.tau, compliance != 0.0) {

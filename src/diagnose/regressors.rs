@@ -177,6 +177,11 @@ pub enum EffectKind {
     /// (a setting) on the channel, less the channel, per half the width.
     /// A property of the data, not of the model.
     TauHysteresis,
+    /// An angle channel whose error is periodic in the angle it reads (an
+    /// eccentric encoder pinion or measuring wheel, a resolver's pole
+    /// error): q + a sin(2πq/P) + b cos(2πq/P), P a setting. A property
+    /// of the data, not of the model.
+    AngleRipple,
     /// An angle (or position) channel that reads `gain` times the joint
     /// coordinate: a sensor scale error (a potentiometer's or an
     /// inclinometer's calibration, a wrong gear ratio of an encoder). A
@@ -243,6 +248,7 @@ impl EffectKind {
             EffectKind::BearingFriction => "bearing_friction",
             EffectKind::HangingLoad => "hanging_load",
             EffectKind::TauHysteresis => "tau_hysteresis",
+            EffectKind::AngleRipple => "angle_ripple",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -307,6 +313,7 @@ impl EffectKind {
                 | EffectKind::BearingFriction
                 | EffectKind::HangingLoad
                 | EffectKind::TauHysteresis
+                | EffectKind::AngleRipple
         )
     }
 
@@ -1483,6 +1490,9 @@ pub struct CatalogOptions {
     /// Torque channels whose hysteresis width is settled (a fitted one),
     /// instead of the best width for the residual.
     pub hysteresis_at: Vec<(String, f64)>,
+    /// Angle channels whose reading ripple's period is settled (a fitted
+    /// one), instead of the best period for the residual.
+    pub angle_ripple_at: Vec<(String, f64)>,
 }
 
 impl CatalogOptions {
@@ -1505,6 +1515,7 @@ impl Default for CatalogOptions {
             warmup_at: Vec::new(),
             sling_at: Vec::new(),
             hysteresis_at: Vec::new(),
+            angle_ripple_at: Vec::new(),
         }
     }
 }

@@ -278,8 +278,13 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 }
             }
         }
-        EffectKind::Ripple => {
+        EffectKind::Ripple | EffectKind::AngleRipple => {
             coordinate = Some(e.target.clone());
+            let prefix = if kind == EffectKind::Ripple {
+                "ripple"
+            } else {
+                "reading"
+            };
             if let Some(r) = super::apply::ripple_of(e) {
                 // A = |(a, b)|, φ = atan2(b, a): variances by the delta method
                 let (a, b) = (v[0], v[1]);
@@ -291,12 +296,12 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 let va = (a * a * var(0) + b * b * var(1) + 2.0 * a * b * cov(0, 1)) / a2;
                 let vp = (b * b * var(0) + a * a * var(1) - 2.0 * a * b * cov(0, 1)) / (a2 * a2);
                 let deg = 180.0 / std::f64::consts::PI;
-                parameters.insert("ripple_amplitude".into(), param(amp, va));
+                parameters.insert(format!("{prefix}_amplitude"), param(amp, va));
                 parameters.insert(
-                    "ripple_phase_deg".into(),
+                    format!("{prefix}_phase_deg"),
                     param(r.phase * deg, vp * deg * deg),
                 );
-                parameters.insert("ripple_period".into(), param(r.period, 0.0));
+                parameters.insert(format!("{prefix}_period"), param(r.period, 0.0));
             }
         }
         EffectKind::SensorOffset => {

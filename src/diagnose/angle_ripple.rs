@@ -1,0 +1,219 @@
+//! An angle channel whose error is periodic in the angle it reads.
+//!
+//! An encoder driven through a pinion or measuring wheel that is
+//! eccentric, a resolver's or a magnetic ring's pole error: the channel
+//! reads q + e(q), e = a sin(2πq/P) + b cos(2πq/P), one period P per turn
+//! of the sensor. The model evaluated at the reading is then off by
+//! −(∂τ/∂q_c e + ∂τ/∂q̇_c e′q̇ + ∂τ/∂q̈_c (e′q̈ + e″q̇²)) on every
+//! coordinate, linear in (a, b) once P is known. P is searched on the
+//! coordinate's own row (the sine and cosine shapes fitted together),
+//! from half the recorded stroke down to a two-hundredth.
+
+use rayon::prelude::*;
+use sylva_codegen::{Dynamics, Role};
+
+use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Trajectory};
+
+/// The fewest periods the stroke must hold: a longer one is a smooth
+/// function of q that a gain or an offset also is.
+const MIN_PERIODS: f64 = 2.0;
+
+/// The reading error a sin(wq) + b cos(wq), w = 2π/period, and its first
+/// and second derivatives in q.
+pub fn reading_error(period: f64, a: f64, b: f64, q: f64) -> (f64, f64, f64) {
+    let w = std::f64::consts::TAU / period;
+    let (s, c) = (w * q).sin_cos();
+    (a * s + b * c, w * (a * c - b * s), -w * w * (a * s + b * c))
+}
+
+/// −∂τ/∂q_c, −∂τ/∂q̇_c, −∂τ/∂q̈_c at every sample (central differences of
+/// the whole model; τ is quadratic in q̇ and linear in q̈, so those two are
+/// exact).
+fn partials(dynamics: &Dynamics, traj: &Trajectory<'_>, c: usize) -> Vec<[Vec<f64>; 3]> {
+    let h = 1e-6;
+    (0..traj.q.len())
+        .into_par_iter()
+        .map(|k| {
+            std::array::from_fn(|which| {
+                let at = |s: f64| {
+                    let (mut q, mut qd, mut qdd) =
+                        (traj.q[k].clone(), traj.qd[k].clone(), traj.qdd[k].clone());
+                    match which {
+                        0 => q[c] += s,
+                        1 => qd[c] += s,
+                        _ => qdd[c] += s,
+                    }
+                    dynamics.inverse_dynamics(&q, &qd, &qdd)
+                };
+                let (p, m) = (at(h), at(-h));
+                p.iter()
+                    .zip(&m)
+                    .map(|(x, y)| -(x - y) / (2.0 * h))
+                    .collect()
+            })
+        })
+        .collect()
+}
+
+/// The generalized-force change per sample of a reading error of shape
+/// `shape` (e, e′, e″ at the reading q): `partials` combined.
+fn column(
+    traj: &Trajectory<'_>,
+    parts: &[[Vec<f64>; 3]],
+    c: usize,
+    shape: impl Fn(f64) -> (f64, f64, f64),
+) -> Vec<Vec<f64>> {
+    parts
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let (e, e1, e2) = shape(traj.q[k][c]);
+            let (qd, qdd) = (traj.qd[k][c], traj.qdd[k][c]);
+            let d = [e, e1 * qd, e1 * qdd + e2 * qd * qd];
+            (0..p[0].len())
+                .map(|r| d[0] * p[0][r] + d[1] * p[1][r] + d[2] * p[2][r])
+                .collect()
+        })
+        .collect()
+}
+
+/// Residual energy the two columns explain together (least squares).
+fn explained(x: &[f64], y: &[f64], r: &[f64]) -> f64 {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f64>();
+    let (xx, yy, xy) = (dot(x, x), dot(y, y), dot(x, y));
+    let (xr, yr) = (dot(x, r), dot(y, r));
+    let det = xx * yy - xy * xy;
+    if det.is_nan() || det <= 1e-300 * (xx * yy).max(1e-300) {
+        return 0.0;
+    }
+    let a = (yy * xr - xy * yr) / det;
+    let b = (xx * yr - xy * xr) / det;
+    a * xr + b * yr
+}
+
+/// The angle-ripple candidates: one per actuated or passive coordinate
+/// with a measured position whose stroke holds two periods, at its best
+/// period (or the settled one).
+pub fn candidates(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    residual: &[f64],
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let m = dynamics.machine();
+    let mut out = Vec::new();
+    for (c, &i) in dynamics.free().iter().enumerate() {
+        let j = &m.joints[i];
+        let Some(row) = layout.row_of(c) else {
+            continue;
+        };
+        if !matches!(j.role, Role::Actuated | Role::Passive)
+            || !opts.wants(EffectKind::AngleRipple, &j.name)
+        {
+            continue;
+        }
+        let (lo, hi) = traj
+            .q
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+                (a.min(q[c]), b.max(q[c]))
+            });
+        let span = hi - lo;
+        if span.is_nan() || span <= 0.0 || span.is_infinite() {
+            continue;
+        }
+        let parts = partials(dynamics, traj, c);
+        // the coordinate's own row of the residual, and of a shape's column
+        let nr = layout.rows.len();
+        let own: Vec<f64> = residual.iter().skip(row).step_by(nr).copied().collect();
+        let own_col = |period: f64, sine: bool| -> Vec<f64> {
+            let per = column(traj, &parts, c, |q| {
+                if sine {
+                    reading_error(period, 1.0, 0.0, q)
+                } else {
+                    reading_error(period, 0.0, 1.0, q)
+                }
+            });
+            layout.single(c, |k| per[k][c]).unwrap_or_default()
+        };
+        let score = |period: f64| -> f64 {
+            let (s, co) = (own_col(period, true), own_col(period, false));
+            let (s, co): (Vec<f64>, Vec<f64>) = (
+                s.iter().skip(row).step_by(nr).copied().collect(),
+                co.iter().skip(row).step_by(nr).copied().collect(),
+            );
+            explained(&s, &co, &own)
+        };
+        let period = match opts.angle_ripple_at.iter().find(|x| x.0 == j.name) {
+            Some(x) => x.1,
+            None => {
+                let longest = span / MIN_PERIODS;
+                let mut grid = Vec::new();
+                let mut p = longest;
+                while p >= span / 200.0 {
+                    grid.push(p);
+                    p *= 0.97;
+                }
+                let scored: Vec<(f64, f64)> = grid.par_iter().map(|&p| (p, score(p))).collect();
+                let Some(&(coarse, _)) = scored
+                    .iter()
+                    .filter(|x| x.1.is_finite())
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                else {
+                    continue;
+                };
+                super::ripple::refine(coarse, |p| (p <= longest).then(|| score(p)))
+            }
+        };
+        let cols: Vec<Vec<f64>> = [true, false]
+            .iter()
+            .map(|&sine| {
+                let per = column(traj, &parts, c, |q| {
+                    if sine {
+                        reading_error(period, 1.0, 0.0, q)
+                    } else {
+                        reading_error(period, 0.0, 1.0, q)
+                    }
+                });
+                layout.stack(&per)
+            })
+            .collect();
+        out.push(Candidate {
+            kind: EffectKind::AngleRipple,
+            target: j.name.clone(),
+            params: vec!["reading_sin".into(), "reading_cos".into()],
+            cols,
+            setting: Some(("reading_period".into(), period)),
+            coords: vec![c, c],
+            extra: Vec::new(),
+            take_up_s: None,
+            shape: Vec::new(),
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The error's derivatives against central differences.
+    #[test]
+    fn the_reading_error_derivatives_are_its_slope_and_curvature() {
+        let (p, a, b) = (0.7, 8e-4, -3e-4);
+        let h = 1e-4;
+        for q in [-0.9, -0.2, 0.0, 0.33, 1.1] {
+            let (e, e1, e2) = reading_error(p, a, b, q);
+            let f = |x: f64| reading_error(p, a, b, x).0;
+            assert!(
+                (e - (a * (std::f64::consts::TAU * q / p).sin()
+                    + b * (std::f64::consts::TAU * q / p).cos()))
+                .abs()
+                    < 1e-15
+            );
+            assert!((e1 - (f(q + h) - f(q - h)) / (2.0 * h)).abs() < 1e-7);
+            assert!((e2 - (f(q + h) - 2.0 * e + f(q - h)) / (h * h)).abs() < 1e-5);
+        }
+    }
+}
