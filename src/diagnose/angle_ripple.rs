@@ -7,12 +7,12 @@
 //! −(∂τ/∂q_c e + ∂τ/∂q̇_c e′q̇ + ∂τ/∂q̈_c (e′q̈ + e″q̇²)) on every
 //! coordinate, linear in (a, b) once P is known. P is searched on the
 //! coordinate's own row (the sine and cosine shapes fitted together),
-//! from half the recorded stroke down to a two-hundredth.
+//! from half the recorded stroke down to a fortieth.
 
 use rayon::prelude::*;
 use sylva_codegen::{Dynamics, Role};
 
-use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Trajectory};
+use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Partials, Trajectory};
 
 /// The fewest periods the stroke must hold: a longer one is a smooth
 /// function of q that a gain or an offset also is.
@@ -24,35 +24,6 @@ pub fn reading_error(period: f64, a: f64, b: f64, q: f64) -> (f64, f64, f64) {
     let w = std::f64::consts::TAU / period;
     let (s, c) = (w * q).sin_cos();
     (a * s + b * c, w * (a * c - b * s), -w * w * (a * s + b * c))
-}
-
-/// −∂τ/∂q_c, −∂τ/∂q̇_c, −∂τ/∂q̈_c at every sample (central differences of
-/// the whole model; τ is quadratic in q̇ and linear in q̈, so those two are
-/// exact).
-fn partials(dynamics: &Dynamics, traj: &Trajectory<'_>, c: usize) -> Vec<[Vec<f64>; 3]> {
-    let h = 1e-6;
-    (0..traj.q.len())
-        .into_par_iter()
-        .map(|k| {
-            std::array::from_fn(|which| {
-                let at = |s: f64| {
-                    let (mut q, mut qd, mut qdd) =
-                        (traj.q[k].clone(), traj.qd[k].clone(), traj.qdd[k].clone());
-                    match which {
-                        0 => q[c] += s,
-                        1 => qd[c] += s,
-                        _ => qdd[c] += s,
-                    }
-                    dynamics.inverse_dynamics(&q, &qd, &qdd)
-                };
-                let (p, m) = (at(h), at(-h));
-                p.iter()
-                    .zip(&m)
-                    .map(|(x, y)| -(x - y) / (2.0 * h))
-                    .collect()
-            })
-        })
-        .collect()
 }
 
 /// The generalized-force change per sample of a reading error of shape
@@ -99,6 +70,7 @@ pub fn candidates(
     traj: &Trajectory<'_>,
     layout: &Layout,
     residual: &[f64],
+    parts: &Partials,
     opts: &CatalogOptions,
 ) -> Vec<Candidate> {
     let m = dynamics.machine();
@@ -123,19 +95,20 @@ pub fn candidates(
         if span.is_nan() || span <= 0.0 || span.is_infinite() {
             continue;
         }
-        let parts = partials(dynamics, traj, c);
+        let parts = parts.get(dynamics, traj, c);
         // the coordinate's own row of the residual, and of a shape's column
         let nr = layout.rows.len();
         let own: Vec<f64> = residual.iter().skip(row).step_by(nr).copied().collect();
         let own_col = |period: f64, sine: bool| -> Vec<f64> {
-            let per = column(traj, &parts, c, |q| {
-                if sine {
-                    reading_error(period, 1.0, 0.0, q)
-                } else {
-                    reading_error(period, 0.0, 1.0, q)
-                }
-            });
-            layout.single(c, |k| per[k][c]).unwrap_or_default()
+            // (the coordinate's own entry of `column` alone)
+            let own = |k: usize| {
+                let (a, b) = if sine { (1.0, 0.0) } else { (0.0, 1.0) };
+                let (e, e1, e2) = reading_error(period, a, b, traj.q[k][c]);
+                let (qd, qdd) = (traj.qd[k][c], traj.qdd[k][c]);
+                let p = &parts[k];
+                e * p[0][c] + e1 * qd * p[1][c] + (e1 * qdd + e2 * qd * qd) * p[2][c]
+            };
+            layout.single(c, own).unwrap_or_default()
         };
         let score = |period: f64| -> f64 {
             let (s, co) = (own_col(period, true), own_col(period, false));
@@ -151,7 +124,7 @@ pub fn candidates(
                 let longest = span / MIN_PERIODS;
                 let mut grid = Vec::new();
                 let mut p = longest;
-                while p >= span / 200.0 {
+                while p >= span / 40.0 {
                     grid.push(p);
                     p *= 0.97;
                 }
@@ -169,7 +142,7 @@ pub fn candidates(
         let cols: Vec<Vec<f64>> = [true, false]
             .iter()
             .map(|&sine| {
-                let per = column(traj, &parts, c, |q| {
+                let per = column(traj, parts, c, |q| {
                     if sine {
                         reading_error(period, 1.0, 0.0, q)
                     } else {

@@ -119,7 +119,7 @@ pub use report::{print_table, write_html};
 
 use crate::data::Dataset;
 use nalgebra::DMatrix;
-use regressors::{CatalogOptions, Layout, Trajectory, catalog};
+use regressors::{CatalogOptions, Layout, Trajectory};
 use select::{grams, hac_covariance};
 use sylva_codegen::{Dynamics, Machine, Role};
 
@@ -439,7 +439,8 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     for &e in &masked {
         y[e] = 0.0;
     }
-    let mut cands = catalog(dynamics, &traj, &layout, &y, opts);
+    let parts = regressors::Partials::new(dynamics.free().len());
+    let mut cands = regressors::catalog_with(dynamics, &traj, &layout, &y, &parts, opts);
     let m = dynamics.machine();
     let names: Vec<String> = data.channels.iter().map(|c| c.name.clone()).collect();
     let tau: Vec<Option<&[f64]>> = data.channels.iter().map(|c| c.tau.as_deref()).collect();
@@ -462,18 +463,20 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         &layout, &names, &tau, &tau_model, traj.q, &actuated, data.dt, &y, opts,
     ));
     cands.extend(regressors::compliance_candidates(
-        dynamics, &traj, &layout, &tau, opts,
+        dynamics, &traj, &layout, &tau, &parts, opts,
     ));
     cands.extend(regressors::drift_candidates(
         &layout, &names, &tau, &actuated, &traj, opts,
     ));
     cands.extend(regressors::angle_gain_candidates(
-        dynamics, &traj, &layout, opts,
+        dynamics, &traj, &layout, &parts, opts,
     ));
     cands.extend(regressors::angle_delay_candidates(
-        dynamics, &traj, &layout, opts,
+        dynamics, &traj, &layout, &parts, opts,
     ));
-    cands.extend(angle_ripple::candidates(dynamics, &traj, &layout, &y, opts));
+    cands.extend(angle_ripple::candidates(
+        dynamics, &traj, &layout, &y, &parts, opts,
+    ));
     cands.extend(regressors::time_scale_candidates(
         dynamics, &traj, &layout, opts,
     ));

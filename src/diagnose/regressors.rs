@@ -975,49 +975,66 @@ fn state_derivative(
     a.iter().zip(&b).map(|(x, y)| (x - y) / (2.0 * h)).collect()
 }
 
-/// −∂τ/∂x · d at sample `k`, x = coordinate `c`'s (q, q̇, q̈): how the
-/// modelled generalized forces change per unit of a reading that is `d`
-/// too high (a sensor offset: d = (1, 0, 0)), by central differences of
-/// the whole model.
-fn reading_high(
-    dynamics: &Dynamics,
-    traj: &Trajectory<'_>,
-    k: usize,
-    c: usize,
-    d: [f64; 3],
-    h: f64,
-) -> Vec<f64> {
-    let along = state_derivative(dynamics, traj, k, h, |s, q, qd, qdd| {
-        q[c] += s * d[0];
-        qd[c] += s * d[1];
-        qdd[c] += s * d[2];
-    });
-    along.into_iter().map(|x| -x).collect()
+/// −∂τ/∂q_c, −∂τ/∂q̇_c, −∂τ/∂q̈_c of every coordinate c at every sample,
+/// each computed once when first asked for: how the modelled generalized
+/// forces change per unit of a reading that is too high (central
+/// differences of the whole model; τ is quadratic in q̇ and linear in q̈,
+/// so those two are exact). Every sensor-reading column (an offset, a
+/// gain, a delay, a compliance, a periodic error) is a combination of
+/// them.
+pub struct Partials {
+    cells: Vec<std::sync::OnceLock<Vec<[Vec<f64>; 3]>>>,
 }
 
-/// The stacked column of a reading of coordinate `c` that is `dir(k)` too
-/// high at every sample ([`reading_high`]), stepped 1e-6 along `dir / scale`
-/// (`scale` its RMS, so that the step is small against it).
-fn along(
-    dynamics: &Dynamics,
-    traj: &Trajectory<'_>,
-    layout: &Layout,
-    c: usize,
-    scale: f64,
-    dir: impl Fn(usize) -> [f64; 3] + Sync,
-) -> Vec<f64> {
-    let h = 1e-6;
-    let per: Vec<Vec<f64>> = (0..layout.samples)
-        .into_par_iter()
-        .map(|k| {
-            let d = dir(k).map(|x| x / scale);
-            reading_high(dynamics, traj, k, c, d, h)
-                .into_iter()
-                .map(|x| x * scale)
+impl Partials {
+    /// An empty cache for `n` coordinates.
+    pub fn new(n: usize) -> Partials {
+        Partials {
+            cells: (0..n).map(|_| std::sync::OnceLock::new()).collect(),
+        }
+    }
+
+    /// The three partials of coordinate `c`, per sample.
+    pub fn get(&self, dynamics: &Dynamics, traj: &Trajectory<'_>, c: usize) -> &[[Vec<f64>; 3]] {
+        self.cells[c].get_or_init(|| {
+            let h = 1e-6;
+            (0..traj.q.len())
+                .into_par_iter()
+                .map(|k| {
+                    std::array::from_fn(|which| {
+                        let along =
+                            state_derivative(dynamics, traj, k, h, |s, q, qd, qdd| match which {
+                                0 => q[c] += s,
+                                1 => qd[c] += s,
+                                _ => qdd[c] += s,
+                            });
+                        along.into_iter().map(|x| -x).collect()
+                    })
+                })
                 .collect()
         })
-        .collect();
-    layout.stack(&per)
+    }
+
+    /// The generalized-force change per sample of coordinate `c`'s
+    /// reading being `dir(k)` = (δq, δq̇, δq̈) too high.
+    pub fn reading(
+        &self,
+        dynamics: &Dynamics,
+        traj: &Trajectory<'_>,
+        c: usize,
+        dir: impl Fn(usize) -> [f64; 3] + Sync,
+    ) -> Vec<Vec<f64>> {
+        self.get(dynamics, traj, c)
+            .par_iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let d = dir(k);
+                (0..p[0].len())
+                    .map(|r| d[0] * p[0][r] + d[1] * p[1][r] + d[2] * p[2][r])
+                    .collect()
+            })
+            .collect()
+    }
 }
 
 /// Angle-gain candidates, one per actuated or passive joint with measured
@@ -1028,6 +1045,7 @@ pub fn angle_gain_candidates(
     dynamics: &Dynamics,
     traj: &Trajectory<'_>,
     layout: &Layout,
+    parts: &Partials,
     opts: &CatalogOptions,
 ) -> Vec<Candidate> {
     let m = dynamics.machine();
@@ -1045,9 +1063,9 @@ pub fn angle_gain_candidates(
         if !(rms > 0.0 && rms.is_finite()) {
             continue;
         }
-        let col = along(dynamics, traj, layout, c, rms, |k| {
+        let col = layout.stack(&parts.reading(dynamics, traj, c, |k| {
             [traj.q[k][c], traj.qd[k][c], traj.qdd[k][c]]
-        });
+        }));
         out.push(Candidate::single(
             EffectKind::AngleGain,
             j.name.clone(),
@@ -1069,6 +1087,7 @@ pub fn angle_delay_candidates(
     dynamics: &Dynamics,
     traj: &Trajectory<'_>,
     layout: &Layout,
+    parts: &Partials,
     opts: &CatalogOptions,
 ) -> Vec<Candidate> {
     let m = dynamics.machine();
@@ -1092,9 +1111,9 @@ pub fn angle_delay_candidates(
             continue;
         }
         // a reading −delay·(q̇, q̈, q⃛) off
-        let col = along(dynamics, traj, layout, c, rms, |k| {
+        let col = layout.stack(&parts.reading(dynamics, traj, c, |k| {
             [-traj.qd[k][c], -traj.qdd[k][c], -jerk[k]]
-        });
+        }));
         out.push(Candidate::single(
             EffectKind::AngleDelay,
             j.name.clone(),
@@ -1169,6 +1188,7 @@ pub fn compliance_candidates(
     traj: &Trajectory<'_>,
     layout: &Layout,
     tau: &[Option<&[f64]>],
+    parts: &Partials,
     opts: &CatalogOptions,
 ) -> Vec<Candidate> {
     let m = dynamics.machine();
@@ -1194,9 +1214,7 @@ pub fn compliance_candidates(
             continue;
         }
         let (rate, accel) = crate::data::correct::rates(t, traj.dt);
-        let col = along(dynamics, traj, layout, c, rms, |k| {
-            [t[k], rate[k], accel[k]]
-        });
+        let col = layout.stack(&parts.reading(dynamics, traj, c, |k| [t[k], rate[k], accel[k]]));
         out.push(Candidate::single(
             EffectKind::DriveCompliance,
             j.name.clone(),
@@ -1582,6 +1600,20 @@ pub fn catalog(
     traj: &Trajectory<'_>,
     layout: &Layout,
     residual: &[f64],
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let parts = Partials::new(dynamics.free().len());
+    catalog_with(dynamics, traj, layout, residual, &parts, opts)
+}
+
+/// [`catalog`] with the model's partials in each coordinate shared with
+/// the sensor-reading candidates built after it.
+pub fn catalog_with(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    residual: &[f64],
+    parts: &Partials,
     opts: &CatalogOptions,
 ) -> Vec<Candidate> {
     let m = dynamics.machine();
@@ -2352,11 +2384,7 @@ pub fn catalog(
         {
             continue;
         }
-        let h = 1e-6;
-        let per: Vec<Vec<f64>> = (0..layout.samples)
-            .into_par_iter()
-            .map(|k| reading_high(dynamics, traj, k, c, [1.0, 0.0, 0.0], h))
-            .collect();
+        let per = parts.reading(dynamics, traj, c, |_| [1.0, 0.0, 0.0]);
         out.push(Candidate::single(
             EffectKind::SensorOffset,
             j.name.clone(),
