@@ -3060,3 +3060,35 @@ fn an_eccentric_encoder_is_found_as_a_reading_periodic_in_the_angle() {
     assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
     assert_at_floor(&r);
 }
+
+/// Regression (tenth blind round, case 4, Pinocchio, 25 s at 150 Hz): the
+/// loader crane's luff cylinder meets an end-of-stroke cushion from 1.20
+/// rad up, 5·10⁵ S((q − 1.2)/0.09) q̇² moving up (S the smoothstep), none
+/// moving down; the luff reaches 1.25 rad at most. Nothing in the catalog
+/// took it (42× the floor). Within the recorded stroke the cushion's
+/// strength and width trade off (it never closes), so the force at the
+/// top of the stroke is what the record fixes: 5·10⁵ S(0.05/0.09).
+#[test]
+fn a_cylinder_end_cushion_is_found_where_the_stroke_meets_it() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let nominal = sylva_codegen::load_machine(&dir.join("examples/custom-arm/machine.toml"))
+        .expect("custom arm");
+    let path = dir.join("tests/data/independent/loader3_luff_end_cushion.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    assert_eq!(r.effects.len(), 1, "{:?}", r.effects);
+    let e = &r.effects[0];
+    assert_eq!(
+        (e.kind.as_str(), e.coordinate.as_deref()),
+        ("end_cushion_upper", Some("luff"))
+    );
+    let smoothstep = |u: f64| {
+        let u = u.clamp(0.0, 1.0);
+        u * u * (3.0 - 2.0 * u)
+    };
+    let (start, width) = (e.settings["cushion_start"], e.settings["cushion_width"]);
+    assert!((start - 1.2).abs() < 0.03, "{start}");
+    let at_top = e.parameters["cushion"].value * smoothstep((1.25 - start) / width);
+    let truth = 5e5 * smoothstep(0.05 / 0.09);
+    assert!((at_top / truth - 1.0).abs() < 0.1, "{at_top} vs {truth}");
+    assert_at_floor(&r);
+}

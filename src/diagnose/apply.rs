@@ -670,7 +670,9 @@ pub fn apply_to_toml(
             | EffectKind::BearingFriction
             | EffectKind::HangingLoad
             | EffectKind::TauHysteresis
-            | EffectKind::AngleRipple => {}
+            | EffectKind::AngleRipple
+            | EffectKind::CushionUpper
+            | EffectKind::CushionLower => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
                 add_to(link_table(&mut doc, &e.target)?, "viscous", v[0])
             }
@@ -1138,6 +1140,23 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             ms = fmt(v[0] * 1e3),
             s = fmt(v[0])
         ),
+        EffectKind::CushionUpper | EffectKind::CushionLower => {
+            let (start, width) = super::cushion::from_named(&e.shape).unwrap_or((0.0, 0.0));
+            let upper = kind == EffectKind::CushionUpper;
+            format!(
+                "# not a model change sylva can write: {t} meets an end-of-stroke cushion \
+                 {dir} {s}: an orifice force {c} × q̇² moving {way}, growing over {w} as the \
+                 spear enters, none moving away (the cylinder's cushion throttle); the model's \
+                 friction cannot depend on the position: keep the drive off that end, or expect \
+                 the model to need less force than the machine there",
+                t = e.target,
+                dir = if upper { "above" } else { "below" },
+                s = fmt(start),
+                c = fmt(v[0]),
+                way = if upper { "up" } else { "down" },
+                w = fmt(width),
+            )
+        }
         EffectKind::AngleRipple => {
             let r = ripple_of(e);
             format!(

@@ -22,6 +22,7 @@ pub mod select;
 mod angle_ripple;
 mod apply;
 mod change;
+mod cushion;
 mod report;
 mod ripple;
 pub mod sling;
@@ -477,6 +478,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     cands.extend(angle_ripple::candidates(
         dynamics, &traj, &layout, &y, &parts, opts,
     ));
+    cands.extend(cushion::candidates(dynamics, &traj, &layout, &y, opts));
     cands.extend(regressors::time_scale_candidates(
         dynamics, &traj, &layout, opts,
     ));
@@ -559,6 +561,15 @@ fn refit_options(
     let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
     let hysteresis_at = settled(&copts.hysteresis_at, EffectKind::TauHysteresis);
     let angle_ripple_at = settled(&copts.angle_ripple_at, EffectKind::AngleRipple);
+    let mut cushion_at = copts.cushion_at.clone();
+    for e in estimates.iter() {
+        if let (Some(kind @ (EffectKind::CushionUpper | EffectKind::CushionLower)), Some((s, w))) =
+            (e.kind, cushion::from_named(&e.shape))
+        {
+            cushion_at.retain(|x| !(x.0 == kind && x.1 == e.target));
+            cushion_at.push((kind, e.target.clone(), s, w));
+        }
+    }
     let mut warmup_at = copts.warmup_at.clone();
     for e in estimates
         .iter()
@@ -598,6 +609,7 @@ fn refit_options(
         sling_at,
         hysteresis_at,
         angle_ripple_at,
+        cushion_at,
         ..copts.clone()
     }
 }
@@ -2028,6 +2040,28 @@ pub fn undo_recording_effects(
             let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
             for (k, t) in t.iter_mut().enumerate() {
                 *t -= e.values[0] * carried[c][k] * (qd[k] / eps).tanh();
+            }
+        }
+    }
+    // an end cushion's orifice force taken off the drive's
+    for e in sensor.iter().filter(|e| {
+        matches!(
+            e.kind,
+            Some(EffectKind::CushionUpper | EffectKind::CushionLower)
+        )
+    }) {
+        let (Some((start, width)), Some(ch)) = (
+            cushion::from_named(&e.shape),
+            out.channels.iter_mut().find(|c| c.name == e.target),
+        ) else {
+            continue;
+        };
+        let upper = e.kind == Some(EffectKind::CushionUpper);
+        let eps = cushion::smoothing(ch.qd.iter().copied());
+        let (q, qd) = (ch.q.clone(), ch.qd.clone());
+        if let Some(t) = &mut ch.tau {
+            for (k, t) in t.iter_mut().enumerate() {
+                *t -= e.values[0] * cushion::shape(upper, start, width, eps, q[k], qd[k]);
             }
         }
     }

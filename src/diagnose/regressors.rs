@@ -182,6 +182,13 @@ pub enum EffectKind {
     /// error): q + a sin(2πq/P) + b cos(2πq/P), P a setting. A property
     /// of the data, not of the model.
     AngleRipple,
+    /// A hydraulic cylinder's end-of-stroke cushion at the upper end of a
+    /// joint's stroke: an orifice force C·q̇²·S((q − q₀)/w) moving towards
+    /// it (S a smoothstep; q₀, w settings), none moving away. The model's
+    /// friction cannot depend on the position: undone in the data.
+    CushionUpper,
+    /// The cushion at the lower end: −C·q̇²·S((q₀ − q)/w) moving down.
+    CushionLower,
     /// An angle (or position) channel that reads `gain` times the joint
     /// coordinate: a sensor scale error (a potentiometer's or an
     /// inclinometer's calibration, a wrong gear ratio of an encoder). A
@@ -249,6 +256,8 @@ impl EffectKind {
             EffectKind::HangingLoad => "hanging_load",
             EffectKind::TauHysteresis => "tau_hysteresis",
             EffectKind::AngleRipple => "angle_ripple",
+            EffectKind::CushionUpper => "end_cushion_upper",
+            EffectKind::CushionLower => "end_cushion_lower",
             EffectKind::TimeScale => "time_scale",
         }
     }
@@ -314,6 +323,8 @@ impl EffectKind {
                 | EffectKind::HangingLoad
                 | EffectKind::TauHysteresis
                 | EffectKind::AngleRipple
+                | EffectKind::CushionUpper
+                | EffectKind::CushionLower
         )
     }
 
@@ -1511,6 +1522,9 @@ pub struct CatalogOptions {
     /// Angle channels whose reading ripple's period is settled (a fitted
     /// one), instead of the best period for the residual.
     pub angle_ripple_at: Vec<(String, f64)>,
+    /// End cushions whose start and width are settled (fitted ones), by
+    /// kind and joint.
+    pub cushion_at: Vec<(EffectKind, String, f64, f64)>,
 }
 
 impl CatalogOptions {
@@ -1534,6 +1548,7 @@ impl Default for CatalogOptions {
             sling_at: Vec::new(),
             hysteresis_at: Vec::new(),
             angle_ripple_at: Vec::new(),
+            cushion_at: Vec::new(),
         }
     }
 }

@@ -426,7 +426,7 @@ pub fn refine_sling(
 
 /// The maximum of `f` on `range` by golden sections (`steps` of them): the
 /// argument and the value.
-fn golden(f: impl Fn(f64) -> f64, range: (f64, f64), steps: usize) -> (f64, f64) {
+pub(crate) fn golden(f: impl Fn(f64) -> f64, range: (f64, f64), steps: usize) -> (f64, f64) {
     let r = (5f64.sqrt() - 1.0) / 2.0;
     let (mut a, mut b) = range;
     let mut c = b - r * (b - a);
