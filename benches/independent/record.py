@@ -193,6 +193,74 @@ More kinds (added for the ninth blind round; all new):
                                bursts per second, each 1..MAXLEN samples long,
                                where the listed angle channels are written as
                                NaN (the same rows for all of them)
+More kinds (added for the tenth blind round; all new):
+  boomflex:LINK:H:K:C          an elastic boom: LINK bends, lumped as an
+                               unmeasured revolute hinge H m along LINK's x
+                               axis (about LINK's own joint axis, z), with
+                               stiffness K (N m/rad) and damping C (N m s/rad);
+                               LINK's body and every child of LINK sit
+                               outboard of the hinge (the inner part is
+                               massless). The angle sensor of LINK reads the
+                               root, the child's sensor reads the angle
+                               between the bent tip and the child. The truth
+                               is rebuilt with the hinge (its coordinate kept
+                               last in the state vector); the record starts
+                               at the static deflection
+  cushion:JOINT:QC:DIR:C2:W    end-of-stroke cushioning of a cylinder: when
+                               JOINT moves towards its end (DIR = +1: towards
+                               larger q, -1: smaller) past QC, the cushion
+                               spear throttles the outflow: force
+                               DIR C2 s(u) v^2 for v = DIR qd > 0 (orifice:
+                               pressure ~ flow^2), 0 when leaving the end (the
+                               check valve bypasses); u = DIR (q - QC),
+                               s = smoothstep of u / W (0 at u <= 0, 1 at
+                               u >= W); added to the truth's joint force
+  hyst_tau:JOINT:H             hysteresis of a torque channel's transducer
+                               (pressure transducer / load cell): the channel
+                               reads a Prandtl-Ishlinskii operator of the
+                               torque (the mean of 24 play operators of
+                               half-widths uniformly in (0, H)): after a long
+                               rising run it reads tau - H/2, after a long
+                               falling run tau + H/2, with smooth parabolic
+                               branches in between; applied to the actuator
+                               torque samples after cross-talk, before the
+                               delays / gains / offsets / noise. Recording only
+  eccentric_q:JOINT:E:N:PHASE  geared angle encoder with an eccentric disc /
+                               measuring wheel: the angle channel reads
+                               q + E sin(N q + PHASE) (q from the home zero,
+                               E in rad of the joint, N the encoder turns per
+                               joint radian's 2 pi); applied first, before the
+                               delays, gain, offset and noise. Recording only
+                               (the controller reads the true angle)
+  play_q:JOINT:GAP             play in the linkage of an angle sensor: the
+                               sensor shaft (held by its own friction) follows
+                               the joint only when the clearance is taken up:
+                               the channel reads the play operator
+                               y_k = min(max(y_{k-1}, q_k - GAP/2), q_k + GAP/2),
+                               y_0 = q_0, on the samples; applied first.
+                               Recording only
+  spikes_tau:JOINT:RATE:AMP    electromagnetic interference in a torque
+                               channel: about RATE spikes per second (Poisson),
+                               each 1 or 2 samples long, adding +-AMP x
+                               U(0.5, 1) (random sign) to the written value,
+                               after the noise; own generator (seed + 104729)
+  hold_q:JOINT:RN:PHASE:LAT    angle channel on a slow sensor node: the node
+                               samples the angle (with the angle noise) at
+                               times PHASE + m / RN of the logger's clock, the
+                               value reaches the logger LAT s later, and the
+                               logger writes the newest value it holds at each
+                               row (sample-and-hold, stale rows); after the
+                               other angle-channel effects; the node's noise
+                               is drawn by an own generator (seed + 15485863)
+  relief:JOINT:LO:HI:OV        pressure-relief valves of JOINT's cylinder: the
+                               force the actuator can deliver is limited: a
+                               commanded torque beyond HI (below LO) delivers
+                               HI + OV (tau - HI) (LO + OV (tau - LO)), OV the
+                               relief's pressure override; the torque channel
+                               reads the delivered torque (the transducers see
+                               the real pressure), the truth is driven by it.
+                               The machine's dynamics stay those of the
+                               nominal model: only the motion changes
 Generic machines (ninth round): the actuated coordinates are read from the
 URDF's joint comments, Coulomb levels and armatures from its header comment;
 --amp J=A, --gain J=KP,KD and --ref-offset J=Q set the reference amplitude,
@@ -323,6 +391,15 @@ def main():
     clock = 1.0
     droprows = 0.0
     nanq = []  # (joints, rate, maxlen)
+    # tenth round
+    boomflex = []  # (link, h, K, C)
+    cushion = []  # (joint, qc, dir, c2, w)
+    hyst = {}  # joint -> H
+    ecc = {}  # joint -> (E, N, phase)
+    playq = {}  # joint -> gap
+    spikes = {}  # joint -> (rate, amp)
+    holdq = {}  # joint -> (rate, phase, latency)
+    relief = {}  # joint -> (lo, hi, override)
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -468,6 +545,38 @@ def main():
             droprows = float(p[1])
         elif kind == "nan_q":
             nanq.append((p[1].split(","), float(p[2]), int(p[3])))
+        elif kind == "boomflex":
+            if len(p) != 5:
+                sys.exit(f"boomflex needs LINK:H:K:C: {e}")
+            boomflex.append((p[1], float(p[2]), float(p[3]), float(p[4])))
+        elif kind == "cushion":
+            if len(p) != 6 or p[1] not in idx or float(p[3]) not in (1.0, -1.0):
+                sys.exit(f"cushion needs JOINT:QC:DIR(+1|-1):C2:W: {e}")
+            cushion.append((p[1], float(p[2]), float(p[3]), float(p[4]), float(p[5])))
+        elif kind == "hyst_tau":
+            if len(p) != 3:
+                sys.exit(f"hyst_tau needs JOINT:H: {e}")
+            hyst[p[1]] = float(p[2])
+        elif kind == "eccentric_q":
+            if len(p) != 5 or p[1] not in idx:
+                sys.exit(f"eccentric_q needs JOINT:E:N:PHASE: {e}")
+            ecc[p[1]] = (float(p[2]), float(p[3]), float(p[4]))
+        elif kind == "play_q":
+            if len(p) != 3 or p[1] not in idx:
+                sys.exit(f"play_q needs JOINT:GAP: {e}")
+            playq[p[1]] = float(p[2])
+        elif kind == "spikes_tau":
+            if len(p) != 4:
+                sys.exit(f"spikes_tau needs JOINT:RATE:AMP: {e}")
+            spikes[p[1]] = (float(p[2]), float(p[3]))
+        elif kind == "hold_q":
+            if len(p) != 5 or p[1] not in idx:
+                sys.exit(f"hold_q needs JOINT:RN:PHASE:LAT: {e}")
+            holdq[p[1]] = (float(p[2]), float(p[3]), float(p[4]))
+        elif kind == "relief":
+            if len(p) != 5:
+                sys.exit(f"relief needs JOINT:LO:HI:OV: {e}")
+            relief[p[1]] = (float(p[2]), float(p[3]), float(p[4]))
         else:
             sys.exit(f"unknown effect {e}")
     for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
@@ -477,7 +586,7 @@ def main():
             + list(delay_q_ch) + list(quant) + [j for (js, _, _) in nanq for j in js]:
         if name not in idx:
             sys.exit(f"{name} is not a coordinate of this model")
-    for name in list(lag_ch) + list(delay_tau_ch) + list(clip):
+    for name in list(lag_ch) + list(delay_tau_ch) + list(clip) + list(hyst) + list(spikes) + list(relief):
         if name not in actuated_urdf:
             sys.exit(f"{name} has no torque channel")
     truth.gravity.linear = gscale * truth.gravity.linear
@@ -508,7 +617,61 @@ def main():
         j2 = truth.addJoint(j1, pin.JointModelRevoluteUnaligned(a2[0], a2[1], a2[2]), pin.SE3.Identity(), lname + "_sling2")
         truth.appendBodyToJoint(j2, pin.Inertia(hm, hl * down, 0.05 * hm * np.eye(3)), pin.SE3.Identity())
         hang_dofs += [(truth.joints[j1].idx_v, hcd), (truth.joints[j2].idx_v, hcd)]
+    # elastic boom: the truth rebuilt with an unmeasured hinge in LINK; its
+    # coordinate is kept last in our state vector (tperm maps ours -> truth's)
+    flex_dofs = []  # (our index, K, C)
+    tperm = None
+    if boomflex:
+        if len(boomflex) > 1 or hang or psteps or bearing:
+            sys.exit("boomflex: one only, and not with hangload, payload_step or bearingfric")
+        (bl_name, bh, bK, bC) = boomflex[0]
+        jb = truth.getJointId(bl_name)
+        if jb >= truth.njoints or truth.joints[jb].shortname() != "JointModelRZ":
+            sys.exit(f"boomflex: {bl_name} is not a revolute joint about its z axis")
+        new = pin.Model()
+        new.name = truth.name
+        new.gravity = truth.gravity
+        mapj = {0: 0}
+        shift = np.array([bh, 0.0, 0.0])
+        flex_new = None
+        for j in range(1, truth.njoints):
+            par = truth.parents[j]
+            plc = truth.jointPlacements[j]
+            if par == jb:
+                plc = pin.SE3(plc.rotation, plc.translation - shift)
+            jid = new.addJoint(mapj[par], truth.joints[j], plc, truth.names[j])
+            if j == jb:
+                new.appendBodyToJoint(jid, pin.Inertia.Zero(), pin.SE3.Identity())
+                flex_new = new.addJoint(jid, pin.JointModelRZ(), pin.SE3(np.eye(3), shift), bl_name + "_flex")
+                I0 = truth.inertias[jb]
+                new.appendBodyToJoint(flex_new, pin.Inertia(I0.mass, I0.lever - shift, I0.inertia), pin.SE3.Identity())
+                mapj[j] = flex_new
+            else:
+                new.appendBodyToJoint(jid, truth.inertias[j], pin.SE3.Identity())
+                mapj[j] = jid
+        old_nv = truth.nv
+        tperm = np.zeros(old_nv + 1, dtype=int)
+        arm = np.zeros(old_nv + 1)
+        for j in range(1, truth.njoints):
+            jn = mapj[j] if j != jb else new.getJointId(bl_name)
+            tperm[truth.joints[j].idx_v] = new.joints[jn].idx_v
+            arm[new.joints[jn].idx_v] = truth.armature[truth.joints[j].idx_v]
+        tperm[old_nv] = new.joints[flex_new].idx_v
+        new.armature = arm
+        truth = new
+        flex_dofs.append((old_nv, bK, bC))
+        print(f"boomflex: hinge {bh} m along {bl_name}, K = {bK:g}, C = {bC:g}; truth order {list(new.names)[1:]}")
     nt = truth.nv
+
+    def T_(v):  # our order -> the truth's
+        if tperm is None:
+            return v
+        w = np.empty_like(v)
+        w[tperm] = v
+        return w
+
+    def O_(v):  # the truth's order -> ours
+        return v if tperm is None else v[tperm]
     base_inertia = {jid: truth.inertias[jid].copy() for (jid, _, _, _, _) in psteps}  # copy: the binding returns a reference
 
     def set_payload_steps(t):  # inertia of the links that pick up a mass
@@ -654,6 +817,14 @@ def main():
             f[i] += lev * (qd[i] if wk == "viscous" else math.tanh(qd[i] / 1e-3))
         for (iv, cd) in hang_dofs:
             f[iv] += cd * qd[iv]
+        for (iv, kf, cf) in flex_dofs:
+            f[iv] += kf * q[iv] + cf * qd[iv]
+        for (name, qc, dr, c2, w) in cushion:
+            i = idx[name]
+            u = min(max(dr * (q[i] - qc) / w, 0.0), 1.0)
+            v = dr * qd[i]
+            if u > 0.0 and v > 0.0:
+                f[i] += dr * c2 * u * u * (3.0 - 2.0 * u) * v * v
         return f
 
     def nominal_joint_force(q, qd):
@@ -674,7 +845,16 @@ def main():
         for j in actuated:
             i = idx[j]
             tau[i] = g[i] + kp[j] * (qr[i] - q[i]) + kd[j] * (qdr[i] - qd[i])
+            if j in relief:  # the relief valves limit what the cylinder delivers
+                lo, hi, ov = relief[j]
+                if tau[i] > hi:
+                    relief_n[0] += 1
+                    tau[i] = hi + ov * (tau[i] - hi)
+                elif tau[i] < lo:
+                    relief_n[0] += 1
+                    tau[i] = lo + ov * (tau[i] - lo)
         return tau
+    relief_n = [0]
 
     # backlash: the actuator torque drives a drive-side inertia JM; the joint
     # feels a stiff spring-damper through a dead band of width GAP (drive
@@ -728,18 +908,23 @@ def main():
         if psteps:
             set_payload_steps(t)
         if bear:
-            qdd = pin.aba(truth, td, q, qd, tau)
-            pin.rnea(truth, td, q, qd, qdd)
+            qdd = pin.aba(truth, td, T_(q), T_(qd), T_(tau))
+            pin.rnea(truth, td, T_(q), T_(qd), qdd)
             for (i, jid, mur, eps) in bear:
                 fn = float(np.linalg.norm(td.f[jid].linear))
                 fb = mur * fn * math.tanh(qd[i] / eps)
                 tau[i] -= fb
                 bear_max[0] = max(bear_max[0], abs(fb))
-        qdd = pin.aba(truth, td, q, qd, tau)
+        qdd = O_(pin.aba(truth, td, T_(q), T_(qd), T_(tau)))
         return np.concatenate([qd, qdd, extra]), tau_c
 
     q0 = np.zeros(nt)
-    x = np.concatenate([q0, np.zeros(nt), np.zeros(2 * len(bl)), np.zeros(2 * len(fl)),
+    for (iv, kf, cf) in flex_dofs:  # start at the static deflection of the hinge
+        for _ in range(20):
+            gq = O_(pin.computeGeneralizedGravity(truth, td, T_(q0)))
+            q0[iv] = -gq[iv] / kf
+        print(f"static deflection of the hinge at home: {q0[iv]:.5g} rad")
+    x = np.concatenate([q0.copy(), np.zeros(nt), np.zeros(2 * len(bl)), np.zeros(2 * len(fl)),
                         np.zeros(len(lp))])
     if fl or lp:
         _, tau0 = rhs(0.0, x)
@@ -785,6 +970,15 @@ def main():
         ts = np.arange(len(rows)) / a.rate  # the stamps the logger writes
     Q = np.array([r[1] for r in rows])
     Qsens = Q.copy()  # before the recording effects on the angle channels
+    for j, (ee, en, eph) in ecc.items():
+        Q[:, idx[j]] = Q[:, idx[j]] + ee * np.sin(en * Qsens[:, idx[j]] + eph)
+    for j, gap in playq.items():
+        c = Q[:, idx[j]].copy()
+        y = c[0]
+        for r_ in range(len(c)):
+            y = min(max(y, c[r_] - gap / 2), c[r_] + gap / 2)
+            c[r_] = y
+        Q[:, idx[j]] = c
     if qdelay > 0:
         for i in range(n):
             Q[:, i] = np.interp(ts - qdelay, ts, Q[:, i])
@@ -799,6 +993,16 @@ def main():
         TAU0 = TAU.copy()
         for (jt, jf, cx) in xtalk:
             TAU[:, idx[jt]] += cx * TAU0[:, idx[jf]]
+    NPI = 24
+    for j, hh in hyst.items():  # Prandtl-Ishlinskii: mean of plays of half-widths in (0, H)
+        rr = hh * (np.arange(NPI) + 0.5) / NPI
+        c = TAU[:, idx[j]].copy()
+        y = np.full(NPI, c[0])
+        for r_ in range(len(c)):
+            y = np.minimum(np.maximum(y, c[r_] - rr), c[r_] + rr)
+            c[r_] = float(y.mean())
+        print(f"hyst_tau {j}: rms of the hysteresis error {math.sqrt(float(np.mean((c - TAU[:, idx[j]]) ** 2))):.4g}, max {float(np.max(np.abs(c - TAU[:, idx[j]]))):.4g}")
+        TAU[:, idx[j]] = c
     if delay > 0:
         for i in act:
             TAU[:, i] = np.interp(ts - delay, ts, TAU[:, i])
@@ -814,12 +1018,35 @@ def main():
     for j, b in tau_offset.items():
         TAU[:, idx[j]] += b
     nr = np.random.default_rng(a.seed)
+    Qclean = Q.copy()
     Q = Q + nr.normal(0, a.noise_q, Q.shape)
+    if holdq:  # slow sensor nodes: sample-and-hold of their own noisy samples
+        hr = np.random.default_rng(a.seed + 15485863)
+        for j, (rn, hph, lat) in holdq.items():
+            i = idx[j]
+            # node sample m at hph + (m - 1) / rn (m = 0: before the record,
+            # the machine at rest); the newest one that has arrived by t
+            m = np.maximum(np.floor((ts - lat - hph) * rn).astype(int) + 1, 0)
+            sm = hph + (np.arange(m.max() + 1) - 1) / rn
+            vals = np.interp(sm, ts, Qclean[:, i]) + hr.normal(0, a.noise_q, len(sm))
+            Q[:, i] = vals[m]
+            print(f"hold_q {j}: {len(np.unique(m))} node samples over {len(ts)} rows; rms error (noise-free) "
+                  f"{math.sqrt(float(np.mean((np.interp(sm, ts, Qclean[:, i])[m] - Qclean[:, i]) ** 2))):.4g}")
     tau_sigma = {}
     for i in act:
         rms = math.sqrt(float(np.mean(TAU[:, i] ** 2)))
         tau_sigma[names[i]] = a.noise_tau * rms
         TAU[:, i] += nr.normal(0, a.noise_tau * rms, len(ts))
+    if spikes:
+        sr = np.random.default_rng(a.seed + 104729)
+        for j, (srate, samp) in spikes.items():
+            i = idx[j]
+            ns = sr.poisson(srate * ts[-1])
+            pos = sr.integers(1, len(ts) - 3, ns)
+            for s0 in pos:
+                ln = int(sr.integers(1, 3))
+                TAU[s0:s0 + ln, i] += (1.0 if sr.random() < 0.5 else -1.0) * samp * sr.uniform(0.5, 1.0)
+            print(f"spikes_tau {j}: {ns} spikes")
     for j, lsb in quant.items():
         Q[:, idx[j]] = lsb * np.round(Q[:, idx[j]] / lsb) + 0.0  # no "-0"
     nclip = {}
@@ -894,6 +1121,28 @@ def main():
                        for r in range(len(ts))])
         print("rms of the model residual from the angle-channel effects alone (noise-free):",
               {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean(RA ** 2, 0)))})
+    if ecc or playq or holdq:
+        # the tenth round's angle effects through the nominal inverse dynamics,
+        # noise-free, with numerical derivatives (the same with the sensed
+        # angles gives the floor of the differentiation)
+        def num_res(QQ):
+            QD = np.gradient(QQ, ts, axis=0)
+            QDD = np.gradient(QD, ts, axis=0)
+            return np.array([TAU_act[r] - pin.rnea(nominal, nd, QQ[r], QD[r], QDD[r]) - nominal_joint_force(QQ[r], QD[r])
+                             for r in range(len(ts))])
+        QH = Qclean.copy()
+        for j, (rn, hph, lat) in holdq.items():
+            i = idx[j]
+            m = np.maximum(np.floor((ts - lat - hph) * rn).astype(int) + 1, 0)
+            sm = hph + (np.arange(m.max() + 1) - 1) / rn
+            QH[:, i] = np.interp(sm, ts, Qclean[:, i])[m]
+        R1, R0 = num_res(QH), num_res(Qsens + q_offset)
+        sl = slice(2, len(ts) - 2)
+        print("rms of the model residual with the angle channels' effects (noise-free, numerical derivatives):",
+              {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean(R1[sl] ** 2, 0)))})
+        print("  same with the sensed angles (differentiation floor):",
+              {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean(R0[sl] ** 2, 0)))})
+        print("  median |.| with the effects:", {c: float(f"{v:.4g}") for c, v in zip(names, np.median(np.abs(R1[sl]), 0))})
     if clip:
         print("clipped samples:", nclip, "of", len(ts))
     if bear:
@@ -918,6 +1167,14 @@ def main():
         print("sling angle from the vertical (rad): max", float(f"{ang.max():.3g}"), "rms", float(f"{math.sqrt(float(np.mean(ang ** 2))):.3g}"))
     if droprows > 0 or nanq:
         print("rows dropped:", int((~keep).sum()), "; NaN cells:", int(nanmask[keep].sum()))
+    if relief:
+        print("relief valves open in", relief_n[0], "controller calls of", 4 * steps + len(rows))
+    if flex_dofs:
+        FQ = np.array([r[6] for r in rows])
+        import os
+        if os.environ.get("REC_DUMP"):
+            np.savetxt(os.environ["REC_DUMP"], np.column_stack([ts, FQ, np.array([r[5] for r in rows])]))
+        print("hinge angle (rad): min", float(f"{FQ.min():.4g}"), "max", float(f"{FQ.max():.4g}"), "std", float(f"{FQ.std():.3g}"))
     print("qd rms:", {c: float(f"{v:.3g}") for c, v in zip(names, np.sqrt(np.mean(V ** 2, 0)))})
 
 
