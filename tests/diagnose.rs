@@ -3092,3 +3092,32 @@ fn a_cylinder_end_cushion_is_found_where_the_stroke_meets_it() {
     assert!((at_top / truth - 1.0).abs() < 0.1, "{at_top} vs {truth}");
     assert_at_floor(&r);
 }
+
+/// Regression (tenth blind round, case 5, Pinocchio, 40 s at 200 Hz): the
+/// boom's angle sensor through a linkage with 0.002 rad of play (the
+/// reading stands still at each reversal until the clearance is taken up,
+/// then lags by 0.001 with the sign of the motion), beside a front-left
+/// tyre 1.3× as stiff. The tyre was found and the play left, the boom 23×
+/// its floor; the catalog now has the play. Its reversals are only
+/// approximated (a smoothed switch), so the residual stays above the floor.
+#[test]
+fn play_in_an_angle_sensor_linkage_is_found_with_its_clearance() {
+    let path = "feric8_boom_sensor_play_front_left_tyre_stiff.csv";
+    let r = diagnose_independent(path);
+    effect_covering(&r, "angle_play", "boom", "play", 0.002);
+    let tyre = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tyre_stiffness")
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    assert!(
+        (tyre.parameters["scale"].value - 1.3).abs() < 0.01,
+        "{tyre:?}"
+    );
+    let boom = r
+        .coordinates
+        .iter()
+        .find(|c| c.name == "boom")
+        .expect("boom");
+    assert!(boom.rms_after < 0.4 * boom.rms_before, "{boom:?}");
+}

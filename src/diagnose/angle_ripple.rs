@@ -1,6 +1,8 @@
-//! An angle channel whose error is periodic in the angle it reads.
+//! Angle channels whose error depends on the angle or the motion: a
+//! reading error periodic in the angle ([`candidates`]) and play in the
+//! sensor's linkage ([`play_candidates`]).
 //!
-//! An encoder driven through a pinion or measuring wheel that is
+//! The periodic error: an encoder driven through a pinion or measuring wheel that is
 //! eccentric, a resolver's or a magnetic ring's pole error: the channel
 //! reads q + e(q), e = a sin(2πq/P) + b cos(2πq/P), one period P per turn
 //! of the sensor. The model evaluated at the reading is then off by
@@ -165,6 +167,82 @@ pub fn candidates(
         });
     }
     out
+}
+
+/// The play candidates: one per actuated or passive coordinate with a
+/// measured position. Play (a worn linkage's clearance 2g between the
+/// joint and its angle sensor, the sensor held by its own friction) makes
+/// the reading lag by g with the sign of the motion: e = −g·tanh(q̇/ε),
+/// its rates by differences; ε (a setting, the smoothing of the
+/// reversals) from shares of the RMS velocity, the best for the residual
+/// (or the settled one).
+pub fn play_candidates(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    layout: &Layout,
+    residual: &[f64],
+    parts: &Partials,
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    let m = dynamics.machine();
+    let mut out = Vec::new();
+    let n = traj.q.len();
+    if n < 5 {
+        return out;
+    }
+    for (c, &i) in dynamics.free().iter().enumerate() {
+        let j = &m.joints[i];
+        if layout.row_of(c).is_none()
+            || !matches!(j.role, Role::Actuated | Role::Passive)
+            || !opts.wants(EffectKind::AnglePlay, &j.name)
+        {
+            continue;
+        }
+        let rms = (traj.qd.iter().map(|x| x[c] * x[c]).sum::<f64>() / n as f64).sqrt();
+        if rms.is_nan() || rms <= 0.0 {
+            continue;
+        }
+        let smoothings: Vec<f64> = match opts.play_at.iter().find(|x| x.0 == j.name) {
+            Some(x) => vec![x.1],
+            None => PLAY_SHARES.iter().map(|s| s * rms).collect(),
+        };
+        let mut best: Option<(f64, f64, Vec<f64>)> = None;
+        for eps in smoothings {
+            let qd: Vec<f64> = traj.qd.iter().map(|x| x[c]).collect();
+            let [s, ds, dds] = play_shape(&qd, eps, traj.dt);
+            let per = parts.reading(dynamics, traj, c, |k| [s[k], ds[k], dds[k]]);
+            let col = layout.stack(&per);
+            let (d, nn) = col
+                .iter()
+                .zip(residual)
+                .fold((0.0, 0.0), |(d, q), (x, y)| (d + x * y, q + x * x));
+            let score = if nn > 0.0 { d * d / nn } else { 0.0 };
+            if best.as_ref().is_none_or(|b| score > b.1) {
+                best = Some((eps, score, col));
+            }
+        }
+        let Some((eps, _, col)) = best else { continue };
+        out.push(Candidate::single(
+            EffectKind::AnglePlay,
+            j.name.clone(),
+            "play_half",
+            col,
+            Some(("play_smoothing", eps)),
+            c,
+        ));
+    }
+    out
+}
+
+/// Smoothings of the reversals tried, as shares of the RMS velocity.
+const PLAY_SHARES: [f64; 5] = [0.005, 0.01, 0.02, 0.05, 0.1];
+
+/// The play's reading error per unit g, −tanh(q̇/ε), and its first and
+/// second rates (central differences).
+pub fn play_shape(qd: &[f64], eps: f64, dt: f64) -> [Vec<f64>; 3] {
+    let s: Vec<f64> = qd.iter().map(|v| -(v / eps).tanh()).collect();
+    let (ds, dds) = crate::data::correct::rates(&s, dt);
+    [s, ds, dds]
 }
 
 #[cfg(test)]

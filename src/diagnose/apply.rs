@@ -671,6 +671,7 @@ pub fn apply_to_toml(
             | EffectKind::HangingLoad
             | EffectKind::TauHysteresis
             | EffectKind::AngleRipple
+            | EffectKind::AnglePlay
             | EffectKind::CushionUpper
             | EffectKind::CushionLower => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
@@ -1139,6 +1140,15 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             t = e.target,
             ms = fmt(v[0] * 1e3),
             s = fmt(v[0])
+        ),
+        EffectKind::AnglePlay => format!(
+            "# not a model change: `q.{t}` lags the joint by {g} with the sign of the motion: \
+             a clearance of {p} between the joint and its sensor (worn pins, a loose coupling; \
+             the reading stands still at each reversal until it is taken up); renew the \
+             linkage or mount the sensor on the joint",
+            t = e.target,
+            g = fmt(v[0]),
+            p = fmt(2.0 * v[0]),
         ),
         EffectKind::CushionUpper | EffectKind::CushionLower => {
             let (start, width) = super::cushion::from_named(&e.shape).unwrap_or((0.0, 0.0));

@@ -479,6 +479,9 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         dynamics, &traj, &layout, &y, &parts, opts,
     ));
     cands.extend(cushion::candidates(dynamics, &traj, &layout, &y, opts));
+    cands.extend(angle_ripple::play_candidates(
+        dynamics, &traj, &layout, &y, &parts, opts,
+    ));
     cands.extend(regressors::time_scale_candidates(
         dynamics, &traj, &layout, opts,
     ));
@@ -561,6 +564,7 @@ fn refit_options(
     let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
     let hysteresis_at = settled(&copts.hysteresis_at, EffectKind::TauHysteresis);
     let angle_ripple_at = settled(&copts.angle_ripple_at, EffectKind::AngleRipple);
+    let play_at = settled(&copts.play_at, EffectKind::AnglePlay);
     let mut cushion_at = copts.cushion_at.clone();
     for e in estimates.iter() {
         if let (Some(kind @ (EffectKind::CushionUpper | EffectKind::CushionLower)), Some((s, w))) =
@@ -609,6 +613,7 @@ fn refit_options(
         sling_at,
         hysteresis_at,
         angle_ripple_at,
+        play_at,
         cushion_at,
         ..copts.clone()
     }
@@ -2239,6 +2244,20 @@ pub fn undo_recording_effects(
         if angle_gain != 1.0 {
             for x in [&mut ch.q, &mut ch.qd, &mut ch.qdd] {
                 x.iter_mut().for_each(|v| *v /= angle_gain);
+            }
+        }
+        // play in the sensor's linkage: the reading g·s behind, s the
+        // shape of the fit, from the measured rate
+        if let Some(e) = sensor
+            .iter()
+            .find(|e| e.kind == Some(EffectKind::AnglePlay) && e.target == ch.name)
+            && let Some((_, eps)) = e.setting
+        {
+            let [s, ds, dds] = angle_ripple::play_shape(&ch.qd, eps, dt);
+            for k in 0..ch.q.len() {
+                ch.q[k] -= e.values[0] * s[k];
+                ch.qd[k] -= e.values[0] * ds[k];
+                ch.qdd[k] -= e.values[0] * dds[k];
             }
         }
         // a reading error periodic in the reading: q − e, q̇ − e′q̇,

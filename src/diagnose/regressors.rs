@@ -182,6 +182,10 @@ pub enum EffectKind {
     /// error): q + a sin(2πq/P) + b cos(2πq/P), P a setting. A property
     /// of the data, not of the model.
     AngleRipple,
+    /// Play in an angle sensor's linkage (worn pins, a loose coupling): the
+    /// reading lags the joint by g (half the clearance) with the sign of
+    /// the motion, −g·tanh(q̇/ε), ε a setting. A property of the data.
+    AnglePlay,
     /// A hydraulic cylinder's end-of-stroke cushion at the upper end of a
     /// joint's stroke: an orifice force C·q̇²·S((q − q₀)/w) moving towards
     /// it (S a smoothstep; q₀, w settings), none moving away. The model's
@@ -256,6 +260,7 @@ impl EffectKind {
             EffectKind::HangingLoad => "hanging_load",
             EffectKind::TauHysteresis => "tau_hysteresis",
             EffectKind::AngleRipple => "angle_ripple",
+            EffectKind::AnglePlay => "angle_play",
             EffectKind::CushionUpper => "end_cushion_upper",
             EffectKind::CushionLower => "end_cushion_lower",
             EffectKind::TimeScale => "time_scale",
@@ -323,6 +328,7 @@ impl EffectKind {
                 | EffectKind::HangingLoad
                 | EffectKind::TauHysteresis
                 | EffectKind::AngleRipple
+                | EffectKind::AnglePlay
                 | EffectKind::CushionUpper
                 | EffectKind::CushionLower
         )
@@ -367,7 +373,7 @@ pub struct Candidate {
 impl Candidate {
     /// A one-parameter effect at coordinate `coord` (a joint's friction,
     /// armature, offset, a sensor effect of its channel).
-    fn single(
+    pub(crate) fn single(
         kind: EffectKind,
         target: String,
         param: &str,
@@ -1522,6 +1528,8 @@ pub struct CatalogOptions {
     /// Angle channels whose reading ripple's period is settled (a fitted
     /// one), instead of the best period for the residual.
     pub angle_ripple_at: Vec<(String, f64)>,
+    /// Angle channels whose play smoothing is settled (a fitted one).
+    pub play_at: Vec<(String, f64)>,
     /// End cushions whose start and width are settled (fitted ones), by
     /// kind and joint.
     pub cushion_at: Vec<(EffectKind, String, f64, f64)>,
@@ -1548,6 +1556,7 @@ impl Default for CatalogOptions {
             sling_at: Vec::new(),
             hysteresis_at: Vec::new(),
             angle_ripple_at: Vec::new(),
+            play_at: Vec::new(),
             cushion_at: Vec::new(),
         }
     }

@@ -192,6 +192,11 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::AnglePlay => {
+            coordinate = Some(e.target.clone());
+            parameters.insert("play_half".into(), param(v[0], var(0)));
+            parameters.insert("play".into(), param(2.0 * v[0], 4.0 * var(0)));
+        }
         EffectKind::HangingLoad => {
             link = Some(e.target.clone());
             parameters.insert("mass".into(), param(v[0], var(0)));
