@@ -8,8 +8,9 @@
 //! interpolates between them (Catmull–Rom: continuous slope).
 //!
 //! A quantised channel (an encoder's or converter's resolution) repeats
-//! values too, but its values lie on a lattice of its resolution; a held
-//! channel's values, noise and all, do not.
+//! values too, and so does a joint standing still, but for as long as the
+//! motion is slow: a held channel's new values come at the sensor's own,
+//! regular rate.
 
 /// Share of rows repeating the row before that marks a held channel.
 const MIN_REPEATS: f64 = 0.5;
@@ -29,29 +30,30 @@ impl Held {
     }
 }
 
-/// Whether the steps between distinct values are multiples of one
-/// resolution (the smallest step), to within 1 % of it, for 90 % of them.
-fn on_a_lattice(x: &[f64], changes: &[usize]) -> bool {
-    let steps: Vec<f64> = changes
+/// Whether the runs between new values are regular: at least 60 % of them
+/// within a row (or a tenth) of their median, the median at least two rows.
+/// A slower sensor's clock makes them so; a joint standing still for a
+/// while, or a quantised channel dwelling on its levels as the motion slows,
+/// does not.
+fn regular(changes: &[usize], rows: usize) -> bool {
+    let mut runs: Vec<usize> = changes
         .windows(2)
-        .map(|w| (x[w[1]] - x[w[0]]).abs())
-        .filter(|d| *d > 0.0)
+        .map(|w| w[1] - w[0])
+        .chain(std::iter::once(rows - changes[changes.len() - 1]))
         .collect();
-    let Some(lsb) = steps.iter().copied().reduce(f64::min) else {
-        return true;
-    };
-    let on = steps
-        .iter()
-        .filter(|d| {
-            let m = *d / lsb;
-            (m - m.round()).abs() < 0.01
-        })
-        .count();
-    on as f64 >= 0.9 * steps.len() as f64
+    let mut sorted = runs.clone();
+    sorted.sort_unstable();
+    let median = sorted[sorted.len() / 2];
+    if median < 2 {
+        return false;
+    }
+    let tol = (median / 10).max(1);
+    runs.retain(|&r| r.abs_diff(median) <= tol);
+    runs.len() as f64 >= 0.6 * sorted.len() as f64
 }
 
 /// The held structure of `x`, if it is held: at least half its rows repeat
-/// the one before, it moves, and its values are not on a lattice.
+/// the one before, it moves, and its values arrive at regular intervals.
 pub fn held(x: &[f64]) -> Option<Held> {
     if x.len() < 16 || x.iter().any(|v| !v.is_finite()) {
         return None;
@@ -64,7 +66,7 @@ pub fn held(x: &[f64]) -> Option<Held> {
         .chain((1..x.len()).filter(|&k| x[k] != x[k - 1]))
         .collect();
     // (an idle channel, or one of a few values, is not a staircase)
-    if changes.len() < 8 || on_a_lattice(x, &changes) {
+    if changes.len() < 8 || !regular(&changes, x.len()) {
         return None;
     }
     Some(Held { changes })
@@ -134,6 +136,15 @@ mod tests {
         assert!(rough < 1e-5, "{rough}");
     }
 
+    /// A held channel whose values are printed with four decimals (on a
+    /// lattice) is held all the same.
+    #[test]
+    fn a_held_channel_printed_on_a_lattice_is_held() {
+        let (_, x, _) = staircase();
+        let printed: Vec<f64> = x.iter().map(|v| (v * 1e4).round() / 1e4).collect();
+        assert!(held(&printed).is_some());
+    }
+
     #[test]
     fn quantised_noisy_and_idle_channels_are_not_held() {
         let (_, _, truth) = staircase();
@@ -143,5 +154,18 @@ mod tests {
         assert!(held(&quantised).is_none());
         assert!(held(&truth).is_none());
         assert!(held(&vec![0.3; 5000]).is_none());
+        // a joint standing still for 70 % of the record, moving in between
+        let still: Vec<f64> = (0..5000)
+            .map(|k| {
+                let t = (k % 1000) as f64 * 1e-3;
+                let base = (k / 1000) as f64 * 0.3;
+                if t < 0.7 {
+                    base
+                } else {
+                    base + 0.3 * ((t - 0.7) / 0.3).powi(2)
+                }
+            })
+            .collect();
+        assert!(held(&still).is_none());
     }
 }

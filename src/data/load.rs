@@ -444,7 +444,7 @@ pub fn load_csv_reader<R: Read>(
     // torque corrections below would break the exact repeats at the limit.
     let mut clipped = clipped_stretches(&t, &cols, &mut notes);
     clipped.extend(spiked_samples(&t, &mut cols, &mut notes));
-    let held_noise = unhold_angles(&t, &mut cols, &mut notes);
+    let mut held_noise = unhold_angles(&t, &mut cols, &mut notes);
 
     // Uniform time grid.
     let n1 = t.len();
@@ -594,6 +594,9 @@ pub fn load_csv_reader<R: Read>(
             }
         };
         if convert {
+            for h in held_noise.iter_mut().filter(|h| h.0 == c) {
+                h.1 = h.1.to_radians();
+            }
             for x in cols.iter_mut().filter(|x| x.coord == c) {
                 let by_option = opts.angle_units == AngleUnits::Degrees;
                 if x.kind == Kind::Q || (by_option && x.kind != Kind::Tau) {
@@ -839,6 +842,9 @@ pub fn load_csv_reader<R: Read>(
         {
             col.values.iter_mut().for_each(|v| *v /= gain);
             found = true;
+        }
+        for h in held_noise.iter_mut().filter(|h| h.0 == c) {
+            h.1 /= gain;
         }
         if !found {
             return Err(err(

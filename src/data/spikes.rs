@@ -59,12 +59,20 @@ pub fn spikes(x: &[f64]) -> Vec<Spike> {
                 break;
             }
             let (a, b) = (x[k - 1], x[k + w]);
-            // the neighbours ordinary: on the line of their own outer
-            // neighbours (a sampled peak rises over them too)
-            let ordinary =
-                |v: f64, outer: Option<&f64>| outer.is_none_or(|o| (v - o).abs() < limit);
-            if !ordinary(a, k.checked_sub(2).and_then(|i| x.get(i)))
-                || !ordinary(b, x.get(k + w + 1))
+            // the neighbours ordinary: on the line through their own two
+            // outer neighbours (a sampled peak rises over them too; a
+            // steep ramp does not)
+            let line = |near: Option<usize>, far: Option<usize>| match (
+                near.and_then(|i| x.get(i)),
+                far.and_then(|i| x.get(i)),
+            ) {
+                (Some(n), Some(f)) => Some(2.0 * n - f),
+                (Some(n), None) => Some(*n),
+                _ => None,
+            };
+            let ordinary = |v: f64, at: Option<f64>| at.is_none_or(|o| (v - o).abs() < limit);
+            if !ordinary(a, line(k.checked_sub(2), k.checked_sub(3)))
+                || !ordinary(b, line(Some(k + w + 1), Some(k + w + 2)))
             {
                 continue;
             }
@@ -157,6 +165,21 @@ mod tests {
                 clean[k]
             );
         }
+    }
+
+    /// On a force changing faster per sample than its roughness (a steep
+    /// ramp), a spike stands out all the same.
+    #[test]
+    fn a_spike_on_a_steep_ramp_is_found() {
+        let mut x: Vec<f64> = force(4000)
+            .iter()
+            .enumerate()
+            .map(|(k, v)| v + 200.0 * k as f64)
+            .collect();
+        x[1000] += 3000.0;
+        let s = spikes(&x);
+        assert_eq!(s.len(), 1, "{s:?}");
+        assert_eq!(s[0].at, 1000..1001);
     }
 
     #[test]

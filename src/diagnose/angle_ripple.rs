@@ -9,7 +9,8 @@
 //! −(∂τ/∂q_c e + ∂τ/∂q̇_c e′q̇ + ∂τ/∂q̈_c (e′q̈ + e″q̇²)) on every
 //! coordinate, linear in (a, b) once P is known. P is searched on the
 //! coordinate's own row (the sine and cosine shapes fitted together),
-//! from half the recorded stroke down to a fortieth.
+//! from half the recorded stroke down to a fortieth, a quarter of a
+//! period over the stroke apart.
 
 use rayon::prelude::*;
 use sylva_codegen::{Dynamics, Role};
@@ -19,6 +20,9 @@ use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Partials,
 /// The fewest periods the stroke must hold: a longer one is a smooth
 /// function of q that a gain or an offset also is.
 const MIN_PERIODS: f64 = 2.0;
+
+/// The most periods the stroke may hold: shorter ones the filters blur.
+const MAX_PERIODS: f64 = 40.0;
 
 /// The reading error a sin(wq) + b cos(wq), w = 2π/period, and its first
 /// and second derivatives in q.
@@ -123,13 +127,15 @@ pub fn candidates(
         let period = match opts.angle_ripple_at.iter().find(|x| x.0 == j.name) {
             Some(x) => x.1,
             None => {
+                // a quarter of a period over the stroke apart: the shapes
+                // of neighbouring periods overlap however many the stroke
+                // holds
                 let longest = span / MIN_PERIODS;
-                let mut grid = Vec::new();
-                let mut p = longest;
-                while p >= span / 40.0 {
-                    grid.push(p);
-                    p *= 0.97;
-                }
+                let grid: Vec<f64> = (0..)
+                    .map(|i| MIN_PERIODS + 0.25 * i as f64)
+                    .take_while(|&count| count <= MAX_PERIODS)
+                    .map(|count| span / count)
+                    .collect();
                 let scored: Vec<(f64, f64)> = grid.par_iter().map(|&p| (p, score(p))).collect();
                 let Some(&(coarse, _)) = scored
                     .iter()
@@ -138,7 +144,14 @@ pub fn candidates(
                 else {
                     continue;
                 };
-                super::ripple::refine(coarse, |p| (p <= longest).then(|| score(p)))
+                // refined between the neighbouring grid points
+                let count = span / coarse;
+                let range = (
+                    span / (count + 0.25),
+                    (span / (count - 0.25).max(MIN_PERIODS)).min(longest),
+                );
+                let (p, v) = super::sling::golden(score, range, 24);
+                if v > score(coarse) { p } else { coarse }
             }
         };
         let cols: Vec<Vec<f64>> = [true, false]

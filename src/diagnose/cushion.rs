@@ -78,10 +78,13 @@ pub fn candidates(
             continue;
         }
         let mut q: Vec<f64> = traj.q.iter().map(|x| x[c]).collect();
+        if q.len() < 16 {
+            continue;
+        }
         let eps = smoothing(traj.qd.iter().map(|x| x[c]));
         q.sort_by(f64::total_cmp);
         let (lo, hi) = (q[0], q[q.len() - 1]);
-        if q.len() < 16 || (hi - lo).is_nan() || hi <= lo {
+        if (hi - lo).is_nan() || hi <= lo {
             continue;
         }
         let quantile = |f: f64| q[((q.len() - 1) as f64 * f) as usize];

@@ -762,6 +762,18 @@ fn plausible(
             values[0]
         )),
         EffectKind::HangingLoad if values[0] <= 0.0 => neg("a hanging load's mass"),
+        EffectKind::CushionUpper | EffectKind::CushionLower if values[0] <= 0.0 => {
+            neg("an end cushion's orifice resistance")
+        }
+        EffectKind::AngleRipple if values[0].hypot(values[1]) > 0.02 => Err(format!(
+            "an angle reading off by {:.3} periodically is not a sensor's error",
+            values[0].hypot(values[1])
+        )),
+        EffectKind::AnglePlay if !(0.0..0.05).contains(&values[0]) => Err(format!(
+            "a sensor's play of {:.4} is not a linkage's clearance (the reading lags the \
+             motion: positive, and small)",
+            2.0 * values[0]
+        )),
         EffectKind::TauHysteresis if values[0] <= 0.0 => {
             Err("a transducer's hysteresis reads low while the force rises, not high".into())
         }
@@ -2093,8 +2105,15 @@ pub fn undo_recording_effects(
             let motion =
                 with_trajectory(&out, dt, |traj| sling::link_motions(&dynamics, traj, &[b]));
             let pull = motion[0].column(&s, dt);
+            let free = dynamics.free().to_vec();
             for (c, ch) in out.channels.iter_mut().enumerate() {
                 if pull.iter().all(|v| v[c] == 0.0) {
+                    continue;
+                }
+                // (a drive without a torque column has no known force to
+                // correct; a passive or spring coordinate's is zero)
+                let actuated = matches!(dynamics.machine().joints[free[c]].role, Role::Actuated);
+                if actuated && ch.tau.is_none() {
                     continue;
                 }
                 let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
@@ -2254,10 +2273,16 @@ pub fn undo_recording_effects(
             && let Some((_, eps)) = e.setting
         {
             let [s, ds, dds] = angle_ripple::play_shape(&ch.qd, eps, dt);
+            let derived_qd = ch.qd_source != crate::data::DerivativeSource::Measured;
+            let derived_qdd = ch.qdd_source != crate::data::DerivativeSource::Measured;
             for k in 0..ch.q.len() {
                 ch.q[k] -= e.values[0] * s[k];
-                ch.qd[k] -= e.values[0] * ds[k];
-                ch.qdd[k] -= e.values[0] * dds[k];
+                if derived_qd {
+                    ch.qd[k] -= e.values[0] * ds[k];
+                }
+                if derived_qdd {
+                    ch.qdd[k] -= e.values[0] * dds[k];
+                }
             }
         }
         // a reading error periodic in the reading: q − e, q̇ − e′q̇,
@@ -2267,13 +2292,20 @@ pub fn undo_recording_effects(
             .find(|e| e.kind == Some(EffectKind::AngleRipple) && e.target == ch.name)
             && let Some((_, period)) = e.setting
         {
+            // (measured rate columns come from their own sensors)
+            let derived_qd = ch.qd_source != crate::data::DerivativeSource::Measured;
+            let derived_qdd = ch.qdd_source != crate::data::DerivativeSource::Measured;
             for k in 0..ch.q.len() {
                 let (d, d1, d2) =
                     angle_ripple::reading_error(period, e.values[0], e.values[1], ch.q[k]);
                 let (qd, qdd) = (ch.qd[k], ch.qdd[k]);
                 ch.q[k] -= d;
-                ch.qd[k] -= d1 * qd;
-                ch.qdd[k] -= d1 * qdd + d2 * qd * qd;
+                if derived_qd {
+                    ch.qd[k] -= d1 * qd;
+                }
+                if derived_qdd {
+                    ch.qdd[k] -= d1 * qdd + d2 * qd * qd;
+                }
             }
         }
         if let (Some(t), true) = (&ch.tau, compliance != 0.0) {

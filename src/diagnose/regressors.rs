@@ -899,10 +899,11 @@ const PLAYS: usize = 16;
 /// The shape of a channel's hysteresis of width `width` (N·m or N): the
 /// mean of plays (backlash operators) of half-widths width·(i − ½)/16 run
 /// along `tau` from its first value, less `tau`, over half the width; −1
-/// once the force has risen by the width, +1 once it has fallen by it (a
-/// Prandtl–Ishlinskii loop of uniform density). The channel is smoothed
-/// first (a Gaussian of three samples): the narrow plays would follow its
-/// noise and put it into the shape.
+/// once the force has risen by the width from rest (by twice it after a
+/// reversal), +1 once it has fallen so (a Prandtl–Ishlinskii loop of
+/// uniform density). The channel is smoothed first (a Gaussian of σ =
+/// three samples): the narrow plays would follow its noise and put it
+/// into the shape.
 pub fn hysteresis_shape(tau: &[f64], width: f64) -> Vec<f64> {
     let kernel = crate::data::filter::Kernels::gaussian(3.0, 1.0).k0;
     let tau = &crate::data::filter::smooth_renormalised(tau, &kernel, 1);
@@ -1014,6 +1015,7 @@ impl Partials {
     /// The three partials of coordinate `c`, per sample.
     pub fn get(&self, dynamics: &Dynamics, traj: &Trajectory<'_>, c: usize) -> &[[Vec<f64>; 3]] {
         self.cells[c].get_or_init(|| {
+            debug_assert_eq!(traj.q.len(), traj.qd.len());
             let h = 1e-6;
             (0..traj.q.len())
                 .into_par_iter()

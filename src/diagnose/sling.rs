@@ -532,7 +532,12 @@ pub fn candidates(
             }
         })
         .collect();
-    let top = coarse.iter().flatten().map(|x| x.1).fold(0.0, f64::max);
+    let top = coarse
+        .iter()
+        .flatten()
+        .map(|x| x.1)
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max);
     bodies
         .iter()
         .zip(&motions)
