@@ -225,11 +225,7 @@ pub fn play_candidates(
             let [s, ds, dds] = play_shape(&qd, eps, traj.dt);
             let per = parts.reading(dynamics, traj, c, |k| [s[k], ds[k], dds[k]]);
             let col = layout.stack(&per);
-            let (d, nn) = col
-                .iter()
-                .zip(residual)
-                .fold((0.0, 0.0), |(d, q), (x, y)| (d + x * y, q + x * x));
-            let score = if nn > 0.0 { d * d / nn } else { 0.0 };
+            let score = super::regressors::best_match(&col, residual);
             if best.as_ref().is_none_or(|b| score > b.1) {
                 best = Some((eps, score, col));
             }

@@ -10,7 +10,9 @@
 //! linear; q₀ and w come from a grid over the recorded stroke, then golden
 //! sections.
 
-use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Trajectory};
+use super::regressors::{
+    Candidate, CatalogOptions, EffectKind, Layout, Trajectory, positive_match,
+};
 
 /// The smoothstep of `u` clipped to [0, 1].
 fn smoothstep(u: f64) -> f64 {
@@ -50,14 +52,6 @@ pub fn smoothing(qd: impl Iterator<Item = f64>) -> f64 {
     let (s, n) = qd.fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
     let rms = (s / n.max(1) as f64).sqrt();
     if rms > 0.0 { 0.02 * rms } else { 1e-3 }
-}
-
-fn score(col: &[f64], residual: &[f64]) -> f64 {
-    let (d, s) = col
-        .iter()
-        .zip(residual)
-        .fold((0.0, 0.0), |(d, s), (x, y)| (d + x * y, s + x * x));
-    if s > 0.0 && d > 0.0 { d * d / s } else { 0.0 }
 }
 
 /// The cushion candidates of every actuated coordinate: one per end, at the
@@ -104,8 +98,9 @@ pub fn candidates(
                 );
                 layout.single(c, |k| s[k])
             };
-            let eval =
-                |start: f64, width: f64| col(start, width).map_or(0.0, |x| score(&x, residual));
+            let eval = |start: f64, width: f64| {
+                col(start, width).map_or(0.0, |x| positive_match(&x, residual))
+            };
             let settled = opts
                 .cushion_at
                 .iter()

@@ -1247,12 +1247,23 @@ pub fn compliance_candidates(
 }
 
 /// How much of the residual a column alone explains: (x·y)²/(x·x).
-fn best_match(col: &[f64], residual: &[f64]) -> f64 {
+pub(crate) fn best_match(col: &[f64], residual: &[f64]) -> f64 {
     let (dot, nn) = col
         .iter()
         .zip(residual)
         .fold((0.0, 0.0), |(d, s), (x, y)| (d + x * y, s + x * x));
     if nn > 0.0 { dot * dot / nn } else { 0.0 }
+}
+
+/// [`best_match`] where the column's coefficient comes out positive (a
+/// mass, a resistance), else 0.
+pub(crate) fn positive_match(col: &[f64], residual: &[f64]) -> f64 {
+    let dot: f64 = col.iter().zip(residual).map(|(x, y)| x * y).sum();
+    if dot > 0.0 {
+        best_match(col, residual)
+    } else {
+        0.0
+    }
 }
 
 /// One effect's columns at several settings, each with its score: all of

@@ -15,7 +15,7 @@
 use rayon::prelude::*;
 use sylva_codegen::{Dynamics, Machine};
 
-use super::regressors::{Layout, Trajectory, expand, free_positions, wrench_tau};
+use super::regressors::{Layout, Trajectory, expand, free_positions, positive_match, wrench_tau};
 
 type V3 = [f64; 3];
 
@@ -297,14 +297,6 @@ const LENGTHS: [f64; 10] = [0.15, 0.24, 0.39, 0.63, 1.0, 1.6, 2.6, 4.2, 6.8, 11.
 /// Damping ratios tried.
 const DAMPING: [f64; 2] = [0.03, 0.15];
 
-fn score(col: &[f64], residual: &[f64]) -> f64 {
-    let (d, s) = col
-        .iter()
-        .zip(residual)
-        .fold((0.0, 0.0), |(d, s), (x, y)| (d + x * y, s + x * x));
-    if s > 0.0 && d > 0.0 { d * d / s } else { 0.0 }
-}
-
 /// The grid's sling on `motion` whose column best matches `residual`, at
 /// the point `start`, with its score (the residual energy it explains).
 pub fn coarse_sling(
@@ -314,7 +306,7 @@ pub fn coarse_sling(
     residual: &[f64],
     start: V3,
 ) -> Option<(Sling, f64)> {
-    let eval = |s: &Sling| score(&layout.stack(&motion.column(s, dt)), residual);
+    let eval = |s: &Sling| positive_match(&layout.stack(&motion.column(s, dt)), residual);
     let grid: Vec<(Sling, f64)> = LENGTHS
         .iter()
         .flat_map(|&length| {
@@ -353,7 +345,7 @@ pub fn refine_sling(
     start: V3,
     reach: f64,
 ) -> (Sling, f64) {
-    let eval = |s: &Sling| score(&layout.stack(&motion.column(s, dt)), residual);
+    let eval = |s: &Sling| positive_match(&layout.stack(&motion.column(s, dt)), residual);
     let (mut s, mut v) = (s, v);
     for _ in 0..2 {
         // the point: along the line from the link's origin through its
