@@ -3121,3 +3121,34 @@ fn play_in_an_angle_sensor_linkage_is_found_with_its_clearance() {
         .expect("boom");
     assert!(boom.rms_after < 0.4 * boom.rms_before, "{boom:?}");
 }
+
+/// Regression (tenth blind round, case 1, Pinocchio, 30 s at 250 Hz): the
+/// boom bends, an unmeasured hinge 1.733 m out of 3·10⁷ N·m/rad (its mode
+/// near 2.5–3 Hz), the boom's angle read at its root and the stick's
+/// against the bent tip. It was read as boom and stick drive compliances
+/// with spurious link masses (seven effects); the catalog now has a hinge
+/// part-way along a link, quasi-static with its first rates, so the
+/// stiffness comes out within 40 % and the residual within 2× the floor.
+#[test]
+fn an_elastic_boom_is_found_as_a_link_that_bends() {
+    let r = diagnose_independent("feric8_elastic_boom.csv");
+    let e = &r.effects[0];
+    assert_eq!(
+        (e.kind.as_str(), e.coordinate.as_deref()),
+        ("link_flex", Some("boom")),
+        "{:?}",
+        r.effects
+    );
+    let k = e.parameters["stiffness"].value;
+    assert!((k / 3e7 - 1.0).abs() < 0.4, "{k}");
+    assert!(
+        r.effects
+            .iter()
+            .all(|e| e.kind != "drive_compliance" && e.kind != "link_mass"),
+        "{:?}",
+        r.effects
+    );
+    for c in &r.coordinates {
+        assert!(c.rms_after <= 2.0 * c.noise_floor, "{c:?}");
+    }
+}

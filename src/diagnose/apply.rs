@@ -672,6 +672,7 @@ pub fn apply_to_toml(
             | EffectKind::TauHysteresis
             | EffectKind::AngleRipple
             | EffectKind::AnglePlay
+            | EffectKind::LinkFlex
             | EffectKind::CushionUpper
             | EffectKind::CushionLower => {}
             EffectKind::Viscous | EffectKind::PassiveDamping => {
@@ -1140,6 +1141,17 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             t = e.target,
             ms = fmt(v[0] * 1e3),
             s = fmt(v[0])
+        ),
+        EffectKind::LinkFlex => format!(
+            "# not a model change sylva can write: {t} bends, as a hinge {h} m along it of \
+             stiffness {k} N·m/rad (compliance {c} rad/(N·m)) turning what it carries; the \
+             generated model's links are rigid: split the link at the hinge with a passive \
+             joint and a `spring_stiffness` there if its angle is measured, else read the \
+             model's loads beyond it with care",
+            t = e.target,
+            h = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
+            k = fmt(if v[0] > 0.0 { 1.0 / v[0] } else { 0.0 }),
+            c = fmt(v[0]),
         ),
         EffectKind::AnglePlay => format!(
             "# not a model change: `q.{t}` lags the joint by {g} with the sign of the motion: \

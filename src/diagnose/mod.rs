@@ -23,6 +23,7 @@ mod angle_ripple;
 mod apply;
 mod change;
 mod cushion;
+mod flex;
 mod report;
 mod ripple;
 pub mod sling;
@@ -479,6 +480,7 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         dynamics, &traj, &layout, &y, &parts, opts,
     ));
     cands.extend(cushion::candidates(dynamics, &traj, &layout, &y, opts));
+    cands.extend(flex::candidates(dynamics, &traj, &layout, &y, &tau, opts));
     cands.extend(angle_ripple::play_candidates(
         dynamics, &traj, &layout, &y, &parts, opts,
     ));
@@ -565,6 +567,7 @@ fn refit_options(
     let hysteresis_at = settled(&copts.hysteresis_at, EffectKind::TauHysteresis);
     let angle_ripple_at = settled(&copts.angle_ripple_at, EffectKind::AngleRipple);
     let play_at = settled(&copts.play_at, EffectKind::AnglePlay);
+    let flex_at = settled(&copts.flex_at, EffectKind::LinkFlex);
     let mut cushion_at = copts.cushion_at.clone();
     for e in estimates.iter() {
         if let (Some(kind @ (EffectKind::CushionUpper | EffectKind::CushionLower)), Some((s, w))) =
@@ -614,6 +617,7 @@ fn refit_options(
         hysteresis_at,
         angle_ripple_at,
         play_at,
+        flex_at,
         cushion_at,
         ..copts.clone()
     }
@@ -762,6 +766,9 @@ fn plausible(
             values[0]
         )),
         EffectKind::HangingLoad if values[0] <= 0.0 => neg("a hanging load's mass"),
+        EffectKind::LinkFlex if values[0] <= 0.0 => {
+            Err("a link's bending compliance must be positive (it gives under load)".into())
+        }
         EffectKind::CushionUpper | EffectKind::CushionLower if values[0] <= 0.0 => {
             neg("an end cushion's orifice resistance")
         }
@@ -2079,6 +2086,46 @@ pub fn undo_recording_effects(
         if let Some(t) = &mut ch.tau {
             for (k, t) in t.iter_mut().enumerate() {
                 *t -= e.values[0] * cushion::shape(upper, start, width, eps, q[k], qd[k]);
+            }
+        }
+    }
+    // a link's bending: its quasi-static share taken off (the model with
+    // the effects found carries the loads)
+    let flexes: Vec<&&Estimated> = sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::LinkFlex))
+        .collect();
+    if !flexes.is_empty() {
+        let dynamics = Dynamics::new(with_model_effects(machine, list));
+        let free = dynamics.free().to_vec();
+        let n = out.t.len();
+        for e in flexes {
+            let (Some((_, along)), Some(index)) = (
+                e.setting.as_ref(),
+                dynamics
+                    .machine()
+                    .joints
+                    .iter()
+                    .position(|j| j.name == e.target),
+            ) else {
+                continue;
+            };
+            let c = free.iter().position(|&i| i == index);
+            let measured = c.and_then(|c| out.channels[c].tau.clone());
+            let Some(per) = with_trajectory(&out, dt, |traj| {
+                flex::column(&dynamics, traj, index, *along, measured.as_deref())
+            }) else {
+                continue;
+            };
+            for (c, ch) in out.channels.iter_mut().enumerate() {
+                let actuated = matches!(dynamics.machine().joints[free[c]].role, Role::Actuated);
+                if per.iter().all(|v| v[c] == 0.0) || (actuated && ch.tau.is_none()) {
+                    continue;
+                }
+                let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+                for (k, t) in t.iter_mut().enumerate() {
+                    *t -= e.values[0] * per[k][c];
+                }
             }
         }
     }

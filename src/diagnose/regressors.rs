@@ -186,6 +186,11 @@ pub enum EffectKind {
     /// reading lags the joint by g (half the clearance) with the sign of
     /// the motion, −g·tanh(q̇/ε), ε a setting. A property of the data.
     AnglePlay,
+    /// A link that bends (an elastic boom): a hinge of compliance c at a
+    /// distance along the link (a setting) turning everything beyond it by
+    /// −c times the moment it carries (quasi-static). The generated model
+    /// is rigid: undone in the data.
+    LinkFlex,
     /// A hydraulic cylinder's end-of-stroke cushion at the upper end of a
     /// joint's stroke: an orifice force C·q̇²·S((q − q₀)/w) moving towards
     /// it (S a smoothstep; q₀, w settings), none moving away. The model's
@@ -261,6 +266,7 @@ impl EffectKind {
             EffectKind::TauHysteresis => "tau_hysteresis",
             EffectKind::AngleRipple => "angle_ripple",
             EffectKind::AnglePlay => "angle_play",
+            EffectKind::LinkFlex => "link_flex",
             EffectKind::CushionUpper => "end_cushion_upper",
             EffectKind::CushionLower => "end_cushion_lower",
             EffectKind::TimeScale => "time_scale",
@@ -329,6 +335,7 @@ impl EffectKind {
                 | EffectKind::TauHysteresis
                 | EffectKind::AngleRipple
                 | EffectKind::AnglePlay
+                | EffectKind::LinkFlex
                 | EffectKind::CushionUpper
                 | EffectKind::CushionLower
         )
@@ -1543,6 +1550,8 @@ pub struct CatalogOptions {
     pub angle_ripple_at: Vec<(String, f64)>,
     /// Angle channels whose play smoothing is settled (a fitted one).
     pub play_at: Vec<(String, f64)>,
+    /// Bending links whose hinge distance is settled (a fitted one), m.
+    pub flex_at: Vec<(String, f64)>,
     /// End cushions whose start and width are settled (fitted ones), by
     /// kind and joint.
     pub cushion_at: Vec<(EffectKind, String, f64, f64)>,
@@ -1570,6 +1579,7 @@ impl Default for CatalogOptions {
             hysteresis_at: Vec::new(),
             angle_ripple_at: Vec::new(),
             play_at: Vec::new(),
+            flex_at: Vec::new(),
             cushion_at: Vec::new(),
         }
     }

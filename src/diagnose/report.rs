@@ -229,7 +229,7 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
         EffectKind::TimeScale => {
             parameters.insert("time_scale".into(), param(1.0 + v[0], var(0)));
         }
-        EffectKind::DriveCompliance => {
+        EffectKind::DriveCompliance | EffectKind::LinkFlex => {
             coordinate = Some(e.target.clone());
             parameters.insert("compliance".into(), param(v[0], var(0)));
             if v[0] > 0.0 {
