@@ -33,22 +33,21 @@ pub fn reading_error(period: f64, a: f64, b: f64, q: f64) -> (f64, f64, f64) {
 }
 
 /// The generalized-force change per sample of a reading error of shape
-/// `shape` (e, e′, e″ at the reading q): `partials` combined.
+/// `shape` (e, e′, e″ at the reading q): the partials (per kind, per
+/// sample) combined.
 fn column(
     traj: &Trajectory<'_>,
-    parts: &[[Vec<f64>; 3]],
+    parts: &[&[Vec<f64>]; 3],
     c: usize,
     shape: impl Fn(f64) -> (f64, f64, f64),
 ) -> Vec<Vec<f64>> {
-    parts
-        .iter()
-        .enumerate()
-        .map(|(k, p)| {
+    (0..traj.q.len())
+        .map(|k| {
             let (e, e1, e2) = shape(traj.q[k][c]);
             let (qd, qdd) = (traj.qd[k][c], traj.qdd[k][c]);
             let d = [e, e1 * qd, e1 * qdd + e2 * qd * qd];
-            (0..p[0].len())
-                .map(|r| d[0] * p[0][r] + d[1] * p[1][r] + d[2] * p[2][r])
+            (0..parts[0][k].len())
+                .map(|r| d[0] * parts[0][k][r] + d[1] * parts[1][k][r] + d[2] * parts[2][k][r])
                 .collect()
         })
         .collect()
@@ -101,7 +100,7 @@ pub fn candidates(
         if span.is_nan() || span <= 0.0 || span.is_infinite() {
             continue;
         }
-        let parts = parts.get(dynamics, traj, c);
+        let parts: [&[Vec<f64>]; 3] = std::array::from_fn(|w| parts.part(dynamics, traj, c, w));
         // the coordinate's own row of the residual, and of a shape's column
         let nr = layout.rows.len();
         let own: Vec<f64> = residual.iter().skip(row).step_by(nr).copied().collect();
@@ -111,8 +110,9 @@ pub fn candidates(
                 let (a, b) = if sine { (1.0, 0.0) } else { (0.0, 1.0) };
                 let (e, e1, e2) = reading_error(period, a, b, traj.q[k][c]);
                 let (qd, qdd) = (traj.qd[k][c], traj.qdd[k][c]);
-                let p = &parts[k];
-                e * p[0][c] + e1 * qd * p[1][c] + (e1 * qdd + e2 * qd * qd) * p[2][c]
+                e * parts[0][k][c]
+                    + e1 * qd * parts[1][k][c]
+                    + (e1 * qdd + e2 * qd * qd) * parts[2][k][c]
             };
             layout.single(c, own).unwrap_or_default()
         };
@@ -157,7 +157,7 @@ pub fn candidates(
         let cols: Vec<Vec<f64>> = [true, false]
             .iter()
             .map(|&sine| {
-                let per = column(traj, parts, c, |q| {
+                let per = column(traj, &parts, c, |q| {
                     if sine {
                         reading_error(period, 1.0, 0.0, q)
                     } else {
@@ -223,7 +223,7 @@ pub fn play_candidates(
         for eps in smoothings {
             let qd: Vec<f64> = traj.qd.iter().map(|x| x[c]).collect();
             let [s, ds, dds] = play_shape(&qd, eps, traj.dt);
-            let per = parts.reading(dynamics, traj, c, |k| [s[k], ds[k], dds[k]]);
+            let per = parts.reading(dynamics, traj, c, [true; 3], |k| [s[k], ds[k], dds[k]]);
             let col = layout.stack(&per);
             let score = super::regressors::best_match(&col, residual);
             if best.as_ref().is_none_or(|b| score > b.1) {

@@ -1181,8 +1181,12 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         }
         EffectKind::AngleRipple => {
             let r = ripple_of(e);
+            let unit = match machine.joints.iter().find(|j| j.name == e.target) {
+                Some(j) if j.kind == sylva_codegen::JointKind::Prismatic => "m",
+                _ => "rad",
+            };
             format!(
-                "# not a model change: `q.{t}` reads off by {a} rad (plus and minus) with a \
+                "# not a model change: `q.{t}` reads off by {a} {unit} (plus and minus) with a \
                  period of {p} in the angle (phase {ph}°: an eccentric encoder pinion or \
                  measuring wheel, a resolver's pole error); correct the sensor's reading by \
                  that ripple",

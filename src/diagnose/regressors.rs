@@ -1008,56 +1008,73 @@ fn state_derivative(
 /// gain, a delay, a compliance, a periodic error) is a combination of
 /// them.
 pub struct Partials {
-    cells: Vec<std::sync::OnceLock<Vec<[Vec<f64>; 3]>>>,
+    /// Per coordinate, per partial (q, q̇, q̈): one vector per sample.
+    cells: Vec<[std::sync::OnceLock<Vec<Vec<f64>>>; 3]>,
 }
 
 impl Partials {
     /// An empty cache for `n` coordinates.
     pub fn new(n: usize) -> Partials {
         Partials {
-            cells: (0..n).map(|_| std::sync::OnceLock::new()).collect(),
+            cells: (0..n)
+                .map(|_| std::array::from_fn(|_| std::sync::OnceLock::new()))
+                .collect(),
         }
     }
 
-    /// The three partials of coordinate `c`, per sample.
-    pub fn get(&self, dynamics: &Dynamics, traj: &Trajectory<'_>, c: usize) -> &[[Vec<f64>; 3]] {
-        self.cells[c].get_or_init(|| {
+    /// Partial `which` (0: q, 1: q̇, 2: q̈) of coordinate `c`, per sample.
+    pub fn part(
+        &self,
+        dynamics: &Dynamics,
+        traj: &Trajectory<'_>,
+        c: usize,
+        which: usize,
+    ) -> &[Vec<f64>] {
+        self.cells[c][which].get_or_init(|| {
             debug_assert_eq!(traj.q.len(), traj.qd.len());
             let h = 1e-6;
             (0..traj.q.len())
                 .into_par_iter()
                 .map(|k| {
-                    std::array::from_fn(|which| {
-                        let along =
-                            state_derivative(dynamics, traj, k, h, |s, q, qd, qdd| match which {
-                                0 => q[c] += s,
-                                1 => qd[c] += s,
-                                _ => qdd[c] += s,
-                            });
-                        along.into_iter().map(|x| -x).collect()
-                    })
+                    let along =
+                        state_derivative(dynamics, traj, k, h, |s, q, qd, qdd| match which {
+                            0 => q[c] += s,
+                            1 => qd[c] += s,
+                            _ => qdd[c] += s,
+                        });
+                    along.into_iter().map(|x| -x).collect()
                 })
                 .collect()
         })
     }
 
     /// The generalized-force change per sample of coordinate `c`'s
-    /// reading being `dir(k)` = (δq, δq̇, δq̈) too high.
+    /// reading being `dir(k)` = (δq, δq̇, δq̈) too high; `used` says which
+    /// of the three `dir` can make non-zero (the others are not computed).
     pub fn reading(
         &self,
         dynamics: &Dynamics,
         traj: &Trajectory<'_>,
         c: usize,
+        used: [bool; 3],
         dir: impl Fn(usize) -> [f64; 3] + Sync,
     ) -> Vec<Vec<f64>> {
-        self.get(dynamics, traj, c)
-            .par_iter()
-            .enumerate()
-            .map(|(k, p)| {
+        let parts: Vec<Option<&[Vec<f64>]>> = (0..3)
+            .map(|w| used[w].then(|| self.part(dynamics, traj, c, w)))
+            .collect();
+        (0..traj.q.len())
+            .into_par_iter()
+            .map(|k| {
                 let d = dir(k);
-                (0..p[0].len())
-                    .map(|r| d[0] * p[0][r] + d[1] * p[1][r] + d[2] * p[2][r])
-                    .collect()
+                let mut out = vec![0.0; traj.q[k].len()];
+                for (w, p) in parts.iter().enumerate() {
+                    if let Some(p) = p {
+                        for (o, x) in out.iter_mut().zip(&p[k]) {
+                            *o += d[w] * x;
+                        }
+                    }
+                }
+                out
             })
             .collect()
     }
@@ -1089,7 +1106,7 @@ pub fn angle_gain_candidates(
         if !(rms > 0.0 && rms.is_finite()) {
             continue;
         }
-        let col = layout.stack(&parts.reading(dynamics, traj, c, |k| {
+        let col = layout.stack(&parts.reading(dynamics, traj, c, [true; 3], |k| {
             [traj.q[k][c], traj.qd[k][c], traj.qdd[k][c]]
         }));
         out.push(Candidate::single(
@@ -1137,7 +1154,7 @@ pub fn angle_delay_candidates(
             continue;
         }
         // a reading −delay·(q̇, q̈, q⃛) off
-        let col = layout.stack(&parts.reading(dynamics, traj, c, |k| {
+        let col = layout.stack(&parts.reading(dynamics, traj, c, [true; 3], |k| {
             [-traj.qd[k][c], -traj.qdd[k][c], -jerk[k]]
         }));
         out.push(Candidate::single(
@@ -1240,7 +1257,8 @@ pub fn compliance_candidates(
             continue;
         }
         let (rate, accel) = crate::data::correct::rates(t, traj.dt);
-        let col = layout.stack(&parts.reading(dynamics, traj, c, |k| [t[k], rate[k], accel[k]]));
+        let col = layout
+            .stack(&parts.reading(dynamics, traj, c, [true; 3], |k| [t[k], rate[k], accel[k]]));
         out.push(Candidate::single(
             EffectKind::DriveCompliance,
             j.name.clone(),
@@ -2431,7 +2449,7 @@ pub fn catalog_with(
         {
             continue;
         }
-        let per = parts.reading(dynamics, traj, c, |_| [1.0, 0.0, 0.0]);
+        let per = parts.reading(dynamics, traj, c, [true, false, false], |_| [1.0, 0.0, 0.0]);
         out.push(Candidate::single(
             EffectKind::SensorOffset,
             j.name.clone(),
