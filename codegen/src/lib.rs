@@ -32,4 +32,4 @@ pub use machine::*;
 pub use parse::{ModelError, load_machine, parse_machine};
 pub use reduce::without_locked_joints;
 pub use rnea::{BodyTerms, rnea, rnea_terms};
-pub use scalar::{Scalar, sign};
+pub use scalar::{Scalar, add, cross, dot, mul_mm, mul_mtv, mul_mv, scale, sign};

@@ -288,11 +288,7 @@ mod tests {
         );
         let (f, nm) = (terms[boom].f, terms[boom].n);
         let e = m.joints[boom].axis;
-        let hxf = [
-            hinge[1] * f[2] - hinge[2] * f[1],
-            hinge[2] * f[0] - hinge[0] * f[2],
-            hinge[0] * f[1] - hinge[1] * f[0],
-        ];
+        let hxf = sylva_codegen::cross(hinge, f);
         let moved: f64 = (0..3).map(|a| (nm[a] - hxf[a]) * e[a]).sum();
         // (the rigid pass has no joint friction or springs on the hinge;
         // the generated forces add none there either)

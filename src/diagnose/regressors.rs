@@ -702,39 +702,21 @@ pub(crate) fn wrench_tau(
     n: [f64; 3],
     tau: &mut [f64],
 ) {
-    let cross = |a: [f64; 3], b: [f64; 3]| {
-        [
-            a[1] * b[2] - a[2] * b[1],
-            a[2] * b[0] - a[0] * b[2],
-            a[0] * b[1] - a[1] * b[0],
-        ]
-    };
+    use sylva_codegen::{add, cross, dot, mul_mv};
     let (mut f, mut n) = (f, n);
     let mut k = body;
     loop {
         let j = &m.joints[k];
-        let e = j.axis;
-        let dot = |a: [f64; 3]| a[0] * e[0] + a[1] * e[1] + a[2] * e[2];
         if let Some(c) = free_pos[k] {
             tau[c] = match j.kind {
-                JointKind::Revolute => dot(n),
-                JointKind::Prismatic => dot(f),
+                JointKind::Revolute => dot(n, j.axis),
+                JointKind::Prismatic => dot(f, j.axis),
             };
         }
         let Some(parent) = j.parent else { break };
-        let r = terms[k].rot;
-        let rot = |v: [f64; 3]| {
-            [
-                r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
-                r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
-                r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
-            ]
-        };
-        let rf = rot(f);
-        let rn = rot(n);
-        let pc = cross(terms[k].pos, rf);
+        let rf = mul_mv(&terms[k].rot, f);
+        n = add(mul_mv(&terms[k].rot, n), cross(terms[k].pos, rf));
         f = rf;
-        n = [rn[0] + pc[0], rn[1] + pc[1], rn[2] + pc[2]];
         k = parent;
     }
 }

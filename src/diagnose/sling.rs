@@ -13,7 +13,7 @@
 //! moments of the fit. The column is linear in the mass.
 
 use rayon::prelude::*;
-use sylva_codegen::{Dynamics, Machine};
+use sylva_codegen::{Dynamics, Machine, add, cross, dot, mul_mm, mul_mtv, mul_mv, scale};
 
 use super::regressors::{Layout, Trajectory, expand, free_positions, positive_match, wrench_tau};
 
@@ -68,42 +68,6 @@ pub struct LinkMotion {
     gravity: f64,
     /// Unit vector along gravity (world frame).
     down: V3,
-}
-
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn add(a: V3, b: V3) -> V3 {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-fn scale(a: V3, s: f64) -> V3 {
-    [a[0] * s, a[1] * s, a[2] * s]
-}
-
-fn mul(r: &[V3; 3], v: V3) -> V3 {
-    [dot(r[0], v), dot(r[1], v), dot(r[2], v)]
-}
-
-fn mul_t(r: &[V3; 3], v: V3) -> V3 {
-    [
-        r[0][0] * v[0] + r[1][0] * v[1] + r[2][0] * v[2],
-        r[0][1] * v[0] + r[1][1] * v[1] + r[2][1] * v[2],
-        r[0][2] * v[0] + r[1][2] * v[1] + r[2][2] * v[2],
-    ]
-}
-
-fn mul_mm(a: &[V3; 3], b: &[V3; 3]) -> [V3; 3] {
-    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }
 
 /// The motion of every link in `bodies` over the record (the order kept).
@@ -195,7 +159,7 @@ impl LinkMotion {
         let (w, wd) = (self.w[k], self.wd[k]);
         let vd_p = add(self.vd[k], add(cross(wd, p), cross(w, cross(w, p))));
         let r = &self.rot[k];
-        (scale(mul(r, vd_p), -1.0), mul(r, w))
+        (scale(mul_mv(r, vd_p), -1.0), mul_mv(r, w))
     }
 
     /// L·ü per sample in the link's frame: the swing's pull on P per unit
@@ -225,7 +189,7 @@ impl LinkMotion {
         let mut v = cross(here.1, u);
         for k in 0..samples {
             let a = acc(u, v, here);
-            out.push(scale(mul_t(&self.rot[k], a), l));
+            out.push(scale(mul_mtv(&self.rot[k], a), l));
             if k + 1 == samples {
                 break;
             }
