@@ -623,6 +623,25 @@ fn refit_options(
     }
 }
 
+/// `coef` times a per-sample generalized force (free coordinates) taken off
+/// the dataset's forces: a passive or spring coordinate's (zero unless
+/// measured) gets a column; a drive without a torque column is left alone
+/// (nothing is known to correct).
+fn take_off(out: &mut Dataset, dynamics: &Dynamics, coef: f64, per: &[Vec<f64>]) {
+    let n = out.t.len();
+    let free = dynamics.free();
+    for (c, ch) in out.channels.iter_mut().enumerate() {
+        let actuated = matches!(dynamics.machine().joints[free[c]].role, Role::Actuated);
+        if per.iter().all(|v| v[c] == 0.0) || (actuated && ch.tau.is_none()) {
+            continue;
+        }
+        let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+        for (k, t) in t.iter_mut().enumerate() {
+            *t -= coef * per[k][c];
+        }
+    }
+}
+
 /// The machine with the found effects that change the model (not those of
 /// the recording) built in.
 fn with_model_effects(machine: &Machine, list: &[Estimated]) -> Machine {
@@ -2098,7 +2117,6 @@ pub fn undo_recording_effects(
     if !flexes.is_empty() {
         let dynamics = Dynamics::new(with_model_effects(machine, list));
         let free = dynamics.free().to_vec();
-        let n = out.t.len();
         for e in flexes {
             let (Some((_, along)), Some(index)) = (
                 e.setting.as_ref(),
@@ -2117,16 +2135,7 @@ pub fn undo_recording_effects(
             }) else {
                 continue;
             };
-            for (c, ch) in out.channels.iter_mut().enumerate() {
-                let actuated = matches!(dynamics.machine().joints[free[c]].role, Role::Actuated);
-                if per.iter().all(|v| v[c] == 0.0) || (actuated && ch.tau.is_none()) {
-                    continue;
-                }
-                let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
-                for (k, t) in t.iter_mut().enumerate() {
-                    *t -= e.values[0] * per[k][c];
-                }
-            }
+            take_off(&mut out, &dynamics, e.values[0], &per);
         }
     }
     // a load swinging on a sling: its pull beyond the rigid load's taken
@@ -2137,7 +2146,6 @@ pub fn undo_recording_effects(
         .collect();
     if !slings.is_empty() {
         let dynamics = Dynamics::new(with_model_effects(machine, list));
-        let n = out.t.len();
         for e in slings {
             let (Some(s), Some(b)) = (
                 sling::Sling::from_named(&e.shape),
@@ -2152,22 +2160,7 @@ pub fn undo_recording_effects(
             let motion =
                 with_trajectory(&out, dt, |traj| sling::link_motions(&dynamics, traj, &[b]));
             let pull = motion[0].column(&s, dt);
-            let free = dynamics.free().to_vec();
-            for (c, ch) in out.channels.iter_mut().enumerate() {
-                if pull.iter().all(|v| v[c] == 0.0) {
-                    continue;
-                }
-                // (a drive without a torque column has no known force to
-                // correct; a passive or spring coordinate's is zero)
-                let actuated = matches!(dynamics.machine().joints[free[c]].role, Role::Actuated);
-                if actuated && ch.tau.is_none() {
-                    continue;
-                }
-                let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
-                for (k, t) in t.iter_mut().enumerate() {
-                    *t -= e.values[0] * pull[k][c];
-                }
-            }
+            take_off(&mut out, &dynamics, e.values[0], &pull);
         }
     }
     // tyres that can only push: what the linear ones pulled, taken off
@@ -2182,16 +2175,7 @@ pub fn undo_recording_effects(
         let Some(pull) = regressors::liftoff_force(&dynamics, &q, &qd) else {
             continue;
         };
-        let n = out.t.len();
-        for (c, ch) in out.channels.iter_mut().enumerate() {
-            if pull.iter().all(|v| v[c] == 0.0) {
-                continue;
-            }
-            let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
-            for (k, t) in t.iter_mut().enumerate() {
-                *t -= e.values[0] * pull[k][c];
-            }
-        }
+        take_off(&mut out, &dynamics, e.values[0], &pull);
     }
     // the ground under a tyre settling: its force's change taken off the
     // base coordinates' (zero) generalized forces
