@@ -219,18 +219,14 @@ pub fn play_candidates(
             Some(x) => vec![x.1],
             None => PLAY_SHARES.iter().map(|s| s * rms).collect(),
         };
-        let mut best: Option<(f64, f64, Vec<f64>)> = None;
-        for eps in smoothings {
-            let qd: Vec<f64> = traj.qd.iter().map(|x| x[c]).collect();
+        let qd: Vec<f64> = traj.qd.iter().map(|x| x[c]).collect();
+        let Some((eps, col)) = super::regressors::best_setting(smoothings, residual, |eps| {
             let [s, ds, dds] = play_shape(&qd, eps, traj.dt);
             let per = parts.reading(dynamics, traj, c, [true; 3], |k| [s[k], ds[k], dds[k]]);
-            let col = layout.stack(&per);
-            let score = super::regressors::best_match(&col, residual);
-            if best.as_ref().is_none_or(|b| score > b.1) {
-                best = Some((eps, score, col));
-            }
-        }
-        let Some((eps, _, col)) = best else { continue };
+            Some(layout.stack(&per))
+        }) else {
+            continue;
+        };
         out.push(Candidate::single(
             EffectKind::AnglePlay,
             j.name.clone(),

@@ -15,7 +15,7 @@
 use rayon::prelude::*;
 use sylva_codegen::{Dynamics, Machine, Role};
 
-use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Trajectory, best_match};
+use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Trajectory, best_setting};
 
 type V3 = [f64; 3];
 
@@ -212,18 +212,10 @@ pub fn candidates(
             Some(x) => vec![x.1],
             None => SHARES.iter().map(|s| s * len).collect(),
         };
-        let mut best: Option<(f64, f64, Vec<f64>)> = None;
-        for along in places {
-            let Some(per) = column(dynamics, traj, i, along, tau.get(c).copied().flatten()) else {
-                continue;
-            };
-            let col = layout.stack(&per);
-            let score = best_match(&col, residual);
-            if best.as_ref().is_none_or(|b| score > b.1) {
-                best = Some((along, score, col));
-            }
-        }
-        let Some((along, _, col)) = best else {
+        let measured = tau.get(c).copied().flatten();
+        let Some((along, col)) = best_setting(places, residual, |along| {
+            column(dynamics, traj, i, along, measured).map(|per| layout.stack(&per))
+        }) else {
             continue;
         };
         out.push(Candidate {

@@ -1262,6 +1262,25 @@ pub(crate) fn best_match(col: &[f64], residual: &[f64]) -> f64 {
     if nn > 0.0 { dot * dot / nn } else { 0.0 }
 }
 
+/// Of the columns `col` builds at each setting (none where it cannot),
+/// the setting and column that best match `residual` (the first of the
+/// best).
+pub(crate) fn best_setting(
+    settings: impl IntoIterator<Item = f64>,
+    residual: &[f64],
+    col: impl Fn(f64) -> Option<Vec<f64>>,
+) -> Option<(f64, Vec<f64>)> {
+    let mut best: Option<(f64, f64, Vec<f64>)> = None;
+    for x in settings {
+        let Some(c) = col(x) else { continue };
+        let score = best_match(&c, residual);
+        if best.as_ref().is_none_or(|b| score > b.1) {
+            best = Some((x, score, c));
+        }
+    }
+    best.map(|b| (b.0, b.2))
+}
+
 /// [`best_match`] where the column's coefficient comes out positive (a
 /// mass, a resistance), else 0.
 pub(crate) fn positive_match(col: &[f64], residual: &[f64]) -> f64 {
