@@ -31,11 +31,9 @@ use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
-use sylva::data::{Dataset, DerivativeSource, filter::Kernels};
-use sylva::diagnose::regressors::{CatalogOptions, Layout, Trajectory, catalog};
-use sylva::diagnose::{
-    DiagnoseOptions, diagnose, noise_floor, prepare, residuals, trajectory, usable_rows,
-};
+use sylva::data::Dataset;
+use sylva::diagnose::regressors::CatalogOptions;
+use sylva::diagnose::{DiagnoseOptions, catalog, diagnose, noise_floor, prepare};
 use sylva_codegen::{Dynamics, Machine};
 
 struct Case {
@@ -95,28 +93,7 @@ fn load(path: &Path, m: &Machine) -> Dataset {
 /// and the full candidate catalog on the prepared data.
 fn build_catalog(m: &Machine, data: &Dataset, noise: &[f64]) -> usize {
     let dynamics = Dynamics::new(m.clone());
-    let rows = usable_rows(&dynamics, data);
-    let weight = rows.iter().map(|&c| 1.0 / noise[c].max(1e-12)).collect();
-    let mut layout = Layout::plain(rows, weight, data.len());
-    if data.residual_sigma > 0.0 {
-        layout.kernel = Kernels::gaussian(data.residual_sigma, data.dt).k0;
-    }
-    if let Some(sigma) = data.total_sigma() {
-        layout.stride = ((sigma / (2.0 * data.dt)).floor() as usize).max(1);
-    }
-    let y = layout.stack(&residuals(&dynamics, data));
-    let (q, qd, qdd) = trajectory(data);
-    let smooth: Vec<DerivativeSource> =
-        data.channels.iter().map(|c| c.qdd_source.clone()).collect();
-    let traj = Trajectory {
-        q: &q,
-        qd: &qd,
-        qdd: &qdd,
-        smooth: &smooth,
-        dt: data.dt,
-        t0: data.t[0],
-    };
-    catalog(&dynamics, &traj, &layout, &y, &CatalogOptions::default()).len()
+    catalog(&dynamics, data, noise, &CatalogOptions::default()).len()
 }
 
 fn stages(c: &mut Criterion) {

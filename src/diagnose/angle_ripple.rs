@@ -13,9 +13,9 @@
 //! period over the stroke apart.
 
 use rayon::prelude::*;
-use sylva_codegen::{Dynamics, Role};
 
-use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Partials, Trajectory};
+use super::catalog::Context;
+use super::regressors::{Candidate, EffectKind, Trajectory};
 
 /// The fewest periods the stroke must hold: a longer one is a smooth
 /// function of q that a gain or an offset also is.
@@ -70,26 +70,21 @@ fn explained(x: &[f64], y: &[f64], r: &[f64]) -> f64 {
 /// The angle-ripple candidates: one per actuated or passive coordinate
 /// with a measured position whose stroke holds two periods, at its best
 /// period (or the settled one).
-pub fn candidates(
-    dynamics: &Dynamics,
-    traj: &Trajectory<'_>,
-    layout: &Layout,
-    residual: &[f64],
-    parts: &Partials,
-    opts: &CatalogOptions,
-) -> Vec<Candidate> {
-    let m = dynamics.machine();
+pub(crate) fn candidates(cx: &Context) -> Vec<Candidate> {
+    let Context {
+        dynamics,
+        traj,
+        layout,
+        residual,
+        parts,
+        opts,
+        ..
+    } = *cx;
     let mut out = Vec::new();
-    for (c, &i) in dynamics.free().iter().enumerate() {
-        let j = &m.joints[i];
+    for (c, j) in cx.links(EffectKind::AngleRipple) {
         let Some(row) = layout.row_of(c) else {
             continue;
         };
-        if !matches!(j.role, Role::Actuated | Role::Passive)
-            || !opts.wants(EffectKind::AngleRipple, &j.name)
-        {
-            continue;
-        }
         let (lo, hi) = traj
             .q
             .iter()
@@ -189,28 +184,22 @@ pub fn candidates(
 /// its rates by differences; ε (a setting, the smoothing of the
 /// reversals) from shares of the RMS velocity, the best for the residual
 /// (or the settled one).
-pub fn play_candidates(
-    dynamics: &Dynamics,
-    traj: &Trajectory<'_>,
-    layout: &Layout,
-    residual: &[f64],
-    parts: &Partials,
-    opts: &CatalogOptions,
-) -> Vec<Candidate> {
-    let m = dynamics.machine();
+pub(crate) fn play_candidates(cx: &Context) -> Vec<Candidate> {
+    let Context {
+        dynamics,
+        traj,
+        layout,
+        residual,
+        parts,
+        opts,
+        ..
+    } = *cx;
     let mut out = Vec::new();
     let n = traj.q.len();
     if n < 5 {
         return out;
     }
-    for (c, &i) in dynamics.free().iter().enumerate() {
-        let j = &m.joints[i];
-        if layout.row_of(c).is_none()
-            || !matches!(j.role, Role::Actuated | Role::Passive)
-            || !opts.wants(EffectKind::AnglePlay, &j.name)
-        {
-            continue;
-        }
+    for (c, j) in cx.links(EffectKind::AnglePlay) {
         let rms = (traj.qd.iter().map(|x| x[c] * x[c]).sum::<f64>() / n as f64).sqrt();
         if rms.is_nan() || rms <= 0.0 {
             continue;

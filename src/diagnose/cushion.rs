@@ -10,9 +10,7 @@
 //! linear; q₀ and w come from a grid over the recorded stroke, then golden
 //! sections.
 
-use super::regressors::{
-    Candidate, CatalogOptions, EffectKind, Layout, Trajectory, positive_match,
-};
+use super::regressors::{Candidate, EffectKind, positive_match};
 
 /// The smoothstep of `u` clipped to [0, 1].
 fn smoothstep(u: f64) -> f64 {
@@ -57,13 +55,15 @@ pub fn smoothing(qd: impl Iterator<Item = f64>) -> f64 {
 /// The cushion candidates of every actuated coordinate: one per end, at the
 /// start and width whose column best matches the residual (or the settled
 /// ones).
-pub fn candidates(
-    dynamics: &sylva_codegen::Dynamics,
-    traj: &Trajectory<'_>,
-    layout: &Layout,
-    residual: &[f64],
-    opts: &CatalogOptions,
-) -> Vec<Candidate> {
+pub(crate) fn candidates(cx: &super::catalog::Context) -> Vec<Candidate> {
+    let super::catalog::Context {
+        dynamics,
+        traj,
+        layout,
+        residual,
+        opts,
+        ..
+    } = *cx;
     let m = dynamics.machine();
     let mut out = Vec::new();
     for (c, &i) in dynamics.free().iter().enumerate() {

@@ -15,7 +15,8 @@
 use rayon::prelude::*;
 use sylva_codegen::{Dynamics, Machine, Role};
 
-use super::regressors::{Candidate, CatalogOptions, EffectKind, Layout, Trajectory, best_setting};
+use super::catalog::Context;
+use super::regressors::{Candidate, EffectKind, Trajectory, best_setting};
 
 type V3 = [f64; 3];
 
@@ -183,14 +184,16 @@ const STEP: usize = 4;
 /// The link-flex candidates: one per actuated or passive revolute link
 /// with a child joint at least 0.5 m away, at the hinge position whose
 /// column best matches the residual (or the settled one).
-pub fn candidates(
-    dynamics: &Dynamics,
-    traj: &Trajectory<'_>,
-    layout: &Layout,
-    residual: &[f64],
-    tau: &[Option<&[f64]>],
-    opts: &CatalogOptions,
-) -> Vec<Candidate> {
+pub(crate) fn candidates(cx: &Context) -> Vec<Candidate> {
+    let Context {
+        dynamics,
+        traj,
+        layout,
+        residual,
+        opts,
+        ..
+    } = *cx;
+    let tau = cx.channels.tau;
     let m = dynamics.machine();
     let mut out = Vec::new();
     for (c, &i) in dynamics.free().iter().enumerate() {

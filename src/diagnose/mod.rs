@@ -4,7 +4,8 @@
 //!    formed on every coordinate whose generalized force is known: actuated
 //!    ones with a torque column, and passive and spring–damper ones, whose
 //!    generalized force is known to be zero.
-//! 2. Each catalog effect ([`regressors`]) predicts Δτ = X θ; columns are
+//! 2. Each catalog effect ([`regressors`], built by the families of
+//!    `catalog/`, see [`catalog()`]) predicts Δτ = X θ; columns are
 //!    weighted by the coordinate's noise floor so all coordinates share one
 //!    least-squares problem with unit noise.
 //! 3. Forward stepwise selection over effect groups, scored by blocked
@@ -21,6 +22,7 @@ pub mod select;
 
 mod angle_ripple;
 mod apply;
+mod catalog;
 mod change;
 mod cushion;
 mod flex;
@@ -409,6 +411,18 @@ pub fn usable_rows(dynamics: &Dynamics, data: &Dataset) -> Vec<usize> {
         .collect()
 }
 
+/// Every catalog candidate on prepared data (see [`prepare`]) with
+/// coordinate noise floors `noise` (see [`noise_floor`]): what the first
+/// selection round of [`diagnose`] starts from.
+pub fn catalog(
+    dynamics: &Dynamics,
+    data: &Dataset,
+    noise: &[f64],
+    opts: &CatalogOptions,
+) -> Vec<Candidate> {
+    build(dynamics, data, noise, opts).cands
+}
+
 fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptions) -> Problem {
     let rows = usable_rows(dynamics, data);
     let weight: Vec<f64> = rows.iter().map(|&c| 1.0 / noise[c].max(1e-12)).collect();
@@ -441,8 +455,6 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
     for &e in &masked {
         y[e] = 0.0;
     }
-    let parts = regressors::Partials::new(dynamics.free().len());
-    let mut cands = regressors::catalog_with(dynamics, &traj, &layout, &y, &parts, opts);
     let m = dynamics.machine();
     let names: Vec<String> = data.channels.iter().map(|c| c.name.clone()).collect();
     let tau: Vec<Option<&[f64]>> = data.channels.iter().map(|c| c.tau.as_deref()).collect();
@@ -461,32 +473,15 @@ fn build(dynamics: &Dynamics, data: &Dataset, noise: &[f64], opts: &CatalogOptio
         .iter()
         .map(|&i| matches!(m.joints[i].role, Role::Actuated))
         .collect();
-    cands.extend(regressors::sensor_candidates(
-        &layout, &names, &tau, &tau_model, traj.q, &actuated, data.dt, &y, opts,
-    ));
-    cands.extend(regressors::compliance_candidates(
-        dynamics, &traj, &layout, &tau, &parts, opts,
-    ));
-    cands.extend(regressors::drift_candidates(
-        &layout, &names, &tau, &actuated, &traj, opts,
-    ));
-    cands.extend(regressors::angle_gain_candidates(
-        dynamics, &traj, &layout, &parts, opts,
-    ));
-    cands.extend(regressors::angle_delay_candidates(
-        dynamics, &traj, &layout, &parts, opts,
-    ));
-    cands.extend(angle_ripple::candidates(
-        dynamics, &traj, &layout, &y, &parts, opts,
-    ));
-    cands.extend(cushion::candidates(dynamics, &traj, &layout, &y, opts));
-    cands.extend(flex::candidates(dynamics, &traj, &layout, &y, &tau, opts));
-    cands.extend(angle_ripple::play_candidates(
-        dynamics, &traj, &layout, &y, &parts, opts,
-    ));
-    cands.extend(regressors::time_scale_candidates(
-        dynamics, &traj, &layout, opts,
-    ));
+    let parts = regressors::Partials::new(dynamics.free().len());
+    let channels = catalog::Channels {
+        names: &names,
+        tau: &tau,
+        tau_model: &tau_model,
+        actuated: &actuated,
+    };
+    let cx = catalog::Context::new(dynamics, &traj, &layout, &y, &parts, opts, channels);
+    let mut cands = catalog::candidates(&cx);
     for c in &mut cands {
         for col in c.cols.iter_mut().chain(c.extra.iter_mut()) {
             for &e in &masked {

@@ -445,14 +445,16 @@ fn dot_slices(a: &[f64], b: &[f64]) -> f64 {
 /// The hanging-load candidates: one per link with mass that an actuated or
 /// passive joint moves (its best sling from the link's centre of mass, or
 /// the settled one).
-pub fn candidates(
-    dynamics: &Dynamics,
-    traj: &Trajectory<'_>,
-    layout: &Layout,
-    residual: &[f64],
-    opts: &super::regressors::CatalogOptions,
-) -> Vec<super::regressors::Candidate> {
+pub(crate) fn candidates(cx: &super::catalog::Context) -> Vec<super::regressors::Candidate> {
     use super::regressors::{Candidate, EffectKind};
+    let super::catalog::Context {
+        dynamics,
+        traj,
+        layout,
+        residual,
+        opts,
+        ..
+    } = *cx;
     let m = dynamics.machine();
     let bodies: Vec<usize> = (0..m.joints.len())
         .filter(|&b| {

@@ -1,0 +1,330 @@
+//! Joint-local effects: friction in its forms, a spring, a ripple in the
+//! angle, armature and a torque offset, at each actuated or passive joint.
+
+use super::Context;
+use crate::diagnose::regressors::{
+    Candidate, EffectKind, best_match, never_rests, only_best, warmup_shape, warmup_times,
+};
+use sylva_codegen::{JointKind, Role};
+
+/// The joint-local candidates of every actuated or passive coordinate.
+pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
+    let Context {
+        traj,
+        layout,
+        residual,
+        opts,
+        ..
+    } = *cx;
+    let n = cx.dynamics.free().len();
+    let mut out = Vec::new();
+    let joint = |c: usize| cx.joint(c);
+    let nominal = || cx.nominal();
+    for c in 0..n {
+        let j = joint(c);
+        if layout.row_of(c).is_none() {
+            continue;
+        }
+        let name = j.name.clone();
+        let qd = |k: usize| traj.qd[k][c];
+        match j.role {
+            Role::Actuated | Role::Passive => {
+                let passive = matches!(j.role, Role::Passive);
+                let signal =
+                    |f: &dyn Fn(usize) -> f64| traj.seen(c, (0..layout.samples).map(f).collect());
+                // consistent filtering already gives g∗q̇ for the viscous term;
+                // only switching effects need the kernel applied to them
+                let vis = match traj.smooth.get(c) {
+                    Some(crate::data::DerivativeSource::Gaussian { .. }) => {
+                        (0..layout.samples).map(qd).collect()
+                    }
+                    _ => signal(&qd),
+                };
+                if let Some(col) = layout.single(c, |k| vis[k]) {
+                    out.push(Candidate {
+                        kind: if passive {
+                            EffectKind::PassiveDamping
+                        } else {
+                            EffectKind::Viscous
+                        },
+                        target: name.clone(),
+                        params: vec!["viscous".into()],
+                        cols: vec![col],
+                        setting: None,
+                        coords: vec![c],
+                        extra: Vec::new(),
+                        take_up_s: None,
+                        shape: Vec::new(),
+                    });
+                }
+                let eps = if j.effects.coulomb_smoothing > 0.0 {
+                    j.effects.coulomb_smoothing
+                } else {
+                    0.01
+                };
+                // q̇|q̇| with the joint's smooth sign, as the model computes it
+                let quad = signal(&|k| qd(k) * qd(k) * (qd(k) / eps).tanh());
+                if let Some(col) = layout.single(c, |k| quad[k]) {
+                    out.push(Candidate::single(
+                        EffectKind::QuadraticDamping,
+                        name.clone(),
+                        "quadratic_damping",
+                        col,
+                        None,
+                        c,
+                    ));
+                }
+                let coul = signal(&|k| (qd(k) / eps).tanh());
+                if let Some(col) = layout.single(c, |k| coul[k]) {
+                    out.push(Candidate::single(
+                        EffectKind::Coulomb,
+                        name.clone(),
+                        "coulomb",
+                        col,
+                        Some(("coulomb_smoothing", eps)),
+                        c,
+                    ));
+                }
+                // Coulomb levels that differ by direction: c |sign| (while
+                // the joint always moves, an offset: left to it, and named)
+                // (only where wanted: a refit of other effects skips the test)
+                if opts.wants(EffectKind::CoulombAsymmetry, &name)
+                    && !never_rests(&traj.qd.iter().map(|v| v[c]).collect::<Vec<f64>>())
+                {
+                    let asym_c = signal(&|k| (qd(k) / eps).tanh().powi(2));
+                    if let Some(col) = layout.single(c, |k| asym_c[k]) {
+                        out.push(Candidate::single(
+                            EffectKind::CoulombAsymmetry,
+                            name.clone(),
+                            "coulomb_asymmetry",
+                            col,
+                            Some(("coulomb_smoothing", eps)),
+                            c,
+                        ));
+                    }
+                }
+                // viscous friction that differs by direction: a |q̇|
+                let asym = signal(&|k| qd(k) * (qd(k) / eps).tanh());
+                if let Some(col) = layout.single(c, |k| asym[k]) {
+                    out.push(Candidate::single(
+                        EffectKind::ViscousAsymmetry,
+                        name.clone(),
+                        "viscous_asymmetry",
+                        col,
+                        Some(("coulomb_smoothing", eps)),
+                        c,
+                    ));
+                }
+                // a Coulomb level linear in the position (seal load along
+                // the stroke)
+                let slope = signal(&|k| traj.q[k][c] * (qd(k) / eps).tanh());
+                if let Some(col) = layout.single(c, |k| slope[k]) {
+                    out.push(Candidate::single(
+                        EffectKind::CoulombSlope,
+                        name.clone(),
+                        "coulomb_slope",
+                        col,
+                        Some(("coulomb_smoothing", eps)),
+                        c,
+                    ));
+                }
+                // a Coulomb level that grows with the drive force: ∂τ/∂μ of
+                // τ = u / (1 − μ s sign u) is |τ| s / (1 − μ s sign τ)
+                // (only where wanted: the nominal τ is a pass over every sample)
+                if !passive && opts.wants(EffectKind::CoulombLoad, &name) {
+                    let mu = j.effects.coulomb_load;
+                    let tau = nominal();
+                    let load = signal(&|k| {
+                        let (s, t) = ((qd(k) / eps).tanh(), tau[k][c]);
+                        t.abs() * s / (1.0 - mu * s * t.signum())
+                    });
+                    if let Some(col) = layout.single(c, |k| load[k]) {
+                        out.push(Candidate::single(
+                            EffectKind::CoulombLoad,
+                            name.clone(),
+                            "coulomb_load",
+                            col,
+                            Some(("coulomb_smoothing", eps)),
+                            c,
+                        ));
+                    }
+                }
+                // Stribeck: a settled velocity, else one candidate per velocity
+                // of the grid (the selection's cross-validation picks, with
+                // whatever else it has taken), else (a refit of given
+                // effects) the velocity whose column best matches the residual
+                let settled = opts
+                    .stribeck_at
+                    .iter()
+                    .find(|(t, _)| *t == name)
+                    .map(|s| vec![s.1]);
+                let velocities = settled.unwrap_or_else(|| opts.stribeck_velocities.clone());
+                let mut columns: Vec<(f64, f64, Vec<f64>)> = Vec::new();
+                for &vs in &velocities {
+                    let st = signal(&|k| {
+                        let r = qd(k) / vs;
+                        (-(r * r)).exp() * (qd(k) / eps).tanh()
+                    });
+                    let Some(col) = layout.single(c, |k| st[k]) else {
+                        continue;
+                    };
+                    columns.push((best_match(&col, residual), vs, col));
+                }
+                for (_, vs, col) in only_best(opts, columns, |x| x.0) {
+                    out.push(Candidate::single(
+                        EffectKind::Stribeck,
+                        name.clone(),
+                        "stribeck_excess",
+                        col,
+                        Some(("stribeck_velocity", vs)),
+                        c,
+                    ));
+                }
+                // bearing friction growing with the force the joint carries
+                // (at a passive joint: at a driven one the load hardly
+                // changes, and a Coulomb level or `coulomb_load` is the same)
+                if passive
+                    && opts.wants(EffectKind::BearingFriction, &name)
+                    && let Some(f) = cx.carried().get(c)
+                {
+                    let col = signal(&|k| f[k] * (qd(k) / eps).tanh());
+                    if let Some(col) = layout.single(c, |k| col[k]) {
+                        out.push(Candidate::single(
+                            EffectKind::BearingFriction,
+                            name.clone(),
+                            "friction_radius",
+                            col,
+                            Some(("coulomb_smoothing", eps)),
+                            c,
+                        ));
+                    }
+                }
+                // friction warming up during the record: the viscous and
+                // Coulomb signals times a decay in time, its mean removed
+                // (the level itself is the plain candidate)
+                if !passive {
+                    for (kind, base, param) in [
+                        (EffectKind::ViscousWarmup, &vis, "viscous_decay"),
+                        (EffectKind::CoulombWarmup, &coul, "coulomb_decay"),
+                    ] {
+                        if !opts.wants(kind, &name) {
+                            continue;
+                        }
+                        let mut columns = Vec::new();
+                        for t in warmup_times(opts, kind, &name, layout.samples, traj.dt) {
+                            let [w, dw] = warmup_shape(layout.samples, traj.dt, t);
+                            let (Some(col), Some(dcol)) = (
+                                layout.single(c, |k| w[k] * base[k]),
+                                layout.single(c, |k| dw[k] * base[k]),
+                            ) else {
+                                continue;
+                            };
+                            columns.push((best_match(&col, residual), t, col, dcol));
+                        }
+                        // the change and its time constant's first order:
+                        // a grid value off the true one is fitted through it
+                        for (_, t, col, dcol) in only_best(opts, columns, |x| x.0) {
+                            out.push(Candidate {
+                                kind,
+                                target: name.clone(),
+                                params: vec![param.into(), "time_constant_shift".into()],
+                                cols: vec![col, dcol],
+                                setting: Some(("time_constant".into(), t)),
+                                coords: vec![c, c],
+                                extra: Vec::new(),
+                                take_up_s: None,
+                                shape: Vec::new(),
+                            });
+                        }
+                    }
+                }
+                // a spring on the joint: k q + c (the state is filtered
+                // consistently, so q itself stands for g∗q)
+                if let (Some(kq), Some(one)) = (
+                    layout.single(c, |k| traj.q[k][c]),
+                    layout.single(c, |_| 1.0),
+                ) {
+                    out.push(Candidate {
+                        kind: EffectKind::JointSpring,
+                        target: name.clone(),
+                        params: vec!["spring_stiffness".into(), "spring_force_at_zero".into()],
+                        cols: vec![kq, one],
+                        setting: None,
+                        coords: vec![c, c],
+                        extra: Vec::new(),
+                        take_up_s: None,
+                        shape: Vec::new(),
+                    });
+                }
+                // a force periodic in q (cogging), at a joint without one
+                if j.effects.ripple.is_none() && opts.wants(EffectKind::Ripple, &name) {
+                    let settled = opts.ripple_at.iter().find(|x| x.0 == name).map(|x| x.1);
+                    let period = settled.or_else(|| {
+                        let (ri, rows) = (layout.row_of(c)?, layout.rows.len());
+                        let outs = layout.out_samples();
+                        let q: Vec<f64> = (0..outs)
+                            .map(|i| traj.q[layout.input_index(i)][c])
+                            .collect();
+                        let y: Vec<f64> = (0..outs).map(|i| residual[i * rows + ri]).collect();
+                        let revolute = j.kind == JointKind::Revolute;
+                        crate::diagnose::ripple::best_period(&q, &y, revolute)
+                    });
+                    let columns = |p: f64| {
+                        let w = std::f64::consts::TAU / p;
+                        let (sin, cos): (Vec<f64>, Vec<f64>) = (0..layout.samples)
+                            .map(|k| crate::math::sin_cos(w * traj.q[k][c]))
+                            .unzip();
+                        let (sin, cos) = (traj.seen(c, sin), traj.seen(c, cos));
+                        Some((layout.single(c, |k| sin[k])?, layout.single(c, |k| cos[k])?))
+                    };
+                    let period = match (settled, period) {
+                        (None, Some(p)) => Some(crate::diagnose::ripple::refine(p, |p| {
+                            let (a, b) = columns(p)?;
+                            crate::diagnose::change::explained(&[&a, &b], residual)
+                        })),
+                        (_, p) => p,
+                    };
+                    if let Some(p) = period
+                        && let Some((a, b)) = columns(p)
+                    {
+                        out.push(Candidate {
+                            kind: EffectKind::Ripple,
+                            target: name.clone(),
+                            params: vec!["ripple_sin".into(), "ripple_cos".into()],
+                            cols: vec![a, b],
+                            setting: Some(("ripple_period".into(), p)),
+                            coords: vec![c, c],
+                            extra: Vec::new(),
+                            take_up_s: None,
+                            shape: Vec::new(),
+                        });
+                    }
+                }
+                if !passive {
+                    if let Some(col) = layout.single(c, |k| traj.qdd[k][c]) {
+                        out.push(Candidate::single(
+                            EffectKind::Armature,
+                            name.clone(),
+                            "armature",
+                            col,
+                            None,
+                            c,
+                        ));
+                    }
+                    if let Some(col) = layout.single(c, |_| 1.0) {
+                        out.push(Candidate::single(
+                            EffectKind::Offset,
+                            name.clone(),
+                            "offset",
+                            col,
+                            None,
+                            c,
+                        ));
+                    }
+                }
+            }
+            Role::SpringDamper { .. } => {}
+        }
+    }
+    out
+}
