@@ -820,3 +820,33 @@ fn cli_tau_corrections_reject_bad_flags_clearly() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// Regression: `sylva validate` counted the stretches where a torque
+/// channel is clipped (a saturated transducer) in its statistics, which
+/// `sylva diagnose` already left out; the boom of this record (Pinocchio,
+/// ninth blind round, case 5: the boom channel clipped at +330 kN·m, no
+/// other effect on the boom) then looked far off a model that is right.
+#[test]
+fn clipped_torque_stretches_are_left_out_of_the_statistics() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric5_boom_channel_clipped_stick_asymmetric_viscous.csv");
+    let model = sylva::builtin("feric5").expect("feric5 is built in");
+    let raw = sylva::data::load_csv(&path, model, &LoadOptions::default()).expect("loads");
+    assert_eq!(raw.clipped.len(), 2, "{:?}", raw.clipped);
+    let v = validate(model, &raw);
+    let boom = coord(&v, "boom");
+    let ratio = boom.ratio.expect("boom has a ratio");
+    assert!(ratio < 1.5, "boom at {ratio}× its floor");
+    // the clipped samples do hold a large residual: all samples together
+    // are far above the statistics' RMS
+    let all =
+        (boom.residual.iter().map(|r| r * r).sum::<f64>() / boom.residual.len() as f64).sqrt();
+    assert!(all > 3.0 * boom.rms.unwrap(), "{all} vs {:?}", boom.rms);
+    assert!(
+        v.notes
+            .iter()
+            .any(|n| n.starts_with("boom:") && n.contains("clipped or spiked")),
+        "{:?}",
+        v.notes
+    );
+}

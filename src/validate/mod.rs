@@ -606,6 +606,18 @@ pub fn validate_with(model: &dyn Model, data: &Dataset, opts: &ValidateOptions) 
         .map(|s| s.span(data.dt))
         .fold(stride, usize::max);
 
+    // clipped or spiked torque stretches stay out of the statistics, as far
+    // as the filters spread them (4σ of the total Gaussian, or half the
+    // widest derivative window)
+    let reach = data.total_sigma().map_or(0.0, |s| 4.0 * s)
+        + data
+            .channels
+            .iter()
+            .filter(|c| c.measured)
+            .flat_map(|c| [&c.qd_source, &c.qdd_source])
+            .filter(|s| !matches!(s, DerivativeSource::Gaussian { .. }))
+            .map(|s| (s.span(data.dt) / 2) as f64 * data.dt)
+            .fold(0.0, f64::max);
     let mut coordinates = Vec::with_capacity(dof);
     for c in 0..dof {
         let ch = &data.channels[c];
@@ -651,6 +663,20 @@ pub fn validate_with(model: &dyn Model, data: &Dataset, opts: &ValidateOptions) 
                 cv.note = Some("no sample with a complete state".into());
             } else {
                 let r: Vec<f64> = (0..n).map(|k| tm[k] - tau_model[c][k]).collect();
+                let kept: Vec<usize> = used
+                    .iter()
+                    .copied()
+                    .filter(|&k| !data.clipped_near(c, data.t[k], reach))
+                    .collect();
+                if kept.len() < used.len() {
+                    notes.push(format!(
+                        "{}: {} samples near clipped or spiked torque readings left out of its \
+                         statistics",
+                        names[c],
+                        used.len() - kept.len()
+                    ));
+                }
+                let used = if kept.is_empty() { &used } else { &kept };
                 let ru: Vec<f64> = used.iter().map(|&k| r[k]).collect();
                 let rms = rms_of(&ru);
                 let reference: Vec<f64> = match source[c] {
@@ -719,6 +745,15 @@ pub fn validate_with(model: &dyn Model, data: &Dataset, opts: &ValidateOptions) 
 fn align(data: &Dataset, names: &[String], notes: &mut Vec<String>) -> Dataset {
     let mut d = data.clone();
     let n = data.len();
+    // the clipped stretches follow their channels to model order
+    d.clipped = data
+        .clipped
+        .iter()
+        .filter_map(|&(c, a, b)| {
+            let name = &data.channels.get(c)?.name;
+            Some((names.iter().position(|x| x == name)?, a, b))
+        })
+        .collect();
     d.channels = names
         .iter()
         .map(|name| {
