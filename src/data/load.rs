@@ -445,6 +445,7 @@ pub fn load_csv_reader<R: Read>(
     let mut clipped = clipped_stretches(&t, &cols, &mut notes);
     clipped.extend(spiked_samples(&t, &mut cols, &mut notes));
     let mut held_noise = unhold_angles(&t, &mut cols, &mut notes);
+    unjump_angles(&t, &mut cols, &mut notes);
 
     // Uniform time grid.
     let n1 = t.len();
@@ -1021,6 +1022,36 @@ fn unhold_angles(t: &[f64], cols: &mut [Column], notes: &mut Vec<String>) -> Vec
         ));
     }
     out
+}
+
+/// The jumps of the angle columns (see [`super::jumps`]): taken out of the
+/// samples after each, and noted.
+fn unjump_angles(t: &[f64], cols: &mut [Column], notes: &mut Vec<String>) {
+    for col in cols.iter_mut().filter(|c| matches!(c.kind, Kind::Q)) {
+        let found = super::jumps::jumps(t, &col.values);
+        if found.is_empty() {
+            continue;
+        }
+        super::jumps::repair(&mut col.values, &found);
+        let list: Vec<String> = found
+            .iter()
+            .take(6)
+            .map(|j| format!("{:+.4e} at {:.3} s", j.size, t[j.at]))
+            .collect();
+        let total: f64 = found.iter().map(|j| j.size).sum();
+        notes.push(format!(
+            "`{}` jumps {} time(s) between two samples, the motion going on as before ({}{}): \
+             an encoder miscounting or a sensor slipping on its shaft, not the joint; each \
+             step is taken out of the samples after it, so the reading keeps its zero from the \
+             record's start (the steps add up to {:+.4e}; if the start was the wrong part, \
+             that is a sensor offset)",
+            col.header,
+            found.len(),
+            list.join(", "),
+            if found.len() > 6 { ", …" } else { "" },
+            total,
+        ));
+    }
 }
 
 /// The spikes of the torque columns (see [`super::spikes`]), repaired and

@@ -16,6 +16,7 @@ pub mod clip;
 pub mod correct;
 pub mod filter;
 pub mod held;
+pub mod jumps;
 mod load;
 pub mod noise;
 pub mod sg;
