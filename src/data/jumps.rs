@@ -36,9 +36,9 @@ fn innovations(t: &[f64], x: &[f64]) -> Vec<f64> {
     let mut j = vec![f64::NAN; x.len()];
     let d = |i: usize| x[i] - x[i - 1];
     let h = |i: usize| t[i] - t[i - 1];
-    for k in 2..n.saturating_sub(1) {
+    for (k, jk) in j.iter_mut().enumerate().take(n.saturating_sub(1)).skip(2) {
         let v = 0.5 * (d(k - 1) / h(k - 1) + d(k + 1) / h(k + 1));
-        j[k] = d(k) - h(k) * v;
+        *jk = d(k) - h(k) * v;
     }
     j
 }
@@ -70,7 +70,7 @@ pub fn jumps(t: &[f64], x: &[f64]) -> Vec<Jump> {
     let mut out = Vec::new();
     let mut k = 3;
     while k + 2 < x.len() {
-        if !(j[k].abs() > limit) {
+        if j[k].is_nan() || j[k].abs() <= limit {
             k += 1;
             continue;
         }
