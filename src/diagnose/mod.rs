@@ -1315,7 +1315,76 @@ fn not_diagnosed(
 /// is consistently filtered first; the noise floor per coordinate is then
 /// estimated from it ([`noise_floor`]).
 pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Report {
-    let copts = CatalogOptions::default();
+    let mut dropped = Vec::new();
+    let first = diagnose_with(
+        machine,
+        data,
+        opts,
+        &CatalogOptions::default(),
+        &mut dropped,
+    );
+    // An effect the selection took for much of the residual whose final fit
+    // then establishes nothing (a payload's ten inertial columns fit an
+    // inertia no point mass has) leaves that residual unexplained, though
+    // another candidate would have taken it: the selection is run once more
+    // without it (a payload on no link: the next link's would fit the same
+    // inertia), and the better fit kept.
+    let retry: Vec<(EffectKind, String)> = dropped
+        .iter()
+        .filter(|d| d.2 >= RETRY_SHARE)
+        .map(|d| match d.0 {
+            EffectKind::Payload => (d.0, "*".to_string()),
+            _ => (d.0, d.1.clone()),
+        })
+        .collect();
+    if retry.is_empty() || first.unexplained.is_empty() {
+        return first;
+    }
+    let copts = CatalogOptions {
+        exclude: retry.clone(),
+        ..CatalogOptions::default()
+    };
+    let mut second = diagnose_with(machine, data, opts, &copts, &mut Vec::new());
+    let score = |r: &Report| -> f64 {
+        r.coordinates
+            .iter()
+            .filter(|c| c.used && c.noise_floor > 0.0)
+            .map(|c| (c.rms_after / c.noise_floor).powi(2))
+            .sum()
+    };
+    if score(&second) >= score(&first) {
+        return first;
+    }
+    let names: Vec<String> = retry
+        .iter()
+        .map(|(k, t)| match t.as_str() {
+            "*" => format!("any {}", k.as_str()),
+            _ => format!("{} at {t}", k.as_str()),
+        })
+        .collect();
+    second.notes.push(format!(
+        "selection run again without {}: taken first for much of the residual, its final fit \
+         established nothing; without it the residual falls further",
+        names.join(", ")
+    ));
+    second
+}
+
+/// The least selection share of a dropped effect for which the selection is
+/// run again without it.
+const RETRY_SHARE: f64 = 0.1;
+
+/// [`diagnose`] with the catalog's options; `dropped` receives every effect
+/// taken in the selection and dropped at the end as not established, with
+/// the share it had.
+fn diagnose_with(
+    machine: &Machine,
+    data: &Dataset,
+    opts: &DiagnoseOptions,
+    copts: &CatalogOptions,
+    dropped: &mut Vec<(EffectKind, String, f64)>,
+) -> Report {
+    let copts = copts.clone();
     let nominal = Dynamics::new(machine.clone());
     let prepared = prepare(machine, data, opts.filter.as_ref());
     let raw_data = data;
@@ -1720,6 +1789,9 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
                 let e = estimates.remove(k);
                 let g = gains.remove(k);
                 hand_on_share(&estimates, &mut gains, &e.target, g);
+                if let Some(kind) = e.kind {
+                    dropped.push((kind, e.target.clone(), g));
+                }
                 rejected.push(Rejected {
                     kind: e.kind.map_or("effect", |k| k.as_str()).into(),
                     coordinate: e.target.clone(),

@@ -1131,6 +1131,8 @@ pub struct CatalogOptions {
     pub stribeck_at: Vec<(String, f64)>,
     /// Build only these candidates (kind, target); `None` builds them all.
     pub only: Option<Vec<(EffectKind, String)>>,
+    /// Never build these candidates (kind, target; target `*`: at any).
+    pub exclude: Vec<(EffectKind, String)>,
     /// Links whose load change is settled (a fitted one): its start (the
     /// data's `t`, s) and the seconds it takes up the load over, instead
     /// of the best change for the residual.
@@ -1167,6 +1169,10 @@ impl CatalogOptions {
         self.only
             .as_ref()
             .is_none_or(|o| o.iter().any(|(k, t)| *k == kind && t == target))
+            && !self
+                .exclude
+                .iter()
+                .any(|(k, t)| *k == kind && (t == target || t == "*"))
     }
 }
 
@@ -1176,6 +1182,7 @@ impl Default for CatalogOptions {
             stribeck_velocities: vec![0.01, 0.02, 0.05, 0.1, 0.2],
             stribeck_at: Vec::new(),
             only: None,
+            exclude: Vec::new(),
             change_at: Vec::new(),
             ripple_at: Vec::new(),
             warmup_shares: vec![0.05, 0.1, 0.2, 0.4, 0.8, 1.6],
