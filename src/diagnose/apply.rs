@@ -670,6 +670,7 @@ pub fn apply_to_toml(
             | EffectKind::BearingFriction
             | EffectKind::HangingLoad
             | EffectKind::TauHysteresis
+            | EffectKind::TauSaturation
             | EffectKind::AngleRipple
             | EffectKind::AnglePlay
             | EffectKind::LinkFlex
@@ -1204,6 +1205,14 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             t = e.target,
             a = fmt(v[0]),
             w = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
+        ),
+        EffectKind::TauSaturation => format!(
+            "# not a model change: `tau.{t}` saturates beyond |τ| = {k}: it reads \
+             τ − {c}·(|τ| − {k})² there (an amplifier or converter near full scale); \
+             rescale the channel or take a transducer with more range",
+            t = e.target,
+            c = fmt(v[0]),
+            k = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
         ),
         EffectKind::TauDrift => format!(
             "# not a model change: `tau.{t}` drifts by {r} per second about the record's middle \

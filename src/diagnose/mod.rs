@@ -560,6 +560,7 @@ fn refit_options(
     let stribeck_at = settled(&copts.stribeck_at, EffectKind::Stribeck);
     let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
     let hysteresis_at = settled(&copts.hysteresis_at, EffectKind::TauHysteresis);
+    let saturation_at = settled(&copts.saturation_at, EffectKind::TauSaturation);
     let angle_ripple_at = settled(&copts.angle_ripple_at, EffectKind::AngleRipple);
     let play_at = settled(&copts.play_at, EffectKind::AnglePlay);
     let flex_at = settled(&copts.flex_at, EffectKind::LinkFlex);
@@ -610,6 +611,7 @@ fn refit_options(
         warmup_at,
         sling_at,
         hysteresis_at,
+        saturation_at,
         angle_ripple_at,
         play_at,
         flex_at,
@@ -795,6 +797,9 @@ fn plausible(
              motion: positive, and small)",
             2.0 * values[0]
         )),
+        EffectKind::TauSaturation if values[0] <= 0.0 => {
+            Err("a channel saturating reads less than the force beyond its knee, not more".into())
+        }
         EffectKind::TauHysteresis if values[0] <= 0.0 => {
             Err("a transducer's hysteresis reads low while the force rises, not high".into())
         }
@@ -2341,7 +2346,17 @@ pub fn undo_recording_effects(
                     *t = crate::data::correct::unlag(t, dt, lag);
                 }
             }
-            // the transducer's hysteresis, on the force it read
+            // the converter's saturation, then the transducer's hysteresis,
+            // each on the force it read
+            if let Some(e) = sensor
+                .iter()
+                .find(|e| e.kind == Some(EffectKind::TauSaturation) && e.target == ch.name)
+                && let Some((_, knee)) = e.setting
+            {
+                for v in t.iter_mut() {
+                    *v = regressors::unsaturated(*v, e.values[0], knee);
+                }
+            }
             if let Some(e) = sensor
                 .iter()
                 .find(|e| e.kind == Some(EffectKind::TauHysteresis) && e.target == ch.name)

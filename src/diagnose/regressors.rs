@@ -180,6 +180,11 @@ pub enum EffectKind {
     /// (a setting) on the channel, less the channel, per half the width.
     /// A property of the data, not of the model.
     TauHysteresis,
+    /// A torque channel that saturates softly towards the end of its range
+    /// (an amplifier or converter near full scale): it reads
+    /// τ − c·sign(τ)·(|τ| − k)² beyond the knee k (a setting), exactly
+    /// below it. A property of the data, not of the model.
+    TauSaturation,
     /// An angle channel whose error is periodic in the angle it reads (an
     /// eccentric encoder pinion or measuring wheel, a resolver's pole
     /// error): q + a sin(2πq/P) + b cos(2πq/P), P a setting. A property
@@ -267,6 +272,7 @@ impl EffectKind {
             EffectKind::BearingFriction => "bearing_friction",
             EffectKind::HangingLoad => "hanging_load",
             EffectKind::TauHysteresis => "tau_hysteresis",
+            EffectKind::TauSaturation => "tau_saturation",
             EffectKind::AngleRipple => "angle_ripple",
             EffectKind::AnglePlay => "angle_play",
             EffectKind::LinkFlex => "link_flex",
@@ -336,6 +342,7 @@ impl EffectKind {
                 | EffectKind::BearingFriction
                 | EffectKind::HangingLoad
                 | EffectKind::TauHysteresis
+                | EffectKind::TauSaturation
                 | EffectKind::AngleRipple
                 | EffectKind::AnglePlay
                 | EffectKind::LinkFlex
@@ -754,6 +761,30 @@ pub fn hysteresis_shape(tau: &[f64], width: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The reading deficit of a channel saturating beyond the knee `knee`, per
+/// unit of c: sign(τ)·(|τ| − knee)² beyond it, 0 below.
+pub fn saturation_shape(tau: &[f64], knee: f64) -> Vec<f64> {
+    tau.iter()
+        .map(|&t| {
+            let u = (t.abs() - knee).max(0.0);
+            t.signum() * u * u
+        })
+        .collect()
+}
+
+/// The force a channel saturating with `c` beyond `knee` read as `read`:
+/// the root of |read| = |τ| − c·(|τ| − knee)² on the rising branch (held at
+/// its top where the reading is past what the curve reaches).
+pub fn unsaturated(read: f64, c: f64, knee: f64) -> f64 {
+    let over = read.abs() - knee;
+    if over <= 0.0 || c <= 0.0 {
+        return read;
+    }
+    let disc = (1.0 - 4.0 * c * over).max(0.0);
+    let u = 2.0 * over / (1.0 + disc.sqrt());
+    read.signum() * (knee + u)
+}
+
 /// The target of a cross-talk: channel `to` reads a share of `from`.
 pub fn crosstalk_target(to: &str, from: &str) -> String {
     format!("{to}:{from}")
@@ -1152,6 +1183,8 @@ pub struct CatalogOptions {
     /// Torque channels whose hysteresis width is settled (a fitted one),
     /// instead of the best width for the residual.
     pub hysteresis_at: Vec<(String, f64)>,
+    /// Torque channels whose saturation knee is settled (a fitted one).
+    pub saturation_at: Vec<(String, f64)>,
     /// Angle channels whose reading ripple's period is settled (a fitted
     /// one), instead of the best period for the residual.
     pub angle_ripple_at: Vec<(String, f64)>,
@@ -1189,6 +1222,7 @@ impl Default for CatalogOptions {
             warmup_at: Vec::new(),
             sling_at: Vec::new(),
             hysteresis_at: Vec::new(),
+            saturation_at: Vec::new(),
             angle_ripple_at: Vec::new(),
             play_at: Vec::new(),
             flex_at: Vec::new(),
@@ -1325,6 +1359,22 @@ pub fn tilted(m: &Machine, axis: usize, angle: f64) -> Machine {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A channel read through τ − c·sign(τ)(|τ| − k)² beyond the knee is
+    /// read back exactly on the rising branch, and untouched below it.
+    #[test]
+    fn a_saturated_reading_is_read_back_to_its_force() {
+        let (c, k) = (2e-6, 2.4e5);
+        // the curve rises up to |τ| = k + 1/(2c) = 4.9e5
+        for tau in [-4.5e5, -3e5, -2.41e5, -1e5, 0.0, 2e5, 2.4e5, 2.6e5, 3.3e5, 4.8e5] {
+            let u = (f64::abs(tau) - k).max(0.0);
+            let read = tau - c * f64::signum(tau) * u * u;
+            let back = unsaturated(read, c, k);
+            assert!((back - tau).abs() < 1e-6 * (1.0 + f64::abs(tau)), "{tau}: {back}");
+            let shape = saturation_shape(&[tau], k)[0];
+            assert!((tau - c * shape - read).abs() < 1e-9);
+        }
+    }
 
     /// A Prandtl–Ishlinskii loop of uniform density up to R: −1 after a
     /// rise, +1 after a fall of 2R, and after a fall of R from a rise

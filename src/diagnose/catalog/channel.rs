@@ -4,6 +4,7 @@
 use super::{Channels, Context};
 use crate::diagnose::regressors::{
     Candidate, EffectKind, best_match, crosstalk_target, hysteresis_shape, only_best,
+    saturation_shape,
 };
 
 /// Candidates of the torque channels themselves: a gain per measured
@@ -113,6 +114,64 @@ pub(super) fn sensor_candidates(cx: &Context) -> Vec<Candidate> {
         }
     }
 
+    // saturation towards the end of the channel's range: the knee from
+    // shares of the largest |τ| it read, or the settled one
+    for &c in &measured {
+        let Some(t) = tau[c] else { continue };
+        if !opts.wants(EffectKind::TauSaturation, &names[c]) {
+            continue;
+        }
+        // the knee is looked for below 0.95× the second-highest peak of five
+        // parts of the record: beyond it, the column lives in two of them at
+        // least (the selection's blocked cross-validation cannot predict an
+        // effect that lives in one part only)
+        let mut peaks: Vec<f64> = t
+            .chunks(t.len().div_ceil(5).max(1))
+            .map(|p| p.iter().fold(0.0, |m: f64, v| m.max(v.abs())))
+            .collect();
+        peaks.sort_by(|a, b| b.total_cmp(a));
+        let peak = 0.95 * peaks.get(1).copied().unwrap_or(0.0);
+        if !(peak > 0.0 && peak.is_finite()) {
+            continue;
+        }
+        // reads less than the force: −c·shape, c > 0
+        let column = |k: f64| {
+            let shape = saturation_shape(t, k);
+            layout.single(c, |i| -shape[i])
+        };
+        let knee = match opts.saturation_at.iter().find(|x| x.0 == names[c]) {
+            Some(x) => x.1,
+            None => {
+                let matched = |k: f64| column(k).map_or(0.0, |col| best_match(&col, residual));
+                let grid = SATURATION_KNEES.map(|s| s * peak);
+                let Some((k, v)) = grid
+                    .iter()
+                    .map(|&k| (k, matched(k)))
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                else {
+                    continue;
+                };
+                // between the grid's neighbours
+                let (x, xv) = crate::diagnose::sling::golden(
+                    matched,
+                    ((k - 0.05 * peak).max(0.0), (k + 0.05 * peak).min(peak)),
+                    12,
+                );
+                if xv > v { x } else { k }
+            }
+        };
+        if let Some(col) = column(knee) {
+            out.push(Candidate::single(
+                EffectKind::TauSaturation,
+                names[c].clone(),
+                "saturation",
+                col,
+                Some(("saturation_knee", knee)),
+                c,
+            ));
+        }
+    }
+
     let any_delay = opts.wants(EffectKind::TauDelay, "tau")
         || measured
             .iter()
@@ -165,6 +224,10 @@ pub(super) fn sensor_candidates(cx: &Context) -> Vec<Candidate> {
     }
     out
 }
+
+/// Saturation knees tried, as shares of 0.95× the second-highest |τ| of five
+/// parts of the record.
+const SATURATION_KNEES: [f64; 7] = [0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95];
 
 /// Hysteresis widths tried, as shares of the channel's standard deviation.
 const HYSTERESIS_SHARES: [f64; 4] = [0.003, 0.01, 0.03, 0.1];
