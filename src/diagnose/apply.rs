@@ -1208,7 +1208,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         ),
         EffectKind::TauSaturation => format!(
             "# not a model change: `tau.{t}` saturates beyond |τ| = {k}: it reads \
-             τ − {c}·(|τ| − {k})² there (an amplifier or converter near full scale); \
+             τ − {c}·(|τ| − {k})³ there (an amplifier or converter near full scale); \
              rescale the channel or take a transducer with more range",
             t = e.target,
             c = fmt(v[0]),

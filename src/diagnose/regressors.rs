@@ -182,7 +182,7 @@ pub enum EffectKind {
     TauHysteresis,
     /// A torque channel that saturates softly towards the end of its range
     /// (an amplifier or converter near full scale): it reads
-    /// τ − c·sign(τ)·(|τ| − k)² beyond the knee k (a setting), exactly
+    /// τ − c·sign(τ)·(|τ| − k)³ beyond the knee k (a setting), exactly
     /// below it. A property of the data, not of the model.
     TauSaturation,
     /// An angle channel whose error is periodic in the angle it reads (an
@@ -762,26 +762,40 @@ pub fn hysteresis_shape(tau: &[f64], width: f64) -> Vec<f64> {
 }
 
 /// The reading deficit of a channel saturating beyond the knee `knee`, per
-/// unit of c: sign(τ)·(|τ| − knee)² beyond it, 0 below.
+/// unit of c: sign(τ)·(|τ| − knee)³ beyond it, 0 below (the first term of
+/// any saturation that leaves the line with its slope, S·tanh(u/S) = u −
+/// u³/(3S²) + …).
 pub fn saturation_shape(tau: &[f64], knee: f64) -> Vec<f64> {
     tau.iter()
         .map(|&t| {
             let u = (t.abs() - knee).max(0.0);
-            t.signum() * u * u
+            t.signum() * u * u * u
         })
         .collect()
 }
 
 /// The force a channel saturating with `c` beyond `knee` read as `read`:
-/// the root of |read| = |τ| − c·(|τ| − knee)² on the rising branch (held at
-/// its top where the reading is past what the curve reaches).
+/// the root u of |read| − knee = u − c·u³ on the rising branch (u below
+/// 1/√(3c); held at the branch's top where the reading is past what the
+/// curve reaches), by Newton's method from u = |read| − knee.
 pub fn unsaturated(read: f64, c: f64, knee: f64) -> f64 {
     let over = read.abs() - knee;
     if over <= 0.0 || c <= 0.0 {
         return read;
     }
-    let disc = (1.0 - 4.0 * c * over).max(0.0);
-    let u = 2.0 * over / (1.0 + disc.sqrt());
+    let top = 1.0 / (3.0 * c).sqrt();
+    if over >= top - c * top * top * top {
+        return read.signum() * (knee + top);
+    }
+    let mut u = over;
+    for _ in 0..50 {
+        let f = u - c * u * u * u - over;
+        let step = f / (1.0 - 3.0 * c * u * u);
+        u = (u - step).clamp(0.0, top);
+        if step.abs() <= 1e-12 * (1.0 + u) {
+            break;
+        }
+    }
     read.signum() * (knee + u)
 }
 
@@ -1360,15 +1374,15 @@ pub fn tilted(m: &Machine, axis: usize, angle: f64) -> Machine {
 mod tests {
     use super::*;
 
-    /// A channel read through τ − c·sign(τ)(|τ| − k)² beyond the knee is
+    /// A channel read through τ − c·sign(τ)(|τ| − k)³ beyond the knee is
     /// read back exactly on the rising branch, and untouched below it.
     #[test]
     fn a_saturated_reading_is_read_back_to_its_force() {
-        let (c, k) = (2e-6, 2.4e5);
-        // the curve rises up to |τ| = k + 1/(2c) = 4.9e5
-        for tau in [-4.5e5, -3e5, -2.41e5, -1e5, 0.0, 2e5, 2.4e5, 2.6e5, 3.3e5, 4.8e5] {
+        let (c, k) = (2e-11, 2.4e5);
+        // the curve rises up to |τ| = k + 1/√(3c) ≈ 3.69e5
+        for tau in [-3.6e5, -3e5, -2.41e5, -1e5, 0.0, 2e5, 2.4e5, 2.6e5, 3.3e5, 3.65e5] {
             let u = (f64::abs(tau) - k).max(0.0);
-            let read = tau - c * f64::signum(tau) * u * u;
+            let read = tau - c * f64::signum(tau) * u * u * u;
             let back = unsaturated(read, c, k);
             assert!((back - tau).abs() < 1e-6 * (1.0 + f64::abs(tau)), "{tau}: {back}");
             let shape = saturation_shape(&[tau], k)[0];
