@@ -671,6 +671,7 @@ pub fn apply_to_toml(
             | EffectKind::HangingLoad
             | EffectKind::TauHysteresis
             | EffectKind::TauSaturation
+            | EffectKind::AngleDrift
             | EffectKind::AngleRipple
             | EffectKind::AnglePlay
             | EffectKind::LinkFlex
@@ -1205,6 +1206,14 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             t = e.target,
             a = fmt(v[0]),
             w = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
+        ),
+        EffectKind::AngleDrift => format!(
+            "# not a model change: the zero of `q.{t}` drifts by {d}·(1 − e^(−t/{tc} s)) from \
+             the record's start (a sensor warming up after power-on); record once it has \
+             settled, or zero it warm",
+            t = e.target,
+            d = fmt(v[0]),
+            tc = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
         ),
         EffectKind::TauSaturation => format!(
             "# not a model change: `tau.{t}` saturates beyond |τ| = {k}: it reads \

@@ -797,6 +797,10 @@ fn plausible(
              motion: positive, and small)",
             2.0 * values[0]
         )),
+        EffectKind::AngleDrift if values[0].abs() > 0.1 => Err(format!(
+            "an angle sensor's zero drifting by {:.3} is not a warm-up",
+            values[0]
+        )),
         EffectKind::TauSaturation if values[0] <= 0.0 => {
             Err("a channel saturating reads less than the force beyond its knee, not more".into())
         }
@@ -1653,6 +1657,22 @@ fn diagnose_with(
     }
     for e in estimates
         .iter()
+        .filter(|e| e.kind == Some(EffectKind::AngleDrift))
+    {
+        let Some((_, tc)) = &e.setting else { continue };
+        let length = data.t.len().saturating_sub(1) as f64 * data.dt;
+        notes.push(format!(
+            "the zero of `q.{}` drifts from the record's start by {:.3e} (time constant {:.1} \
+             s; {:.3e} at the record's end): a sensor warming up after power-on; record once \
+             it has settled, or zero it warm",
+            e.target,
+            e.values[0],
+            tc,
+            e.values[0] * (1.0 - (-length / tc).exp())
+        ));
+    }
+    for e in estimates
+        .iter()
         .filter(|e| e.kind == Some(EffectKind::TyreSettling))
     {
         let Some((_, tc)) = &e.setting else { continue };
@@ -2376,6 +2396,29 @@ pub fn undo_recording_effects(
         if angle_gain != 1.0 {
             for x in [&mut ch.q, &mut ch.qd, &mut ch.qdd] {
                 x.iter_mut().for_each(|v| *v /= angle_gain);
+            }
+        }
+        // the reading's zero drifting from the record's start
+        if let Some(e) = sensor
+            .iter()
+            .find(|e| e.kind == Some(EffectKind::AngleDrift) && e.target == ch.name)
+            && let Some((_, tc)) = e.setting
+        {
+            let n = ch.q.len();
+            let [w, dw] = regressors::settling_shape(n, dt, tc);
+            let shift = e.values.get(1).copied().unwrap_or(0.0);
+            let drift: Vec<f64> = (0..n).map(|k| e.values[0] * w[k] + shift * dw[k]).collect();
+            let (rate, accel) = crate::data::correct::rates(&drift, dt);
+            let derived_qd = ch.qd_source != crate::data::DerivativeSource::Measured;
+            let derived_qdd = ch.qdd_source != crate::data::DerivativeSource::Measured;
+            for k in 0..n {
+                ch.q[k] -= drift[k];
+                if derived_qd {
+                    ch.qd[k] -= rate[k];
+                }
+                if derived_qdd {
+                    ch.qdd[k] -= accel[k];
+                }
             }
         }
         // play in the sensor's linkage: the reading g·s behind, s the

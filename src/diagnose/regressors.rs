@@ -185,6 +185,11 @@ pub enum EffectKind {
     /// τ − c·sign(τ)·(|τ| − k)³ beyond the knee k (a setting), exactly
     /// below it. A property of the data, not of the model.
     TauSaturation,
+    /// An angle channel whose zero drifts from the record's start and
+    /// settles, δ(1 − e^(−t/T)) (a sensor warming up after power-on), T a
+    /// setting fitted with T·∂/∂T as its second column. A property of the
+    /// data.
+    AngleDrift,
     /// An angle channel whose error is periodic in the angle it reads (an
     /// eccentric encoder pinion or measuring wheel, a resolver's pole
     /// error): q + a sin(2πq/P) + b cos(2πq/P), P a setting. A property
@@ -274,6 +279,7 @@ impl EffectKind {
             EffectKind::TauHysteresis => "tau_hysteresis",
             EffectKind::TauSaturation => "tau_saturation",
             EffectKind::AngleRipple => "angle_ripple",
+            EffectKind::AngleDrift => "angle_drift",
             EffectKind::AnglePlay => "angle_play",
             EffectKind::LinkFlex => "link_flex",
             EffectKind::CushionUpper => "end_cushion_upper",
@@ -310,6 +316,7 @@ impl EffectKind {
                 | EffectKind::ViscousWarmup
                 | EffectKind::CoulombWarmup
                 | EffectKind::TyreSettling
+                | EffectKind::AngleDrift
         )
     }
 
@@ -343,6 +350,7 @@ impl EffectKind {
                 | EffectKind::HangingLoad
                 | EffectKind::TauHysteresis
                 | EffectKind::TauSaturation
+                | EffectKind::AngleDrift
                 | EffectKind::AngleRipple
                 | EffectKind::AnglePlay
                 | EffectKind::LinkFlex
@@ -356,7 +364,10 @@ impl EffectKind {
     pub fn settles(self) -> bool {
         matches!(
             self,
-            EffectKind::ViscousWarmup | EffectKind::CoulombWarmup | EffectKind::TyreSettling
+            EffectKind::ViscousWarmup
+                | EffectKind::CoulombWarmup
+                | EffectKind::TyreSettling
+                | EffectKind::AngleDrift
         )
     }
 }
@@ -1380,11 +1391,16 @@ mod tests {
     fn a_saturated_reading_is_read_back_to_its_force() {
         let (c, k) = (2e-11, 2.4e5);
         // the curve rises up to |τ| = k + 1/√(3c) ≈ 3.69e5
-        for tau in [-3.6e5, -3e5, -2.41e5, -1e5, 0.0, 2e5, 2.4e5, 2.6e5, 3.3e5, 3.65e5] {
+        for tau in [
+            -3.6e5, -3e5, -2.41e5, -1e5, 0.0, 2e5, 2.4e5, 2.6e5, 3.3e5, 3.65e5,
+        ] {
             let u = (f64::abs(tau) - k).max(0.0);
             let read = tau - c * f64::signum(tau) * u * u * u;
             let back = unsaturated(read, c, k);
-            assert!((back - tau).abs() < 1e-6 * (1.0 + f64::abs(tau)), "{tau}: {back}");
+            assert!(
+                (back - tau).abs() < 1e-6 * (1.0 + f64::abs(tau)),
+                "{tau}: {back}"
+            );
             let shape = saturation_shape(&[tau], k)[0];
             assert!((tau - c * shape - read).abs() < 1e-9);
         }

@@ -205,6 +205,11 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
             link = Some("base".into());
             parameters.insert("unilateral".into(), param(v[0], var(0)));
         }
+        EffectKind::AngleDrift => {
+            coordinate = Some(e.target.clone());
+            parameters.insert("angle_drift".into(), param(v[0], var(0)));
+            time_constant(&mut parameters, e);
+        }
         EffectKind::TyreSettling => {
             link = Some(e.target.clone());
             for (name, scale) in [("settling", 1.0), ("settling_mm", 1e3)] {

@@ -134,6 +134,7 @@ pub(crate) fn candidates(cx: &Context) -> Vec<Candidate> {
     out.extend(channel::drift_candidates(cx));
     out.extend(reading::angle_gain_candidates(cx));
     out.extend(reading::angle_delay_candidates(cx));
+    out.extend(reading::angle_drift_candidates(cx));
     out.extend(super::angle_ripple::candidates(cx));
     out.extend(super::cushion::candidates(cx));
     out.extend(super::flex::candidates(cx));

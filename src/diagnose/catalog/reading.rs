@@ -3,9 +3,67 @@
 //! combination of the model's partials in the reading's coordinate.
 
 use super::Context;
-use crate::diagnose::regressors::{Candidate, EffectKind, state_derivative};
+use crate::diagnose::regressors::{
+    Candidate, EffectKind, best_match, only_best, settling_shape, state_derivative, warmup_times,
+};
 use rayon::prelude::*;
 use sylva_codegen::{JointKind, Role};
+
+/// Angle-drift candidates, one per actuated or passive coordinate with a
+/// measured position: the reading's zero moves by δ(1 − e^(−t/T)) from the
+/// record's start, so the model is off by −∂τ/∂q_c · δ(1 − e^(−t/T)) (the
+/// rates' share, δ/T at most, left out), with T·∂/∂T of it as a second
+/// column; T from the warm-up grid, the best for the residual (or the
+/// settled one).
+pub(super) fn angle_drift_candidates(cx: &Context) -> Vec<Candidate> {
+    let Context {
+        dynamics,
+        traj,
+        layout,
+        residual,
+        parts,
+        opts,
+        ..
+    } = *cx;
+    let mut out = Vec::new();
+    if layout.samples < 8 {
+        return out;
+    }
+    for (c, j) in cx.links(EffectKind::AngleDrift) {
+        let mut columns = Vec::new();
+        for t in warmup_times(
+            opts,
+            EffectKind::AngleDrift,
+            &j.name,
+            layout.samples,
+            traj.dt,
+        ) {
+            let [w, dw] = settling_shape(layout.samples, traj.dt, t);
+            let [a, b] = [&w, &dw].map(|s| {
+                layout.stack(
+                    &parts.reading(dynamics, traj, c, [true, false, false], |k| {
+                        [s[k], 0.0, 0.0]
+                    }),
+                )
+            });
+            columns.push((best_match(&a, residual), t, a, b));
+        }
+        for (_, t, a, b) in only_best(opts, columns, |x| x.0) {
+            out.push(Candidate {
+                kind: EffectKind::AngleDrift,
+                target: j.name.clone(),
+                params: vec!["angle_drift".into(), "time_constant_shift".into()],
+                cols: vec![a, b],
+                setting: Some(("time_constant".into(), t)),
+                coords: vec![c, c],
+                extra: Vec::new(),
+                take_up_s: None,
+                shape: Vec::new(),
+            });
+        }
+    }
+    out
+}
 
 /// Sensor-offset candidates of revolute link coordinates: Δτ = −∂τ/∂q_c · δ.
 pub(super) fn offset_candidates(cx: &Context) -> Vec<Candidate> {
