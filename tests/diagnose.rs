@@ -3152,3 +3152,83 @@ fn an_elastic_boom_is_found_as_a_link_that_bends() {
         assert!(c.rms_after <= 2.0 * c.noise_floor, "{c:?}");
     }
 }
+
+/// Regression (eleventh blind round, case 3, Pinocchio, 50 s at 100 Hz):
+/// feric3's boom angle sensor warming up after power-on, its zero moving
+/// by 0.006 (1 − e^(−t/15 s)) rad, beside a swing drive's reflected inertia
+/// of 7000 kg·m². A payload's ten columns took the swing inertia first and
+/// were then dropped as not established (no point mass has that inertia),
+/// which left the swing 72× its floor; the selection is now run again
+/// without it, and the drift has its own kind (it was a constant offset).
+#[test]
+fn a_sensor_warming_up_and_a_drive_inertia_are_found() {
+    let nominal = feric().variant("feric3").expect("feric3");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric3_boom_sensor_warming_up_swing_armature.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    effect_covering(&r, "armature", "swing", "armature", 7000.0);
+    let drift = effect_covering(&r, "angle_drift", "boom", "angle_drift", 0.006);
+    let tc = drift.parameters["time_constant"].value;
+    assert!((tc / 15.0 - 1.0).abs() < 0.2, "{tc}");
+    assert_eq!(r.effects.len(), 2, "{:?}", r.effects);
+    assert_at_floor(&r);
+}
+
+/// Regression (eleventh blind round, case 7, Pinocchio, 45 s at 100 Hz):
+/// feric8's swing encoder losing bursts of counts ten times (the reading
+/// 14.6 mrad behind at the end, each loss within one sample) beside boom
+/// damping 60 000 q̇|q̇|. The jumps made the swing and roll 11–12× their
+/// floor from the first one on, taken for a swing sensor offset; the loader
+/// now takes each step out of the samples after it.
+#[test]
+fn an_encoder_losing_counts_is_repaired_and_the_boom_damping_found() {
+    let r = diagnose_independent("feric8_swing_encoder_losing_counts_boom_quadratic_damping.csv");
+    let note = r
+        .notes
+        .iter()
+        .find(|n| n.starts_with("`q.swing` jumps"))
+        .unwrap_or_else(|| panic!("{:?}", r.notes));
+    let count: usize = note
+        .split_whitespace()
+        .nth(2)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    // the ten losses, less those within the noise (0.03 and 0.7 mrad)
+    assert!((8..=10).contains(&count), "{note}");
+    effect_covering(&r, "quadratic_damping", "boom", "quadratic_damping", 60000.0);
+    assert!(
+        !r.effects.iter().any(|e| e.kind == "sensor_offset"),
+        "{:?}",
+        r.effects
+    );
+    for c in &r.coordinates {
+        assert!(c.rms_after <= 2.0 * c.noise_floor, "{c:?}");
+    }
+}
+
+/// Regression (eleventh blind round, case 8, Pinocchio, 15 s at 1 kHz):
+/// feric5's boom torque channel saturating softly beyond 260 kN·m (260 +
+/// 70 tanh((τ − 260)/70) kN·m), reached once at the record's start, beside
+/// a stick channel bias of −900 N·m. The boom was left 34× its floor; the
+/// saturation is now in the catalog. Its knee is placed below what the
+/// record reaches twice (cross-validation by time blocks cannot credit an
+/// effect that lives in one), so the boom stays somewhat above its floor.
+#[test]
+fn a_torque_channel_saturating_softly_is_found() {
+    let r = diagnose_feric5(
+        "feric5_boom_channel_saturating_stick_channel_bias.csv",
+        &Default::default(),
+    );
+    effect_covering(&r, "offset", "stick", "offset", -900.0);
+    let sat = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tau_saturation" && e.coordinate.as_deref() == Some("boom"))
+        .unwrap_or_else(|| panic!("{:?}", r.effects));
+    assert!(sat.parameters["saturation"].value > 0.0, "{sat:?}");
+    let knee = sat.settings["saturation_knee"];
+    assert!((200e3..280e3).contains(&knee), "{knee}");
+    let boom = r.coordinates.iter().find(|c| c.name == "boom").expect("boom");
+    assert!(boom.rms_after < 0.15 * boom.rms_before, "{boom:?}");
+    assert!(boom.rms_after < 4.0 * boom.noise_floor, "{boom:?}");
+}
