@@ -256,7 +256,7 @@ fn header_comment(m: &Machine, source: &str) -> String {
             || fx.quadratic_damping != 0.0
             || fx.coulomb != 0.0
             || fx.coulomb_slope != 0.0
-            || fx.coulomb_load != 0.0
+            || fx.has_load_friction()
             || fx.stribeck.is_some()
         {
             let mut s = format!("    {}: viscous = {} {f} s/{v}", j.name, num(fx.viscous));
@@ -299,7 +299,7 @@ fn header_comment(m: &Machine, source: &str) -> String {
                     }
                 );
             }
-            if fx.coulomb_load != 0.0 {
+            if fx.has_load_friction() {
                 s += &format!(
                     ", coulomb level + {} times |tau| (grows with the drive force; \
                      tau = (u + a |u|) / (1 - a^2), a = {} tanh(qd/{}))",
@@ -307,6 +307,14 @@ fn header_comment(m: &Machine, source: &str) -> String {
                     num(fx.coulomb_load),
                     num(fx.coulomb_smoothing)
                 );
+                if let Some(b) = fx.coulomb_load_back {
+                    s += &format!(
+                        ", {} times |tau| while back-driven (tau*qd < 0; blended over \
+                         +-{} W)",
+                        num(b),
+                        num(sylva_codegen::LOAD_POWER_SMOOTHING)
+                    );
+                }
             }
             if let Some(st) = fx.stribeck {
                 s += &format!(

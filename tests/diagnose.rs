@@ -3195,7 +3195,13 @@ fn an_encoder_losing_counts_is_repaired_and_the_boom_damping_found() {
         .unwrap_or(0);
     // the ten losses, less those within the noise (0.03 and 0.7 mrad)
     assert!((8..=10).contains(&count), "{note}");
-    effect_covering(&r, "quadratic_damping", "boom", "quadratic_damping", 60000.0);
+    effect_covering(
+        &r,
+        "quadratic_damping",
+        "boom",
+        "quadratic_damping",
+        60000.0,
+    );
     assert!(
         !r.effects.iter().any(|e| e.kind == "sensor_offset"),
         "{:?}",
@@ -3228,7 +3234,45 @@ fn a_torque_channel_saturating_softly_is_found() {
     assert!(sat.parameters["saturation"].value > 0.0, "{sat:?}");
     let knee = sat.settings["saturation_knee"];
     assert!((200e3..280e3).contains(&knee), "{knee}");
-    let boom = r.coordinates.iter().find(|c| c.name == "boom").expect("boom");
+    let boom = r
+        .coordinates
+        .iter()
+        .find(|c| c.name == "boom")
+        .expect("boom");
     assert!(boom.rms_after < 0.15 * boom.rms_before, "{boom:?}");
     assert!(boom.rms_after < 4.0 * boom.noise_floor, "{boom:?}");
+}
+
+/// Regression (eleventh blind round, case 2, Pinocchio, 25 s at 500 Hz):
+/// feric5's slewing gearbox losing 7 % of |τ| while it drives and 11.1 %
+/// while the crane drives it (efficiencies 0.93 and 0.90), beside stick
+/// Coulomb 1500. `coulomb_load` with its Coulomb level took the level
+/// negative (the asymmetry by power flow pulls it) and was rejected; the
+/// swing was left 96× its floor. The back-driven excess now comes with
+/// `coulomb_load` as its companion. (The fitted model's floor is far above
+/// the nominal's here: the load friction switches hard at every reversal.)
+#[test]
+fn gear_losses_that_differ_by_power_flow_are_found() {
+    let r = diagnose_feric5(
+        "feric5_swing_gear_losses_by_power_flow_stick_coulomb.csv",
+        &Default::default(),
+    );
+    effect_covering(&r, "coulomb", "stick", "coulomb", 1500.0);
+    let load = effect_covering(&r, "coulomb_load", "swing", "coulomb_load", 0.07);
+    let excess = effect_covering(
+        &r,
+        "coulomb_load_flow",
+        "swing",
+        "coulomb_load_back_excess",
+        0.111 - 0.07,
+    );
+    let back =
+        load.parameters["coulomb_load"].value + excess.parameters["coulomb_load_back_excess"].value;
+    assert!(back > load.parameters["coulomb_load"].value, "{back}");
+    let swing = r
+        .coordinates
+        .iter()
+        .find(|c| c.name == "swing")
+        .expect("swing");
+    assert!(swing.rms_after < 0.3 * swing.rms_before, "{swing:?}");
 }

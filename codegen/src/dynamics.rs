@@ -4,7 +4,7 @@
 //! zeroing inputs (SymPyBotics style): M column j = τ(q, 0, e_j, g = 0),
 //! V = τ(q, q̇, 0, g = 0), G = τ(q, 0, 0, g).
 
-use crate::machine::{Machine, Role};
+use crate::machine::{LOAD_POWER_SMOOTHING, Machine, Role};
 use crate::rnea::rnea;
 use crate::scalar::Scalar;
 
@@ -293,12 +293,23 @@ impl Dynamics {
     }
 
     /// a = μ tanh(q̇/ε) of free coordinate `k`, or `None` without
-    /// load-dependent friction (`coulomb_load`).
-    fn load_share<S: Scalar>(&self, k: usize, qd: &[S]) -> Option<S> {
+    /// load-dependent friction (`coulomb_load`). With a back-driven μ
+    /// (`coulomb_load_back`) μ blends from the driving to the back-driven
+    /// one as the power `power` (τ q̇, or u q̇: the same sign) turns
+    /// negative, over ±[`LOAD_POWER_SMOOTHING`] W.
+    fn load_share<S: Scalar>(&self, k: usize, qd: &[S], power: S) -> Option<S> {
         let fx = &self.machine.joints[self.free[k]].effects;
-        (fx.coulomb_load != 0.0).then(|| {
+        fx.has_load_friction().then(|| {
             let sign = (qd[k] * S::from_f64(1.0 / fx.coulomb_smoothing)).tanh();
-            S::from_f64(fx.coulomb_load) * sign
+            match fx.coulomb_load_back {
+                None => S::from_f64(fx.coulomb_load) * sign,
+                Some(back) => {
+                    let (f, b) = (S::from_f64(fx.coulomb_load), S::from_f64(back));
+                    let half = S::from_f64(0.5);
+                    let w = half + half * (power * S::from_f64(1.0 / LOAD_POWER_SMOOTHING)).tanh();
+                    (b + (f - b) * w) * sign
+                }
+            }
         })
     }
 
@@ -306,7 +317,7 @@ impl Dynamics {
     pub fn has_load_friction(&self) -> bool {
         self.free
             .iter()
-            .any(|&i| self.machine.joints[i].effects.coulomb_load != 0.0)
+            .any(|&i| self.machine.joints[i].effects.has_load_friction())
     }
 
     /// The drive forces τ that make u = M q̈ + V + G + F: τ = u + a |τ| on
@@ -315,7 +326,7 @@ impl Dynamics {
     pub fn with_load_friction<S: Scalar>(&self, qd: &[S], u: Vec<S>) -> Vec<S> {
         u.into_iter()
             .enumerate()
-            .map(|(k, u)| match self.load_share(k, qd) {
+            .map(|(k, u)| match self.load_share(k, qd, u * qd[k]) {
                 Some(a) => {
                     S::section_with(|| {
                         format!("load friction {}", self.machine.joints[self.free[k]].name)
@@ -332,7 +343,7 @@ impl Dynamics {
     pub fn net_of_load_friction<S: Scalar>(&self, qd: &[S], tau: &[S]) -> Vec<S> {
         tau.iter()
             .enumerate()
-            .map(|(k, &t)| match self.load_share(k, qd) {
+            .map(|(k, &t)| match self.load_share(k, qd, t * qd[k]) {
                 Some(a) => t - a * t.abs(),
                 None => t,
             })

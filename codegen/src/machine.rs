@@ -77,6 +77,10 @@ pub struct Ripple {
     pub phase: f64,
 }
 
+/// The power, W, over which load-dependent friction blends from its
+/// driving to its back-driven μ (`coulomb_load_back`).
+pub const LOAD_POWER_SMOOTHING: f64 = 10.0;
+
 /// Joint effects generated into the joint-force term F(q, q̇) and into M.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct JointEffects {
@@ -115,6 +119,12 @@ pub struct JointEffects {
     /// it, and forward dynamics as τ − a |τ|. 0 ≤ μ < 1 on an actuated
     /// joint, checked by the parser.
     pub coulomb_load: f64,
+    /// The same friction's μ while the joint is back-driven (τ q̇ < 0: the
+    /// load drives the actuator, as when a slewing drive brakes the
+    /// crane), when it differs from `coulomb_load` (a gearbox loses more
+    /// power one way than the other); the two blend over τ q̇ within
+    /// ±[`LOAD_POWER_SMOOTHING`] W. `None`: `coulomb_load` both ways.
+    pub coulomb_load_back: Option<f64>,
     /// Optional Stribeck term: F += (Fs − Fc) exp(−(q̇/vs)²) tanh(q̇/ε).
     pub stribeck: Option<Stribeck>,
     /// Reflected rotor inertia added to M_ii, kg·m² or kg.
@@ -130,6 +140,14 @@ pub struct JointEffects {
     pub spring_rest: f64,
     /// Optional force periodic in the position (cogging).
     pub ripple: Option<Ripple>,
+}
+
+impl JointEffects {
+    /// Whether the joint has friction that grows with its drive force
+    /// (`coulomb_load` or `coulomb_load_back`).
+    pub fn has_load_friction(&self) -> bool {
+        self.coulomb_load != 0.0 || self.coulomb_load_back.is_some_and(|b| b != 0.0)
+    }
 }
 
 /// A rigid transform: a point p in the child frame maps to `rotation * p + translation`

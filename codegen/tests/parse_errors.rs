@@ -926,6 +926,54 @@ fn coulomb_load_solves_tau_equals_u_plus_mu_abs_tau() {
     }
 }
 
+/// A gearbox that loses more while back-driven: τ = u + μ|τ| tanh(q̇/ε),
+/// μ = coulomb_load while τ q̇ > 0 and coulomb_load_back while τ q̇ < 0
+/// (far from τ q̇ = 0, where the two blend over ±10 W).
+#[test]
+fn coulomb_load_back_applies_while_the_load_drives_the_actuator() {
+    // (a 200 kg link: powers far beyond the blend)
+    let heavy = |extra: &str| {
+        format!(
+            "{HEADER}\n[[link]]\nname = \"a\"\njoint = \"revolute\"\nrole = \"actuated\"\n\
+             mass = 200.0\nalpha_deg = 90.0\ncom = [0.5, 0.0, 0.0]\ncoulomb_smoothing = 0.02\n{extra}\n"
+        )
+    };
+    let plain = parse_machine(&heavy(""), "t.toml").expect("parses");
+    let src = heavy("coulomb_load = 0.07\ncoulomb_load_back = 0.11");
+    let m = parse_machine(&src, "t.toml").expect("parses");
+    assert_eq!(m.joints[0].effects.coulomb_load_back, Some(0.11));
+    let (d0, d) = (
+        sylva_codegen::Dynamics::new(plain),
+        sylva_codegen::Dynamics::new(m),
+    );
+    assert!(d.has_load_friction());
+    let mut seen = [false; 2];
+    for (q, qd, qdd) in [
+        (0.3, 0.5, 60.0),
+        (-1.1, -0.4, -50.0),
+        (0.9, 0.6, -40.0),
+        (-0.7, 0.8, -60.0),
+        (1.2, -0.9, 50.0),
+    ] {
+        let u = d0.inverse_dynamics(&[q], &[qd], &[qdd])[0];
+        let tau = d.inverse_dynamics(&[q], &[qd], &[qdd])[0];
+        let power = tau * qd;
+        assert!(power.abs() > 100.0, "{power} W: too near the blend");
+        let mu = if power > 0.0 { 0.07 } else { 0.11 };
+        seen[usize::from(power > 0.0)] = true;
+        assert_close(tau, u + mu * (qd / 0.02f64).tanh() * tau.abs());
+        let a = d.forward_dynamics(&[q], &[qd], &[tau])[0];
+        assert_close(a, qdd);
+    }
+    assert_eq!(seen, [true, true], "both ways of the power flow");
+    expect_err(
+        &one_link("coulomb_load_back = 1.5"),
+        "coulomb_load_back",
+        "hold the joint whatever the actuator does",
+        "0 ≤ coulomb_load_back < 1",
+    );
+}
+
 #[test]
 fn coulomb_load_errors_name_the_key_and_the_fix() {
     expect_err(

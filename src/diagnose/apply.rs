@@ -352,6 +352,17 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
                 fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
             }
             fx.coulomb_load += v[0];
+            // (a back-driven μ moves with it: `coulomb_load_flow` is its excess)
+            if let Some(b) = &mut fx.coulomb_load_back {
+                *b += v[0];
+            }
+        }
+        EffectKind::CoulombLoadFlow => {
+            if fx.coulomb == 0.0 && fx.coulomb_slope == 0.0 && !fx.has_load_friction() {
+                fx.coulomb_smoothing = e.setting.as_ref().map_or(0.01, |s| s.1);
+            }
+            let back = fx.coulomb_load_back.unwrap_or(fx.coulomb_load);
+            fx.coulomb_load_back = Some(back + v[0]);
         }
         EffectKind::CoulombSlope => {
             if fx.coulomb == 0.0 && fx.coulomb_slope == 0.0 {
@@ -748,6 +759,31 @@ pub fn apply_to_toml(
                     .iter()
                     .any(|k| t.get(k).and_then(number).unwrap_or(0.0) != 0.0);
                 add_to(t, kind.as_str(), v[0]);
+                // (a back-driven μ moves with the driving one)
+                if kind == EffectKind::CoulombLoad && t.get("coulomb_load_back").is_some() {
+                    add_to(t, "coulomb_load_back", v[0]);
+                }
+                if (!had || t.get("coulomb_smoothing").is_none())
+                    && let Some((_, eps)) = &e.setting
+                {
+                    t["coulomb_smoothing"] = value(fmt(*eps));
+                }
+            }
+            EffectKind::CoulombLoadFlow => {
+                let t = link_table(&mut doc, &e.target)?;
+                let had = [
+                    "coulomb",
+                    "coulomb_slope",
+                    "coulomb_load",
+                    "coulomb_load_back",
+                ]
+                .iter()
+                .any(|k| t.get(k).and_then(number).unwrap_or(0.0) != 0.0);
+                // the back-driven μ: the driving one's (its companion
+                // already added, when found) plus the excess
+                let load = t.get("coulomb_load").and_then(number).unwrap_or(0.0);
+                let back = t.get("coulomb_load_back").and_then(number).unwrap_or(load);
+                t["coulomb_load_back"] = value(fmt(back + v[0]));
                 if (!had || t.get("coulomb_smoothing").is_none())
                     && let Some((_, eps)) = &e.setting
                 {
@@ -1302,6 +1338,11 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         )),
         EffectKind::CoulombLoad => link(&format!(
             "coulomb_load = {}  # added: the Coulomb level is coulomb + coulomb_load·|τ|",
+            fmt(v[0])
+        )),
+        EffectKind::CoulombLoadFlow => link(&format!(
+            "coulomb_load_back = coulomb_load + {}  # added: the load's share of the \
+             friction while the drive is back-driven (τ·q̇ < 0; coulomb_load while it drives)",
             fmt(v[0])
         )),
         EffectKind::Stribeck => {

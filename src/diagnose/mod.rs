@@ -877,6 +877,29 @@ fn plausible(
         EffectKind::Stribeck if values[0] < 0.0 => {
             Err("the break-away level would be below the Coulomb level".into())
         }
+        EffectKind::CoulombLoadFlow => {
+            let fx = machine
+                .joints
+                .iter()
+                .find(|j| j.name == target)
+                .map(|j| j.effects)
+                .unwrap_or_default();
+            // (values[1]: the companion `coulomb_load` fitted with it)
+            let f = fx.coulomb_load + values.get(1).copied().unwrap_or(0.0);
+            let b = fx.coulomb_load_back.unwrap_or(fx.coulomb_load)
+                + values.get(1).copied().unwrap_or(0.0)
+                + values[0];
+            if f < 0.0 || b < 0.0 {
+                neg("friction growing with the drive force (one way the power flows)")
+            } else if f.max(b) > 0.5 {
+                Err(format!(
+                    "friction of {:.2} × the drive force is not a seal or gear loss",
+                    f.max(b)
+                ))
+            } else {
+                Ok(())
+            }
+        }
         EffectKind::CoulombLoad => {
             let mu0 = machine
                 .joints
@@ -916,6 +939,7 @@ fn companions(kind: EffectKind) -> &'static [EffectKind] {
             &[EffectKind::Coulomb]
         }
         EffectKind::ViscousAsymmetry => &[EffectKind::Viscous, EffectKind::PassiveDamping],
+        EffectKind::CoulombLoadFlow => &[EffectKind::CoulombLoad],
         _ => &[],
     }
 }
@@ -1127,6 +1151,7 @@ fn refine_smoothing(
                         | EffectKind::Stribeck
                         | EffectKind::CoulombSlope
                         | EffectKind::CoulombLoad
+                        | EffectKind::CoulombLoadFlow
                         | EffectKind::BearingFriction
                 )
             )
@@ -2560,7 +2585,10 @@ fn select(
             // tried with it: alone it stands for a level it cannot be
             // (an asymmetric viscous friction otherwise passes for
             // velocity-squared damping)
-            let comp = companion_of(ci, &selected).filter(|&cj| !banned[cj]);
+            // (a load friction banned with a Coulomb level it would have
+            // to take negative may still come with its back-driven excess)
+            let comp = companion_of(ci, &selected)
+                .filter(|&cj| !banned[cj] || prob.cands[ci].kind == EffectKind::CoulombLoadFlow);
             let news: Vec<usize> = comp.into_iter().chain([ci]).collect();
             let cv = g.cv(&columns_of(&groups, &selected, &news));
             // a singular candidate (a payload where nothing moves it) has no error
@@ -2691,6 +2719,7 @@ fn select(
                         && [
                             EffectKind::CoulombSlope,
                             EffectKind::CoulombLoad,
+                            EffectKind::CoulombLoadFlow,
                             EffectKind::CoulombAsymmetry,
                             EffectKind::ViscousAsymmetry,
                         ]

@@ -38,6 +38,12 @@ pub enum EffectKind {
     /// actuated joint (seals pressed by the cylinder pressure, gears under
     /// load), fitted with the Coulomb level.
     CoulombLoad,
+    /// The same friction larger (or smaller) by Δ while the drive is
+    /// back-driven (τ q̇ < 0): a gearbox's losses differ with the direction
+    /// of the power (a slewing drive braking the crane); `coulomb_load` μ
+    /// while it drives, μ + Δ back-driven (`coulomb_load_back`). Fitted
+    /// with `coulomb_load`, its companion.
+    CoulombLoadFlow,
     /// Reflected rotor inertia on the diagonal of M.
     Armature,
     /// Constant generalized-force offset.
@@ -240,6 +246,7 @@ impl EffectKind {
             EffectKind::CoulombAsymmetry => "coulomb_asymmetry",
             EffectKind::ViscousAsymmetry => "viscous_asymmetry",
             EffectKind::CoulombLoad => "coulomb_load",
+            EffectKind::CoulombLoadFlow => "coulomb_load_flow",
             EffectKind::Armature => "armature",
             EffectKind::Offset => "offset",
             EffectKind::JointSpring => "joint_spring",

@@ -157,6 +157,7 @@ pub(crate) struct RawLink {
     pub coulomb_smoothing: Option<f64>,
     pub coulomb_slope: Option<f64>,
     pub coulomb_load: Option<f64>,
+    pub coulomb_load_back: Option<f64>,
     pub stribeck_static: Option<f64>,
     pub stribeck_velocity: Option<f64>,
     pub armature: Option<f64>,

@@ -893,23 +893,30 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         Some(v) => finite(ctx, &join(t, "coulomb_slope"), v)?,
         None => 0.0,
     };
-    let coulomb_load = match l.coulomb_load {
-        Some(v) => {
-            let key = join(t, "coulomb_load");
-            let v = non_negative(ctx, &key, v, "(dimensionless)")?;
-            if v >= 1.0 {
-                return Err(ctx.err(
-                    &key,
-                    format!(
-                        "`coulomb_load` = {v}: friction of {v} × the drive force would \
-                         hold the joint whatever the actuator does"
-                    ),
+    let share = |name: &str, v: f64| -> R<f64> {
+        let key = join(t, name);
+        let v = non_negative(ctx, &key, v, "(dimensionless)")?;
+        if v >= 1.0 {
+            return Err(ctx.err(
+                &key,
+                format!(
+                    "`{name}` = {v}: friction of {v} × the drive force would \
+                     hold the joint whatever the actuator does"
+                ),
+                format!(
                     "give the share of the drive force that the seals or gears lose to \
-                     friction, 0 ≤ coulomb_load < 1 (typically 0.005–0.1)",
-                ));
-            }
-            v
+                     friction, 0 ≤ {name} < 1 (typically 0.005–0.1)"
+                ),
+            ));
         }
+        Ok(v)
+    };
+    let coulomb_load_back = match l.coulomb_load_back {
+        Some(v) => Some(share("coulomb_load_back", v)?),
+        None => None,
+    };
+    let coulomb_load = match l.coulomb_load {
+        Some(v) => share("coulomb_load", v)?,
         None => 0.0,
     };
     let stribeck = match (l.stribeck_static, l.stribeck_velocity) {
@@ -965,6 +972,7 @@ fn effects(ctx: &Ctx<'_>, t: &[Seg<'_>], l: &RawLink) -> R<JointEffects> {
         coulomb_smoothing,
         coulomb_slope,
         coulomb_load,
+        coulomb_load_back,
         stribeck,
         armature,
         offset,
@@ -1105,9 +1113,14 @@ fn link(ctx: &Ctx<'_>, i: usize, l: &RawLink, scope: &LinkScope<'_>) -> R<Joint>
     let limits = limits(ctx, &t, l, &what)?;
     let role = role(ctx, &t, l, &what)?;
     let effects = effects(ctx, &t, l)?;
-    if effects.coulomb_load != 0.0 && role != Role::Actuated {
+    if effects.has_load_friction() && role != Role::Actuated {
+        let key = if effects.coulomb_load != 0.0 {
+            "coulomb_load"
+        } else {
+            "coulomb_load_back"
+        };
         return Err(ctx.err(
-            &join(&t, "coulomb_load"),
+            &join(&t, key),
             format!(
                 "`coulomb_load` on {what}, which has no actuator: friction that grows with the \
                  drive force needs a drive force (τ is zero on a passive or spring-damper joint)"

@@ -149,6 +149,30 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
                         ));
                     }
                 }
+                // the same larger by Δ while back-driven: ∂τ/∂Δ of τ =
+                // u/(1 − a sign u), a the model's share (its blend over
+                // τ q̇ as the model's), the back-driven weight 1 − w
+                if !passive && opts.wants(EffectKind::CoulombLoadFlow, &name) {
+                    let (mu, back) = (j.effects.coulomb_load, j.effects.coulomb_load_back);
+                    let tau = nominal();
+                    let col = signal(&|k| {
+                        let (s, t) = ((qd(k) / eps).tanh(), tau[k][c]);
+                        let half_w = (t * qd(k) / sylva_codegen::LOAD_POWER_SMOOTHING).tanh();
+                        let w = 0.5 + 0.5 * half_w;
+                        let a = s * back.map_or(mu, |b| b + (mu - b) * w);
+                        t.abs() * s * (1.0 - w) / (1.0 - a * t.signum())
+                    });
+                    if let Some(col) = layout.single(c, |k| col[k]) {
+                        out.push(Candidate::single(
+                            EffectKind::CoulombLoadFlow,
+                            name.clone(),
+                            "coulomb_load_back_excess",
+                            col,
+                            Some(("coulomb_smoothing", eps)),
+                            c,
+                        ));
+                    }
+                }
                 // Stribeck: a settled velocity, else one candidate per velocity
                 // of the grid (the selection's cross-validation picks, with
                 // whatever else it has taken), else (a refit of given
