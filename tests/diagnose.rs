@@ -3276,3 +3276,18 @@ fn gear_losses_that_differ_by_power_flow_are_found() {
         .expect("swing");
     assert!(swing.rms_after < 0.3 * swing.rms_before, "{swing:?}");
 }
+
+/// Regression (eleventh blind round, case 6, Pinocchio, 20 s at 400 Hz): a
+/// telehandler written for the round (compliant base, luffing telescopic
+/// boom, fork carriage with its load: examples/telehandler) recorded with
+/// nothing hidden, only noise. Nothing may be reported.
+#[test]
+fn nothing_is_invented_on_a_telehandler_with_nothing_hidden() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let nominal = sylva_codegen::load_machine(&dir.join("examples/telehandler/machine.toml"))
+        .expect("telehandler");
+    let path = dir.join("tests/data/independent/telehandler_nothing_hidden.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    assert!(r.effects.is_empty(), "{:?}", r.effects);
+    assert_at_floor(&r);
+}

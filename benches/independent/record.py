@@ -261,6 +261,84 @@ More kinds (added for the tenth blind round; all new):
                                the real pressure), the truth is driven by it.
                                The machine's dynamics stay those of the
                                nominal model: only the motion changes
+More kinds (added for the eleventh blind round; all new):
+  wind:V:DIRDEG:GI:TG          a gusty wind field over the machine (one per
+                               record): horizontal, mean speed V m/s blowing
+                               towards the world direction DIRDEG (deg from
+                               world x towards y); longitudinal gusts of
+                               standard deviation GI V and lateral ones of
+                               0.8 GI V, von Karman spectra of integral time
+                               scale TG s (length V TG), each a sum of 60
+                               cosines (frequencies log-spaced 0.005..2 Hz,
+                               random phases from seed + 31337); acts only
+                               through `windarea` entries
+  windarea:LINK:CDA:X,Y,Z[:AXIS]  a body exposed to the wind: drag area
+                               Cd A (m^2) with its centre of pressure at
+                               (X,Y,Z) in the joint frame of LINK; the drag
+                               0.5 rho Cd A |v| v (rho = 1.225 kg/m^3) of the
+                               air velocity relative to that point (wind minus
+                               the point's velocity); AXIS x|y|z: a slender
+                               member along that axis of the joint frame (cross
+                               flow: the component of the relative velocity
+                               along the member is dropped), none (default): a
+                               bluff body. Generalized force J^T F from
+                               Pinocchio's joint Jacobian at the point
+  gearloss:JOINT:ETAF:ETAB[:PEPS[:EPS]]  power-flow dependent friction of a
+                               gear (slewing gearbox / pinion): the actuator
+                               torque tau (the channel's, at the joint)
+                               drives the joint through a gear of efficiency
+                               ETAF while tau qd > 0 (loss (1 - ETAF) |tau|)
+                               and is back-driven (the load drives the motor)
+                               while tau qd < 0 (loss (1/ETAB - 1) |tau|);
+                               blended by w = (1 + tanh(tau qd / PEPS))/2
+                               (PEPS in W, default 100), the loss times
+                               tanh(qd/EPS) (EPS default 1e-3) added to the
+                               truth's joint force; tau at that instant, like
+                               loadfric
+  padfric:JOINT:MU:LTIP[:EPS]  friction of the slide pads of a telescopic
+                               (prismatic) section: the inner section bears on
+                               a pad at its root (the joint frame's origin)
+                               and on one at the outer section's mouth, LTIP
+                               - q along the axis (LTIP: the mouth's distance
+                               from the root at q = 0; the overlap clamped at
+                               0.05 m); the two pads carry the transverse
+                               force and bending moment transmitted through
+                               the joint (Pinocchio's RNEA at the current
+                               acceleration, one fixed-point pass, like
+                               bearingfric), R_B = (m_perp x a)/L, R_A =
+                               f_perp - R_B; friction MU (|R_A| + |R_B|)
+                               tanh(qd/EPS) (EPS default 1e-3)
+  drain:LINK:DM:X,Y,Z:T0:T1    a load that drains during the record (concrete
+                               discharged from a skip, a water tank emptying):
+                               the truth's LINK loses a point mass DM at
+                               (X,Y,Z) in its joint frame at a constant rate
+                               between T0 and T1 (the rate ramped in and out
+                               over 0.5 s, raised cosines centred at T0, T1);
+                               the nominal model holds the full load. The mass
+                               leaves with the velocity of the body, so no
+                               reaction force (exact: no dM/dt qd term)
+  drift_q:JOINT:D:TAU          thermal drift of an angle sensor warming up:
+                               the channel reads q + D (1 - exp(-t/TAU)) (t the
+                               stamped time), after offset_q. Recording only
+  miscount_q:JOINT:LSB:RATE:NMAX  an incremental encoder that loses counts (a
+                               noisy A/B line, pulses too fast for the
+                               counter): loss events occur as a Poisson
+                               process in the distance travelled, RATE events
+                               per rad (or m) of motion, evaluated per sample
+                               step; each loses 1..NMAX counts (uniform) of
+                               LSB rad in the direction of motion, so the
+                               reading falls behind by a growing staircase;
+                               own generator (seed + 27644437); applied to the
+                               sensed angle after eccentric_q / play_q,
+                               before delays, gain, offset and noise.
+                               Recording only
+  softsat_tau:JOINT:K:S        a torque channel whose transducer / amplifier
+                               saturates softly: linear up to |tau| = K, then
+                               sign(tau) (K + (S - K) tanh((|tau| - K)/(S - K)))
+                               (slope 1 at the knee, never beyond S); applied
+                               to the actuator torque after cross-talk and
+                               hysteresis, before delays / gains / offsets /
+                               noise. Recording only
 Generic machines (ninth round): the actuated coordinates are read from the
 URDF's joint comments, Coulomb levels and armatures from its header comment;
 --amp J=A, --gain J=KP,KD and --ref-offset J=Q set the reference amplitude,
@@ -400,6 +478,15 @@ def main():
     spikes = {}  # joint -> (rate, amp)
     holdq = {}  # joint -> (rate, phase, latency)
     relief = {}  # joint -> (lo, hi, override)
+    # eleventh round
+    windfield = None  # (V, dir_deg, gi, tg)
+    windareas = []  # (link, cda, c, axis)
+    gearloss = {}  # joint -> (etaf, etab, peps, eps)
+    pads = {}  # joint -> (mu, ltip, eps)
+    drains = []  # (jid, dm, c, t0, t1)
+    drift_q = {}  # joint -> (D, tau)
+    miscount = {}  # joint -> (lsb, rate, nmax)
+    softsat = {}  # joint -> (K, S)
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -577,6 +664,49 @@ def main():
             if len(p) != 5:
                 sys.exit(f"relief needs JOINT:LO:HI:OV: {e}")
             relief[p[1]] = (float(p[2]), float(p[3]), float(p[4]))
+        elif kind == "wind":
+            if len(p) != 5 or windfield is not None:
+                sys.exit(f"wind needs V:DIRDEG:GI:TG, once: {e}")
+            windfield = (float(p[1]), float(p[2]), float(p[3]), float(p[4]))
+        elif kind == "windarea":
+            if len(p) not in (4, 5) or (len(p) == 5 and p[4] not in ("x", "y", "z", "none")):
+                sys.exit(f"windarea needs LINK:CDA:X,Y,Z[:x|y|z|none]: {e}")
+            ax = None if len(p) == 4 or p[4] == "none" else np.eye(3)["xyz".index(p[4])]
+            windareas.append((p[1], float(p[2]), np.array([float(x) for x in p[3].split(",")]), ax))
+        elif kind == "gearloss":
+            if len(p) not in (4, 5, 6) or p[1] not in idx:
+                sys.exit(f"gearloss needs JOINT:ETAF:ETAB[:PEPS[:EPS]]: {e}")
+            gearloss[p[1]] = (float(p[2]), float(p[3]), float(p[4]) if len(p) > 4 else 100.0,
+                              float(p[5]) if len(p) > 5 else 1e-3)
+            if not (0.0 < gearloss[p[1]][0] <= 1.0 and 0.0 < gearloss[p[1]][1] <= 1.0):
+                sys.exit(f"gearloss efficiencies must be in (0, 1]: {e}")
+        elif kind == "padfric":
+            if len(p) not in (4, 5) or p[1] not in idx:
+                sys.exit(f"padfric needs JOINT:MU:LTIP[:EPS]: {e}")
+            pads[p[1]] = (float(p[2]), float(p[3]), float(p[4]) if len(p) > 4 else 1e-3)
+        elif kind == "drain":
+            if len(p) != 6:
+                sys.exit(f"drain needs LINK:DM:X,Y,Z:T0:T1: {e}")
+            jid = truth.getJointId(p[1])
+            if jid >= truth.njoints:
+                sys.exit(f"{p[1]} is not a joint of this model")
+            drains.append((jid, float(p[2]), np.array([float(x) for x in p[3].split(",")]), float(p[4]), float(p[5])))
+            if not drains[-1][4] > drains[-1][3] + 1.0:
+                sys.exit(f"drain: T1 must exceed T0 by more than 1 s: {e}")
+        elif kind == "drift_q":
+            if len(p) != 4 or p[1] not in idx:
+                sys.exit(f"drift_q needs JOINT:D:TAU: {e}")
+            drift_q[p[1]] = (float(p[2]), float(p[3]))
+        elif kind == "miscount_q":
+            if len(p) != 5 or p[1] not in idx:
+                sys.exit(f"miscount_q needs JOINT:LSB:RATE:NMAX: {e}")
+            miscount[p[1]] = (float(p[2]), float(p[3]), int(p[4]))
+        elif kind == "softsat_tau":
+            if len(p) != 4:
+                sys.exit(f"softsat_tau needs JOINT:K:S: {e}")
+            softsat[p[1]] = (float(p[2]), float(p[3]))
+            if not 0.0 < softsat[p[1]][0] < softsat[p[1]][1]:
+                sys.exit(f"softsat_tau needs 0 < K < S: {e}")
         else:
             sys.exit(f"unknown effect {e}")
     for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
@@ -586,7 +716,8 @@ def main():
             + list(delay_q_ch) + list(quant) + [j for (js, _, _) in nanq for j in js]:
         if name not in idx:
             sys.exit(f"{name} is not a coordinate of this model")
-    for name in list(lag_ch) + list(delay_tau_ch) + list(clip) + list(hyst) + list(spikes) + list(relief):
+    for name in list(lag_ch) + list(delay_tau_ch) + list(clip) + list(hyst) + list(spikes) + list(relief) \
+            + list(gearloss) + list(softsat):
         if name not in actuated_urdf:
             sys.exit(f"{name} has no torque channel")
     truth.gravity.linear = gscale * truth.gravity.linear
@@ -622,8 +753,8 @@ def main():
     flex_dofs = []  # (our index, K, C)
     tperm = None
     if boomflex:
-        if len(boomflex) > 1 or hang or psteps or bearing:
-            sys.exit("boomflex: one only, and not with hangload, payload_step or bearingfric")
+        if len(boomflex) > 1 or hang or psteps or bearing or drains or pads or windareas:
+            sys.exit("boomflex: one only, and not with hangload, payload_step, bearingfric, drain, padfric or windarea")
         (bl_name, bh, bK, bC) = boomflex[0]
         jb = truth.getJointId(bl_name)
         if jb >= truth.njoints or truth.joints[jb].shortname() != "JointModelRZ":
@@ -672,7 +803,16 @@ def main():
 
     def O_(v):  # the truth's order -> ours
         return v if tperm is None else v[tperm]
-    base_inertia = {jid: truth.inertias[jid].copy() for (jid, _, _, _, _) in psteps}  # copy: the binding returns a reference
+    base_inertia = {jid: truth.inertias[jid].copy() for (jid, _, _, _, _) in psteps + drains}  # copy: the binding returns a reference
+
+    def drain_frac(t, t0, t1, b=0.25):  # share drained: the integral of a rate ramped in/out over 2b
+        def H(u):
+            if u <= -b:
+                return 0.0
+            if u >= b:
+                return u
+            return 0.5 * (u + b) - (b / math.pi) * math.sin(math.pi * (u + b) / (2 * b))
+        return (H(t - t0) - H(t - t1)) / (t1 - t0)
 
     def set_payload_steps(t):  # inertia of the links that pick up a mass
         acc = dict(base_inertia)
@@ -680,9 +820,67 @@ def main():
             s = 0.0 if t <= t0 else (1.0 if t >= t0 + tr else 0.5 - 0.5 * math.cos(math.pi * (t - t0) / tr))
             if s > 0.0:
                 acc[jid] = acc[jid] + pin.Inertia(m * s, c, np.zeros((3, 3)))
+        for (jid, dm, c, t0, t1) in drains:
+            s = drain_frac(t, t0, t1)
+            if s > 0.0:
+                acc[jid] = pin.Inertia.FromDynamicParameters(
+                    acc[jid].toDynamicParameters() - pin.Inertia(dm * s, c, np.zeros((3, 3))).toDynamicParameters())
         for jid, I in acc.items():
             truth.inertias[jid] = I
     td, nd = truth.createData(), nominal.createData()
+    # wind field (eleventh round): gusts as sums of cosines, deterministic in t
+    wind_j = []
+    if windareas and windfield is None:
+        sys.exit("windarea needs a wind:V:DIRDEG:GI:TG field")
+    if windfield is not None:
+        if not windareas:
+            sys.exit("wind needs at least one windarea")
+        wV, wdir, wgi, wtg = windfield
+        wr = np.random.default_rng(a.seed + 31337)
+        wf = np.geomspace(0.005, 2.0, 60)
+        dwf = np.gradient(wf)
+        xu = wf * wtg
+        Su = 4.0 * wtg / (1.0 + 70.8 * xu ** 2) ** (5.0 / 6.0)
+        Sv = 4.0 * wtg * (1.0 + 755.2 * xu ** 2) / (1.0 + 283.2 * xu ** 2) ** (11.0 / 6.0)
+        au, av = np.sqrt(2.0 * Su * dwf), np.sqrt(2.0 * Sv * dwf)
+        au *= wgi * wV / math.sqrt(float(np.sum(au ** 2)) / 2.0)
+        av *= 0.8 * wgi * wV / math.sqrt(float(np.sum(av ** 2)) / 2.0)
+        phu, phv = wr.uniform(0, 2 * math.pi, len(wf)), wr.uniform(0, 2 * math.pi, len(wf))
+        e_u = np.array([math.cos(math.radians(wdir)), math.sin(math.radians(wdir)), 0.0])
+        e_v = np.array([-e_u[1], e_u[0], 0.0])
+        for (lname, cda, c, ax) in windareas:
+            jid = truth.getJointId(lname)
+            if jid >= truth.njoints:
+                sys.exit(f"windarea: {lname} is not a joint of this model")
+            wind_j.append((jid, cda, c, ax))
+        wdata = truth.createData()
+        wind_log = {"fmax": 0.0}
+
+    def wind_vel(t):
+        u = wV + float(np.sum(au * np.cos(2 * math.pi * wf * t + phu)))
+        v = float(np.sum(av * np.cos(2 * math.pi * wf * t + phv)))
+        return u * e_u + v * e_v
+
+    def wind_force(q, qd, t):
+        """generalized force of the wind on the truth (our order), and the drag forces."""
+        qT, vT = T_(q), T_(qd)
+        pin.computeJointJacobians(truth, wdata, qT)
+        w = wind_vel(t)
+        Q = np.zeros(nt)
+        Fs = []
+        for (jid, cda, c, ax) in wind_j:
+            Mj = wdata.oMi[jid]
+            J = pin.getJointJacobian(truth, wdata, jid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            r = Mj.rotation @ c
+            vj = J @ vT
+            vrel = w - (vj[:3] + np.cross(vj[3:], r))
+            if ax is not None:
+                e_ = Mj.rotation @ ax
+                vrel = vrel - float(vrel @ e_) * e_
+            F = 0.5 * 1.225 * cda * float(np.linalg.norm(vrel)) * vrel
+            Q += J[:3].T @ F + J[3:].T @ np.cross(r, F)
+            Fs.append(F)
+        return O_(Q), Fs
     actuated = [j for j in actuated_urdf if j in idx]
     act = [idx[j] for j in actuated]
 
@@ -815,6 +1013,13 @@ def main():
             i = idx[name]
             lev = wend + (wstart - wend) * math.exp(-t / wtau)
             f[i] += lev * (qd[i] if wk == "viscous" else math.tanh(qd[i] / 1e-3))
+        for name, (etaf, etab, peps, eps) in gearloss.items():
+            i = idx[name]
+            ta = 0.0 if tau_act is None else float(tau_act[i])
+            wgt = 0.5 * (1.0 + math.tanh(ta * qd[i] / peps))
+            f[i] += (wgt * (1.0 - etaf) + (1.0 - wgt) * (1.0 / etab - 1.0)) * abs(ta) * math.tanh(qd[i] / eps)
+        if wind_j:
+            f -= wind_force(q, qd, t)[0]
         for (iv, cd) in hang_dofs:
             f[iv] += cd * qd[iv]
         for (iv, kf, cf) in flex_dofs:
@@ -882,6 +1087,17 @@ def main():
             lp.append((i, T_j))
     bear = [(idx[j], truth.getJointId(j), mur, eps) for j, (mur, eps) in bearing.items()]
     bear_max = [0.0]
+    pad = []
+    for j, (mu, ltip, eps) in pads.items():
+        jid = truth.getJointId(j)
+        if truth.joints[jid].nv != 1 or truth.joints[jid].shortname() not in ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"):
+            sys.exit(f"padfric: {j} is not a prismatic joint")
+        dtmp = truth.createData()
+        pin.computeJointJacobians(truth, dtmp, pin.neutral(truth))
+        Jl = pin.getJointJacobian(truth, dtmp, jid, pin.ReferenceFrame.LOCAL)[:, truth.joints[jid].idx_v]
+        axis = Jl[:3] / np.linalg.norm(Jl[:3])
+        pad.append((idx[j], jid, mu, ltip, eps, axis))
+    pad_log = {"max": 0.0, "sum2": 0.0, "n": 0, "minL": np.inf}
 
     def rhs(t, x):
         q, qd = x[:nt], x[nt:2 * nt]
@@ -905,9 +1121,9 @@ def main():
             tau[i] = tau[i] - tau_c[i] + f
         for k, (i, T_j) in enumerate(lp):
             extra.append((tau_c[i] - x[nf + k]) / T_j)
-        if psteps:
+        if psteps or drains:
             set_payload_steps(t)
-        if bear:
+        if bear or pad:
             qdd = pin.aba(truth, td, T_(q), T_(qd), T_(tau))
             pin.rnea(truth, td, T_(q), T_(qd), qdd)
             for (i, jid, mur, eps) in bear:
@@ -915,6 +1131,19 @@ def main():
                 fb = mur * fn * math.tanh(qd[i] / eps)
                 tau[i] -= fb
                 bear_max[0] = max(bear_max[0], abs(fb))
+            for (i, jid, mu, ltip, eps, axis) in pad:
+                fl_, ml_ = np.array(td.f[jid].linear), np.array(td.f[jid].angular)
+                fperp = fl_ - float(fl_ @ axis) * axis
+                mperp = ml_ - float(ml_ @ axis) * axis
+                L = max(ltip - float(q[i]), 0.05)
+                RB = np.cross(mperp, axis) / L
+                RA = fperp - RB
+                fp = mu * (float(np.linalg.norm(RA)) + float(np.linalg.norm(RB))) * math.tanh(qd[i] / eps)
+                tau[i] -= fp
+                pad_log["max"] = max(pad_log["max"], abs(fp))
+                pad_log["sum2"] += fp * fp
+                pad_log["n"] += 1
+                pad_log["minL"] = min(pad_log["minL"], ltip - float(q[i]))
         qdd = O_(pin.aba(truth, td, T_(q), T_(qd), T_(tau)))
         return np.concatenate([qd, qdd, extra]), tau_c
 
@@ -957,7 +1186,7 @@ def main():
                 lifted[1] += 1
             rows.append((t * clock, sensed(x)[0], meas,
                          joint_force(x[:nt], x[nt:2 * nt], tau_c, t)[:n] - nominal_joint_force(x[:n], x[nt:nt + n]),
-                         qT, res, x[n:nt].copy(), tau_c.copy(), qdT, qddT, x[:nt].copy()))  # true positions (gainslope_tau)
+                         qT, res, x[n:nt].copy(), tau_c.copy(), qdT, qddT, x[:nt].copy(), x[nt:2 * nt].copy()))  # true positions (gainslope_tau)
         k1, _ = rhs(t, x)
         k2, _ = rhs(t + h / 2, x + h / 2 * k1)
         k3, _ = rhs(t + h / 2, x + h / 2 * k2)
@@ -979,6 +1208,26 @@ def main():
             y = min(max(y, c[r_] - gap / 2), c[r_] + gap / 2)
             c[r_] = y
         Q[:, idx[j]] = c
+    mc_log = {}
+    mc_series = {}  # joint -> the reading's error from lost counts
+    if miscount:  # incremental encoders losing counts (own generator)
+        mr = np.random.default_rng(a.seed + 27644437)
+        for j, (lsb, mrate, nmax) in miscount.items():
+            c = Q[:, idx[j]].copy()
+            acc_, nev, lost = 0.0, 0, 0
+            out = c.copy()
+            for r_ in range(1, len(c)):
+                dq_ = c[r_] - c[r_ - 1]
+                k_ = int(mr.poisson(mrate * abs(dq_)))
+                for _ in range(k_):
+                    nl = int(mr.integers(1, nmax + 1))
+                    acc_ -= math.copysign(nl * lsb, dq_)
+                    nev += 1
+                    lost += nl
+                out[r_] = c[r_] + acc_
+            Q[:, idx[j]] = out
+            mc_log[j] = (nev, lost, acc_, float(np.sum(np.abs(np.diff(c)))))
+            mc_series[j] = out - c
     if qdelay > 0:
         for i in range(n):
             Q[:, i] = np.interp(ts - qdelay, ts, Q[:, i])
@@ -987,6 +1236,8 @@ def main():
     for j, sc in q_scale.items():
         Q[:, idx[j]] *= sc
     Q = Q + q_offset
+    for j, (dd, dtau) in drift_q.items():  # thermal drift of the angle sensor
+        Q[:, idx[j]] += dd * (1.0 - np.exp(-ts / dtau))
     TAU = np.array([r[2] for r in rows])
     TAU_act = np.array([r[7] for r in rows])  # actuator torques (no sensor effect)
     if xtalk:
@@ -1003,6 +1254,14 @@ def main():
             c[r_] = float(y.mean())
         print(f"hyst_tau {j}: rms of the hysteresis error {math.sqrt(float(np.mean((c - TAU[:, idx[j]]) ** 2))):.4g}, max {float(np.max(np.abs(c - TAU[:, idx[j]]))):.4g}")
         TAU[:, idx[j]] = c
+    for j, (kk_, ss_) in softsat.items():  # soft saturation of the transducer
+        c = TAU[:, idx[j]].copy()
+        ab = np.abs(c)
+        y = np.where(ab <= kk_, ab, kk_ + (ss_ - kk_) * np.tanh((ab - kk_) / (ss_ - kk_)))
+        newc = np.sign(c) * y
+        print(f"softsat_tau {j}: {int(np.sum(ab > kk_))} of {len(c)} samples beyond the knee; rms error "
+              f"{math.sqrt(float(np.mean((newc - c) ** 2))):.4g}, max {float(np.max(np.abs(newc - c))):.4g}")
+        TAU[:, idx[j]] = newc
     if delay > 0:
         for i in act:
             TAU[:, i] = np.interp(ts - delay, ts, TAU[:, i])
@@ -1103,7 +1362,7 @@ def main():
               "(noise included: per-sample noise", a.noise_q, ")")
     print("rms of the torque-channel recording error, noise included (written - actuator):",
           {c: float(f"{math.sqrt(float(np.mean((TAU[:, idx[c]] - TAU_act[:, idx[c]]) ** 2))):.4g}") for c in actuated})
-    if qdelay > 0 or delay_q_ch or q_scale or np.any(q_offset != 0):
+    if qdelay > 0 or delay_q_ch or q_scale or np.any(q_offset != 0) or drift_q or miscount:
         # the angle-channel effects alone, noise-free, through the nominal
         # inverse dynamics (delays applied to q, qd, qdd alike; scales and
         # offsets to q, scales to the rates)
@@ -1117,11 +1376,15 @@ def main():
             for j, sc in q_scale.items():
                 arr[:, idx[j]] *= sc
         QA = QA + q_offset
+        for j, (dd, dtau) in drift_q.items():  # as offsets: the rates' share left out here
+            QA[:, idx[j]] += dd * (1.0 - np.exp(-ts / dtau))
+        for j, e_ in mc_series.items():
+            QA[:, idx[j]] += e_
         RA = np.array([TAU_act[r] - pin.rnea(nominal, nd, QA[r], QDA[r], QDDA[r]) - nominal_joint_force(QA[r], QDA[r])
                        for r in range(len(ts))])
         print("rms of the model residual from the angle-channel effects alone (noise-free):",
               {c: float(f"{v:.4g}") for c, v in zip(names, np.sqrt(np.mean(RA ** 2, 0)))})
-    if ecc or playq or holdq:
+    if ecc or playq or holdq or drift_q or miscount:
         # the tenth round's angle effects through the nominal inverse dynamics,
         # noise-free, with numerical derivatives (the same with the sensed
         # angles gives the floor of the differentiation)
@@ -1130,7 +1393,7 @@ def main():
             QDD = np.gradient(QD, ts, axis=0)
             return np.array([TAU_act[r] - pin.rnea(nominal, nd, QQ[r], QD[r], QDD[r]) - nominal_joint_force(QQ[r], QD[r])
                              for r in range(len(ts))])
-        QH = Qclean.copy()
+        QH = Qclean.copy()  # holds drift_q and miscount_q already (not so the sensed angles)
         for j, (rn, hph, lat) in holdq.items():
             i = idx[j]
             m = np.maximum(np.floor((ts - lat - hph) * rn).astype(int) + 1, 0)
@@ -1145,6 +1408,21 @@ def main():
         print("  median |.| with the effects:", {c: float(f"{v:.4g}") for c, v in zip(names, np.median(np.abs(R1[sl]), 0))})
     if clip:
         print("clipped samples:", nclip, "of", len(ts))
+    for j, (nev, lost, acc_, trav) in mc_log.items():
+        print(f"miscount_q {j}: {nev} loss events, {lost} counts lost over {trav:.4g} travelled; final error {acc_:.5g}")
+    for j, (dd, dtau) in drift_q.items():
+        print(f"drift_q {j}: error at the end {dd * (1.0 - math.exp(-ts[-1] / dtau)):.5g}, mean {float(np.mean(dd * (1.0 - np.exp(-ts / dtau)))):.5g}")
+    if pad:
+        print(f"padfric: largest pad friction {pad_log['max']:.4g}, rms over the rhs calls {math.sqrt(pad_log['sum2'] / max(pad_log['n'], 1)):.4g}, smallest overlap {pad_log['minL']:.4g}")
+    if drains:
+        for (jid, dm, c, t0, t1) in drains:
+            print(f"drain on joint {truth.names[jid]}: {dm:g} kg at {list(c)}, {t0:g} .. {t1:g} s (share at the end {drain_frac(ts[-1] / clock, t0, t1):.4g})")
+    if wind_j:
+        WS = np.array([wind_vel(r[0] / clock) for r in rows])
+        sp = np.linalg.norm(WS, axis=1)
+        FW = np.array([[float(np.linalg.norm(F)) for F in wind_force(r[10], r[11], r[0] / clock)[1]] for r in rows])
+        print("wind drag |F| per windarea (N): mean", [float(f"{v:.4g}") for v in FW.mean(0)], "max", [float(f"{v:.4g}") for v in FW.max(0)])
+        print(f"wind speed: mean {sp.mean():.4g}, std {sp.std():.4g}, min {sp.min():.4g}, max {sp.max():.4g} m/s")
     if bear:
         print("largest bearing friction torque met:", float(f"{bear_max[0]:.4g}"))
     if liftoff or sinks:
