@@ -1360,9 +1360,10 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
     // An effect the selection took for much of the residual whose final fit
     // then establishes nothing (a payload's ten inertial columns fit an
     // inertia no point mass has) leaves that residual unexplained, though
-    // another candidate would have taken it: the selection is run once more
-    // without it (a payload on no link: the next link's would fit the same
-    // inertia), and the better fit kept.
+    // another candidate would have taken it, and the estimates it was
+    // fitted with carry its share: the selection is run once more without
+    // it (a payload on no link: the next link's would fit the same
+    // inertia), and that fit kept unless its residual is clearly larger.
     let retry: Vec<(EffectKind, String)> = dropped
         .iter()
         .filter(|d| d.2 >= RETRY_SHARE)
@@ -1371,7 +1372,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             _ => (d.0, d.1.clone()),
         })
         .collect();
-    if retry.is_empty() || first.unexplained.is_empty() {
+    if retry.is_empty() {
         return first;
     }
     let copts = CatalogOptions {
@@ -1386,7 +1387,7 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
             .map(|c| (c.rms_after / c.noise_floor).powi(2))
             .sum()
     };
-    if score(&second) >= score(&first) {
+    if score(&second) > 1.05 * score(&first) {
         return first;
     }
     let names: Vec<String> = retry
@@ -1397,8 +1398,8 @@ pub fn diagnose(machine: &Machine, data: &Dataset, opts: &DiagnoseOptions) -> Re
         })
         .collect();
     second.notes.push(format!(
-        "selection run again without {}: taken first for much of the residual, its final fit \
-         established nothing; without it the residual falls further",
+        "selection run again without {}: taken for much of the residual, its final fit \
+         established nothing",
         names.join(", ")
     ));
     second
@@ -2539,6 +2540,20 @@ fn select(
                 prob.cands[s].kind == EffectKind::Coulomb && prob.cands[s].target == c.target
             })
     };
+    // A back-driven excess of load friction is looked at only with its
+    // joint's `coulomb_load` once that was rejected with a Coulomb level
+    // (the asymmetry by power flow pulls the level negative). Beside a
+    // `coulomb_load` taken, or before it, the excess fits what a sharper
+    // friction's smoothing leaves at the reversals instead, and shifts μ.
+    let waits_for_load = |ci: usize, selected: &[usize], banned: &[bool]| {
+        let c = &prob.cands[ci];
+        c.kind == EffectKind::CoulombLoadFlow
+            && prob.cands.iter().enumerate().any(|(j, x)| {
+                x.kind == EffectKind::CoulombLoad
+                    && x.target == c.target
+                    && (selected.contains(&j) || !banned[j])
+            })
+    };
     // the companion candidate (a Coulomb level for its slope, a viscous
     // coefficient for its asymmetry) of the same target, when none is taken
     let companion_of = |ci: usize, selected: &[usize]| -> Option<usize> {
@@ -2578,7 +2593,11 @@ fn select(
         let excess: f64 = ms.iter().map(|m| (m - 1.0).max(0.0)).sum::<f64>() * samples as f64;
         let mut best: Option<(usize, f64, Option<usize>)> = None;
         for (ci, &ban) in banned.iter().enumerate() {
-            if ban || selected.contains(&ci) || waits_for_coulomb(ci, &selected) {
+            if ban
+                || selected.contains(&ci)
+                || waits_for_coulomb(ci, &selected)
+                || waits_for_load(ci, &selected, &banned)
+            {
                 continue;
             }
             // a slope or an asymmetry whose companion is not taken yet is
