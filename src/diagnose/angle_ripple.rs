@@ -186,11 +186,8 @@ pub(crate) fn candidates(cx: &Context) -> Vec<Candidate> {
 /// (or the settled one).
 pub(crate) fn play_candidates(cx: &Context) -> Vec<Candidate> {
     let Context {
-        dynamics,
         traj,
-        layout,
         residual,
-        parts,
         opts,
         ..
     } = *cx;
@@ -211,8 +208,7 @@ pub(crate) fn play_candidates(cx: &Context) -> Vec<Candidate> {
         let qd: Vec<f64> = traj.qd.iter().map(|x| x[c]).collect();
         let Some((eps, col)) = super::regressors::best_setting(smoothings, residual, |eps| {
             let [s, ds, dds] = play_shape(&qd, eps, traj.dt);
-            let per = parts.reading(dynamics, traj, c, [true; 3], |k| [s[k], ds[k], dds[k]]);
-            Some(layout.stack(&per))
+            Some(cx.reading_column(c, [true; 3], |k| [s[k], ds[k], dds[k]]))
         }) else {
             continue;
         };

@@ -106,6 +106,19 @@ impl<'a> Context<'a> {
             .get_or_init(|| carried_forces(self.dynamics, self.traj))
     }
 
+    /// The stacked column of a reading error at coordinate `c` whose parts
+    /// in (q, q̇, q̈) at sample k are `dir(k)` (`used`: the parts it has):
+    /// the model's partials in `c` times them ([`Partials::reading`]).
+    pub(crate) fn reading_column(
+        &self,
+        c: usize,
+        used: [bool; 3],
+        dir: impl Fn(usize) -> [f64; 3] + Sync,
+    ) -> Vec<f64> {
+        self.layout
+            .stack(&self.parts.reading(self.dynamics, self.traj, c, used, dir))
+    }
+
     /// The coordinates (index and joint) of an actuated or passive joint
     /// with a row in the fit that `kind` is wanted at: where a reading or
     /// link effect can be seen.

@@ -17,11 +17,9 @@ use sylva_codegen::{JointKind, Role};
 /// settled one).
 pub(super) fn angle_drift_candidates(cx: &Context) -> Vec<Candidate> {
     let Context {
-        dynamics,
         traj,
         layout,
         residual,
-        parts,
         opts,
         ..
     } = *cx;
@@ -39,13 +37,8 @@ pub(super) fn angle_drift_candidates(cx: &Context) -> Vec<Candidate> {
             traj.dt,
         ) {
             let [w, dw] = settling_shape(layout.samples, traj.dt, t);
-            let [a, b] = [&w, &dw].map(|s| {
-                layout.stack(
-                    &parts.reading(dynamics, traj, c, [true, false, false], |k| {
-                        [s[k], 0.0, 0.0]
-                    }),
-                )
-            });
+            let [a, b] =
+                [&w, &dw].map(|s| cx.reading_column(c, [true, false, false], |k| [s[k], 0.0, 0.0]));
             columns.push((best_match(&a, residual), t, a, b));
         }
         for (_, t, a, b) in only_best(opts, columns, |x| x.0) {
@@ -67,14 +60,7 @@ pub(super) fn angle_drift_candidates(cx: &Context) -> Vec<Candidate> {
 
 /// Sensor-offset candidates of revolute link coordinates: Δτ = −∂τ/∂q_c · δ.
 pub(super) fn offset_candidates(cx: &Context) -> Vec<Candidate> {
-    let Context {
-        dynamics,
-        traj,
-        layout,
-        parts,
-        opts,
-        ..
-    } = *cx;
+    let Context { dynamics, opts, .. } = *cx;
     let mut out = Vec::new();
     for c in 0..dynamics.free().len() {
         let j = cx.joint(c);
@@ -84,12 +70,11 @@ pub(super) fn offset_candidates(cx: &Context) -> Vec<Candidate> {
         {
             continue;
         }
-        let per = parts.reading(dynamics, traj, c, [true, false, false], |_| [1.0, 0.0, 0.0]);
         out.push(Candidate::single(
             EffectKind::SensorOffset,
             j.name.clone(),
             "sensor_offset",
-            layout.stack(&per),
+            cx.reading_column(c, [true, false, false], |_| [1.0, 0.0, 0.0]),
             None,
             c,
         ));
@@ -102,13 +87,7 @@ pub(super) fn offset_candidates(cx: &Context) -> Vec<Candidate> {
 /// measured state is off by Δτ = −γ (∂τ/∂q_c q + ∂τ/∂q̇_c q̇ + ∂τ/∂q̈_c q̈)
 /// (first order; the data are divided by 1 + γ when it is undone).
 pub(super) fn angle_gain_candidates(cx: &Context) -> Vec<Candidate> {
-    let Context {
-        dynamics,
-        traj,
-        layout,
-        parts,
-        ..
-    } = *cx;
+    let Context { traj, layout, .. } = *cx;
     let n = layout.samples;
     let mut out = Vec::new();
     for (c, j) in cx.links(EffectKind::AngleGain) {
@@ -116,9 +95,9 @@ pub(super) fn angle_gain_candidates(cx: &Context) -> Vec<Candidate> {
         if !(rms > 0.0 && rms.is_finite()) {
             continue;
         }
-        let col = layout.stack(&parts.reading(dynamics, traj, c, [true; 3], |k| {
+        let col = cx.reading_column(c, [true; 3], |k| {
             [traj.q[k][c], traj.qd[k][c], traj.qdd[k][c]]
-        }));
+        });
         out.push(Candidate::single(
             EffectKind::AngleGain,
             j.name.clone(),
@@ -137,13 +116,7 @@ pub(super) fn angle_gain_candidates(cx: &Context) -> Vec<Candidate> {
 /// (∂τ/∂q_c q̇_c + ∂τ/∂q̇_c q̈_c + ∂τ/∂q̈_c q⃛_c) on every coordinate (first
 /// order; the jerk by central differences of q̈).
 pub(super) fn angle_delay_candidates(cx: &Context) -> Vec<Candidate> {
-    let Context {
-        dynamics,
-        traj,
-        layout,
-        parts,
-        ..
-    } = *cx;
+    let Context { traj, layout, .. } = *cx;
     let n = layout.samples;
     let mut out = Vec::new();
     if n < 3 {
@@ -157,9 +130,9 @@ pub(super) fn angle_delay_candidates(cx: &Context) -> Vec<Candidate> {
             continue;
         }
         // a reading −delay·(q̇, q̈, q⃛) off
-        let col = layout.stack(&parts.reading(dynamics, traj, c, [true; 3], |k| {
+        let col = cx.reading_column(c, [true; 3], |k| {
             [-traj.qd[k][c], -traj.qdd[k][c], -jerk[k]]
-        }));
+        });
         out.push(Candidate::single(
             EffectKind::AngleDelay,
             j.name.clone(),
@@ -236,7 +209,6 @@ pub(super) fn compliance_candidates(cx: &Context) -> Vec<Candidate> {
         dynamics,
         traj,
         layout,
-        parts,
         opts,
         ..
     } = *cx;
@@ -264,8 +236,7 @@ pub(super) fn compliance_candidates(cx: &Context) -> Vec<Candidate> {
             continue;
         }
         let (rate, accel) = crate::data::correct::rates(t, traj.dt);
-        let col = layout
-            .stack(&parts.reading(dynamics, traj, c, [true; 3], |k| [t[k], rate[k], accel[k]]));
+        let col = cx.reading_column(c, [true; 3], |k| [t[k], rate[k], accel[k]]);
         out.push(Candidate::single(
             EffectKind::DriveCompliance,
             j.name.clone(),
