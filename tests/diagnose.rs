@@ -3291,3 +3291,73 @@ fn nothing_is_invented_on_a_telehandler_with_nothing_hidden() {
     assert!(r.effects.is_empty(), "{:?}", r.effects);
     assert_at_floor(&r);
 }
+
+/// The TOML `--apply` writes for load friction found by power flow
+/// (`coulomb_load` 0.06, then its back-driven excess 0.03) resolves to the
+/// machine the diagnosis refits with, and both give τ = u + μ|τ|·s with μ
+/// 0.06 driving and 0.09 back-driven (u the rigid τ, s = tanh(q̇/ε)).
+#[test]
+fn applied_load_friction_by_power_flow_resolves_to_the_fitted_machine() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml");
+    let nominal = feric().variant("feric5").expect("feric5");
+    let one = |kind, name: &str, v: f64| Estimated {
+        kind: Some(kind),
+        target: "swing".into(),
+        names: vec![name.into()],
+        values: vec![v],
+        cov: vec![vec![0.0]],
+        setting: Some(("coulomb_smoothing".into(), 0.005)),
+        take_up_s: None,
+        shape: Vec::new(),
+    };
+    let found = [
+        one(EffectKind::CoulombLoad, "coulomb_load", 0.06),
+        one(
+            EffectKind::CoulombLoadFlow,
+            "coulomb_load_back_excess",
+            0.03,
+        ),
+    ];
+    let edited = apply_to_toml(&text, &feric(), &found).expect("applies");
+    assert!(edited.contains("coulomb_load_back = 0.09"), "{edited}");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, &edited).expect("write");
+    let from_toml = sylva_codegen::load_machine(&p)
+        .expect("edited TOML parses")
+        .variant("feric5")
+        .expect("feric5");
+    let mut fitted = nominal.clone();
+    for e in &found {
+        apply_to_machine(&mut fitted, e);
+    }
+    let (d0, dt, dm) = (
+        sylva_codegen::Dynamics::new(nominal.clone()),
+        sylva_codegen::Dynamics::new(from_toml),
+        sylva_codegen::Dynamics::new(fitted),
+    );
+    let n = d0.dof();
+    let mut seen = [false; 2];
+    for (qd0, qdd0) in [(0.4, 3.0), (0.4, -3.0), (-0.5, 2.5), (-0.5, -2.5)] {
+        let (q, mut qd, mut qdd) = (vec![0.1; n], vec![0.0; n], vec![0.0; n]);
+        qd[0] = qd0;
+        qdd[0] = qdd0;
+        let u = d0.inverse_dynamics(&q, &qd, &qdd)[0];
+        let (a, b) = (
+            dt.inverse_dynamics(&q, &qd, &qdd)[0],
+            dm.inverse_dynamics(&q, &qd, &qdd)[0],
+        );
+        assert!(
+            (a - b).abs() < 1e-9 * a.abs().max(1.0),
+            "TOML {a} vs memory {b}"
+        );
+        assert!((a * qd0).abs() > 100.0, "too near the blend");
+        let mu = if a * qd0 > 0.0 { 0.06 } else { 0.09 };
+        seen[usize::from(a * qd0 > 0.0)] = true;
+        let want = u + mu * (qd0 / 0.005f64).tanh() * a.abs();
+        assert!((a - want).abs() < 1e-6 * a.abs(), "{a} vs {want}");
+    }
+    assert_eq!(seen, [true, true]);
+}
