@@ -2010,6 +2010,26 @@ fn diagnose_with(
     }
 }
 
+/// Takes a reading error off an angle channel: `error(k, [q, q̇, q̈])` is
+/// its (q, q̇, q̈) parts at sample k, from the channel's values there before
+/// any is taken off; the rate parts only where the channel's rates are
+/// derived from its positions (a measured rate column comes from its own
+/// sensor).
+fn take_off_reading(ch: &mut crate::data::Channel, error: impl Fn(usize, [f64; 3]) -> [f64; 3]) {
+    let derived_qd = ch.qd_source != crate::data::DerivativeSource::Measured;
+    let derived_qdd = ch.qdd_source != crate::data::DerivativeSource::Measured;
+    for k in 0..ch.q.len() {
+        let [d, d1, d2] = error(k, [ch.q[k], ch.qd[k], ch.qdd[k]]);
+        ch.q[k] -= d;
+        if derived_qd {
+            ch.qd[k] -= d1;
+        }
+        if derived_qdd {
+            ch.qdd[k] -= d2;
+        }
+    }
+}
+
 /// Takes a load picked up during the record (`e`, a `payload_change`) off
 /// the measured torques of `data` from its time on, in the share it has
 /// taken up.
@@ -2178,6 +2198,10 @@ pub fn undo_recording_effects(
             crate::data::correct::uncrosstalk(t, src, e.values[0]);
         }
     }
+    // the model with the effects found, built once for the corrections
+    // that need it (bearing friction, bending, a sling, lift-off)
+    let fitted = std::cell::OnceCell::new();
+    let fitted = || fitted.get_or_init(|| Dynamics::new(with_model_effects(machine, list)));
     // bearing friction growing with the load: its force taken off (the
     // model with the effects found carries the load)
     let bearings: Vec<&&Estimated> = sensor
@@ -2185,8 +2209,8 @@ pub fn undo_recording_effects(
         .filter(|e| e.kind == Some(EffectKind::BearingFriction))
         .collect();
     if !bearings.is_empty() {
-        let dynamics = Dynamics::new(with_model_effects(machine, list));
-        let carried = with_trajectory(&out, dt, |traj| regressors::carried_forces(&dynamics, traj));
+        let dynamics = fitted();
+        let carried = with_trajectory(&out, dt, |traj| regressors::carried_forces(dynamics, traj));
         let n = out.t.len();
         for e in bearings {
             let Some(c) = out.channels.iter().position(|ch| ch.name == e.target) else {
@@ -2233,7 +2257,7 @@ pub fn undo_recording_effects(
         .filter(|e| e.kind == Some(EffectKind::LinkFlex))
         .collect();
     if !flexes.is_empty() {
-        let dynamics = Dynamics::new(with_model_effects(machine, list));
+        let dynamics = fitted();
         let free = dynamics.free().to_vec();
         for e in flexes {
             let (Some((_, along)), Some(index)) = (
@@ -2249,11 +2273,11 @@ pub fn undo_recording_effects(
             let c = free.iter().position(|&i| i == index);
             let measured = c.and_then(|c| out.channels[c].tau.clone());
             let Some(per) = with_trajectory(&out, dt, |traj| {
-                flex::column(&dynamics, traj, index, *along, measured.as_deref())
+                flex::column(dynamics, traj, index, *along, measured.as_deref())
             }) else {
                 continue;
             };
-            take_off(&mut out, &dynamics, e.values[0], &per);
+            take_off(&mut out, dynamics, e.values[0], &per);
         }
     }
     // a load swinging on a sling: its pull beyond the rigid load's taken
@@ -2263,7 +2287,7 @@ pub fn undo_recording_effects(
         .filter(|e| e.kind == Some(EffectKind::HangingLoad))
         .collect();
     if !slings.is_empty() {
-        let dynamics = Dynamics::new(with_model_effects(machine, list));
+        let dynamics = fitted();
         for e in slings {
             let (Some(s), Some(b)) = (
                 sling::Sling::from_named(&e.shape),
@@ -2276,9 +2300,9 @@ pub fn undo_recording_effects(
                 continue;
             };
             let motion =
-                with_trajectory(&out, dt, |traj| sling::link_motions(&dynamics, traj, &[b]));
+                with_trajectory(&out, dt, |traj| sling::link_motions(dynamics, traj, &[b]));
             let pull = motion[0].column(&s, dt);
-            take_off(&mut out, &dynamics, e.values[0], &pull);
+            take_off(&mut out, dynamics, e.values[0], &pull);
         }
     }
     // tyres that can only push: what the linear ones pulled, taken off
@@ -2286,14 +2310,13 @@ pub fn undo_recording_effects(
         .iter()
         .filter(|e| e.kind == Some(EffectKind::TyreLiftoff))
     {
-        // the model with the effects found (a base offset moves the shares)
-        let with = with_model_effects(machine, list);
-        let dynamics = Dynamics::new(with);
+        // (the model with the effects found: a base offset moves the shares)
+        let dynamics = fitted();
         let (q, qd, _) = trajectory(&out);
-        let Some(pull) = regressors::liftoff_force(&dynamics, &q, &qd) else {
+        let Some(pull) = regressors::liftoff_force(dynamics, &q, &qd) else {
             continue;
         };
-        take_off(&mut out, &dynamics, e.values[0], &pull);
+        take_off(&mut out, dynamics, e.values[0], &pull);
     }
     // the ground under a tyre settling: its force's change taken off the
     // base coordinates' (zero) generalized forces
@@ -2435,17 +2458,7 @@ pub fn undo_recording_effects(
             let shift = e.values.get(1).copied().unwrap_or(0.0);
             let drift: Vec<f64> = (0..n).map(|k| e.values[0] * w[k] + shift * dw[k]).collect();
             let (rate, accel) = crate::data::correct::rates(&drift, dt);
-            let derived_qd = ch.qd_source != crate::data::DerivativeSource::Measured;
-            let derived_qdd = ch.qdd_source != crate::data::DerivativeSource::Measured;
-            for k in 0..n {
-                ch.q[k] -= drift[k];
-                if derived_qd {
-                    ch.qd[k] -= rate[k];
-                }
-                if derived_qdd {
-                    ch.qdd[k] -= accel[k];
-                }
-            }
+            take_off_reading(ch, |k, _| [drift[k], rate[k], accel[k]]);
         }
         // play in the sensor's linkage: the reading g·s behind, s the
         // shape of the fit, from the measured rate
@@ -2455,17 +2468,8 @@ pub fn undo_recording_effects(
             && let Some((_, eps)) = e.setting
         {
             let [s, ds, dds] = angle_ripple::play_shape(&ch.qd, eps, dt);
-            let derived_qd = ch.qd_source != crate::data::DerivativeSource::Measured;
-            let derived_qdd = ch.qdd_source != crate::data::DerivativeSource::Measured;
-            for k in 0..ch.q.len() {
-                ch.q[k] -= e.values[0] * s[k];
-                if derived_qd {
-                    ch.qd[k] -= e.values[0] * ds[k];
-                }
-                if derived_qdd {
-                    ch.qdd[k] -= e.values[0] * dds[k];
-                }
-            }
+            let g = e.values[0];
+            take_off_reading(ch, |k, _| [g * s[k], g * ds[k], g * dds[k]]);
         }
         // a reading error periodic in the reading: q − e, q̇ − e′q̇,
         // q̈ − e′q̈ − e″q̇² (first order in e)
@@ -2474,21 +2478,10 @@ pub fn undo_recording_effects(
             .find(|e| e.kind == Some(EffectKind::AngleRipple) && e.target == ch.name)
             && let Some((_, period)) = e.setting
         {
-            // (measured rate columns come from their own sensors)
-            let derived_qd = ch.qd_source != crate::data::DerivativeSource::Measured;
-            let derived_qdd = ch.qdd_source != crate::data::DerivativeSource::Measured;
-            for k in 0..ch.q.len() {
-                let (d, d1, d2) =
-                    angle_ripple::reading_error(period, e.values[0], e.values[1], ch.q[k]);
-                let (qd, qdd) = (ch.qd[k], ch.qdd[k]);
-                ch.q[k] -= d;
-                if derived_qd {
-                    ch.qd[k] -= d1 * qd;
-                }
-                if derived_qdd {
-                    ch.qdd[k] -= d1 * qdd + d2 * qd * qd;
-                }
-            }
+            take_off_reading(ch, |_, [q, qd, qdd]| {
+                let (d, d1, d2) = angle_ripple::reading_error(period, e.values[0], e.values[1], q);
+                [d, d1 * qd, d1 * qdd + d2 * qd * qd]
+            });
         }
         if let (Some(t), true) = (&ch.tau, compliance != 0.0) {
             // the link side: q, q̇, q̈ less compliance times τ and its rates
