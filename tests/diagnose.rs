@@ -3292,6 +3292,87 @@ fn nothing_is_invented_on_a_telehandler_with_nothing_hidden() {
     assert_at_floor(&r);
 }
 
+/// Regression (eleventh blind round, case 5, Pinocchio, 40 s at 150 Hz):
+/// the telehandler's skip of concrete (830 kg on the forks) discharges
+/// 560 kg at a constant rate from 14 s to 26 s; the luff has 1800 N m
+/// more Coulomb friction. The change was found with the one shape the
+/// catalog had, a raised cosine (over 16.5 s from 11.8 s), which left
+/// every coordinate 6–16× its floor: it is a change at a steady rate.
+#[test]
+fn a_load_discharged_at_a_steady_rate_is_found_as_one() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let nominal = sylva_codegen::load_machine(&dir.join("examples/telehandler/machine.toml"))
+        .expect("telehandler");
+    let path =
+        dir.join("tests/data/independent/telehandler_skip_discharged_steadily_luff_coulomb.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "payload_change")
+        .unwrap_or_else(|| panic!("no payload_change: {:?}", r.effects));
+    assert_eq!(e.link.as_deref(), Some("tilt"));
+    let p = |name: &str| e.parameters[name].value;
+    assert!((p("mass") + 560.0).abs() < 10.0, "{e:?}");
+    for (name, truth) in [("com_x", 1.05), ("com_y", -0.3), ("com_z", 0.0)] {
+        assert!((p(name) - truth).abs() < 0.02, "{name}: {e:?}");
+    }
+    assert_eq!(e.settings.get("take_up_steady"), Some(&1.0), "{e:?}");
+    assert!((e.settings["from_s"] - 14.0).abs() < 0.3, "{e:?}");
+    assert!((e.settings["take_up_s"] - 12.0).abs() < 0.5, "{e:?}");
+    let luff = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "coulomb" && e.coordinate.as_deref() == Some("luff"))
+        .expect("luff coulomb");
+    assert!(
+        (luff.parameters["coulomb"].value / 1800.0 - 1.0).abs() < 0.05,
+        "{luff:?}"
+    );
+    for c in &r.coordinates {
+        let bound = if c.name == "tilt" { 5.0 } else { 1.5 };
+        assert!(c.rms_after <= bound * c.noise_floor, "{c:?}");
+    }
+}
+
+/// Regression (eleventh blind round, case 4, Pinocchio, 30 s at 250 Hz):
+/// the loader's telescope slides on two pads, one at the inner section's
+/// root and one at the outer section's mouth 1.8 m out at q = 0, with
+/// friction 0.05 × the pad forces that carry its bending moment and
+/// transverse force. A Coulomb level (577 N) left the telescope 61× its
+/// noise floor.
+#[test]
+fn slide_pad_friction_of_a_telescope_is_found_with_the_pads_overlap() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let nominal = sylva_codegen::load_machine(&dir.join("examples/custom-arm/machine.toml"))
+        .expect("loader3");
+    let path = dir.join("tests/data/independent/loader3_telescope_slide_pad_friction.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "pad_friction")
+        .unwrap_or_else(|| panic!("no pad_friction: {:?}", r.effects));
+    assert_eq!(e.coordinate.as_deref(), Some("telescope"));
+    let mu = e.parameters["pad_friction"].value;
+    assert!((mu / 0.05 - 1.0).abs() < 0.1, "{e:?}");
+    assert!((e.settings["pad_overlap"] - 1.8).abs() < 0.15, "{e:?}");
+    assert!(e.toml.contains("not a model change"), "{}", e.toml);
+    let telescope = r
+        .coordinates
+        .iter()
+        .find(|c| c.name == "telescope")
+        .expect("telescope");
+    assert!(
+        telescope.rms_after < 6.0 * telescope.noise_floor,
+        "{telescope:?}"
+    );
+    assert!(
+        telescope.rms_after < 0.03 * telescope.rms_before,
+        "{telescope:?}"
+    );
+}
+
 /// The TOML `--apply` writes for load friction found by power flow
 /// (`coulomb_load` 0.06, then its back-driven excess 0.03) resolves to the
 /// machine the diagnosis refits with, and both give τ = u + μ|τ|·s with μ

@@ -679,6 +679,7 @@ pub fn apply_to_toml(
             | EffectKind::TyreSettling
             | EffectKind::TyreLiftoff
             | EffectKind::BearingFriction
+            | EffectKind::PadFriction
             | EffectKind::HangingLoad
             | EffectKind::TauHysteresis
             | EffectKind::TauSaturation
@@ -1048,6 +1049,7 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 fmt(c(2))
             );
             let over = e.take_up_s.unwrap_or(0.0);
+            let shape = super::change::TakeUp::of(&e.shape);
             format!(
                 "# not a model change: the machine {} a load at t = {} s{} ({load}); no one \
                  model fits the record: diagnose the parts apart (--to {}, --from {}), the \
@@ -1055,7 +1057,11 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
                 if v[0] >= 0.0 { "picked up" } else { "dropped" },
                 fmt(from),
                 if over > 0.0 {
-                    format!(" over {} s", fmt(over))
+                    let rate = match shape {
+                        super::change::TakeUp::Smooth => "",
+                        super::change::TakeUp::Steady => " at a steady rate",
+                    };
+                    format!("{rate} over {} s", fmt(over))
                 } else {
                     String::new()
                 },
@@ -1136,6 +1142,15 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             t = e.target,
             r = fmt(v[0]),
             mm = fmt(v[0] * 1e3)
+        ),
+        EffectKind::PadFriction => format!(
+            "# not a model change sylva can write: {t}'s slide pads rub with a friction of {mu} \
+             × what they carry (the force across the axis and the bending moment over the \
+             pads' overlap, {l0} m at q = 0); the model's friction cannot depend on that load \
+             (`coulomb` is its mean, `coulomb_slope` its change along the stroke)",
+            t = e.target,
+            mu = fmt(v[0]),
+            l0 = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
         ),
         EffectKind::HangingLoad => {
             let sling = super::sling::Sling::from_named(&e.shape);

@@ -5,42 +5,80 @@
 //! soak up most of its weight (tyre stiffness, offsets, tilts). The
 //! catalog's `payload_change` candidate of a link is its payload columns
 //! switched on at one time, taken up over a while (a log lifted off the
-//! ground takes its weight gradually); [`best_change`] picks the start and
-//! the length: the change that, next to the same columns constant,
-//! explains most of the residual.
+//! ground takes its weight gradually, a skip discharged loses it at a
+//! steady rate); [`best_change`] picks the start, the length and the
+//! shape: the change that, next to the same columns constant, explains
+//! most of the residual.
 
 use nalgebra::{DMatrix, DVector};
 
 /// Columns used to place the change: the mass and its first moments.
 const COLS: usize = 4;
 
-/// Share of a load taken up `x` after it started, taken up over `over`
-/// (the same unit): a raised cosine from 0 to 1, smooth at both ends; a
-/// step when `over` is 0.
-pub fn taken_up(x: f64, over: f64) -> f64 {
+/// How a load changing over a while is taken up.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TakeUp {
+    /// A raised cosine, slow at both ends: a log lifted off the ground.
+    #[default]
+    Smooth,
+    /// A constant rate: a tank drained, a skip of concrete discharged.
+    Steady,
+}
+
+impl TakeUp {
+    /// Both shapes, the default first.
+    pub const ALL: [TakeUp; 2] = [TakeUp::Smooth, TakeUp::Steady];
+
+    /// How a report says it: "taken up" smoothly or "at a steady rate".
+    pub fn taken(self) -> &'static str {
+        match self {
+            TakeUp::Smooth => "taken up",
+            TakeUp::Steady => "at a steady rate",
+        }
+    }
+
+    /// The shape named by a change's settings (`take_up_steady` = 1 for
+    /// [`TakeUp::Steady`]; without it, smooth).
+    pub fn of(shape: &[(String, f64)]) -> TakeUp {
+        if shape.iter().any(|(k, v)| k == "take_up_steady" && *v > 0.5) {
+            TakeUp::Steady
+        } else {
+            TakeUp::Smooth
+        }
+    }
+}
+
+/// Share of a load taken up `x` after it started, over `over` (the same
+/// unit), in the shape `shape`; a step when `over` is 0.
+pub fn taken_up_as(x: f64, over: f64, shape: TakeUp) -> f64 {
     if x < 0.0 {
         0.0
     } else if x >= over {
         1.0
     } else {
-        0.5 - 0.5 * (std::f64::consts::PI * x / over).cos()
+        match shape {
+            TakeUp::Smooth => 0.5 - 0.5 * (std::f64::consts::PI * x / over).cos(),
+            TakeUp::Steady => x / over,
+        }
     }
 }
 
 /// A load change on the output samples: it starts at sample `at` and is
-/// taken up over `len` samples (0: a step).
+/// taken up over `len` samples (0: a step) in the shape `shape`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Change {
     /// First output sample of the change.
     pub at: usize,
     /// Samples over which it is taken up.
     pub len: usize,
+    /// How it is taken up.
+    pub shape: TakeUp,
 }
 
 impl Change {
     /// Share of the load at output sample `k`.
     pub fn share(&self, k: usize) -> f64 {
-        taken_up(k as f64 - self.at as f64, self.len as f64)
+        taken_up_as(k as f64 - self.at as f64, self.len as f64, self.shape)
     }
 }
 
@@ -48,9 +86,16 @@ impl Change {
 /// `rows` rows per sample) that, next to the same columns constant,
 /// explains most of `y`: its start searched between a tenth and nine
 /// tenths of the record in hundredths, its length (up to `max_len`
-/// samples) on a grid 1.5× apart, then both refined to single samples.
+/// samples, taken up as `shape`) on a grid 1.5× apart, then both refined
+/// to single samples.
 /// `None` when the columns are degenerate or the record too short.
-pub fn best_change(cols: &[Vec<f64>], y: &[f64], rows: usize, max_len: usize) -> Option<Change> {
+pub fn best_change(
+    cols: &[Vec<f64>],
+    y: &[f64],
+    rows: usize,
+    max_len: usize,
+    shape: TakeUp,
+) -> Option<Change> {
     if rows == 0 || cols.len() < COLS {
         return None;
     }
@@ -74,7 +119,7 @@ pub fn best_change(cols: &[Vec<f64>], y: &[f64], rows: usize, max_len: usize) ->
     let step = (samples / 100).max(1);
     for &len in &lens {
         for at in (first..=last.saturating_sub(len)).step_by(step) {
-            s.consider(Change { at, len });
+            s.consider(Change { at, len, shape });
         }
     }
     s.refine_start(step);
@@ -87,7 +132,7 @@ pub fn best_change(cols: &[Vec<f64>], y: &[f64], rows: usize, max_len: usize) ->
         for len in std::iter::once(0).chain(lo..=hi) {
             let centre = mid.saturating_sub(len / 2);
             for at in centre.saturating_sub(step)..=centre + step {
-                s.consider(Change { at, len });
+                s.consider(Change { at, len, ..c });
             }
         }
     }
@@ -275,6 +320,10 @@ pub fn is_change(cols: &[Vec<f64>], y: &[f64], rows: usize, c: Change) -> bool {
 mod tests {
     use super::*;
 
+    fn taken_up(x: f64, over: f64) -> f64 {
+        taken_up_as(x, over, TakeUp::Smooth)
+    }
+
     /// Deterministic noise in [−1, 1].
     fn noise(k: usize) -> f64 {
         let x = (k as f64 * 12.9898).sin() * 43758.5453;
@@ -292,7 +341,11 @@ mod tests {
     }
 
     fn at(at: usize) -> Option<Change> {
-        Some(Change { at, len: 0 })
+        Some(Change {
+            at,
+            len: 0,
+            shape: TakeUp::Smooth,
+        })
     }
 
     #[test]
@@ -306,16 +359,16 @@ mod tests {
                     20.0 * cols[1][k] + if k >= s { 30.0 * cols[0][k] } else { 0.0 } + noise(k)
                 })
                 .collect();
-            assert_eq!(best_change(&cols, &y, 1, 0), at(s));
+            assert_eq!(best_change(&cols, &y, 1, 0, TakeUp::Smooth), at(s));
             // allowed to take it up over a while, it still takes it at once
-            let c = best_change(&cols, &y, 1, 300).unwrap();
+            let c = best_change(&cols, &y, 1, 300, TakeUp::Smooth).unwrap();
             assert!(c.len <= 2 && c.at.abs_diff(s) <= 1, "{c:?}");
         }
         // a load dropped: the step is negative
         let y: Vec<f64> = (0..n)
             .map(|k| if k < 900 { 30.0 * cols[0][k] } else { 0.0 } + noise(k))
             .collect();
-        assert_eq!(best_change(&cols, &y, 1, 0), at(900));
+        assert_eq!(best_change(&cols, &y, 1, 0, TakeUp::Smooth), at(900));
     }
 
     #[test]
@@ -327,20 +380,55 @@ mod tests {
             let y: Vec<f64> = (0..n)
                 .map(|k| 30.0 * (cols[0][k] + 0.5 * cols[2][k]) * h(k) + noise(k))
                 .collect();
-            let c = best_change(&cols, &y, 1, 400).unwrap();
+            let c = best_change(&cols, &y, 1, 400, TakeUp::Smooth).unwrap();
             assert!(c.at.abs_diff(s) <= 2, "{c:?}");
             assert!((c.len as f64 / len as f64 - 1.0).abs() < 0.05, "{c:?}");
+            assert_eq!(c.shape, TakeUp::Smooth);
             assert!(is_change(&cols, &y, 1, c));
             // a step in the middle of it explains less
             let step = Change {
                 at: s + len / 2,
                 len: 0,
+                shape: TakeUp::Smooth,
             };
             assert!(
                 Sums::new(&cols, &y, 1, n).explained(step)
                     < Sums::new(&cols, &y, 1, n).explained(c)
             );
         }
+    }
+
+    #[test]
+    fn a_load_lost_at_a_steady_rate_is_found_as_one() {
+        let n = 3000;
+        let cols = columns(n);
+        for (s, len) in [(900, 400), (1700, 120)] {
+            let y: Vec<f64> = (0..n)
+                .map(|k| {
+                    let h = taken_up_as(k as f64 - s as f64, len as f64, TakeUp::Steady);
+                    30.0 * cols[1][k] - 25.0 * cols[0][k] * h + noise(k)
+                })
+                .collect();
+            let c = best_change(&cols, &y, 1, 500, TakeUp::Steady).unwrap();
+            assert!(c.at.abs_diff(s) <= 3, "{c:?}");
+            assert!((c.len as f64 / len as f64 - 1.0).abs() < 0.04, "{c:?}");
+            assert!(is_change(&cols, &y, 1, c));
+            // the best smooth change explains less
+            let smooth = best_change(&cols, &y, 1, 500, TakeUp::Smooth).unwrap();
+            let sums = Sums::new(&cols, &y, 1, n);
+            assert!(sums.explained(smooth) < sums.explained(c), "{smooth:?}");
+        }
+    }
+
+    #[test]
+    fn the_steady_share_is_linear_and_the_smooth_one_is_not() {
+        for x in [0.3, 1.0, 1.7] {
+            assert!((taken_up_as(x, 2.0, TakeUp::Steady) - x / 2.0).abs() < 1e-15);
+        }
+        assert_eq!(taken_up_as(2.5, 2.0, TakeUp::Steady), 1.0);
+        assert_eq!(taken_up_as(-0.5, 2.0, TakeUp::Steady), 0.0);
+        assert_eq!(taken_up_as(0.0, 0.0, TakeUp::Steady), 1.0);
+        assert!((taken_up(0.5, 2.0) - 0.25).abs() > 0.05);
     }
 
     #[test]
@@ -364,10 +452,15 @@ mod tests {
         let step: Vec<f64> = (0..n)
             .map(|k| if k >= 1100 { 30.0 * cols[0][k] } else { 0.0 } + noise(k))
             .collect();
-        assert!(is_change(&cols, &step, 1, Change { at: 1100, len: 0 }));
+        let at_once = Change {
+            at: 1100,
+            len: 0,
+            shape: TakeUp::Smooth,
+        };
+        assert!(is_change(&cols, &step, 1, at_once));
         let constant: Vec<f64> = (0..n).map(|k| 30.0 * cols[0][k] + noise(k)).collect();
         // the best change of a constant load is as early as the search goes
-        let c = best_change(&cols, &constant, 1, 200).unwrap();
+        let c = best_change(&cols, &constant, 1, 200, TakeUp::Smooth).unwrap();
         assert!(!is_change(&cols, &constant, 1, c), "{c:?}");
     }
 
@@ -378,10 +471,10 @@ mod tests {
         let y: Vec<f64> = (0..2 * n)
             .map(|e| if e / 2 >= 640 { 10.0 * cols[2][e] } else { 0.0 } + noise(e))
             .collect();
-        assert_eq!(best_change(&cols, &y, 2, 0), at(640));
+        assert_eq!(best_change(&cols, &y, 2, 0, TakeUp::Smooth), at(640));
         let zero = vec![vec![0.0; 2 * n]; COLS];
-        assert_eq!(best_change(&zero, &y, 2, 50), None);
-        assert_eq!(best_change(&cols[..2], &y, 2, 50), None);
-        assert_eq!(best_change(&cols, &y[..20], 2, 50), None);
+        assert_eq!(best_change(&zero, &y, 2, 50, TakeUp::Smooth), None);
+        assert_eq!(best_change(&cols[..2], &y, 2, 50, TakeUp::Smooth), None);
+        assert_eq!(best_change(&cols, &y[..20], 2, 50, TakeUp::Smooth), None);
     }
 }

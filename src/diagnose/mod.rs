@@ -561,6 +561,7 @@ fn refit_options(
     let ripple_at = settled(&copts.ripple_at, EffectKind::Ripple);
     let hysteresis_at = settled(&copts.hysteresis_at, EffectKind::TauHysteresis);
     let saturation_at = settled(&copts.saturation_at, EffectKind::TauSaturation);
+    let pad_at = settled(&copts.pad_at, EffectKind::PadFriction);
     let angle_ripple_at = settled(&copts.angle_ripple_at, EffectKind::AngleRipple);
     let play_at = settled(&copts.play_at, EffectKind::AnglePlay);
     let flex_at = settled(&copts.flex_at, EffectKind::LinkFlex);
@@ -590,7 +591,8 @@ fn refit_options(
     {
         if let Some((_, at)) = e.setting {
             change_at.retain(|x| x.0 != e.target);
-            change_at.push((e.target.clone(), at, e.take_up_s.unwrap_or(0.0)));
+            let shape = change::TakeUp::of(&e.shape);
+            change_at.push((e.target.clone(), at, e.take_up_s.unwrap_or(0.0), shape));
         }
     }
     let mut sling_at = copts.sling_at.clone();
@@ -612,6 +614,7 @@ fn refit_options(
         sling_at,
         hysteresis_at,
         saturation_at,
+        pad_at,
         angle_ripple_at,
         play_at,
         flex_at,
@@ -779,6 +782,10 @@ fn plausible(
         EffectKind::BearingFriction if !(0.0..0.5).contains(&values[0]) => Err(format!(
             "a bearing friction of {:.3} m × the force carried (μ × the pin's radius) is not a \
              bearing's",
+            values[0]
+        )),
+        EffectKind::PadFriction if !(0.0..1.0).contains(&values[0]) => Err(format!(
+            "a slide-pad friction coefficient of {:.3} is not a pad's",
             values[0]
         )),
         EffectKind::HangingLoad if values[0] <= 0.0 => neg("a hanging load's mass"),
@@ -1153,6 +1160,7 @@ fn refine_smoothing(
                         | EffectKind::CoulombLoad
                         | EffectKind::CoulombLoadFlow
                         | EffectKind::BearingFriction
+                        | EffectKind::PadFriction
                 )
             )
         })
@@ -1981,13 +1989,16 @@ fn diagnose_with(
     let changed = estimates
         .iter()
         .find(|e| e.kind == Some(EffectKind::PayloadChange))
-        .and_then(|e| Some((e.setting.as_ref()?.1, e.take_up_s.unwrap_or(0.0))));
+        .and_then(|e| {
+            let shape = change::TakeUp::of(&e.shape);
+            Some((e.setting.as_ref()?.1, e.take_up_s.unwrap_or(0.0), shape))
+        });
     let verdict = match changed {
-        Some((at, over)) => format!(
+        Some((at, over, shape)) => format!(
             "the machine changed during the record (a load at t ≈ {at:.2} s{}: diagnose the \
              parts apart); {verdict_of}",
             if over > 0.0 {
-                format!(", taken up over {over:.2} s")
+                format!(", {} over {over:.2} s", shape.taken())
             } else {
                 String::new()
             }
@@ -2068,10 +2079,10 @@ fn take_off_load(machine: &Machine, data: &mut Dataset, e: &Estimated) {
         }
     }
     // the share taken up so far (from the catalog's start sample on)
-    let over = e.take_up_s.unwrap_or(0.0);
+    let (over, shape) = (e.take_up_s.unwrap_or(0.0), change::TakeUp::of(&e.shape));
     let start = data.t[first];
     for k in first..n {
-        let h = change::taken_up(data.t[k] - start, over);
+        let h = change::taken_up_as(data.t[k] - start, over, shape);
         let t1 = loaded.inverse_dynamics(&q[k], &qd[k], &qdd[k]);
         let t0 = nominal.inverse_dynamics(&q[k], &qd[k], &qdd[k]);
         for (c, ch) in data.channels.iter_mut().enumerate() {
@@ -2216,15 +2227,43 @@ pub fn undo_recording_effects(
             let Some(c) = out.channels.iter().position(|ch| ch.name == e.target) else {
                 continue;
             };
-            let eps = dynamics.machine().joints[dynamics.free()[c]]
-                .effects
-                .coulomb_smoothing;
-            let eps = if eps > 0.0 { eps } else { 0.01 };
+            let eps = friction_smoothing(dynamics, c);
             let ch = &mut out.channels[c];
             let qd: Vec<f64> = ch.qd.clone();
             let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
             for (k, t) in t.iter_mut().enumerate() {
                 *t -= e.values[0] * carried[c][k] * (qd[k] / eps).tanh();
+            }
+        }
+    }
+    // slide-pad friction growing with what the pads carry: its force
+    // taken off (the model with the effects found carries the load)
+    let pads: Vec<&&Estimated> = sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::PadFriction))
+        .collect();
+    if !pads.is_empty() {
+        let dynamics = fitted();
+        let wrenches = with_trajectory(&out, dt, |traj| {
+            regressors::carried_wrenches(dynamics, traj)
+        });
+        let n = out.t.len();
+        for e in pads {
+            let Some(c) = out.channels.iter().position(|ch| ch.name == e.target) else {
+                continue;
+            };
+            let (Some(Some(w)), Some((_, l0))) = (wrenches.get(c), &e.setting) else {
+                continue;
+            };
+            let eps = friction_smoothing(dynamics, c);
+            let ch = &mut out.channels[c];
+            let (q, qd) = (ch.q.clone(), ch.qd.clone());
+            let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+            for (k, t) in t.iter_mut().enumerate() {
+                let load = regressors::pad_load(&w[k], l0 - q[k]);
+                if load.is_finite() {
+                    *t -= e.values[0] * load * (qd[k] / eps).tanh();
+                }
             }
         }
     }
@@ -3614,4 +3653,13 @@ pub fn noise_floor(dynamics: &Dynamics, data: &Dataset) -> Vec<f64> {
     let machine = dynamics.machine();
     let prepared = prepare(machine, data, Some(&Default::default()));
     floor_of(machine, data, &prepared)
+}
+
+/// The Coulomb smoothing velocity of coordinate `c` (the model's, else
+/// 0.01): what a friction undone in the data switches with.
+fn friction_smoothing(dynamics: &Dynamics, c: usize) -> f64 {
+    let eps = dynamics.machine().joints[dynamics.free()[c]]
+        .effects
+        .coulomb_smoothing;
+    if eps > 0.0 { eps } else { 0.01 }
 }

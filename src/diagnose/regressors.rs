@@ -160,6 +160,15 @@ pub enum EffectKind {
     /// radius. The model's friction cannot depend on it: undone in the
     /// data, named in a note.
     BearingFriction,
+    /// Slide pads of a prismatic joint (a telescope's inner section in
+    /// its outer one) whose friction grows with what they carry: a Coulomb
+    /// level μ·(|f⊥ − b/L| + |b/L|), f⊥ the force the joint carries across
+    /// its axis, b = m⊥ × a its bending moment as a force pair over unit
+    /// length, L = L₀ − q the overlap between the pad at the joint's
+    /// origin and the one fixed in its parent (L₀ its setting). The
+    /// model's friction cannot depend on it: undone in the data, named in
+    /// a note.
+    PadFriction,
     /// Tyres that can only push: where a tyre's linear force P − k·z − b·ż
     /// (P its share of the static load) turns negative, it has left the
     /// ground and carries nothing, while the model's linear tyre pulls the
@@ -282,6 +291,7 @@ impl EffectKind {
             EffectKind::TyreSettling => "tyre_settling",
             EffectKind::TyreLiftoff => "tyre_liftoff",
             EffectKind::BearingFriction => "bearing_friction",
+            EffectKind::PadFriction => "pad_friction",
             EffectKind::HangingLoad => "hanging_load",
             EffectKind::TauHysteresis => "tau_hysteresis",
             EffectKind::TauSaturation => "tau_saturation",
@@ -354,6 +364,7 @@ impl EffectKind {
                 | EffectKind::TyreSettling
                 | EffectKind::TyreLiftoff
                 | EffectKind::BearingFriction
+                | EffectKind::PadFriction
                 | EffectKind::HangingLoad
                 | EffectKind::TauHysteresis
                 | EffectKind::TauSaturation
@@ -1061,6 +1072,85 @@ pub fn carried_forces(dynamics: &Dynamics, traj: &Trajectory<'_>) -> Vec<Vec<f64
         .collect()
 }
 
+/// What a prismatic joint carries besides its drive at one sample: the
+/// force across its axis and its bending moment as a force pair over unit
+/// length (see [`carried_wrenches`]).
+pub type Carried = [[f64; 3]; 2];
+
+/// At each prismatic coordinate (`None` at the others), per sample, what
+/// the joint carries besides its drive: the force across its axis f⊥ and
+/// its bending moment as a force pair over unit length, b = m⊥ × a (a the
+/// axis, m⊥ the moment about its origin across the axis), in its frame.
+pub fn carried_wrenches(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+) -> Vec<Option<Vec<[[f64; 3]; 2]>>> {
+    let m = dynamics.machine();
+    let free = dynamics.free();
+    let prismatic: Vec<bool> = free
+        .iter()
+        .map(|&i| m.joints[i].kind == JointKind::Prismatic)
+        .collect();
+    if !prismatic.contains(&true) {
+        return vec![None; free.len()];
+    }
+    let across = |v: [f64; 3], a: [f64; 3]| {
+        let d = v[0] * a[0] + v[1] * a[1] + v[2] * a[2];
+        [v[0] - d * a[0], v[1] - d * a[1], v[2] - d * a[2]]
+    };
+    let per: Vec<Vec<Carried>> = (0..traj.q.len())
+        .into_par_iter()
+        .map(|k| {
+            let (qa, qda, qdda) = (
+                expand(m, &traj.q[k], true),
+                expand(m, &traj.qd[k], false),
+                expand(m, &traj.qdd[k], false),
+            );
+            let (_, terms) = rnea_terms(m, &qa, &qda, &qdda, m.gravity);
+            free.iter()
+                .zip(&prismatic)
+                .filter(|x| *x.1)
+                .map(|(&i, _)| {
+                    let a = m.joints[i].axis;
+                    let (f, n) = (across(terms[i].f, a), across(terms[i].n, a));
+                    let b = [
+                        n[1] * a[2] - n[2] * a[1],
+                        n[2] * a[0] - n[0] * a[2],
+                        n[0] * a[1] - n[1] * a[0],
+                    ];
+                    [f, b]
+                })
+                .collect()
+        })
+        .collect();
+    let mut next = 0;
+    prismatic
+        .iter()
+        .map(|&p| {
+            p.then(|| {
+                let col = per.iter().map(|v| v[next]).collect();
+                next += 1;
+                col
+            })
+        })
+        .collect()
+}
+
+/// What two slide pads carry, `overlap` apart along the axis, for the
+/// force across it and the bending moment `w` of [`carried_wrenches`]:
+/// |f⊥ − b/L| + |b/L| (the far pad takes the moment over the overlap, the
+/// near one the rest of the force). Infinite when the overlap is not
+/// positive.
+pub fn pad_load(w: &Carried, overlap: f64) -> f64 {
+    if overlap <= 0.0 {
+        return f64::INFINITY;
+    }
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let [f, b] = *w;
+    let far = [b[0] / overlap, b[1] / overlap, b[2] / overlap];
+    norm([f[0] - far[0], f[1] - far[1], f[2] - far[2]]) + norm(far)
+}
+
 /// Each tyre's linear force per sample, N (positive pushing up): its share
 /// P of the static load, the min-norm split of the generalized tyre force
 /// at q = 0, q̇ = 0 (K·rest − preload − offset) over the tyres' levers, less k·z and
@@ -1197,9 +1287,9 @@ pub struct CatalogOptions {
     /// Never build these candidates (kind, target; target `*`: at any).
     pub exclude: Vec<(EffectKind, String)>,
     /// Links whose load change is settled (a fitted one): its start (the
-    /// data's `t`, s) and the seconds it takes up the load over, instead
-    /// of the best change for the residual.
-    pub change_at: Vec<(String, f64, f64)>,
+    /// data's `t`, s), the seconds it takes up the load over and how,
+    /// instead of the best change for the residual.
+    pub change_at: Vec<(String, f64, f64, crate::diagnose::change::TakeUp)>,
     /// Joints whose ripple period is settled (a fitted one), instead of
     /// the best period for the residual.
     pub ripple_at: Vec<(String, f64)>,
@@ -1217,6 +1307,9 @@ pub struct CatalogOptions {
     pub hysteresis_at: Vec<(String, f64)>,
     /// Torque channels whose saturation knee is settled (a fitted one).
     pub saturation_at: Vec<(String, f64)>,
+    /// Prismatic joints whose slide pads' overlap at q = 0 is settled (a
+    /// fitted `pad_friction`'s), m, instead of the best for the residual.
+    pub pad_at: Vec<(String, f64)>,
     /// Angle channels whose reading ripple's period is settled (a fitted
     /// one), instead of the best period for the residual.
     pub angle_ripple_at: Vec<(String, f64)>,
@@ -1255,6 +1348,7 @@ impl Default for CatalogOptions {
             sling_at: Vec::new(),
             hysteresis_at: Vec::new(),
             saturation_at: Vec::new(),
+            pad_at: Vec::new(),
             angle_ripple_at: Vec::new(),
             play_at: Vec::new(),
             flex_at: Vec::new(),
@@ -1391,6 +1485,54 @@ pub fn tilted(m: &Machine, axis: usize, angle: f64) -> Machine {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Slide pads under a horizontal prismatic joint holding its section
+    /// still, mass m with its centre c out from the near pad: the pads
+    /// share the weight (m g in all) while the centre lies between them,
+    /// and past the far pad (at L) it tips the section over it, the pads
+    /// then carrying m g c/L and m g (c/L − 1) (statics of a beam on two
+    /// supports).
+    #[test]
+    fn slide_pads_carry_a_still_section_as_a_beam_on_two_supports() {
+        let (m, g) = (150.0, 9.80665);
+        for c in [0.4, 1.3, 2.5] {
+            let toml = format!(
+                "[machine]\nname = \"slide\"\n\n[[link]]\nname = \"arm\"\njoint = \
+                 \"prismatic\"\nrole = \"actuated\"\norigin_xyz = [0.5, 0.0, 1.0]\naxis = \
+                 [1.0, 0.0, 0.0]\nmass = {m}\ncom = [{c}, 0.0, 0.0]\ninertia = {{ ixx = 1.0, \
+                 iyy = 5.0, izz = 5.0 }}\n"
+            );
+            let machine = sylva_codegen::parse_machine(&toml, "slide.toml").expect("parses");
+            let dynamics = Dynamics::new(machine);
+            let (q, z) = (vec![vec![0.3]; 3], vec![vec![0.0]; 3]);
+            let traj = Trajectory {
+                q: &q,
+                qd: &z,
+                qdd: &z,
+                smooth: &[],
+                dt: 0.01,
+                t0: 0.0,
+            };
+            let w = carried_wrenches(&dynamics, &traj);
+            let w = w[0].as_ref().expect("prismatic")[1];
+            // the weight across the axis, none along it
+            let f = w[0];
+            assert!((f[2] - m * g).abs() < 1e-9 && f[0].abs() < 1e-9, "{f:?}");
+            for l in [0.8, 1.8, 3.0] {
+                let want = if c <= l {
+                    m * g
+                } else {
+                    m * g * (2.0 * c / l - 1.0)
+                };
+                let got = pad_load(&w, l);
+                assert!(
+                    (got - want).abs() < 1e-9 * want,
+                    "c {c}, L {l}: {got} vs {want}"
+                );
+            }
+            assert_eq!(pad_load(&w, 0.0), f64::INFINITY);
+        }
+    }
 
     /// A channel read through τ − c·sign(τ)(|τ| − k)³ beyond the knee is
     /// read back exactly on the rising branch, and untouched below it.

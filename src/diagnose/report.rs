@@ -192,6 +192,10 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::PadFriction => {
+            coordinate = Some(e.target.clone());
+            parameters.insert("pad_friction".into(), param(v[0], var(0)));
+        }
         EffectKind::AnglePlay => {
             coordinate = Some(e.target.clone());
             parameters.insert("play_half".into(), param(v[0], var(0)));

@@ -3,7 +3,8 @@
 
 use super::Context;
 use crate::diagnose::regressors::{
-    Candidate, EffectKind, best_match, never_rests, only_best, warmup_shape, warmup_times,
+    Candidate, EffectKind, best_match, best_setting, never_rests, only_best, pad_load,
+    warmup_shape, warmup_times,
 };
 use sylva_codegen::{JointKind, Role};
 
@@ -223,6 +224,41 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
                         ));
                     }
                 }
+                // slide pads of a prismatic joint (a telescope's inner
+                // section in its outer one): friction μ × what the pads
+                // carry, the force across the axis and the bending moment
+                // over the overlap L₀ − q, L₀ searched (or settled)
+                if j.kind == JointKind::Prismatic
+                    && opts.wants(EffectKind::PadFriction, &name)
+                    && let Some(Some(w)) = cx.wrenches().get(c)
+                {
+                    let reach = (0..layout.samples)
+                        .map(|k| traj.q[k][c])
+                        .fold(f64::NEG_INFINITY, f64::max);
+                    let col_at = |l0: f64| {
+                        if l0 <= reach + PAD_MIN_OVERLAP {
+                            return None;
+                        }
+                        let col =
+                            signal(&|k| pad_load(&w[k], l0 - traj.q[k][c]) * (qd(k) / eps).tanh());
+                        layout.single(c, |k| col[k])
+                    };
+                    let settled = opts.pad_at.iter().find(|x| x.0 == name).map(|x| x.1);
+                    let found = match settled {
+                        Some(l0) => col_at(l0).map(|col| (l0, col)),
+                        None => best_pad_overlap(reach, residual, col_at),
+                    };
+                    if let Some((l0, col)) = found {
+                        out.push(Candidate::single(
+                            EffectKind::PadFriction,
+                            name.clone(),
+                            "pad_friction",
+                            col,
+                            Some(("pad_overlap", l0)),
+                            c,
+                        ));
+                    }
+                }
                 // friction warming up during the record: the viscous and
                 // Coulomb signals times a decay in time, its mean removed
                 // (the level itself is the plain candidate)
@@ -351,4 +387,49 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
         }
     }
     out
+}
+
+/// The least overlap of slide pads over the record, m: a joint extended to
+/// within this of the far pad would have left it.
+const PAD_MIN_OVERLAP: f64 = 0.1;
+
+/// The pads' overlap at q = 0 whose column best matches the residual:
+/// `reach` (the farthest q) plus 0.1 to 12.8 m on a grid 2^½ apart, then
+/// refined between the best one's neighbours by golden sections.
+fn best_pad_overlap(
+    reach: f64,
+    residual: &[f64],
+    col_at: impl Fn(f64) -> Option<Vec<f64>>,
+) -> Option<(f64, Vec<f64>)> {
+    let grid: Vec<f64> = (0..=14)
+        .map(|i| reach + PAD_MIN_OVERLAP * 2f64.powf(0.5 * i as f64 + 0.01))
+        .collect();
+    let (l0, _) = best_setting(grid.iter().copied(), residual, &col_at)?;
+    let score = |x: f64| col_at(x).map_or(0.0, |c| best_match(&c, residual));
+    // golden sections on ln(L₀ − reach) between the grid neighbours
+    let (mut a, mut b) = ((l0 - reach).ln() - 0.35, (l0 - reach).ln() + 0.35);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let at = |u: f64| reach + u.exp();
+    let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+    let (mut f1, mut f2) = (score(at(x1)), score(at(x2)));
+    for _ in 0..12 {
+        if f1 >= f2 {
+            b = x2;
+            (x2, f2) = (x1, f1);
+            x1 = b - g * (b - a);
+            f1 = score(at(x1));
+        } else {
+            a = x1;
+            (x1, f1) = (x2, f2);
+            x2 = a + g * (b - a);
+            f2 = score(at(x2));
+        }
+    }
+    let refined = at(0.5 * (a + b));
+    let l0 = if score(refined) >= score(l0) {
+        refined
+    } else {
+        l0
+    };
+    col_at(l0).map(|c| (l0, c))
 }

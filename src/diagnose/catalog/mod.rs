@@ -15,7 +15,8 @@ mod reading;
 mod world;
 
 use super::regressors::{
-    Candidate, CatalogOptions, EffectKind, Layout, Partials, Trajectory, carried_forces,
+    Candidate, Carried, CatalogOptions, EffectKind, Layout, Partials, Trajectory, carried_forces,
+    carried_wrenches,
 };
 use rayon::prelude::*;
 use std::sync::OnceLock;
@@ -52,6 +53,7 @@ pub(crate) struct Context<'a> {
     pub channels: Channels<'a>,
     nominal: OnceLock<Vec<Vec<f64>>>,
     carried: OnceLock<Vec<Vec<f64>>>,
+    wrenches: OnceLock<Vec<Option<Vec<Carried>>>>,
 }
 
 impl<'a> Context<'a> {
@@ -76,6 +78,7 @@ impl<'a> Context<'a> {
             channels,
             nominal: OnceLock::new(),
             carried: OnceLock::new(),
+            wrenches: OnceLock::new(),
         }
     }
 
@@ -104,6 +107,13 @@ impl<'a> Context<'a> {
     pub(crate) fn carried(&self) -> &[Vec<f64>] {
         self.carried
             .get_or_init(|| carried_forces(self.dynamics, self.traj))
+    }
+
+    /// What each prismatic joint carries across its axis, per sample
+    /// ([`carried_wrenches`]), computed once.
+    pub(crate) fn wrenches(&self) -> &[Option<Vec<Carried>>] {
+        self.wrenches
+            .get_or_init(|| carried_wrenches(self.dynamics, self.traj))
     }
 
     /// The stacked column of a reading error at coordinate `c` whose parts

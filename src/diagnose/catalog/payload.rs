@@ -2,7 +2,7 @@
 //! load taken up during the record (a log gripped), found in time.
 
 use super::Context;
-use crate::diagnose::change;
+use crate::diagnose::change::{self, TakeUp};
 use crate::diagnose::regressors::{
     Candidate, EffectKind, PAYLOAD_PARAMS, body_regressor_into, body_regressors, expand,
     free_positions,
@@ -111,9 +111,9 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
             }
             // the columns of a load taken up from input sample `from` over
             // `over` seconds
-            let raw = |from: usize, over: f64, p: usize| {
+            let raw = |from: usize, over: f64, shape: TakeUp, p: usize| {
                 layout.stack_fn(layout.samples, |k, c| {
-                    let h = change::taken_up((k as f64 - from as f64) * traj.dt, over);
+                    let h = change::taken_up_as((k as f64 - from as f64) * traj.dt, over, shape);
                     if h > 0.0 {
                         h * series[(bi * 10 + p) * n + c][k]
                     } else {
@@ -121,90 +121,119 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
                     }
                 })
             };
-            let (from, over) = match opts.change_at.iter().find(|x| x.0 == *name) {
-                Some(&(_, at, over)) => {
-                    (((at - traj.t0) / traj.dt).round().max(0.0) as usize, over)
-                }
+            let (from, over, shape) = match opts.change_at.iter().find(|x| x.0 == *name) {
+                Some(&(_, at, over, shape)) => (
+                    ((at - traj.t0) / traj.dt).round().max(0.0) as usize,
+                    over,
+                    shape,
+                ),
                 None => {
-                    let cols: Vec<Vec<f64>> = (0..4).map(|p| raw(0, 0.0, p)).collect();
+                    let cols: Vec<Vec<f64>> =
+                        (0..4).map(|p| raw(0, 0.0, TakeUp::Smooth, p)).collect();
                     // spacing of the output samples, s
                     let spacing = layout.stride.max(1) as f64 * traj.dt;
                     let longest = (MAX_TAKE_UP_S.min(layout.samples as f64 * traj.dt / 5.0)
                         / spacing) as usize;
-                    let c = change::best_change(&cols, residual, rows, longest)?;
+                    let c = change::best_change(&cols, residual, rows, longest, TakeUp::Smooth)?;
                     if !change::is_change(&cols, residual, rows, c) {
                         return None;
                     }
-                    let (from, over) = (layout.input_index(c.at), c.len as f64 * spacing);
-                    if c.len == 0 {
-                        // a step: where the scan of output samples puts it
-                        (from, 0.0)
-                    } else {
-                        // the scan weights filtered columns, which blurs a
-                        // ramp by the filter: refined on exact columns,
-                        // filtered only within the kernel's reach of the
-                        // ramp (before it they are zero, after it `cols`)
-                        let h = layout.kernel.len() / 2;
-                        let exact = |from: usize, over: f64| {
-                            let end = from + (over / traj.dt).ceil() as usize;
-                            // the share taken up at each input sample of the ramp
-                            let ramp: Vec<f64> = (from..end)
-                                .map(|k| {
-                                    let t = (k - from) as f64 * traj.dt;
-                                    change::taken_up(t, over)
-                                })
-                                .collect();
-                            let share = |k: usize| match k.checked_sub(from) {
-                                None => 0.0,
-                                Some(i) => ramp.get(i).copied().unwrap_or(1.0),
-                            };
-                            let mut changed: Vec<Vec<f64>> =
-                                cols.iter().take(4).map(|c| vec![0.0; c.len()]).collect();
-                            let mut taps = Vec::with_capacity(layout.kernel.len());
-                            for i in 0..layout.out_samples() {
-                                let at = layout.input_index(i);
-                                if at + h < from {
-                                    continue;
+                    // the scan weights filtered columns, which blurs a
+                    // ramp by the filter: refined on exact columns,
+                    // filtered only within the kernel's reach of the
+                    // ramp (before it they are zero, after it `cols`)
+                    let h = layout.kernel.len() / 2;
+                    let exact = |from: usize, over: f64, shape: TakeUp| {
+                        let end = from + (over / traj.dt).ceil() as usize;
+                        // the share taken up at each input sample of the ramp
+                        let ramp: Vec<f64> = (from..end)
+                            .map(|k| {
+                                let t = (k - from) as f64 * traj.dt;
+                                change::taken_up_as(t, over, shape)
+                            })
+                            .collect();
+                        let share = |k: usize| match k.checked_sub(from) {
+                            None => 0.0,
+                            Some(i) => ramp.get(i).copied().unwrap_or(1.0),
+                        };
+                        let mut changed: Vec<Vec<f64>> =
+                            cols.iter().take(4).map(|c| vec![0.0; c.len()]).collect();
+                        let mut taps = Vec::with_capacity(layout.kernel.len());
+                        for i in 0..layout.out_samples() {
+                            let at = layout.input_index(i);
+                            if at + h < from {
+                                continue;
+                            }
+                            let out = i * rows..(i + 1) * rows;
+                            if at >= end + h {
+                                for (ch, co) in changed.iter_mut().zip(&cols) {
+                                    ch[out.clone()].copy_from_slice(&co[out.clone()]);
                                 }
-                                let out = i * rows..(i + 1) * rows;
-                                if at >= end + h {
-                                    for (ch, co) in changed.iter_mut().zip(&cols) {
-                                        ch[out.clone()].copy_from_slice(&co[out.clone()]);
-                                    }
-                                    continue;
-                                }
-                                // kernel × share at each input tap, and the
-                                // taps' weight (renormalised at the ends)
-                                taps.clear();
-                                let mut w = 0.0;
-                                for (j, kj) in layout.kernel.iter().enumerate() {
-                                    if let Some(k) = (at + j).checked_sub(h)
-                                        && k < layout.samples
-                                    {
-                                        taps.push((k, kj * share(k)));
-                                        w += kj;
-                                    }
-                                }
-                                for (p, ch) in changed.iter_mut().enumerate() {
-                                    let x = &series[(bi * 10 + p) * n..(bi * 10 + p + 1) * n];
-                                    for (ri, &c) in layout.rows.iter().enumerate() {
-                                        let s: f64 = taps.iter().map(|&(k, a)| a * x[c][k]).sum();
-                                        ch[i * rows + ri] = layout.weight[ri]
-                                            * if w > 0.0 { s / w } else { share(at) * x[c][at] };
-                                    }
+                                continue;
+                            }
+                            // kernel × share at each input tap, and the
+                            // taps' weight (renormalised at the ends)
+                            taps.clear();
+                            let mut w = 0.0;
+                            for (j, kj) in layout.kernel.iter().enumerate() {
+                                if let Some(k) = (at + j).checked_sub(h)
+                                    && k < layout.samples
+                                {
+                                    taps.push((k, kj * share(k)));
+                                    w += kj;
                                 }
                             }
-                            change::explained_by(&cols, &changed, residual)
-                        };
-                        let bounds = (
-                            layout.input_index(0),
-                            layout.input_index(layout.out_samples()),
-                        );
-                        refine_change(exact, from, over, spacing, traj.dt, bounds)
-                    }
+                            for (p, ch) in changed.iter_mut().enumerate() {
+                                let x = &series[(bi * 10 + p) * n..(bi * 10 + p + 1) * n];
+                                for (ri, &c) in layout.rows.iter().enumerate() {
+                                    let s: f64 = taps.iter().map(|&(k, a)| a * x[c][k]).sum();
+                                    ch[i * rows + ri] = layout.weight[ri]
+                                        * if w > 0.0 { s / w } else { share(at) * x[c][at] };
+                                }
+                            }
+                        }
+                        change::explained_by(&cols, &changed, residual)
+                    };
+                    let bounds = (
+                        layout.input_index(0),
+                        layout.input_index(layout.out_samples()),
+                    );
+                    // a change where the scan puts it, refined on exact
+                    // columns when taken up over a while; with what it explains
+                    let place = |c: change::Change| {
+                        let from = layout.input_index(c.at);
+                        if c.len == 0 {
+                            // a step: where the scan of output samples puts it
+                            let e = exact(from, 0.0, c.shape).unwrap_or(f64::NEG_INFINITY);
+                            return (from, 0.0, c.shape, e);
+                        }
+                        let explained = |f: usize, o: f64| exact(f, o, c.shape);
+                        let over = c.len as f64 * spacing;
+                        let (f, o, e) =
+                            refine_change(explained, from, over, spacing, traj.dt, bounds);
+                        (f, o, c.shape, e)
+                    };
+                    let smooth = place(c);
+                    // a load lost or gained at a steady rate (a skip
+                    // discharged, a tank filled), scanned on its own and
+                    // up to longer; taken when it leaves clearly less
+                    // unexplained (a load lifted over a second fits
+                    // either shape about as well)
+                    let longest = (MAX_STEADY_S.min(layout.samples as f64 * traj.dt / 3.0)
+                        / spacing) as usize;
+                    let steady =
+                        change::best_change(&cols, residual, rows, longest, TakeUp::Steady)
+                            .filter(|c| c.len > 0 && change::is_change(&cols, residual, rows, *c))
+                            .map(place);
+                    let energy: f64 = residual.iter().map(|x| x * x).sum();
+                    let (from, over, shape, _) = match steady {
+                        Some(st) if energy - st.3 < STEADY_MARGIN * (energy - smooth.3) => st,
+                        _ => smooth,
+                    };
+                    (from, over, shape)
                 }
             };
-            let cols: Vec<Vec<f64>> = (0..10).map(|p| raw(from, over, p)).collect();
+            let cols: Vec<Vec<f64>> = (0..10).map(|p| raw(from, over, shape, p)).collect();
             if cols.iter().all(|c| c.iter().all(|x| x.abs() < 1e-300)) {
                 return None;
             }
@@ -214,7 +243,11 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
                 params: PAYLOAD_PARAMS.iter().map(|s| s.to_string()).collect(),
                 cols,
                 take_up_s: Some(over),
-                shape: Vec::new(),
+                shape: if shape == TakeUp::Steady && over > 0.0 {
+                    vec![("take_up_steady".into(), 1.0)]
+                } else {
+                    Vec::new()
+                },
                 setting: Some(("from_s".into(), traj.t0 + from as f64 * traj.dt)),
                 coords: Vec::new(),
                 extra: Vec::new(),
@@ -252,7 +285,7 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
 /// `(from, over)` found on a grid of `spacing` seconds, to where `explained`
 /// is largest: a pattern search whose steps halve down to a quarter of the
 /// grid (the filter is wider than that) or one sample of `dt`, with the
-/// start kept in `bounds`.
+/// start kept in `bounds`; with what it explains there.
 fn refine_change(
     explained: impl Fn(usize, f64) -> Option<f64>,
     from: usize,
@@ -260,7 +293,7 @@ fn refine_change(
     spacing: f64,
     dt: f64,
     bounds: (usize, usize),
-) -> (usize, f64) {
+) -> (usize, f64, f64) {
     let mut best = (
         from,
         over,
@@ -297,9 +330,16 @@ fn refine_change(
             step_l /= 2.0;
         }
     }
-    (best.0, best.1)
+    best
 }
 
 /// The longest a load change may take its load up over, s (a log lifted
 /// off the ground; a slower change is no longer a load taken up but a drift).
 const MAX_TAKE_UP_S: f64 = 5.0;
+
+/// The longest a load may drain or fill at a steady rate over, s.
+const MAX_STEADY_S: f64 = 20.0;
+
+/// A steady change is taken over a smooth one when what it leaves
+/// unexplained is below this share of what the smooth one leaves.
+const STEADY_MARGIN: f64 = 0.9;
