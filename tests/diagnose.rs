@@ -3373,6 +3373,79 @@ fn slide_pad_friction_of_a_telescope_is_found_with_the_pads_overlap() {
     );
 }
 
+/// Regression (twelfth blind round, case 3, Pinocchio, the first 8 s of
+/// 15 s at 1000 Hz): a knuckle-boom crane written for the round (compliant
+/// support in pitch and roll, slew, boom, jib, a prismatic extension with
+/// a hook load: examples/knuckle-crane) with nothing hidden. Nothing may
+/// be reported.
+#[test]
+fn nothing_is_invented_on_a_knuckle_crane_with_nothing_hidden() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let nominal = sylva_codegen::load_machine(&dir.join("examples/knuckle-crane/machine.toml"))
+        .expect("knuckle crane");
+    let path = dir.join("tests/data/independent/knuckle4_nothing_hidden.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    assert!(r.effects.is_empty(), "{:?}", r.effects);
+    assert_at_floor(&r);
+}
+
+/// Regression (twelfth blind round, case 4, Pinocchio, 20 s at 500 Hz):
+/// swing Stribeck friction (Coulomb 1800, static 3200 N m at 0.04 rad/s)
+/// and the stick's torque channel reading 1.2 % of the boom's.
+#[test]
+fn stribeck_friction_and_a_channel_reading_its_neighbour_are_told_apart() {
+    let r = diagnose_feric5(
+        "feric5_swing_stribeck_stick_crosstalk_from_boom.csv",
+        &Default::default(),
+    );
+    effect_covering(&r, "tau_crosstalk", "stick", "crosstalk_from_boom", 0.012);
+    let coulomb = effect_covering(&r, "coulomb", "swing", "coulomb", 1800.0);
+    let bump = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "stribeck" && e.coordinate.as_deref() == Some("swing"))
+        .unwrap_or_else(|| panic!("no swing stribeck: {:?}", r.effects));
+    let stat = coulomb.parameters["coulomb"].value + bump.parameters["stribeck_excess"].value;
+    assert!((stat / 3200.0 - 1.0).abs() < 0.1, "static {stat}");
+    assert_at_floor(&r);
+}
+
+/// Regression (twelfth blind round, case 8, Pinocchio, 40 s at 150 Hz):
+/// the ground under the front-right tyre settles 30 (1 − e^(−t/12 s)) mm;
+/// the stick's viscous friction is 14 000 one way and 6 000 the other.
+#[test]
+fn a_tyre_settling_beside_direction_dependent_viscous_friction_is_found() {
+    let r = diagnose_independent("feric8_front_right_ground_settling_stick_asymmetric_viscous.csv");
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "tyre_settling")
+        .unwrap_or_else(|| panic!("no tyre_settling: {:?}", r.effects));
+    assert!(
+        e.link.as_deref() == Some("front_right") || e.coordinate.as_deref() == Some("front_right"),
+        "{e:?}"
+    );
+    assert!(
+        (e.parameters["settling"].value / 0.03 - 1.0).abs() < 0.03,
+        "{e:?}"
+    );
+    assert!(
+        (e.parameters["time_constant"].value / 12.0 - 1.0).abs() < 0.05,
+        "{e:?}"
+    );
+    let v = |kind: &str, param: &str| {
+        r.effects
+            .iter()
+            .find(|e| e.kind == kind && e.coordinate.as_deref() == Some("stick"))
+            .unwrap_or_else(|| panic!("no stick {kind}: {:?}", r.effects))
+            .parameters[param]
+            .value
+    };
+    assert!((v("viscous", "viscous") / 10000.0 - 1.0).abs() < 0.05);
+    assert!((v("viscous_asymmetry", "viscous_asymmetry") / 4000.0 - 1.0).abs() < 0.05);
+    assert_at_floor(&r);
+}
+
 /// The TOML `--apply` writes for load friction found by power flow
 /// (`coulomb_load` 0.06, then its back-driven excess 0.03) resolves to the
 /// machine the diagnosis refits with, and both give τ = u + μ|τ|·s with μ

@@ -339,6 +339,54 @@ More kinds (added for the eleventh blind round; all new):
                                to the actuator torque after cross-talk and
                                hysteresis, before delays / gains / offsets /
                                noise. Recording only
+More kinds (added for the twelfth blind round; all new):
+  lugre:JOINT:FC:FS:VS:S0:S1[:S2]  dynamic (LuGre) friction with presliding and
+                               frictional memory (the stick-slip of a slewing
+                               ring or of a cylinder's seals): a bristle
+                               deflection z (rad or m) per joint, an extra
+                               state integrated with the dynamics (RK4, same
+                               step), z(0) = 0,
+                                 z' = qd - S0 |qd| z / g(qd),
+                                 g(v) = FC + (FS - FC) exp(-(v/VS)^2),
+                               friction S0 z + S1 z' + S2 qd added to the
+                               truth's joint force (S0 bristle stiffness in
+                               N m/rad or N/m, S1 its damping, S2 an extra
+                               viscous term, default 0; FC > 0, FS >= FC,
+                               VS > 0). Sliding steadily it is g(v) sign(v)
+                               (Coulomb FC with a Stribeck rise to FS below
+                               VS); after a reversal the friction turns over a
+                               presliding travel of the order of FC/S0 rather
+                               than with the sign of the speed, and a joint
+                               at rest holds up to about FS elastically
+  ground:LINK:X,Y,Z:ZG:K:D:MU[:VT]  a tool point touching the ground (or a log
+                               pile, a load bunk): the point P at (X,Y,Z) m in
+                               the joint frame of LINK meets a horizontal
+                               surface at world height ZG m; while P is below
+                               it (penetration d = ZG - z_P > 0) the surface
+                               pushes it up with a Hunt-Crossley force
+                               Fn = max(0, K d (1 - D z_P')) (K in N/m; D in
+                               s/m: soil damping that grows with the
+                               penetration, so the force is continuous at
+                               touch-down; no adhesion) and rubs against its
+                               horizontal velocity v_t with Coulomb friction
+                               -MU Fn v_t / sqrt(|v_t|^2 + VT^2) (VT default
+                               0.01 m/s); generalized force J^T F from the
+                               point Jacobian of Pinocchio (as windarea)
+                               applied to the truth; the nominal has no
+                               contact. Several allowed; not with boomflex
+  hose:J1:J2:K:R:Q0[:C]        a hose bundle spanning two joints (clamped on
+                               the parent of J1 and on the child of J2, led in
+                               free loops past both pivots): to first order
+                               its elastic energy is K s^2 / 2 and its
+                               internal damping C s'^2 / 2 with
+                               s = q1 + R q2 - Q0 (q from the home zero; R the
+                               share of J2's angle in the bundle's bending, Q0
+                               its relaxed configuration), i.e. generalized
+                               forces K s + C s' on J1 and R (K s + C s') on
+                               J2 added to the truth: a joint spring-damper
+                               coupling the two joints (off-diagonal
+                               stiffness R K); K in N m/rad, C in N m s/rad
+                               (default 0). Several allowed
 Generic machines (ninth round): the actuated coordinates are read from the
 URDF's joint comments, Coulomb levels and armatures from its header comment;
 --amp J=A, --gain J=KP,KD and --ref-offset J=Q set the reference amplitude,
@@ -487,6 +535,10 @@ def main():
     drift_q = {}  # joint -> (D, tau)
     miscount = {}  # joint -> (lsb, rate, nmax)
     softsat = {}  # joint -> (K, S)
+    # twelfth round
+    lugre = {}  # joint -> (FC, FS, VS, S0, S1, S2)
+    grounds = []  # (link, c, zg, K, D, mu, vt)
+    hoses = []  # (j1, j2, K, R, Q0, C)
     for e in a.effect:
         p = e.split(":")
         kind = p[0]
@@ -707,6 +759,28 @@ def main():
             softsat[p[1]] = (float(p[2]), float(p[3]))
             if not 0.0 < softsat[p[1]][0] < softsat[p[1]][1]:
                 sys.exit(f"softsat_tau needs 0 < K < S: {e}")
+        elif kind == "lugre":
+            if len(p) not in (7, 8) or p[1] not in idx:
+                sys.exit(f"lugre needs JOINT:FC:FS:VS:S0:S1[:S2]: {e}")
+            lugre[p[1]] = tuple(float(x) for x in p[2:7]) + (float(p[7]) if len(p) > 7 else 0.0,)
+            fc_, fs_, vs_, s0_, s1_, s2_ = lugre[p[1]]
+            if not (fc_ > 0.0 and fs_ >= fc_ and vs_ > 0.0 and s0_ > 0.0 and s1_ >= 0.0 and s2_ >= 0.0):
+                sys.exit(f"lugre needs FC > 0, FS >= FC, VS > 0, S0 > 0, S1 >= 0, S2 >= 0: {e}")
+        elif kind == "ground":
+            if len(p) not in (7, 8):
+                sys.exit(f"ground needs LINK:X,Y,Z:ZG:K:D:MU[:VT]: {e}")
+            if truth.getJointId(p[1]) >= truth.njoints:
+                sys.exit(f"ground: {p[1]} is not a joint of this model")
+            grounds.append((p[1], np.array([float(x) for x in p[2].split(",")]), float(p[3]), float(p[4]),
+                            float(p[5]), float(p[6]), float(p[7]) if len(p) > 7 else 0.01))
+            if not (grounds[-1][3] > 0.0 and grounds[-1][4] >= 0.0 and grounds[-1][5] >= 0.0 and grounds[-1][6] > 0.0):
+                sys.exit(f"ground needs K > 0, D >= 0, MU >= 0, VT > 0: {e}")
+        elif kind == "hose":
+            if len(p) not in (6, 7) or p[1] not in idx or p[2] not in idx or p[1] == p[2]:
+                sys.exit(f"hose needs J1:J2:K:R:Q0[:C], two different coordinates: {e}")
+            hoses.append((p[1], p[2], float(p[3]), float(p[4]), float(p[5]), float(p[6]) if len(p) > 6 else 0.0))
+            if hoses[-1][2] < 0.0 or hoses[-1][5] < 0.0:
+                sys.exit(f"hose needs K >= 0 and C >= 0: {e}")
         else:
             sys.exit(f"unknown effect {e}")
     for name in list(stiff_scale) + list(progstiff) + list(damp_scale):
@@ -753,7 +827,7 @@ def main():
     flex_dofs = []  # (our index, K, C)
     tperm = None
     if boomflex:
-        if len(boomflex) > 1 or hang or psteps or bearing or drains or pads or windareas:
+        if len(boomflex) > 1 or hang or psteps or bearing or drains or pads or windareas or grounds:
             sys.exit("boomflex: one only, and not with hangload, payload_step, bearingfric, drain, padfric or windarea")
         (bl_name, bh, bK, bC) = boomflex[0]
         jb = truth.getJointId(bl_name)
@@ -881,6 +955,36 @@ def main():
             Q += J[:3].T @ F + J[3:].T @ np.cross(r, F)
             Fs.append(F)
         return O_(Q), Fs
+    # ground contact of tool points (twelfth round)
+    ground_j = [(truth.getJointId(lname), c, zg, K, D, mu, vt) for (lname, c, zg, K, D, mu, vt) in grounds]
+    if ground_j:
+        gdata = truth.createData()
+
+    def ground_force(q, qd):
+        """generalized force of the ground contacts on the truth (our order), the contact
+        forces (world) and the penetrations."""
+        qT, vT = T_(q), T_(qd)
+        pin.computeJointJacobians(truth, gdata, qT)
+        Q = np.zeros(nt)
+        Fs, pens = [], []
+        for (jid, c, zg, K, D, mu, vt) in ground_j:
+            Mj = gdata.oMi[jid]
+            r = Mj.rotation @ c
+            pen = zg - float(Mj.translation[2] + r[2])
+            pens.append(pen)
+            if pen <= 0.0:
+                Fs.append(np.zeros(3))
+                continue
+            J = pin.getJointJacobian(truth, gdata, jid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            vj = J @ vT
+            v = vj[:3] + np.cross(vj[3:], r)
+            fn = max(0.0, K * pen * (1.0 - D * float(v[2])))
+            vh = v[:2]
+            ft = -mu * fn * vh / math.sqrt(float(vh @ vh) + vt * vt)
+            F = np.array([ft[0], ft[1], fn])
+            Q += J[:3].T @ F + J[3:].T @ np.cross(r, F)
+            Fs.append(F)
+        return O_(Q), Fs, pens
     actuated = [j for j in actuated_urdf if j in idx]
     act = [idx[j] for j in actuated]
 
@@ -1020,6 +1124,13 @@ def main():
             f[i] += (wgt * (1.0 - etaf) + (1.0 - wgt) * (1.0 / etab - 1.0)) * abs(ta) * math.tanh(qd[i] / eps)
         if wind_j:
             f -= wind_force(q, qd, t)[0]
+        if ground_j:
+            f -= ground_force(q, qd)[0]
+        for (j1, j2, hk, hr, hq0, hc) in hoses:  # after the springs (they assign f[i])
+            i1, i2 = idx[j1], idx[j2]
+            fh = hk * (q[i1] + hr * q[i2] - hq0) + hc * (qd[i1] + hr * qd[i2])
+            f[i1] += fh
+            f[i2] += hr * fh
         for (iv, cd) in hang_dofs:
             f[iv] += cd * qd[iv]
         for (iv, kf, cf) in flex_dofs:
@@ -1085,6 +1196,15 @@ def main():
         T_j = lag_ch.get(j, lp_tau)
         if T_j > 0:
             lp.append((i, T_j))
+    lg = [(idx[j], prm) for j, prm in lugre.items()]
+    nl = nf + len(lp)          # start of the LuGre bristle states (after the low-pass ones)
+
+    def lugre_terms(x, k, i, prm):  # friction and z' of the k-th LuGre joint
+        fc, fs, vs, s0, s1, s2 = prm
+        z, v = x[nl + k], x[nt + i]
+        gv = fc + (fs - fc) * math.exp(-(v / vs) ** 2)
+        zd = v - s0 * abs(v) * z / gv
+        return s0 * z + s1 * zd + s2 * v, zd
     bear = [(idx[j], truth.getJointId(j), mur, eps) for j, (mur, eps) in bearing.items()]
     bear_max = [0.0]
     pad = []
@@ -1121,6 +1241,10 @@ def main():
             tau[i] = tau[i] - tau_c[i] + f
         for k, (i, T_j) in enumerate(lp):
             extra.append((tau_c[i] - x[nf + k]) / T_j)
+        for k, (i, prm) in enumerate(lg):
+            flg, zd = lugre_terms(x, k, i, prm)
+            extra.append(zd)
+            tau[i] -= flg
         if psteps or drains:
             set_payload_steps(t)
         if bear or pad:
@@ -1154,7 +1278,7 @@ def main():
             q0[iv] = -gq[iv] / kf
         print(f"static deflection of the hinge at home: {q0[iv]:.5g} rad")
     x = np.concatenate([q0.copy(), np.zeros(nt), np.zeros(2 * len(bl)), np.zeros(2 * len(fl)),
-                        np.zeros(len(lp))])
+                        np.zeros(len(lp)), np.zeros(len(lg))])
     if fl or lp:
         _, tau0 = rhs(0.0, x)
         for k, (i, K, C, J) in enumerate(fl):  # drive side starts with the static twist
@@ -1167,6 +1291,7 @@ def main():
     rows = []
     steps = int(round(T / h))
     lp_pos = {i: k for k, (i, T_j) in enumerate(lp)}
+    lg_rows = []  # per sample, per LuGre joint: (friction, z, qd)
     nom_arm = np.array(nominal.armature)
     for k in range(steps + 1):
         t = k * h
@@ -1184,8 +1309,16 @@ def main():
                 tyre_min[0] = min(tyre_min[0], float(Ft.min()))
                 lifted[0] += int(np.any(Ft <= 0.0))
                 lifted[1] += 1
+            ef = joint_force(x[:nt], x[nt:2 * nt], tau_c, t)[:n] - nominal_joint_force(x[:n], x[nt:nt + n])
+            if lg:  # the LuGre friction is outside joint_force (it has a state)
+                lgr = []
+                for kk, (i, prm) in enumerate(lg):
+                    flg, _ = lugre_terms(x, kk, i, prm)
+                    ef[i] += flg
+                    lgr.append((flg, x[nl + kk], x[nt + i]))
+                lg_rows.append(lgr)
             rows.append((t * clock, sensed(x)[0], meas,
-                         joint_force(x[:nt], x[nt:2 * nt], tau_c, t)[:n] - nominal_joint_force(x[:n], x[nt:nt + n]),
+                         ef,
                          qT, res, x[n:nt].copy(), tau_c.copy(), qdT, qddT, x[:nt].copy(), x[nt:2 * nt].copy()))  # true positions (gainslope_tau)
         k1, _ = rhs(t, x)
         k2, _ = rhs(t + h / 2, x + h / 2 * k1)
@@ -1423,6 +1556,27 @@ def main():
         FW = np.array([[float(np.linalg.norm(F)) for F in wind_force(r[10], r[11], r[0] / clock)[1]] for r in rows])
         print("wind drag |F| per windarea (N): mean", [float(f"{v:.4g}") for v in FW.mean(0)], "max", [float(f"{v:.4g}") for v in FW.max(0)])
         print(f"wind speed: mean {sp.mean():.4g}, std {sp.std():.4g}, min {sp.min():.4g}, max {sp.max():.4g} m/s")
+    if lg:
+        LG = np.array(lg_rows)  # samples x joints x (F, z, qd)
+        for kk, (i, (fc, fs, vs, s0, s1, s2)) in enumerate(lg):
+            Fl, Zl, Vl = LG[:, kk, 0], LG[:, kk, 1], LG[:, kk, 2]
+            stat = np.tanh(Vl / 1e-3) * (fc + (fs - fc) * np.exp(-(Vl / vs) ** 2))  # static (stribeck kind) friction
+            print(f"lugre {names[i]}: friction rms {math.sqrt(float(np.mean(Fl ** 2))):.4g}, max |.| {float(np.max(np.abs(Fl))):.4g}; "
+                  f"bristle z in ({float(Zl.min()):.4g}, {float(Zl.max()):.4g}) (FC/S0 = {fc / s0:.4g}); "
+                  f"rms of (friction - static g(v) tanh(v/1e-3)) {math.sqrt(float(np.mean((Fl - stat) ** 2))):.4g}; "
+                  f"samples with |qd| < VS: {int(np.sum(np.abs(Vl) < vs))} of {len(Vl)}, |qd| < 0.1 VS: {int(np.sum(np.abs(Vl) < 0.1 * vs))}")
+    if ground_j:
+        GF = [ground_force(r[10], r[11]) for r in rows]
+        for kk, (jid, c, zg, K, D, mu, vt) in enumerate(ground_j):
+            Fn = np.array([g_[1][kk][2] for g_ in GF])
+            Ft = np.array([float(np.linalg.norm(g_[1][kk][:2])) for g_ in GF])
+            pen = np.array([g_[2][kk] for g_ in GF])
+            inc = Fn > 0.0
+            print(f"ground {truth.names[jid]} at {[float(v) for v in c]}, surface z = {zg:g}: in contact in {int(inc.sum())} of {len(Fn)} samples "
+                  f"({int(np.sum(np.diff(inc.astype(int)) == 1))} touch-downs); normal force max {float(Fn.max()):.4g}, "
+                  f"rms {math.sqrt(float(np.mean(Fn ** 2))):.4g} (mean over the contact {float(Fn[inc].mean()) if inc.any() else 0.0:.4g}); "
+                  f"friction max {float(Ft.max()):.4g}; largest penetration {float(pen.max()):.4g} m; "
+                  f"point height (zg - pen) min {float(zg - pen.max()):.4g}, max {float(zg - pen.min()):.4g} m")
     if bear:
         print("largest bearing friction torque met:", float(f"{bear_max[0]:.4g}"))
     if liftoff or sinks:
