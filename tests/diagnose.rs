@@ -3446,6 +3446,87 @@ fn a_tyre_settling_beside_direction_dependent_viscous_friction_is_found() {
     assert_at_floor(&r);
 }
 
+/// Regression (twelfth blind round, case 1, Pinocchio, 30 s at 250 Hz): a
+/// hose bundle over boom and stick, energy ½·4000·(q_boom + 0.7 q_stick −
+/// 0.15)²: joint springs 4000 and 1960 and the coupling 2800 between them.
+/// Without a coupling in the catalog a stick spring and cross-talk between
+/// the two channels stood in for it, both 3.7× their floor.
+#[test]
+fn a_hose_bundle_over_two_joints_is_found_as_springs_and_their_coupling() {
+    let r = diagnose_independent("feric8_hose_bundle_over_boom_and_stick.csv");
+    let c = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "joint_coupling")
+        .unwrap_or_else(|| panic!("no joint_coupling: {:?}", r.effects));
+    assert_eq!(c.coordinate.as_deref(), Some("boom+stick"));
+    let k = c.parameters["coupling_stiffness"].value;
+    assert!((k / 2800.0 - 1.0).abs() < 0.1, "{c:?}");
+    for (joint, truth) in [("boom", 4000.0), ("stick", 1960.0)] {
+        let s = r
+            .effects
+            .iter()
+            .find(|e| e.kind == "joint_spring" && e.coordinate.as_deref() == Some(joint))
+            .unwrap_or_else(|| panic!("no {joint} spring: {:?}", r.effects));
+        let k = s.parameters["spring_stiffness"].value;
+        assert!((k / truth - 1.0).abs() < 0.1, "{joint}: {s:?}");
+    }
+    for co in &r.coordinates {
+        assert!(co.rms_after <= 1.6 * co.noise_floor, "{co:?}");
+    }
+}
+
+/// The TOML `--apply` writes for a coupling of two joints resolves to the
+/// machine the diagnosis refits with (a second one adds to the first), and
+/// its forces are F_a = k q_b + b q̇_b, F_b = k q_a + b q̇_a.
+#[test]
+fn an_applied_coupling_resolves_to_the_fitted_machine() {
+    use sylva::diagnose::{EffectKind, Estimated, apply_to_machine, apply_to_toml};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/model/feric.toml");
+    let text = std::fs::read_to_string(path).expect("feric.toml");
+    let coupling = |k: f64, b: f64| Estimated {
+        kind: Some(EffectKind::JointCoupling),
+        target: "boom+stick".into(),
+        names: vec!["coupling_stiffness".into(), "coupling_damping".into()],
+        values: vec![k, b],
+        cov: vec![vec![0.0; 2]; 2],
+        setting: None,
+        take_up_s: None,
+        shape: Vec::new(),
+    };
+    let found = [coupling(2000.0, 300.0), coupling(800.0, 50.0)];
+    let edited = apply_to_toml(&text, &feric(), &found).expect("applies");
+    assert_eq!(edited.matches("[[coupling]]").count(), 1, "{edited}");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("m.toml");
+    std::fs::write(&p, &edited).expect("write");
+    let from_toml = sylva_codegen::load_machine(&p).expect("edited TOML parses");
+    let mut fitted = feric();
+    for e in &found {
+        apply_to_machine(&mut fitted, e);
+    }
+    assert_eq!(from_toml.couplings, fitted.couplings);
+    let plain = sylva_codegen::Dynamics::new(feric());
+    let d = sylva_codegen::Dynamics::new(from_toml);
+    let n = d.free().len();
+    let (boom, stick) = (
+        d.free()
+            .iter()
+            .position(|&i| d.machine().joints[i].name == "boom")
+            .expect("boom"),
+        d.free()
+            .iter()
+            .position(|&i| d.machine().joints[i].name == "stick")
+            .expect("stick"),
+    );
+    let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64 - 0.2).collect();
+    let qd: Vec<f64> = (0..n).map(|i| 0.05 * i as f64 + 0.1).collect();
+    let (f0, f) = (plain.joint_forces(&q, &qd), d.joint_forces(&q, &qd));
+    let close = |a: f64, b: f64| assert!((a - b).abs() < 1e-9 * b.abs().max(1.0), "{a} vs {b}");
+    close(f[boom] - f0[boom], 2800.0 * q[stick] + 350.0 * qd[stick]);
+    close(f[stick] - f0[stick], 2800.0 * q[boom] + 350.0 * qd[boom]);
+}
+
 /// The TOML `--apply` writes for load friction found by power flow
 /// (`coulomb_load` 0.06, then its back-driven excess 0.03) resolves to the
 /// machine the diagnosis refits with, and both give τ = u + μ|τ|·s with μ

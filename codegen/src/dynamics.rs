@@ -222,7 +222,8 @@ impl Dynamics {
                 f + c(fx.offset + self.preload[k])
             })
             .collect();
-        // couplings of spring–damper coordinates (an asymmetric tyre layout)
+        // couplings of two coordinates (an asymmetric tyre layout, a hose
+        // bundle over two joints)
         for cp in &self.machine.couplings {
             let (Some(a), Some(b)) = (self.spring(&cp.a), self.spring(&cp.b)) else {
                 continue;

@@ -1346,3 +1346,57 @@ fn ripple_reaches_the_joint_force() {
         "ripple_period",
     );
 }
+
+/// Two links on one axis line with a `[[coupling]]`: the joint forces
+/// hold the off-diagonal stiffness and damping both ways (F_a = k q_b +
+/// b q̇_b, F_b = k q_a + b q̇_a), and the joint potential is k q_a q_b, whose
+/// gradient is the coupling's force (checked by central differences).
+#[test]
+fn a_coupling_spans_two_joints_both_ways_and_is_conservative() {
+    let two = |extra: &str| {
+        format!(
+            "{HEADER}\n[[link]]\nname = \"boom\"\njoint = \"revolute\"\nrole = \"actuated\"\n\
+             mass = 1.0\n\n[[link]]\nname = \"stick\"\njoint = \"revolute\"\nrole = \"actuated\"\n\
+             a = 1.0\nmass = 1.0\n{extra}\n"
+        )
+    };
+    let plain = sylva_codegen::Dynamics::new(parse_machine(&two(""), "t.toml").expect("parses"));
+    let src =
+        two("\n[[coupling]]\njoints = [\"boom\", \"stick\"]\nstiffness = 2800.0\ndamping = 350.0");
+    let m = parse_machine(&src, "t.toml").expect("parses");
+    assert_eq!(m.couplings.len(), 1);
+    let d = sylva_codegen::Dynamics::new(m);
+    let (q, qd) = ([0.3, -0.7], [0.2, 0.5]);
+    let (f0, f) = (plain.joint_forces(&q, &qd), d.joint_forces(&q, &qd));
+    assert_close(f[0] - f0[0], 2800.0 * q[1] + 350.0 * qd[1]);
+    assert_close(f[1] - f0[1], 2800.0 * q[0] + 350.0 * qd[0]);
+    let u = |q: [f64; 2]| d.joint_potential_energy(&q) - plain.joint_potential_energy(&q);
+    assert_close(u(q), 2800.0 * q[0] * q[1]);
+    let h = 1e-6;
+    for i in 0..2 {
+        let (mut a, mut b) = (q, q);
+        a[i] += h;
+        b[i] -= h;
+        let grad = (u(a) - u(b)) / (2.0 * h);
+        assert!((grad - 2800.0 * q[1 - i]).abs() < 1e-4, "{grad}");
+    }
+    // errors name the key and the fix
+    expect_err(
+        &two("\n[[coupling]]\njoints = [\"boom\", \"jib\"]\nstiffness = 1.0"),
+        "joints = ",
+        "unknown coordinate `jib`",
+        "boom, stick",
+    );
+    expect_err(
+        &two("\n[[coupling]]\njoints = [\"boom\", \"boom\"]\nstiffness = 1.0"),
+        "joints = ",
+        "to itself",
+        "spring_stiffness",
+    );
+    expect_err(
+        &two("\n[[coupling]]\njoints = [\"boom\", \"stick\"]"),
+        "[[coupling]]",
+        "neither `stiffness` nor `damping`",
+        "add `stiffness",
+    );
+}

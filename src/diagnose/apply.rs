@@ -290,6 +290,12 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
         }
         return;
     }
+    if kind == EffectKind::JointCoupling {
+        if let Some((a, b)) = coupled(&e.target) {
+            add_coupling(m, a, b, v[0], v[1]);
+        }
+        return;
+    }
     if kind == EffectKind::BaseOffset {
         for (name, dv) in e.names.iter().zip(v).filter(|(_, d)| **d != 0.0) {
             let coord = spring_coordinate(name);
@@ -843,6 +849,11 @@ pub fn apply_to_toml(
                 }
             }
             EffectKind::Offset => add_to(link_table(&mut doc, &e.target)?, "offset", v[0]),
+            EffectKind::JointCoupling => {
+                let (a, b) = coupled(&e.target)
+                    .ok_or_else(|| ApplyError(format!("`{}` names no two joints", e.target)))?;
+                coupling_table(&mut doc, a, b, v[0], v[1]);
+            }
             // `current` has it built in: write its joint spring (or, when
             // the springs cancel, the constant force they leave)
             EffectKind::JointSpring => {
@@ -1456,6 +1467,15 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             ))
         }
         EffectKind::Offset => link(&format!("offset = {}  # added", fmt(v[0]))),
+        EffectKind::JointCoupling => {
+            let (a, b) = coupled(&e.target).unwrap_or((&e.target, ""));
+            format!(
+                "[[coupling]]  # added: F_{a} += k q_{b} + b q̇_{b}, F_{b} += k q_{a} + b q̇_{a}\n\
+                 joints = [\"{a}\", \"{b}\"]\nstiffness = {}\ndamping = {}",
+                fmt(v[0]),
+                fmt(v[1])
+            )
+        }
         EffectKind::JointSpring => {
             let j = machine.joints.iter().find(|j| j.name == e.target);
             let fx = j.map(|j| j.effects).unwrap_or_default();
@@ -1786,4 +1806,72 @@ pub fn write_with_backup(
         .map_err(|e| ApplyError(format!("cannot back up {}: {e}", path.display())))?;
     crate::estimate::apply::write_atomic(path, text).map_err(|e| ApplyError(e.to_string()))?;
     Ok(backup)
+}
+
+/// The two joints of a coupling's target `a+b`.
+pub(crate) fn coupled(target: &str) -> Option<(&str, &str)> {
+    target
+        .split_once('+')
+        .filter(|(a, b)| !a.is_empty() && !b.is_empty())
+}
+
+/// Adds stiffness `k` and damping `d` to the coupling of joints `a` and
+/// `b` (in either order), or a new one.
+fn add_coupling(m: &mut Machine, a: &str, b: &str, k: f64, d: f64) {
+    let same =
+        |cp: &sylva_codegen::SpringCoupling| (cp.a == a && cp.b == b) || (cp.a == b && cp.b == a);
+    match m.couplings.iter_mut().find(|cp| same(cp)) {
+        Some(cp) => {
+            cp.stiffness += k;
+            cp.damping += d;
+        }
+        None => m.couplings.push(sylva_codegen::SpringCoupling {
+            a: a.into(),
+            b: b.into(),
+            stiffness: k,
+            damping: d,
+        }),
+    }
+}
+
+/// The `[[coupling]]` table of joints `a` and `b` (either order) with `k`
+/// and `d` added, or a new one after the others.
+fn coupling_table(doc: &mut toml_edit::DocumentMut, a: &str, b: &str, k: f64, d: f64) {
+    let joins = |t: &Table| {
+        let names: Vec<&str> = t
+            .get("joints")
+            .and_then(|j| j.as_array())
+            .map(|arr| arr.iter().filter_map(|x| x.as_str()).collect())
+            .unwrap_or_default();
+        names == [a, b] || names == [b, a]
+    };
+    if let Some(arr) = doc
+        .get_mut("coupling")
+        .and_then(|i| i.as_array_of_tables_mut())
+        && let Some(t) = arr.iter_mut().find(|t| joins(t))
+    {
+        add_to(t, "stiffness", k);
+        add_to(t, "damping", d);
+        return;
+    }
+    let mut t = Table::new();
+    let mut joints = toml_edit::Array::new();
+    joints.push(a);
+    joints.push(b);
+    t["joints"] = value(joints);
+    t["stiffness"] = value(fmt(k));
+    t["damping"] = value(fmt(d));
+    t.decor_mut()
+        .set_prefix("\n# added by `sylva diagnose --apply`\n");
+    match doc
+        .get_mut("coupling")
+        .and_then(|i| i.as_array_of_tables_mut())
+    {
+        Some(arr) => arr.push(t),
+        None => {
+            let mut arr = toml_edit::ArrayOfTables::new();
+            arr.push(t);
+            doc["coupling"] = Item::ArrayOfTables(arr);
+        }
+    }
 }

@@ -169,6 +169,11 @@ pub enum EffectKind {
     /// model's friction cannot depend on it: undone in the data, named in
     /// a note.
     PadFriction,
+    /// A stiffness and damping between two joints (a hose bundle or a
+    /// linkage spanning both): F_a += k q_b + b q̇_b, F_b += k q_a + b q̇_a,
+    /// the off-diagonal of their stiffness; `[[coupling]]` in the model.
+    /// Its target is `a+b`.
+    JointCoupling,
     /// Tyres that can only push: where a tyre's linear force P − k·z − b·ż
     /// (P its share of the static load) turns negative, it has left the
     /// ground and carries nothing, while the model's linear tyre pulls the
@@ -292,6 +297,7 @@ impl EffectKind {
             EffectKind::TyreLiftoff => "tyre_liftoff",
             EffectKind::BearingFriction => "bearing_friction",
             EffectKind::PadFriction => "pad_friction",
+            EffectKind::JointCoupling => "joint_coupling",
             EffectKind::HangingLoad => "hanging_load",
             EffectKind::TauHysteresis => "tau_hysteresis",
             EffectKind::TauSaturation => "tau_saturation",

@@ -17,6 +17,8 @@ pub(crate) struct RawFile {
     #[serde(default)]
     pub payload: Vec<RawPayload>,
     #[serde(default)]
+    pub coupling: Vec<RawCoupling>,
+    #[serde(default)]
     pub variant: Vec<RawVariant>,
 }
 
@@ -180,6 +182,14 @@ pub(crate) struct RawPayload {
     pub mass: f64,
     pub com: Option<[f64; 3]>,
     pub inertia: Option<RawInertia>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawCoupling {
+    pub joints: [String; 2],
+    pub stiffness: Option<f64>,
+    pub damping: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -4,8 +4,8 @@ use super::ModelError;
 use super::locate::{Ctx, Seg, join, kp};
 use super::math;
 use super::raw::{
-    RawBase, RawFile, RawGravity, RawInertia, RawKind, RawLink, RawPayload, RawRole, RawTyre,
-    RawVariant,
+    RawBase, RawCoupling, RawFile, RawGravity, RawInertia, RawKind, RawLink, RawPayload, RawRole,
+    RawTyre, RawVariant,
 };
 use crate::machine::{
     Body, Joint, JointEffects, JointKind, Machine, Mat3, Ripple, Role, SpringCoupling, Stribeck,
@@ -1145,6 +1145,48 @@ fn link(ctx: &Ctx<'_>, i: usize, l: &RawLink, scope: &LinkScope<'_>) -> R<Joint>
 // ---------------------------------------------------------------------------
 // Payloads and variants
 
+/// A `[[coupling]]`: a stiffness (and damping) between two coordinates,
+/// F_a += k q_b + b q̇_b and F_b += k q_a + b q̇_a (a hose bundle or a
+/// linkage spanning two joints: the off-diagonal of their stiffness).
+fn coupling(ctx: &Ctx<'_>, i: usize, c: &RawCoupling, joints: &[Joint]) -> R<SpringCoupling> {
+    let t = kp!["coupling", i];
+    for name in &c.joints {
+        if !joints.iter().any(|j| &j.name == name) {
+            let names: Vec<&str> = joints.iter().map(|j| j.name.as_str()).collect();
+            return Err(ctx.err(
+                &join(&t, "joints"),
+                format!("coupling #{} names unknown coordinate `{name}`", i + 1),
+                format!(
+                    "use two of the machine's coordinates ({})",
+                    names.join(", ")
+                ),
+            ));
+        }
+    }
+    if c.joints[0] == c.joints[1] {
+        return Err(ctx.err(
+            &join(&t, "joints"),
+            format!("coupling #{} joins `{}` to itself", i + 1, c.joints[0]),
+            "a spring on one joint is its [[link]]'s `spring_stiffness`; name two coordinates",
+        ));
+    }
+    let stiffness = finite(ctx, &join(&t, "stiffness"), c.stiffness.unwrap_or(0.0))?;
+    let damping = finite(ctx, &join(&t, "damping"), c.damping.unwrap_or(0.0))?;
+    if c.stiffness.is_none() && c.damping.is_none() {
+        return Err(ctx.err(
+            &t,
+            format!("coupling #{} has neither `stiffness` nor `damping`", i + 1),
+            "add `stiffness = …` (N·m/rad, N/m) and/or `damping = …`, or remove the table",
+        ));
+    }
+    Ok(SpringCoupling {
+        a: c.joints[0].clone(),
+        b: c.joints[1].clone(),
+        stiffness,
+        damping,
+    })
+}
+
 fn payload(
     ctx: &Ctx<'_>,
     i: usize,
@@ -1361,7 +1403,10 @@ pub(crate) fn resolve(ctx: &Ctx<'_>, raw: &RawFile) -> R<Machine> {
     };
     let total_mass = joints.iter().map(|j| j.body.mass).sum::<f64>() + rigid_base_mass;
     let tyres = tyre_springs(&compliance, total_mass);
-    let couplings = tyre_couplings(&tyres, &dofs);
+    let mut couplings = tyre_couplings(&tyres, &dofs);
+    for (i, c) in raw.coupling.iter().enumerate() {
+        couplings.push(coupling(ctx, i, c, &joints)?);
+    }
     let mut sd = base_sd(&compliance, &tyres);
     if let Some(raw_base) = &raw.base {
         for (key, scale, slot) in [

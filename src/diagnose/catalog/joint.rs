@@ -389,6 +389,50 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
     out
 }
 
+/// A coupling between each pair of actuated or passive coordinates with a
+/// row: the stiffness column (q_b on a's row, q_a on b's) and the damping
+/// one (q̇ likewise), the state filtered consistently as for a joint spring.
+pub(super) fn coupling_candidates(cx: &Context) -> Vec<Candidate> {
+    let (traj, layout) = (cx.traj, cx.layout);
+    let coords: Vec<usize> = (0..cx.dynamics.free().len())
+        .filter(|&c| {
+            matches!(cx.joint(c).role, Role::Actuated | Role::Passive) && layout.row_of(c).is_some()
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (i, &a) in coords.iter().enumerate() {
+        for &b in &coords[i + 1..] {
+            let target = format!("{}+{}", cx.joint(a).name, cx.joint(b).name);
+            if !cx.opts.wants(EffectKind::JointCoupling, &target) {
+                continue;
+            }
+            let col = |x: &[Vec<f64>]| {
+                layout.stack_fn(layout.samples, |k, c| {
+                    if c == a {
+                        x[k][b]
+                    } else if c == b {
+                        x[k][a]
+                    } else {
+                        0.0
+                    }
+                })
+            };
+            out.push(Candidate {
+                kind: EffectKind::JointCoupling,
+                target,
+                params: vec!["coupling_stiffness".into(), "coupling_damping".into()],
+                cols: vec![col(traj.q), col(traj.qd)],
+                setting: None,
+                coords: vec![a, b],
+                extra: Vec::new(),
+                take_up_s: None,
+                shape: Vec::new(),
+            });
+        }
+    }
+    out
+}
+
 /// The least overlap of slide pads over the record, m: a joint extended to
 /// within this of the far pad would have left it.
 const PAD_MIN_OVERLAP: f64 = 0.1;

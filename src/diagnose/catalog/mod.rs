@@ -146,6 +146,7 @@ impl<'a> Context<'a> {
 /// Every wanted candidate of the catalog, family by family.
 pub(crate) fn candidates(cx: &Context) -> Vec<Candidate> {
     let mut out = joint::candidates(cx);
+    out.extend(joint::coupling_candidates(cx));
     out.extend(base::candidates(cx));
     out.extend(payload::candidates(cx));
     out.extend(super::sling::candidates(cx));
