@@ -3527,6 +3527,43 @@ fn an_applied_coupling_resolves_to_the_fitted_machine() {
     close(f[stick] - f0[stick], 2800.0 * q[boom] + 350.0 * qd[boom]);
 }
 
+/// Regression (twelfth blind round, case 7, Pinocchio, 25 s at 400 Hz):
+/// the knuckle crane's slewing friction has presliding memory (LuGre:
+/// Coulomb 1500, static 2300 N m, bristles giving ≈ 1 mrad), and the
+/// extension's force channel reads 220 N low. A plain Coulomb level (1517)
+/// left the slew 14.7× its floor near every reversal.
+#[test]
+fn slewing_friction_with_presliding_memory_is_found_with_its_travel() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let nominal = sylva_codegen::load_machine(&dir.join("examples/knuckle-crane/machine.toml"))
+        .expect("knuckle crane");
+    let path =
+        dir.join("tests/data/independent/knuckle4_slew_presliding_friction_extension_bias.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    effect_covering(&r, "offset", "extension", "offset", -220.0);
+    let e = r
+        .effects
+        .iter()
+        .find(|e| e.kind == "coulomb_presliding")
+        .unwrap_or_else(|| panic!("no coulomb_presliding: {:?}", r.effects));
+    assert_eq!(e.coordinate.as_deref(), Some("slew"));
+    let level = e.parameters["coulomb_presliding"].value;
+    assert!((level / 1500.0 - 1.0).abs() < 0.05, "{e:?}");
+    let travel = e.settings["presliding"];
+    assert!((4e-4..2.5e-3).contains(&travel), "{e:?}");
+    assert!(
+        !r.effects.iter().any(|e| e.kind == "coulomb"),
+        "{:?}",
+        r.effects
+    );
+    let slew = r
+        .coordinates
+        .iter()
+        .find(|c| c.name == "slew")
+        .expect("slew");
+    assert!(slew.rms_after < 2.5 * slew.noise_floor, "{slew:?}");
+}
+
 /// The TOML `--apply` writes for load friction found by power flow
 /// (`coulomb_load` 0.06, then its back-driven excess 0.03) resolves to the
 /// machine the diagnosis refits with, and both give τ = u + μ|τ|·s with μ

@@ -686,6 +686,7 @@ pub fn apply_to_toml(
             | EffectKind::TyreLiftoff
             | EffectKind::BearingFriction
             | EffectKind::PadFriction
+            | EffectKind::CoulombPresliding
             | EffectKind::HangingLoad
             | EffectKind::TauHysteresis
             | EffectKind::TauSaturation
@@ -1153,6 +1154,26 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
             t = e.target,
             r = fmt(v[0]),
             mm = fmt(v[0] * 1e3)
+        ),
+        EffectKind::CoulombPresliding => format!(
+            "# not a model change sylva can write: {t}'s friction of {c} has presliding \
+             memory: after each reversal it changes sign over {d} {unit} of travel, not with \
+             the sign of the speed (a bristle or seal deflection; LuGre, Dahl); the model's \
+             friction has no state (`coulomb` with a `coulomb_smoothing` of about {d} {unit} \
+             × the reversals' rate of acceleration, in {unit}/s, is the nearest static \
+             approximation)",
+            t = e.target,
+            c = fmt(v[0]),
+            d = fmt(e.setting.as_ref().map_or(0.0, |s| s.1)),
+            unit = if machine
+                .joints
+                .iter()
+                .any(|j| j.name == e.target && j.kind == JointKind::Prismatic)
+            {
+                "m"
+            } else {
+                "rad"
+            },
         ),
         EffectKind::PadFriction => format!(
             "# not a model change sylva can write: {t}'s slide pads rub with a friction of {mu} \

@@ -406,7 +406,7 @@ mod tests {
             let y: Vec<f64> = (0..n)
                 .map(|k| {
                     let h = taken_up_as(k as f64 - s as f64, len as f64, TakeUp::Steady);
-                    30.0 * cols[1][k] - 25.0 * cols[0][k] * h + noise(k)
+                    -25.0 * (cols[0][k] + 0.5 * cols[2][k]) * h + noise(k)
                 })
                 .collect();
             let c = best_change(&cols, &y, 1, 500, TakeUp::Steady).unwrap();

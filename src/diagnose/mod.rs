@@ -562,6 +562,7 @@ fn refit_options(
     let hysteresis_at = settled(&copts.hysteresis_at, EffectKind::TauHysteresis);
     let saturation_at = settled(&copts.saturation_at, EffectKind::TauSaturation);
     let pad_at = settled(&copts.pad_at, EffectKind::PadFriction);
+    let presliding_at = settled(&copts.presliding_at, EffectKind::CoulombPresliding);
     let angle_ripple_at = settled(&copts.angle_ripple_at, EffectKind::AngleRipple);
     let play_at = settled(&copts.play_at, EffectKind::AnglePlay);
     let flex_at = settled(&copts.flex_at, EffectKind::LinkFlex);
@@ -615,6 +616,7 @@ fn refit_options(
         hysteresis_at,
         saturation_at,
         pad_at,
+        presliding_at,
         angle_ripple_at,
         play_at,
         flex_at,
@@ -784,6 +786,7 @@ fn plausible(
              bearing's",
             values[0]
         )),
+        EffectKind::CoulombPresliding if values[0] <= 0.0 => neg("a presliding friction level"),
         EffectKind::PadFriction if !(0.0..1.0).contains(&values[0]) => Err(format!(
             "a slide-pad friction coefficient of {:.3} is not a pad's",
             values[0]
@@ -954,10 +957,20 @@ fn companions(kind: EffectKind) -> &'static [EffectKind] {
 /// Whether taking `a` rules out `b`: the same effect at the same place (at
 /// another setting), or an offset and a Coulomb level that differs by
 /// direction at one joint (the same force while it moves: the data seldom
-/// tells both apart, and a pair of them fits a wrong smoothing).
+/// tells both apart, and a pair of them fits a wrong smoothing), or a
+/// Coulomb level with and without presliding.
 fn excludes(a: &Candidate, b: &Candidate) -> bool {
-    let pair = [EffectKind::Offset, EffectKind::CoulombAsymmetry];
-    a.target == b.target && (a.kind == b.kind || (pair.contains(&a.kind) && pair.contains(&b.kind)))
+    // (a Coulomb level with presliding is the level: with a plain one
+    // beside it the pair fits a wrong smoothing)
+    let pairs = [
+        [EffectKind::Offset, EffectKind::CoulombAsymmetry],
+        [EffectKind::Coulomb, EffectKind::CoulombPresliding],
+    ];
+    a.target == b.target
+        && (a.kind == b.kind
+            || pairs
+                .iter()
+                .any(|pair| pair.contains(&a.kind) && pair.contains(&b.kind) && a.kind != b.kind))
 }
 
 /// Whether every estimate of a refit is physically plausible (a slope or
@@ -1249,6 +1262,87 @@ fn refine_smoothing(
     Some((m, out, note))
 }
 
+/// A Coulomb level among `estimates` tried with presliding instead (its
+/// sign following the travel since the last reversal over δ, δ from
+/// 0.1 mm or mrad on a grid 2^½ apart), every linear effect refitted for
+/// each: the first level whose best δ leaves under [`PRESLIDING_GAIN`] of
+/// the weighted residual is replaced. The new estimates and a note.
+fn refine_presliding(
+    machine: &Machine,
+    data: &Dataset,
+    noise: &[f64],
+    estimates: &[Estimated],
+) -> Option<(Vec<Estimated>, String)> {
+    let (base, keys) = linear_part(machine, estimates);
+    let dynamics = Dynamics::new(base);
+    let strokes = strokes(data);
+    let fit_with = |keys: &[(EffectKind, String)], at: Option<(&str, f64)>| {
+        let mut only = refit_options(&CatalogOptions::default(), keys, estimates);
+        if let Some((t, d)) = at {
+            only.presliding_at.retain(|x| x.0 != t);
+            only.presliding_at.push((t.to_string(), d));
+        }
+        linear_fit(&dynamics, data, noise, keys, &only)
+    };
+    let (rss0, ..) = fit_with(&keys, None)?;
+    for e in estimates
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::Coulomb))
+    {
+        let swapped: Vec<(EffectKind, String)> = keys
+            .iter()
+            .map(|k| {
+                if k.0 == EffectKind::Coulomb && k.1 == e.target {
+                    (EffectKind::CoulombPresliding, e.target.clone())
+                } else {
+                    k.clone()
+                }
+            })
+            .collect();
+        let mut best: Option<(f64, f64)> = None;
+        for i in 0..=12 {
+            let d = 1e-4 * 2f64.powf(0.5 * i as f64);
+            if let Some(f) = fit_with(&swapped, Some((&e.target, d)))
+                && best.is_none_or(|b| f.0 < b.0)
+                && all_plausible(machine, &strokes, &linear_estimates(data, &f))
+            {
+                best = Some((f.0, d));
+            }
+        }
+        let Some((rss, d)) = best else { continue };
+        if rss >= PRESLIDING_GAIN * rss0 {
+            continue;
+        }
+        let fit = fit_with(&swapped, Some((&e.target, d)))?;
+        let refit = linear_estimates(data, &fit);
+        let mut out: Vec<Estimated> = estimates
+            .iter()
+            .filter(|x| !(x.kind == Some(EffectKind::Coulomb) && x.target == e.target))
+            .cloned()
+            .collect();
+        out = with_refit(&out, &refit);
+        out.extend(
+            refit
+                .into_iter()
+                .filter(|x| x.kind == Some(EffectKind::CoulombPresliding)),
+        );
+        let note = format!(
+            "{}'s Coulomb friction switches over {:.3} m or rad of travel after each reversal \
+             (presliding), not with the sign of its speed: weighted residual {:.3} of the plain \
+             level's",
+            e.target,
+            d,
+            rss / rss0
+        );
+        return Some((out, note));
+    }
+    None
+}
+
+/// A Coulomb level is replaced by one with presliding when that leaves
+/// less than this share of the weighted residual.
+const PRESLIDING_GAIN: f64 = 0.7;
+
 /// With one Stribeck effect among `estimates`: its velocity chosen from a
 /// grid about 1.2x apart (0.005-0.4 m/s or rad/s), all linear effects
 /// refitted for each, the least residual wins. The new estimates (the
@@ -1534,6 +1628,11 @@ fn diagnose_with(
     // refitted for each (the selection's pick, by correlation with the whole
     // residual, is a rough one)
     if let Some((e, note)) = refine_stribeck(machine, data, noise, &estimates) {
+        estimates = e;
+        notes.push(note);
+    }
+    // a Coulomb level whose switch lags its reversals by a travel
+    while let Some((e, note)) = refine_presliding(machine, data, noise, &estimates) {
         estimates = e;
         notes.push(note);
     }
@@ -2265,6 +2364,25 @@ pub fn undo_recording_effects(
                     *t -= e.values[0] * load * (qd[k] / eps).tanh();
                 }
             }
+        }
+    }
+    // friction with presliding: its level times the Dahl state taken off
+    for e in sensor
+        .iter()
+        .filter(|e| e.kind == Some(EffectKind::CoulombPresliding))
+    {
+        let (Some(c), Some((_, d))) = (
+            out.channels.iter().position(|ch| ch.name == e.target),
+            &e.setting,
+        ) else {
+            continue;
+        };
+        let n = out.t.len();
+        let ch = &mut out.channels[c];
+        let z = regressors::presliding_state(&ch.q, *d);
+        let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+        for (t, z) in t.iter_mut().zip(z) {
+            *t -= e.values[0] * z;
         }
     }
     // an end cushion's orifice force taken off the drive's

@@ -174,6 +174,12 @@ pub enum EffectKind {
     /// the off-diagonal of their stiffness; `[[coupling]]` in the model.
     /// Its target is `a+b`.
     JointCoupling,
+    /// Coulomb friction with presliding (Dahl): after a reversal the
+    /// friction changes sign over δ of travel (δ its setting, rad or m)
+    /// rather than with the sign of the speed: a level c·z, z the Dahl
+    /// state of the measured position, dz = (sign(dq) − z)|dq|/δ. The
+    /// model's friction has no state: undone in the data, named in a note.
+    CoulombPresliding,
     /// Tyres that can only push: where a tyre's linear force P − k·z − b·ż
     /// (P its share of the static load) turns negative, it has left the
     /// ground and carries nothing, while the model's linear tyre pulls the
@@ -298,6 +304,7 @@ impl EffectKind {
             EffectKind::BearingFriction => "bearing_friction",
             EffectKind::PadFriction => "pad_friction",
             EffectKind::JointCoupling => "joint_coupling",
+            EffectKind::CoulombPresliding => "coulomb_presliding",
             EffectKind::HangingLoad => "hanging_load",
             EffectKind::TauHysteresis => "tau_hysteresis",
             EffectKind::TauSaturation => "tau_saturation",
@@ -371,6 +378,7 @@ impl EffectKind {
                 | EffectKind::TyreLiftoff
                 | EffectKind::BearingFriction
                 | EffectKind::PadFriction
+                | EffectKind::CoulombPresliding
                 | EffectKind::HangingLoad
                 | EffectKind::TauHysteresis
                 | EffectKind::TauSaturation
@@ -1142,6 +1150,25 @@ pub fn carried_wrenches(
         .collect()
 }
 
+/// The Dahl state of a position series for presliding distance `delta`:
+/// z follows the sign of each step, closing on it by 1 − e^(−|Δq|/δ)
+/// (exact for a steady step), from 0.
+pub fn presliding_state(q: &[f64], delta: f64) -> Vec<f64> {
+    let mut z = 0.0;
+    let mut out = Vec::with_capacity(q.len());
+    out.push(0.0);
+    for w in q.windows(2) {
+        let dq = w[1] - w[0];
+        if dq != 0.0 {
+            let s = dq.signum();
+            z = s + (z - s) * (-dq.abs() / delta).exp();
+        }
+        out.push(z);
+    }
+    out.truncate(q.len());
+    out
+}
+
 /// What two slide pads carry, `overlap` apart along the axis, for the
 /// force across it and the bending moment `w` of [`carried_wrenches`]:
 /// |f⊥ − b/L| + |b/L| (the far pad takes the moment over the overlap, the
@@ -1316,6 +1343,9 @@ pub struct CatalogOptions {
     /// Prismatic joints whose slide pads' overlap at q = 0 is settled (a
     /// fitted `pad_friction`'s), m, instead of the best for the residual.
     pub pad_at: Vec<(String, f64)>,
+    /// Joints whose presliding distance is settled (a fitted
+    /// `coulomb_presliding`'s), rad or m.
+    pub presliding_at: Vec<(String, f64)>,
     /// Angle channels whose reading ripple's period is settled (a fitted
     /// one), instead of the best period for the residual.
     pub angle_ripple_at: Vec<(String, f64)>,
@@ -1355,6 +1385,7 @@ impl Default for CatalogOptions {
             hysteresis_at: Vec::new(),
             saturation_at: Vec::new(),
             pad_at: Vec::new(),
+            presliding_at: Vec::new(),
             angle_ripple_at: Vec::new(),
             play_at: Vec::new(),
             flex_at: Vec::new(),

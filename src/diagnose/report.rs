@@ -192,6 +192,10 @@ pub(super) fn effect(machine: &Machine, e: &Estimated, explained: f64) -> Effect
                 parameters.insert(name.into(), param(v[0] * scale, var(0) * scale * scale));
             }
         }
+        EffectKind::CoulombPresliding => {
+            coordinate = Some(e.target.clone());
+            parameters.insert("coulomb_presliding".into(), param(v[0], var(0)));
+        }
         EffectKind::PadFriction => {
             coordinate = Some(e.target.clone());
             parameters.insert("pad_friction".into(), param(v[0], var(0)));

@@ -4,7 +4,7 @@
 use super::Context;
 use crate::diagnose::regressors::{
     Candidate, EffectKind, best_match, best_setting, never_rests, only_best, pad_load,
-    warmup_shape, warmup_times,
+    positive_match, presliding_state, warmup_shape, warmup_times,
 };
 use sylva_codegen::{JointKind, Role};
 
@@ -259,6 +259,43 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
                         ));
                     }
                 }
+                // friction with presliding: its sign follows the travel
+                // since the last reversal over δ (Dahl), not the speed
+                // (only in a refit: `refine_presliding` tries it in place
+                // of a Coulomb level the selection took)
+                if opts.only.is_some() && opts.wants(EffectKind::CoulombPresliding, &name) {
+                    let q: Vec<f64> = (0..layout.samples).map(|k| traj.q[k][c]).collect();
+                    let col_at = |d: f64| {
+                        let z = presliding_state(&q, d);
+                        let col = signal(&|k| z[k]);
+                        layout.single(c, |k| col[k])
+                    };
+                    let settled = opts.presliding_at.iter().find(|x| x.0 == name).map(|x| x.1);
+                    let found = match settled {
+                        Some(d) => col_at(d).map(|col| (d, col)),
+                        None => best_log_setting(
+                            (0..=12).map(|i| PRESLIDING_MIN * 2f64.powf(0.5 * i as f64)),
+                            residual,
+                            col_at,
+                        ),
+                    };
+                    // (a distance below the grid is a sharp sign: a
+                    // Coulomb level's; a level must come out positive)
+                    let found = found.filter(|(d, col)| {
+                        (settled.is_some() || *d >= PRESLIDING_MIN)
+                            && positive_match(col, residual) > 0.0
+                    });
+                    if let Some((d, col)) = found {
+                        out.push(Candidate::single(
+                            EffectKind::CoulombPresliding,
+                            name.clone(),
+                            "coulomb_presliding",
+                            col,
+                            Some(("presliding", d)),
+                            c,
+                        ));
+                    }
+                }
                 // friction warming up during the record: the viscous and
                 // Coulomb signals times a decay in time, its mean removed
                 // (the level itself is the plain candidate)
@@ -433,27 +470,40 @@ pub(super) fn coupling_candidates(cx: &Context) -> Vec<Candidate> {
     out
 }
 
+/// The shortest presliding distance searched, rad or m (0.1 mrad, 0.1 mm):
+/// below it the friction switches as a sharp sign does.
+const PRESLIDING_MIN: f64 = 1e-4;
+
 /// The least overlap of slide pads over the record, m: a joint extended to
 /// within this of the far pad would have left it.
 const PAD_MIN_OVERLAP: f64 = 0.1;
 
 /// The pads' overlap at q = 0 whose column best matches the residual:
 /// `reach` (the farthest q) plus 0.1 to 12.8 m on a grid 2^½ apart, then
-/// refined between the best one's neighbours by golden sections.
+/// refined between the best one's neighbours ([`best_log_setting`]).
 fn best_pad_overlap(
     reach: f64,
     residual: &[f64],
     col_at: impl Fn(f64) -> Option<Vec<f64>>,
 ) -> Option<(f64, Vec<f64>)> {
-    let grid: Vec<f64> = (0..=14)
-        .map(|i| reach + PAD_MIN_OVERLAP * 2f64.powf(0.5 * i as f64 + 0.01))
-        .collect();
-    let (l0, _) = best_setting(grid.iter().copied(), residual, &col_at)?;
+    let grid = (0..=14).map(|i| PAD_MIN_OVERLAP * 2f64.powf(0.5 * i as f64 + 0.01));
+    let (x, col) = best_log_setting(grid, residual, |x| col_at(reach + x))?;
+    Some((reach + x, col))
+}
+
+/// Of the positive settings `grid` (2^½ apart), the one whose column best
+/// matches the residual, refined between its neighbours by golden sections
+/// on its logarithm.
+fn best_log_setting(
+    grid: impl IntoIterator<Item = f64>,
+    residual: &[f64],
+    col_at: impl Fn(f64) -> Option<Vec<f64>>,
+) -> Option<(f64, Vec<f64>)> {
+    let (l0, _) = best_setting(grid, residual, &col_at)?;
     let score = |x: f64| col_at(x).map_or(0.0, |c| best_match(&c, residual));
-    // golden sections on ln(L₀ − reach) between the grid neighbours
-    let (mut a, mut b) = ((l0 - reach).ln() - 0.35, (l0 - reach).ln() + 0.35);
+    let (mut a, mut b) = (l0.ln() - 0.35, l0.ln() + 0.35);
     let g = 0.5 * (5f64.sqrt() - 1.0);
-    let at = |u: f64| reach + u.exp();
+    let at = |u: f64| u.exp();
     let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
     let (mut f1, mut f2) = (score(at(x1)), score(at(x2)));
     for _ in 0..12 {
