@@ -927,19 +927,7 @@ pub fn apply_to_toml(
                     if b.inertia.iter().flatten().any(|x| *x != 0.0) {
                         t["inertia"] = value(inertia_table(&b.inertia));
                     }
-                    t.decor_mut()
-                        .set_prefix("\n# added by `sylva diagnose --apply`\n");
-                    match doc
-                        .get_mut("payload")
-                        .and_then(|i| i.as_array_of_tables_mut())
-                    {
-                        Some(arr) => arr.push(t),
-                        None => {
-                            let mut arr = toml_edit::ArrayOfTables::new();
-                            arr.push(t);
-                            doc["payload"] = Item::ArrayOfTables(arr);
-                        }
-                    }
+                    push_table(&mut doc, "payload", t);
                 }
                 Some(MassChange::Link { mass, com, inertia }) => {
                     let t = if is_base_body(machine, &e.target) && doc.contains_key("base") {
@@ -1882,17 +1870,20 @@ fn coupling_table(doc: &mut toml_edit::DocumentMut, a: &str, b: &str, k: f64, d:
     t["joints"] = value(joints);
     t["stiffness"] = value(fmt(k));
     t["damping"] = value(fmt(d));
+    push_table(doc, "coupling", t);
+}
+
+/// Table `t` appended to the array of tables `key` (made when there is
+/// none), marked as added by the diagnosis.
+fn push_table(doc: &mut toml_edit::DocumentMut, key: &str, mut t: Table) {
     t.decor_mut()
         .set_prefix("\n# added by `sylva diagnose --apply`\n");
-    match doc
-        .get_mut("coupling")
-        .and_then(|i| i.as_array_of_tables_mut())
-    {
+    match doc.get_mut(key).and_then(|i| i.as_array_of_tables_mut()) {
         Some(arr) => arr.push(t),
         None => {
             let mut arr = toml_edit::ArrayOfTables::new();
             arr.push(t);
-            doc["coupling"] = Item::ArrayOfTables(arr);
+            doc[key] = Item::ArrayOfTables(arr);
         }
     }
 }

@@ -1049,13 +1049,15 @@ pub fn warmup_shape(samples: usize, dt: f64, time_constant: f64) -> [Vec<f64>; 2
     [centred(&|x| (-x).exp()), centred(&|x| x * (-x).exp())]
 }
 
-/// The linear force each free joint carries per sample, |f| (for a
-/// prismatic joint its part across the axis), coordinate-major: the load
-/// on its bearing.
-pub fn carried_forces(dynamics: &Dynamics, traj: &Trajectory<'_>) -> Vec<Vec<f64>> {
+/// `f` of the Newton–Euler terms of every body at each sample of `traj`
+/// (the current model's, gravity included), in parallel.
+fn per_sample_terms<T: Send>(
+    dynamics: &Dynamics,
+    traj: &Trajectory<'_>,
+    f: impl Fn(&[sylva_codegen::BodyTerms<f64>]) -> T + Sync,
+) -> Vec<T> {
     let m = dynamics.machine();
-    let free = dynamics.free();
-    let per: Vec<Vec<f64>> = (0..traj.q.len())
+    (0..traj.q.len())
         .into_par_iter()
         .map(|k| {
             let (qa, qda, qdda) = (
@@ -1063,24 +1065,34 @@ pub fn carried_forces(dynamics: &Dynamics, traj: &Trajectory<'_>) -> Vec<Vec<f64
                 expand(m, &traj.qd[k], false),
                 expand(m, &traj.qdd[k], false),
             );
-            let (_, terms) = rnea_terms(m, &qa, &qda, &qdda, m.gravity);
-            free.iter()
-                .map(|&i| {
-                    let f = terms[i].f;
-                    let along = match m.joints[i].kind {
-                        JointKind::Revolute => 0.0,
-                        JointKind::Prismatic => {
-                            let e = m.joints[i].axis;
-                            f[0] * e[0] + f[1] * e[1] + f[2] * e[2]
-                        }
-                    };
-                    (f.iter().map(|x| x * x).sum::<f64>() - along * along)
-                        .max(0.0)
-                        .sqrt()
-                })
-                .collect()
+            f(&rnea_terms(m, &qa, &qda, &qdda, m.gravity).1)
         })
-        .collect();
+        .collect()
+}
+
+/// The linear force each free joint carries per sample, |f| (for a
+/// prismatic joint its part across the axis), coordinate-major: the load
+/// on its bearing.
+pub fn carried_forces(dynamics: &Dynamics, traj: &Trajectory<'_>) -> Vec<Vec<f64>> {
+    let m = dynamics.machine();
+    let free = dynamics.free();
+    let per: Vec<Vec<f64>> = per_sample_terms(dynamics, traj, |terms| {
+        free.iter()
+            .map(|&i| {
+                let f = terms[i].f;
+                let along = match m.joints[i].kind {
+                    JointKind::Revolute => 0.0,
+                    JointKind::Prismatic => {
+                        let e = m.joints[i].axis;
+                        f[0] * e[0] + f[1] * e[1] + f[2] * e[2]
+                    }
+                };
+                (f.iter().map(|x| x * x).sum::<f64>() - along * along)
+                    .max(0.0)
+                    .sqrt()
+            })
+            .collect()
+    });
     (0..free.len())
         .map(|c| per.iter().map(|v| v[c]).collect())
         .collect()
@@ -1112,31 +1124,22 @@ pub fn carried_wrenches(
         let d = v[0] * a[0] + v[1] * a[1] + v[2] * a[2];
         [v[0] - d * a[0], v[1] - d * a[1], v[2] - d * a[2]]
     };
-    let per: Vec<Vec<Carried>> = (0..traj.q.len())
-        .into_par_iter()
-        .map(|k| {
-            let (qa, qda, qdda) = (
-                expand(m, &traj.q[k], true),
-                expand(m, &traj.qd[k], false),
-                expand(m, &traj.qdd[k], false),
-            );
-            let (_, terms) = rnea_terms(m, &qa, &qda, &qdda, m.gravity);
-            free.iter()
-                .zip(&prismatic)
-                .filter(|x| *x.1)
-                .map(|(&i, _)| {
-                    let a = m.joints[i].axis;
-                    let (f, n) = (across(terms[i].f, a), across(terms[i].n, a));
-                    let b = [
-                        n[1] * a[2] - n[2] * a[1],
-                        n[2] * a[0] - n[0] * a[2],
-                        n[0] * a[1] - n[1] * a[0],
-                    ];
-                    [f, b]
-                })
-                .collect()
-        })
-        .collect();
+    let per: Vec<Vec<Carried>> = per_sample_terms(dynamics, traj, |terms| {
+        free.iter()
+            .zip(&prismatic)
+            .filter(|x| *x.1)
+            .map(|(&i, _)| {
+                let a = m.joints[i].axis;
+                let (f, n) = (across(terms[i].f, a), across(terms[i].n, a));
+                let b = [
+                    n[1] * a[2] - n[2] * a[1],
+                    n[2] * a[0] - n[0] * a[2],
+                    n[0] * a[1] - n[1] * a[0],
+                ];
+                [f, b]
+            })
+            .collect()
+    });
     let mut next = 0;
     prismatic
         .iter()
