@@ -292,7 +292,7 @@ pub fn apply_to_machine(m: &mut Machine, e: &Estimated) {
     }
     if kind == EffectKind::JointCoupling {
         if let Some((a, b)) = coupled(&e.target) {
-            add_coupling(m, a, b, v[0], v[1]);
+            add_coupling(m, a, b, v[0], v.get(1).copied().unwrap_or(0.0));
         }
         return;
     }
@@ -853,7 +853,7 @@ pub fn apply_to_toml(
             EffectKind::JointCoupling => {
                 let (a, b) = coupled(&e.target)
                     .ok_or_else(|| ApplyError(format!("`{}` names no two joints", e.target)))?;
-                coupling_table(&mut doc, a, b, v[0], v[1]);
+                coupling_table(&mut doc, a, b, v[0], v.get(1).copied().unwrap_or(0.0));
             }
             // `current` has it built in: write its joint spring (or, when
             // the springs cancel, the constant force they leave)
@@ -1478,11 +1478,14 @@ pub fn toml_snippet(machine: &Machine, e: &Estimated) -> String {
         EffectKind::Offset => link(&format!("offset = {}  # added", fmt(v[0]))),
         EffectKind::JointCoupling => {
             let (a, b) = coupled(&e.target).unwrap_or((&e.target, ""));
+            let damping = match v.get(1) {
+                Some(d) if *d != 0.0 => format!("\ndamping = {}", fmt(*d)),
+                _ => String::new(),
+            };
             format!(
-                "[[coupling]]  # added: F_{a} += k q_{b} + b q̇_{b}, F_{b} += k q_{a} + b q̇_{a}\n\
-                 joints = [\"{a}\", \"{b}\"]\nstiffness = {}\ndamping = {}",
-                fmt(v[0]),
-                fmt(v[1])
+                "[[coupling]]  # added: F_{a} += k q_{b}, F_{b} += k q_{a}\n\
+                 joints = [\"{a}\", \"{b}\"]\nstiffness = {}{damping}",
+                fmt(v[0])
             )
         }
         EffectKind::JointSpring => {
@@ -1860,7 +1863,9 @@ fn coupling_table(doc: &mut toml_edit::DocumentMut, a: &str, b: &str, k: f64, d:
         && let Some(t) = arr.iter_mut().find(|t| joins(t))
     {
         add_to(t, "stiffness", k);
-        add_to(t, "damping", d);
+        if d != 0.0 {
+            add_to(t, "damping", d);
+        }
         return;
     }
     let mut t = Table::new();
@@ -1869,7 +1874,9 @@ fn coupling_table(doc: &mut toml_edit::DocumentMut, a: &str, b: &str, k: f64, d:
     joints.push(b);
     t["joints"] = value(joints);
     t["stiffness"] = value(fmt(k));
-    t["damping"] = value(fmt(d));
+    if d != 0.0 {
+        t["damping"] = value(fmt(d));
+    }
     push_table(doc, "coupling", t);
 }
 

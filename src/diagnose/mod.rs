@@ -2054,6 +2054,7 @@ fn diagnose_with(
         &nominal,
         data,
         &after_inner,
+        &before,
         &coordinates,
         opts.unexplained_ratio,
     );

@@ -564,11 +564,110 @@ fn shape_hints(r: &[f64], ch: &crate::data::Channel) -> Vec<(f64, String)> {
     out
 }
 
-/// Coordinates whose residual stays above the noise band after the fit.
+/// A residual that lives in short episodes, ten times its floor or more
+/// within them and at the floor between them: something intermittent (a
+/// contact, an impact, a stop). With the body
+/// whose far end (twice its centre of mass from its joint) is lower in
+/// every episode than it is almost anywhere between them.
+fn episodes_hint(
+    dynamics: &sylva_codegen::Dynamics,
+    data: &Dataset,
+    r: &[f64],
+    floor: f64,
+) -> Option<String> {
+    let inner = data.interior();
+    let n = r.len();
+    if floor <= 0.0 || inner.len() < 100 {
+        return None;
+    }
+    // samples beyond 3× the floor, joined across gaps of 0.1 s
+    let gap = ((0.1 / data.dt.max(1e-12)).ceil() as usize).max(1);
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for k in inner.clone().filter(|&k| r[k].abs() > 3.0 * floor) {
+        match runs.last_mut() {
+            Some(last) if k <= last.1 + gap => last.1 = k,
+            _ => runs.push((k, k)),
+        }
+    }
+    let in_run = |k: usize| runs.iter().any(|&(a, b)| (a..=b).contains(&k));
+    let (mut e_in, mut e_out, mut n_in, mut n_out) = (0.0, 0.0, 0usize, 0usize);
+    for k in inner.clone() {
+        if in_run(k) {
+            e_in += r[k] * r[k];
+            n_in += 1;
+        } else {
+            e_out += r[k] * r[k];
+            n_out += 1;
+        }
+    }
+    let share = e_in / (e_in + e_out).max(1e-300);
+    let between = (e_out / n_out.max(1) as f64).sqrt() / floor;
+    let coverage = n_in as f64 / inner.len() as f64;
+    // (large within them: a residual near each reversal is not an episode)
+    let within = (e_in / n_in.max(1) as f64).sqrt() / floor;
+    if runs.len() < 3 || coverage > 0.3 || share < 0.8 || between > 1.5 || within < 10.0 {
+        return None;
+    }
+    let longest = runs.iter().map(|&(a, b)| b - a + 1).max().unwrap_or(0) as f64 * data.dt;
+    let mut hint = format!(
+        "the excess comes in {} short episodes ({:.0} % of the record, {:.0} % of the residual; \
+         the longest {longest:.2} s), {between:.2}× the noise floor between them: something \
+         intermittent (a contact or an impact, a stop reached, a clamp slipping) that no \
+         constant effect has",
+        runs.len(),
+        100.0 * coverage,
+        100.0 * share
+    );
+    // the lowest point in every episode: contact with something there?
+    let (q, ..) = crate::diagnose::trajectory(data);
+    let m = dynamics.machine();
+    let far_end = |k: usize| -> Vec<f64> {
+        let poses = dynamics.body_poses(&q[k]);
+        poses
+            .iter()
+            .zip(&m.joints)
+            .map(|(p, j)| p.point(std::array::from_fn(|a| 2.0 * j.body.com[a]))[2])
+            .collect()
+    };
+    let heights: Vec<Vec<f64>> = (0..n).map(far_end).collect();
+    let mut best: Option<(f64, usize, f64)> = None;
+    for (b, j) in m.joints.iter().enumerate() {
+        if j.body.mass <= 0.0 || j.body.com.iter().all(|c| *c == 0.0) {
+            continue;
+        }
+        // each episode's lowest height, and how often it is that low between them
+        let top = runs
+            .iter()
+            .map(|&(a, e)| (a..=e).map(|k| heights[k][b]).fold(f64::INFINITY, f64::min))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let below = inner
+            .clone()
+            .filter(|&k| !in_run(k) && heights[k][b] <= top)
+            .count() as f64
+            / n_out.max(1) as f64;
+        if below < 0.1 && best.is_none_or(|x| below < x.0) {
+            best = Some((below, b, top));
+        }
+    }
+    if let Some((below, b, top)) = best {
+        hint.push_str(&format!(
+            "; in every episode the far end of {} (twice its centre of mass from its joint) \
+             goes below z = {top:.2} m, where it is in {:.0} % of the samples between them: \
+             contact with the ground or a load at that height?",
+            m.joints[b].name,
+            100.0 * below
+        ));
+    }
+    Some(hint)
+}
+
+/// Coordinates whose residual stays above the noise band after the fit
+/// (`before`: the nominal model's residual).
 pub(super) fn unexplained(
     dynamics: &sylva_codegen::Dynamics,
     data: &Dataset,
     after: &[Vec<f64>],
+    before: &[Vec<f64>],
     coords: &[CoordinateSummary],
     ratio: f64,
 ) -> Vec<Unexplained> {
@@ -625,6 +724,17 @@ pub(super) fn unexplained(
             hints.insert(0, h);
         }
         if let Some(h) = conditioning.hint(k0, k1) {
+            hints.push(h);
+        }
+        // (the nominal residual's when what was fitted explained little of
+        // it: it took a share of the episodes and spread the rest between)
+        let nominal: Vec<f64> = before.iter().map(|v| v[c]).collect();
+        let little = s.rms_after > 0.5 * s.rms_before;
+        if let Some(h) = episodes_hint(dynamics, data, &r, s.noise_floor).or_else(|| {
+            little
+                .then(|| episodes_hint(dynamics, data, &nominal, s.noise_floor))
+                .flatten()
+        }) {
             hints.push(h);
         }
         for (j, other) in ch.iter().enumerate() {

@@ -427,8 +427,11 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
 }
 
 /// A coupling between each pair of actuated or passive coordinates with a
-/// row: the stiffness column (q_b on a's row, q_a on b's) and the damping
-/// one (q̇ likewise), the state filtered consistently as for a joint spring.
+/// row: its stiffness column, q_b on a's row and q_a on b's (the state
+/// filtered consistently, as for a joint spring). Not its damping: a
+/// symmetric q̇ column takes most of a one-way force from a neighbour's
+/// rate (a shared hydraulic line), whose other half drowns in the larger
+/// joint's noise.
 pub(super) fn coupling_candidates(cx: &Context) -> Vec<Candidate> {
     let (traj, layout) = (cx.traj, cx.layout);
     let coords: Vec<usize> = (0..cx.dynamics.free().len())
@@ -457,8 +460,8 @@ pub(super) fn coupling_candidates(cx: &Context) -> Vec<Candidate> {
             out.push(Candidate {
                 kind: EffectKind::JointCoupling,
                 target,
-                params: vec!["coupling_stiffness".into(), "coupling_damping".into()],
-                cols: vec![col(traj.q), col(traj.qd)],
+                params: vec!["coupling_stiffness".into()],
+                cols: vec![col(traj.q)],
                 setting: None,
                 coords: vec![a, b],
                 extra: Vec::new(),
