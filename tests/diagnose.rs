@@ -3564,6 +3564,36 @@ fn slewing_friction_with_presliding_memory_is_found_with_its_travel() {
     assert!(slew.rms_after < 2.5 * slew.noise_floor, "{slew:?}");
 }
 
+/// Regression (twelfth blind round, case 5, Pinocchio, 45 s at 100 Hz):
+/// the grapple touches down on a log pile ten times (compliant contact
+/// with friction, up to 40 kN), which no catalog effect holds. Every
+/// coordinate says so: ten short episodes at the floor between them, with
+/// the stick low in each.
+#[test]
+fn a_tool_touching_down_now_and_then_is_named_as_episodes() {
+    let nominal = feric().variant("feric3").expect("feric3");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/independent/feric3_grapple_touching_down_on_a_log_pile.csv");
+    let r = diagnose_file(&nominal, &path, &Default::default(), &Default::default());
+    for coord in ["swing", "boom", "stick"] {
+        let u = r
+            .unexplained
+            .iter()
+            .find(|u| u.coordinate == coord)
+            .unwrap_or_else(|| panic!("{coord}: {:?}", r.unexplained));
+        let hint = u
+            .hints
+            .iter()
+            .find(|h| h.contains("short episodes"))
+            .unwrap_or_else(|| panic!("{coord}: {:?}", u.hints));
+        assert!(
+            hint.starts_with("the excess comes in 10 short episodes"),
+            "{hint}"
+        );
+        assert!(hint.contains("the far end of stick"), "{hint}");
+    }
+}
+
 /// The TOML `--apply` writes for load friction found by power flow
 /// (`coulomb_load` 0.06, then its back-driven excess 0.03) resolves to the
 /// machine the diagnosis refits with, and both give τ = u + μ|τ|·s with μ
