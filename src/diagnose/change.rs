@@ -26,9 +26,6 @@ pub enum TakeUp {
 }
 
 impl TakeUp {
-    /// Both shapes, the default first.
-    pub const ALL: [TakeUp; 2] = [TakeUp::Smooth, TakeUp::Steady];
-
     /// How a report says it: "taken up" smoothly or "at a steady rate".
     pub fn taken(self) -> &'static str {
         match self {

@@ -644,6 +644,22 @@ fn take_off(out: &mut Dataset, dynamics: &Dynamics, coef: f64, per: &[Vec<f64>])
     }
 }
 
+/// `force(channel, k)` taken off the torque of channel `c` at every sample
+/// (a zero column made for one without).
+fn take_off_channel(
+    out: &mut Dataset,
+    c: usize,
+    force: impl Fn(&crate::data::Channel, usize) -> f64,
+) {
+    let n = out.t.len();
+    let ch = &mut out.channels[c];
+    let f: Vec<f64> = (0..n).map(|k| force(ch, k)).collect();
+    let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
+    for (t, f) in t.iter_mut().zip(f) {
+        *t -= f;
+    }
+}
+
 /// The machine with the found effects that change the model (not those of
 /// the recording) built in.
 fn with_model_effects(machine: &Machine, list: &[Estimated]) -> Machine {
@@ -1188,12 +1204,7 @@ fn refine_smoothing(
     let scaled = |m: &Machine, factor: f64| {
         let mut m = m.clone();
         for j in m.joints.iter_mut().filter(|j| coulombs.contains(&j.name)) {
-            let eps = if j.effects.coulomb_smoothing > 0.0 {
-                j.effects.coulomb_smoothing
-            } else {
-                0.01
-            };
-            j.effects.coulomb_smoothing = eps * factor;
+            j.effects.coulomb_smoothing = regressors::friction_smoothing(j) * factor;
         }
         m
     };
@@ -1299,22 +1310,24 @@ fn refine_presliding(
                 }
             })
             .collect();
-        let mut best: Option<(f64, f64)> = None;
-        for i in 0..=12 {
-            let d = 1e-4 * 2f64.powf(0.5 * i as f64);
+        // (rss, δ, the refit there) of the best plausible δ
+        let mut best: Option<(f64, f64, Vec<Estimated>)> = None;
+        for d in regressors::presliding_grid() {
             if let Some(f) = fit_with(&swapped, Some((&e.target, d)))
-                && best.is_none_or(|b| f.0 < b.0)
-                && all_plausible(machine, &strokes, &linear_estimates(data, &f))
+                && best.as_ref().is_none_or(|b| f.0 < b.0)
             {
-                best = Some((f.0, d));
+                let refit = linear_estimates(data, &f);
+                if all_plausible(machine, &strokes, &refit) {
+                    best = Some((f.0, d, refit));
+                }
             }
         }
-        let Some((rss, d)) = best else { continue };
+        let Some((rss, d, refit)) = best else {
+            continue;
+        };
         if rss >= PRESLIDING_GAIN * rss0 {
             continue;
         }
-        let fit = fit_with(&swapped, Some((&e.target, d)))?;
-        let refit = linear_estimates(data, &fit);
         let mut out: Vec<Estimated> = estimates
             .iter()
             .filter(|x| !(x.kind == Some(EffectKind::Coulomb) && x.target == e.target))
@@ -2322,18 +2335,15 @@ pub fn undo_recording_effects(
     if !bearings.is_empty() {
         let dynamics = fitted();
         let carried = with_trajectory(&out, dt, |traj| regressors::carried_forces(dynamics, traj));
-        let n = out.t.len();
         for e in bearings {
             let Some(c) = out.channels.iter().position(|ch| ch.name == e.target) else {
                 continue;
             };
-            let eps = friction_smoothing(dynamics, c);
-            let ch = &mut out.channels[c];
-            let qd: Vec<f64> = ch.qd.clone();
-            let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
-            for (k, t) in t.iter_mut().enumerate() {
-                *t -= e.values[0] * carried[c][k] * (qd[k] / eps).tanh();
-            }
+            let eps =
+                regressors::friction_smoothing(&dynamics.machine().joints[dynamics.free()[c]]);
+            take_off_channel(&mut out, c, |ch, k| {
+                e.values[0] * carried[c][k] * (ch.qd[k] / eps).tanh()
+            });
         }
     }
     // slide-pad friction growing with what the pads carry: its force
@@ -2347,7 +2357,6 @@ pub fn undo_recording_effects(
         let wrenches = with_trajectory(&out, dt, |traj| {
             regressors::carried_wrenches(dynamics, traj)
         });
-        let n = out.t.len();
         for e in pads {
             let Some(c) = out.channels.iter().position(|ch| ch.name == e.target) else {
                 continue;
@@ -2355,16 +2364,16 @@ pub fn undo_recording_effects(
             let (Some(Some(w)), Some((_, l0))) = (wrenches.get(c), &e.setting) else {
                 continue;
             };
-            let eps = friction_smoothing(dynamics, c);
-            let ch = &mut out.channels[c];
-            let (q, qd) = (ch.q.clone(), ch.qd.clone());
-            let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
-            for (k, t) in t.iter_mut().enumerate() {
-                let load = regressors::pad_load(&w[k], l0 - q[k]);
+            let eps =
+                regressors::friction_smoothing(&dynamics.machine().joints[dynamics.free()[c]]);
+            take_off_channel(&mut out, c, |ch, k| {
+                let load = regressors::pad_load(&w[k], l0 - ch.q[k]);
                 if load.is_finite() {
-                    *t -= e.values[0] * load * (qd[k] / eps).tanh();
+                    e.values[0] * load * (ch.qd[k] / eps).tanh()
+                } else {
+                    0.0
                 }
-            }
+            });
         }
     }
     // friction with presliding: its level times the Dahl state taken off
@@ -2378,13 +2387,8 @@ pub fn undo_recording_effects(
         ) else {
             continue;
         };
-        let n = out.t.len();
-        let ch = &mut out.channels[c];
-        let z = regressors::presliding_state(&ch.q, *d);
-        let t = ch.tau.get_or_insert_with(|| vec![0.0; n]);
-        for (t, z) in t.iter_mut().zip(z) {
-            *t -= e.values[0] * z;
-        }
+        let z = regressors::presliding_state(&out.channels[c].q, *d);
+        take_off_channel(&mut out, c, |_, k| e.values[0] * z[k]);
     }
     // an end cushion's orifice force taken off the drive's
     for e in sensor.iter().filter(|e| {
@@ -2519,13 +2523,7 @@ pub fn undo_recording_effects(
                 .joints
                 .iter()
                 .find(|j| j.name == e.target)
-                .map_or(0.01, |j| {
-                    if j.effects.coulomb_smoothing > 0.0 {
-                        j.effects.coulomb_smoothing
-                    } else {
-                        0.01
-                    }
-                })
+                .map_or(0.01, regressors::friction_smoothing)
         });
         let Some(ch) = out.channels.iter_mut().find(|c| c.name == e.target) else {
             continue;
@@ -3772,13 +3770,4 @@ pub fn noise_floor(dynamics: &Dynamics, data: &Dataset) -> Vec<f64> {
     let machine = dynamics.machine();
     let prepared = prepare(machine, data, Some(&Default::default()));
     floor_of(machine, data, &prepared)
-}
-
-/// The Coulomb smoothing velocity of coordinate `c` (the model's, else
-/// 0.01): what a friction undone in the data switches with.
-fn friction_smoothing(dynamics: &Dynamics, c: usize) -> f64 {
-    let eps = dynamics.machine().joints[dynamics.free()[c]]
-        .effects
-        .coulomb_smoothing;
-    if eps > 0.0 { eps } else { 0.01 }
 }

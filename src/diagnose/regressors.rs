@@ -1098,6 +1098,14 @@ pub fn carried_forces(dynamics: &Dynamics, traj: &Trajectory<'_>) -> Vec<Vec<f64
         .collect()
 }
 
+/// The Coulomb smoothing velocity ε of joint `j` (its model's, else 0.01
+/// rad/s or m/s): what a friction column or a friction undone in the data
+/// switches with, tanh(q̇/ε).
+pub(crate) fn friction_smoothing(j: &sylva_codegen::Joint) -> f64 {
+    let eps = j.effects.coulomb_smoothing;
+    if eps > 0.0 { eps } else { 0.01 }
+}
+
 /// What a prismatic joint carries besides its drive at one sample: the
 /// force across its axis and its bending moment as a force pair over unit
 /// length (see [`carried_wrenches`]).
@@ -1151,6 +1159,16 @@ pub fn carried_wrenches(
             })
         })
         .collect()
+}
+
+/// The shortest presliding distance searched, rad or m (0.1 mrad, 0.1 mm):
+/// below it the friction switches as a sharp sign does.
+pub(crate) const PRESLIDING_MIN: f64 = 1e-4;
+
+/// The presliding distances searched: from [`PRESLIDING_MIN`] on a grid
+/// 2^½ apart, 13 of them (to 6.4 mrad or mm).
+pub(crate) fn presliding_grid() -> impl Iterator<Item = f64> {
+    (0..=12).map(|i| PRESLIDING_MIN * 2f64.powf(0.5 * i as f64))
 }
 
 /// The Dahl state of a position series for presliding distance `delta`:

@@ -589,7 +589,11 @@ fn episodes_hint(
             _ => runs.push((k, k)),
         }
     }
-    let in_run = |k: usize| runs.iter().any(|&(a, b)| (a..=b).contains(&k));
+    let mut in_runs = vec![false; n];
+    for &(a, b) in &runs {
+        in_runs[a..=b].fill(true);
+    }
+    let in_run = |k: usize| in_runs[k];
     let (mut e_in, mut e_out, mut n_in, mut n_out) = (0.0, 0.0, 0usize, 0usize);
     for k in inner.clone() {
         if in_run(k) {

@@ -3,8 +3,9 @@
 
 use super::Context;
 use crate::diagnose::regressors::{
-    Candidate, EffectKind, best_match, best_setting, never_rests, only_best, pad_load,
-    positive_match, presliding_state, warmup_shape, warmup_times,
+    Candidate, EffectKind, PRESLIDING_MIN, best_match, best_setting, friction_smoothing,
+    never_rests, only_best, pad_load, positive_match, presliding_grid, presliding_state,
+    warmup_shape, warmup_times,
 };
 use sylva_codegen::{JointKind, Role};
 
@@ -58,11 +59,7 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
                         shape: Vec::new(),
                     });
                 }
-                let eps = if j.effects.coulomb_smoothing > 0.0 {
-                    j.effects.coulomb_smoothing
-                } else {
-                    0.01
-                };
+                let eps = friction_smoothing(j);
                 // q̇|q̇| with the joint's smooth sign, as the model computes it
                 let quad = signal(&|k| qd(k) * qd(k) * (qd(k) / eps).tanh());
                 if let Some(col) = layout.single(c, |k| quad[k]) {
@@ -273,11 +270,7 @@ pub(super) fn candidates(cx: &Context) -> Vec<Candidate> {
                     let settled = opts.presliding_at.iter().find(|x| x.0 == name).map(|x| x.1);
                     let found = match settled {
                         Some(d) => col_at(d).map(|col| (d, col)),
-                        None => best_log_setting(
-                            (0..=12).map(|i| PRESLIDING_MIN * 2f64.powf(0.5 * i as f64)),
-                            residual,
-                            col_at,
-                        ),
+                        None => best_log_setting(presliding_grid(), residual, col_at),
                     };
                     // (a distance below the grid is a sharp sign: a
                     // Coulomb level's; a level must come out positive)
@@ -472,10 +465,6 @@ pub(super) fn coupling_candidates(cx: &Context) -> Vec<Candidate> {
     }
     out
 }
-
-/// The shortest presliding distance searched, rad or m (0.1 mrad, 0.1 mm):
-/// below it the friction switches as a sharp sign does.
-const PRESLIDING_MIN: f64 = 1e-4;
 
 /// The least overlap of slide pads over the record, m: a joint extended to
 /// within this of the far pad would have left it.
